@@ -1,0 +1,49 @@
+# One-command set-up, test and benchmark of the skin stack (README: make test).
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := test
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PACKAGES := skin_interfaces skin_model skin_sim skin_driver skin_estimation skin_control skin_bag skin_bringup
+# Rebuild the install space whenever a package file changes (added, edited or removed).
+PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
+ENV := source tools/env.sh &&
+PYTEST_ARGS ?=
+
+.PHONY: setup test lint typecheck unit bench clean requirements
+
+setup: $(VENV)/.stamp install/.stamp
+
+$(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/python tools/fix_cmake_paths.py
+	@touch $(VENV)/COLCON_IGNORE
+	@touch $@
+
+install/.stamp: $(VENV)/.stamp $(PACKAGE_FILES) Makefile
+	$(ENV) colcon --log-base log build --base-paths $(PACKAGES) \
+	    --event-handlers console_direct- console_cohesion- status- summary+ \
+	    --cmake-args -DBUILD_TESTING=OFF -Wno-dev
+	@touch $@
+
+lint: $(VENV)/.stamp
+	$(ENV) ruff check .
+
+typecheck: $(VENV)/.stamp
+	$(ENV) mypy
+
+unit: setup
+	$(ENV) pytest $(PYTEST_ARGS)
+
+test: setup lint typecheck unit
+
+bench: setup
+	$(ENV) python bench/run.py
+
+requirements: $(VENV)/.stamp
+	$(VENV)/bin/python tools/freeze.py > requirements.txt
+
+clean:
+	rm -rf build install log

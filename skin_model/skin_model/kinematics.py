@@ -1,0 +1,234 @@
+"""
+Constant-curvature kinematics: lengths from curvature and curvature from sensor lengths.
+
+Frame: z along the segment axis; (kappa_x, kappa_y) is the bending rate about x and y. Sensor and
+actuator i sit at angle SENSOR_ANGLES[i] around the axis (2019 Fig 1c numbering), so that sensor 2
+lengthens for kappa_x > 0 and sensor 1 for kappa_y > 0 (2019 Eqs 1, 6).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from skin_model.validation import finite, FloatArray, non_negative, positive, vector
+
+#: (x, y) unit positions of sensors/actuators 1..4 in the cross-section: 1 at -x, 2 at +y, 3 at +x,
+#: 4 at -y. A line at (x, y) has axial strain kappa_x * y - kappa_y * x.
+SENSOR_DIRECTIONS: tuple[tuple[float, float], ...] = (
+    (-1.0, 0.0),
+    (0.0, 1.0),
+    (1.0, 0.0),
+    (0.0, -1.0),
+)
+#: 2018 sensor k is 2019 sensor MAP_2018_TO_2019[k] (2018 numbers the +kappa_x sensor 4).
+MAP_2018_TO_2019 = {1: 1, 2: 4, 3: 3, 4: 2}
+#: Default strain a vertical sensor must exceed its rest length by to count as stretched.
+STRETCH_THRESHOLD = 0.003
+
+
+class CurvatureUnobservableError(ValueError):
+    """Raised when the valid sensors cannot tell the curvature about one axis."""
+
+
+def line_lengths(
+    kappa_x: float, kappa_y: float, length: float, radius: float
+) -> tuple[float, float, float, float]:
+    """
+    Lengths of the four lines at ``radius`` around a bent segment: 2019 Eq 6 (and Eq 1).
+
+    For actuators pass the segment radius (2019 Eq 6); for sensors the radius of the sensor line.
+    """
+    kappa_x = finite('kappa_x', kappa_x, '1/m')
+    kappa_y = finite('kappa_y', kappa_y, '1/m')
+    length = positive('length', length, 'm')
+    radius = positive('radius', radius, 'm')
+    return (
+        length * (1.0 + kappa_y * radius),
+        length * (1.0 + kappa_x * radius),
+        length * (1.0 - kappa_y * radius),
+        length * (1.0 - kappa_x * radius),
+    )
+
+
+@dataclass(frozen=True)
+class CurvatureEstimate:
+    kappa_x: float  # 1/m
+    kappa_y: float  # 1/m
+    #: How each axis was found: 'pair' (2018 Eq 1), 'sensor N' (2019 Eq 1, 2018 Eq 2) or 'rest'.
+    method_x: str
+    method_y: str
+
+    @property
+    def magnitude(self) -> float:
+        return math.hypot(self.kappa_x, self.kappa_y)
+
+
+def _axis(
+    strains: Sequence[float],
+    valid: Sequence[bool],
+    positive_index: int,
+    negative_index: int,
+    sensor_radius: float,
+    threshold: float,
+    axis: str,
+) -> tuple[float, str]:
+    s_pos, s_neg = strains[positive_index], strains[negative_index]
+    pos_ok, neg_ok = valid[positive_index], valid[negative_index]
+    pos_stretched = pos_ok and s_pos > threshold
+    neg_stretched = neg_ok and s_neg > threshold
+    if pos_stretched and neg_stretched:
+        # Both taut: the difference cancels any axial strain (2018 Eq 1).
+        return (s_pos - s_neg) / (2.0 * sensor_radius), 'pair'
+    if pos_stretched:
+        return s_pos / sensor_radius, f'sensor {positive_index + 1}'
+    if neg_stretched:
+        return -s_neg / sensor_radius, f'sensor {negative_index + 1}'
+    if pos_ok and neg_ok:
+        # Neither side is stretched past the threshold: no bend this sensor pair can resolve. A
+        # compressed sensor is slack or buckled and says nothing about how far it is compressed.
+        return 0.0, 'rest'
+    missing = positive_index + 1 if not pos_ok else negative_index + 1
+    other = negative_index + 1 if not pos_ok else positive_index + 1
+    raise CurvatureUnobservableError(
+        f'kappa_{axis} unobservable: sensor {missing} is invalid and sensor {other} is not '
+        'stretched, so the segment may be bent either way'
+    )
+
+
+def estimate_curvature(
+    lengths: Sequence[float] | FloatArray,
+    rest_lengths: Sequence[float] | FloatArray,
+    sensor_radius: float,
+    valid: Sequence[bool] = (True, True, True, True),
+    threshold: float = STRETCH_THRESHOLD,
+) -> CurvatureEstimate:
+    """
+    Curvature from the four vertical sensor lengths, using only sensors that can be trusted.
+
+    Each sensor's strain is taken against its own rest length (2019 §V-A). Per axis, with both
+    sensors taut the pair difference is used (2018 Eq 1); with one taut, that sensor alone (2019
+    Eq 1, 2018 Eq 2); a sensor at or below its rest length is slack and never used (2018 §IV-C).
+    ``valid`` marks sensors whose reading is finite and inside the calibrated range. Raises
+    CurvatureUnobservableError when an axis cannot be told, ValueError on malformed input.
+    """
+    lengths = vector('lengths', lengths, 4, 'm')
+    rest = vector('rest_lengths', rest_lengths, 4, 'm')
+    for index, value in enumerate(rest):
+        positive(f'rest_lengths[{index}]', value, 'm')
+    sensor_radius = positive('sensor_radius', sensor_radius, 'm')
+    threshold = non_negative('threshold', threshold, '(strain)')
+    if len(valid) != 4:
+        raise ValueError(f'valid must have 4 flags, got {len(valid)}')
+    strains = [lengths[i] / rest[i] - 1.0 for i in range(4)]
+    kappa_x, method_x = _axis(strains, valid, 1, 3, sensor_radius, threshold, 'x')
+    kappa_y, method_y = _axis(strains, valid, 0, 2, sensor_radius, threshold, 'y')
+    return CurvatureEstimate(kappa_x, kappa_y, method_x, method_y)
+
+
+def curvature_2019_eq1(
+    lengths: Sequence[float], length: float, radius: float
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """2019 Eq 1 as printed: both forms of kappa_x (sensors 2, 4) and of kappa_y (sensors 1, 3)."""
+    l1, l2, l3, l4 = vector('lengths', lengths, 4, 'm')
+    length = positive('length', length, 'm')
+    radius = positive('radius', radius, 'm')
+    scale = length * radius
+    return ((l2 - length) / scale, (length - l4) / scale), (
+        (l1 - length) / scale,
+        (length - l3) / scale,
+    )
+
+
+def curvature_2018_eq1(
+    lengths_2018: Sequence[float], length: float, radius: float
+) -> tuple[float, float]:
+    """2018 Eq 1, 2018 numbering: kappa_x = (s4 - s2)/(2 s r), kappa_y = (s1 - s3)/(2 s r)."""
+    s1, s2, s3, s4 = vector('lengths_2018', lengths_2018, 4, 'm')
+    length = positive('length', length, 'm')
+    radius = positive('radius', radius, 'm')
+    return (s4 - s2) / (2.0 * length * radius), (s1 - s3) / (2.0 * length * radius)
+
+
+def to_2018_numbering(lengths: Sequence[float]) -> tuple[float, float, float, float]:
+    """Reorder lengths given in the 2019 numbering into the 2018 numbering."""
+    values = vector('lengths', lengths, 4, 'm')
+    s1, s2, s3, s4 = (values[MAP_2018_TO_2019[k] - 1] for k in (1, 2, 3, 4))
+    return s1, s2, s3, s4
+
+
+def apply_curvature_offset(
+    kappa_x: float, kappa_y: float, offset: float, per_axis: bool = True
+) -> tuple[float, float]:
+    """
+    Add the constant model-error correction e (2018 Eq 5; 1.5 1/m in 2019 §V-A).
+
+    2018 Eq 5 adds e to the magnitude. With ``per_axis`` e is added to the magnitude of each
+    nonzero axis instead: the error comes from each stretched sensor's own dead band before the
+    fabric pulls it, so a bend about both axes is short by e on each. Zero stays zero: at rest no
+    sensor is stretched and there is nothing to correct.
+    """
+    offset = finite('offset', offset, '1/m')
+    if per_axis:
+        return (
+            math.copysign(abs(kappa_x) + offset, kappa_x) if kappa_x != 0.0 else 0.0,
+            math.copysign(abs(kappa_y) + offset, kappa_y) if kappa_y != 0.0 else 0.0,
+        )
+    magnitude = math.hypot(kappa_x, kappa_y)
+    if magnitude == 0.0:
+        return 0.0, 0.0
+    scale = (magnitude + offset) / magnitude
+    return kappa_x * scale, kappa_y * scale
+
+
+def segment_transform(kappa_x: float, kappa_y: float, length: float) -> FloatArray:
+    """
+    4x4 pose of a constant-curvature segment's tip in its base frame.
+
+    The tangent turns at the rate (kappa_x, kappa_y, 0): a rotation by theta = |kappa| l about the
+    bending axis n, and the tip at (sin theta / kappa) z + ((1 - cos theta) / kappa) (n x z).
+    """
+    kappa_x = finite('kappa_x', kappa_x, '1/m')
+    kappa_y = finite('kappa_y', kappa_y, '1/m')
+    length = positive('length', length, 'm')
+    kappa = math.hypot(kappa_x, kappa_y)
+    transform = np.eye(4)
+    theta = kappa * length
+    if theta < 1e-9:
+        transform[2, 3] = length
+        return transform
+    nx, ny = kappa_x / kappa, kappa_y / kappa
+    c, s = math.cos(theta), math.sin(theta)
+    # Rodrigues' formula for a unit axis (nx, ny, 0).
+    transform[:3, :3] = np.array(
+        [
+            [c + nx * nx * (1 - c), nx * ny * (1 - c), ny * s],
+            [nx * ny * (1 - c), c + ny * ny * (1 - c), -nx * s],
+            [-ny * s, nx * s, c],
+        ]
+    )
+    transform[:3, 3] = [ny * (1 - c) / kappa, -nx * (1 - c) / kappa, s / kappa]
+    return transform
+
+
+def stack_transforms(
+    curvatures: Sequence[tuple[float, float]], lengths: Sequence[float]
+) -> list[FloatArray]:
+    """Tip pose of each segment of a stack in the base frame (segment 0 at the base)."""
+    if len(curvatures) != len(lengths):
+        raise ValueError(
+            f'curvatures and lengths must have one entry per segment, got {len(curvatures)} '
+            f'and {len(lengths)}'
+        )
+    pose = np.eye(4)
+    poses = []
+    for index, ((kx, ky), length) in enumerate(zip(curvatures, lengths, strict=True)):
+        try:
+            pose = pose @ segment_transform(kx, ky, length)
+        except ValueError as error:
+            raise ValueError(f'segment {index}: {error}') from None
+        poses.append(pose.copy())
+    return poses
