@@ -1,0 +1,1 @@
+"""Configuration, launch files and experiment tooling of the skin stack."""
