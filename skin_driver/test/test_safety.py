@@ -1,0 +1,103 @@
+import math
+
+from hypothesis import given, settings, strategies as st
+import pytest
+from skin_driver.backend import VENTED
+from skin_driver.safety import CommandGate
+
+MAX = 172368.925
+
+
+def gate(timeout=0.5):
+    return CommandGate(2, MAX, timeout)
+
+
+def test_valid_command_passes_until_the_watchdog_vents():
+    g = gate()
+    assert g.submit(0, [1000.0, 0.0, 2000.0, 0.0], now=10.0) is None
+    assert g.setpoints(10.4)[0] == (1000.0, 0.0, 2000.0, 0.0)
+    assert g.setpoints(10.4)[1] == VENTED  # never commanded
+    assert g.setpoints(10.51)[0] == VENTED
+    assert g.segments[0].timeouts == 1
+    assert g.setpoints(11.0)[0] == VENTED
+    assert g.segments[0].timeouts == 1  # one timeout, not one per cycle
+
+
+@pytest.mark.parametrize(('values', 'fragment'), [
+    ([1.0, 2.0, 3.0], 'must have 4 values'),
+    ([1.0, 2.0, 3.0, 4.0, 5.0], 'must have 4 values'),
+    ([math.nan, 0.0, 0.0, 0.0], 'pressure/command[0] must be finite'),
+    ([0.0, math.inf, 0.0, 0.0], 'pressure/command[1] must be finite'),
+    ([0.0, 0.0, -1.0, 0.0], 'pressure/command[2] = -1 Pa is negative'),
+    ([0.0, 0.0, 0.0, 2e5], 'exceeds max_pressure'),
+])
+def test_bad_command_is_refused_whole_and_the_last_valid_one_stays(values, fragment):
+    g = gate()
+    assert g.submit(0, [500.0, 0.0, 0.0, 0.0], now=0.0) is None
+    reason = g.submit(0, values, now=0.1)
+    assert reason is not None and fragment in reason and 'Pa' in reason
+    assert g.segments[0].rejected == 1
+    assert g.setpoints(0.2)[0] == (500.0, 0.0, 0.0, 0.0)
+    # The refused command did not feed the watchdog: timeout counts from the valid one.
+    assert g.setpoints(0.51)[0] == VENTED
+
+
+def test_estop_latches_until_reset_and_reset_needs_a_fresh_command():
+    g = gate()
+    g.submit(0, [500.0] * 4, now=0.0)
+    g.estop()
+    assert g.setpoints(0.1) == [VENTED, VENTED]
+    g.submit(0, [600.0] * 4, now=0.2)  # accepted but not actuated while latched
+    assert g.setpoints(0.25) == [VENTED, VENTED]
+    g.reset()
+    assert g.setpoints(0.3) == [VENTED, VENTED]
+    g.submit(0, [700.0] * 4, now=0.35)
+    assert g.setpoints(0.4)[0] == (700.0,) * 4
+
+
+def test_lowering_max_pressure_bounds_the_held_command_at_once():
+    g = gate()
+    g.submit(1, [150e3, 0.0, 0.0, 0.0], now=0.0)
+    g.max_pressure = 100e3
+    assert g.setpoints(0.1)[1] == (100e3, 0.0, 0.0, 0.0)
+    assert g.submit(1, [120e3, 0.0, 0.0, 0.0], now=0.2) is not None
+
+
+def test_construction_refuses_nonsense():
+    with pytest.raises(ValueError, match='max_pressure'):
+        CommandGate(1, -1.0, 0.5)
+    with pytest.raises(ValueError, match='command_timeout'):
+        CommandGate(1, MAX, 0.0)
+
+
+values = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just(MAX),
+                   st.just(-0.0), st.floats(min_value=0.0, max_value=MAX))
+commands = st.lists(values, min_size=0, max_size=6)
+events = st.lists(st.tuples(st.sampled_from(['cmd', 'cmd', 'cmd', 'estop', 'reset', 'lower']),
+                            st.integers(0, 1), commands,
+                            st.floats(min_value=0.0, max_value=1.0)), max_size=60)
+
+
+@settings(max_examples=300, deadline=None)
+@given(events)
+def test_no_sequence_of_commands_reaches_the_device_out_of_bounds(sequence):
+    g = gate()
+    now = 0.0
+    ceiling = MAX
+    for kind, segment, values_, dt in sequence:
+        now += dt
+        if kind == 'cmd':
+            g.submit(segment, values_, now)
+        elif kind == 'estop':
+            g.estop()
+        elif kind == 'reset':
+            g.reset()
+        else:
+            ceiling = max(1.0, ceiling / 2.0)
+            g.max_pressure = ceiling
+        for pressures in g.setpoints(now):
+            assert len(pressures) == 4
+            for p in pressures:
+                assert math.isfinite(p) and 0.0 <= p <= ceiling
+            if g.estopped:
+                assert pressures == VENTED
