@@ -22,8 +22,9 @@ $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py
 	@touch $(VENV)/COLCON_IGNORE
 	@touch $@
 
+# flock: engineers sharing a checkout never run two colcon builds into install/ at once.
 install/.stamp: $(VENV)/.stamp $(PACKAGE_FILES) Makefile
-	$(ENV) colcon --log-base log build --base-paths $(PACKAGES) \
+	$(ENV) flock .build.lock colcon --log-base log build --base-paths $(PACKAGES) \
 	    --event-handlers console_direct- console_cohesion- status- summary+ \
 	    --cmake-args -DBUILD_TESTING=OFF -Wno-dev
 	@touch $@

@@ -22,6 +22,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'driver = skin_driver.driver:main',
         ],
     },
 )
