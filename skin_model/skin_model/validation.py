@@ -52,7 +52,7 @@ def vector(
     """Return ``values`` as a tuple of ``size`` finite floats, else raise ValueError naming it."""
     try:
         items = [float(v) for v in values]
-    except TypeError:
+    except (TypeError, ValueError):
         raise ValueError(
             f'{name} must be a sequence of {size} numbers in {unit}, got {values!r}'
         ) from None
