@@ -7,6 +7,7 @@
   <maintainer email="skin-stack@example.org">skin stack maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>skin_model</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>skin_driver</exec_depend>

@@ -208,7 +208,7 @@ class Probe:
         return True
 
     def spin_for(self, duration: float) -> None:
-        """Process callbacks for ``duration`` s (to collect a stream, not to wait for readiness)."""
+        """Process callbacks for ``duration`` s (to collect a stream, not to await readiness)."""
         deadline = time.monotonic() + duration
         while (remaining := deadline - time.monotonic()) > 0.0:
             self.executor.spin_once(timeout_sec=min(0.05, remaining))

@@ -1,5 +1,4 @@
 import ast
-from pathlib import Path
 import xml.etree.ElementTree as ET
 
 from graph_harness import bound_addresses, executable_path, REPO
@@ -82,7 +81,7 @@ def test_declared_package_dependencies_exist(package):
                     pytest.fail(f'{package} depends on {name}, which is not installed')
 
 
-SOCKET_SCRIPT = '''
+SOCKET_SCRIPT = """
 import sys, time
 import rclpy
 from std_msgs.msg import String
@@ -98,7 +97,7 @@ except KeyboardInterrupt:
 finally:
     node.destroy_node()
     rclpy.try_shutdown()
-'''
+"""
 
 
 def test_dds_binds_loopback_only(graph):

@@ -12,14 +12,14 @@ VENTED: Pressures = (0.0, 0.0, 0.0, 0.0)
 
 
 class DeviceError(Exception):
-    """The device is absent, stopped answering or reported a fault; the driver vents and retries."""
+    """The device is absent, stopped answering or faulted; the driver vents and retries."""
 
 
 @dataclass(frozen=True)
 class SegmentReading:
     """What the device reports for one segment in one cycle."""
 
-    #: Six sensor readings [v1, v2, v3, v4, h1, h2] in instruction cycles; NaN where a board failed.
+    #: Six readings [v1, v2, v3, v4, h1, h2] in instruction cycles; NaN where a board failed.
     counts: tuple[float, ...]
     #: Four measured gauge pressures in Pa, as the regulators' sensors report them.
     pressures: tuple[float, ...]
@@ -35,7 +35,8 @@ class Reading:
 
 
 class Backend(Protocol):
-    """A device serving every segment of one stack.
+    """
+    A device serving every segment of one stack.
 
     The driver calls ``cycle`` once per period with set points it has already bounded to
     ``[0, max_pressure]``; a backend never sees an unchecked command. Any failure to talk to the
@@ -52,7 +53,7 @@ class Backend(Protocol):
         """Release the device; best effort, never raises."""
 
     def cycle(self, setpoints: Sequence[Pressures], period: float) -> Reading:
-        """Send one set point per segment, let ``period`` s pass on a simulated device, read back."""
+        """Send a set point per segment, let ``period`` s pass on a simulated device, read back."""
 
     def vent(self) -> None:
         """Command 0 Pa on every actuator now; best effort, never raises."""
