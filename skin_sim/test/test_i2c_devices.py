@@ -1,0 +1,265 @@
+"""Register-level tests of the simulated regulator firmware and sensor boards."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import errno
+
+import numpy as np
+from numpy.typing import NDArray
+import pytest
+
+from skin_model.skin import I2cAddresses
+from skin_model.units import PSI
+from skin_sim.i2c_devices import SimulatedI2cBus
+
+SENSORS = (0x10, 0x11, 0x12, 0x13, 0x14, 0x15)
+REGULATORS = (0x20, 0x21, 0x22, 0x23)
+ADDRESSES = I2cAddresses(sensors=SENSORS, regulators=REGULATORS)
+# One set point unit, written out from the ASDX 030PG data (0-30 psi over 10-90 % of 1023 codes).
+UNIT_PSI = 4 * 30.0 / (0.8 * 1023)
+
+
+@dataclass
+class FakeRegulator:
+    """A plant regulator reduced to its registers and the sensor's transfer function."""
+
+    setpoint: float = -1.0
+    half_band: float = -1.0
+    mode: int = -1
+    manual_valves: int = -1
+    pressure: float = 0.0
+
+    def sensor_adc(self) -> int:
+        adc = round(1023 * (0.1 + 0.8 * self.pressure / (30.0 * PSI)))
+        return min(max(adc, 0), 1023)
+
+
+@dataclass
+class FakePlant:
+    segment_count: int = 1
+    responsive: bool = True
+    counts: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([21000.0, 21100.0, 21200.0, 21300.0, 21400.0, 21500.0])
+    )
+    regulators: list[FakeRegulator] = field(
+        default_factory=lambda: [FakeRegulator() for _ in range(4)]
+    )
+    stepped: list[float] = field(default_factory=list)
+
+    def step(self, duration: float) -> None:
+        self.stepped.append(duration)
+
+    def sensor_counts(self, segment: int) -> NDArray[np.float64]:
+        assert segment == 0
+        return self.counts.copy()
+
+    def regulator(self, segment: int, actuator: int) -> FakeRegulator:
+        assert segment == 0
+        return self.regulators[actuator]
+
+
+@pytest.fixture
+def plant() -> FakePlant:
+    return FakePlant()
+
+
+@pytest.fixture
+def bus(plant: FakePlant) -> SimulatedI2cBus:
+    return SimulatedI2cBus(plant, [ADDRESSES])
+
+
+def test_power_up_is_the_firmware_default_manual_hold(plant, bus):
+    for regulator in plant.regulators:
+        assert regulator.mode == 1
+        assert regulator.manual_valves == 0
+        assert regulator.half_band == pytest.approx(10 * UNIT_PSI * PSI)
+        # 127 sits at ADC codes 508..511, about 15 psi on a gauge sensor.
+        assert regulator.setpoint / PSI == pytest.approx((509.5 / 1023 - 0.1) * 37.5)
+        assert regulator.setpoint / PSI == pytest.approx(14.93, abs=0.01)
+
+
+def test_setpoint_write_reaches_the_plant_regulator(plant, bus):
+    bus.write_byte_data(0x22, 22, 0)
+    bus.write_byte_data(0x22, 16, 196)
+    regulator = plant.regulators[2]
+    assert regulator.mode == 0
+    assert regulator.setpoint / PSI == pytest.approx(25.0, abs=UNIT_PSI / 2)
+    assert regulator.setpoint / PSI == pytest.approx((785.5 / 1023 - 0.1) * 37.5)
+    # The others keep their power-up set point.
+    assert plant.regulators[1].setpoint / PSI == pytest.approx(14.93, abs=0.01)
+
+
+def test_setpoint_zero_lies_below_atmosphere(plant, bus):
+    bus.write_byte_data(0x20, 16, 0)
+    assert plant.regulators[0].setpoint / PSI == pytest.approx(-3.695, abs=0.001)
+
+
+@pytest.mark.parametrize(
+    ('pressure_psi', 'adc'), [(0.0, 102), (12.0, 430), (25.0, 784), (30.0, 921), (40.0, 1023)]
+)
+def test_pressure_reads_back_left_justified(plant, bus, pressure_psi, adc):
+    plant.regulators[1].pressure = pressure_psi * PSI
+    high, low = bus.read_i2c_block_data(0x21, 19, 2)
+    assert high == adc >> 2
+    assert low == (adc & 0b11) << 6
+    assert low & 0b0011_1111 == 0
+    assert (high << 2) | (low >> 6) == adc
+
+
+def test_only_send_pressure_makes_every_read_return_the_pressure(plant, bus):
+    plant.regulators[0].pressure = 12.0 * PSI
+    assert bus.read_i2c_block_data(0x20, 16, 2) == [107, 128]
+    assert bus.read_byte_data(0x20, 22) == 107
+
+
+def test_registers_read_back_once_only_send_pressure_is_cleared(plant, bus):
+    plant.regulators[0].pressure = 12.0 * PSI
+    bus.write_byte_data(0x20, 23, 0)
+    bus.write_i2c_block_data(0x20, 16, [150, 7, 2])
+    assert bus.read_i2c_block_data(0x20, 16, 8) == [150, 7, 2, 107, 128, 10, 1, 0]
+    assert bus.read_byte_data(0x20, 21) == 10
+
+
+def test_block_write_advances_the_index_and_drops_bytes_past_the_array(plant, bus):
+    bus.write_byte_data(0x20, 23, 0)
+    bus.write_i2c_block_data(0x20, 30, [1, 2, 3, 4])
+    assert bus.read_i2c_block_data(0x20, 30, 4) == [1, 2, 0xFF, 0xFF]
+
+
+def test_pressure_bytes_are_refreshed_over_a_write(plant, bus):
+    plant.regulators[3].pressure = 12.0 * PSI
+    bus.write_i2c_block_data(0x23, 19, [0, 0])
+    assert bus.read_i2c_block_data(0x23, 19, 2) == [107, 128]
+
+
+def test_half_band_write_reaches_the_plant(plant, bus):
+    bus.write_byte_data(0x21, 21, 3)
+    assert plant.regulators[1].half_band / PSI == pytest.approx(3 * UNIT_PSI)
+    assert plant.regulators[1].half_band / PSI == pytest.approx(0.440, abs=0.001)
+
+
+def test_manual_states_drive_the_valves(plant, bus):
+    regulator = plant.regulators[0]
+    bus.write_byte_data(0x20, 22, 0)
+    assert regulator.mode == 0
+    bus.write_byte_data(0x20, 18, 2)  # inflate, but automatic mode ignores it
+    assert regulator.mode == 0
+    bus.write_byte_data(0x20, 22, 1)
+    assert (regulator.mode, regulator.manual_valves) == (1, 0b01)
+    bus.write_byte_data(0x20, 18, 0)
+    assert regulator.manual_valves == 0b10
+    bus.write_byte_data(0x20, 18, 1)
+    assert regulator.manual_valves == 0
+    bus.write_byte_data(0x20, 18, 2)
+    bus.write_byte_data(0x20, 18, 9)  # no such state: the PIC leaves the valves alone
+    assert regulator.manual_valves == 0b01
+
+
+def test_unknown_mode_closes_both_valves(plant, bus):
+    bus.write_byte_data(0x20, 18, 2)
+    bus.write_byte_data(0x20, 22, 5)
+    assert (plant.regulators[0].mode, plant.regulators[0].manual_valves) == (1, 0)
+
+
+def test_sensor_boards_return_counts_big_endian(plant, bus):
+    plant.counts[:] = [22925.0, 0.0, 255.0, 256.0, 65535.0, 20400.0]
+    expected = [[0x59, 0x8D], [0, 0], [0, 0xFF], [1, 0], [0xFF, 0xFF], [0x4F, 0xB0]]
+    assert [bus.read_i2c_block_data(a, 0, 2) for a in SENSORS] == expected
+    assert bus.read_i2c_block_data(SENSORS[0], 0x42, 4) == [0x59, 0x8D, 0xFF, 0xFF]
+    assert bus.read_byte_data(SENSORS[0], 0) == 0x59
+
+
+def test_sensor_counts_are_clipped_to_sixteen_bits(plant, bus):
+    plant.counts[0] = 70000.0
+    plant.counts[1] = -5.0
+    assert bus.read_i2c_block_data(SENSORS[0], 0, 2) == [0xFF, 0xFF]
+    assert bus.read_i2c_block_data(SENSORS[1], 0, 2) == [0, 0]
+
+
+def test_sensor_board_with_a_nan_count_does_not_answer(plant, bus):
+    plant.counts[3] = np.nan
+    with pytest.raises(OSError) as caught:
+        bus.read_i2c_block_data(SENSORS[3], 0, 2)
+    assert caught.value.errno == errno.EREMOTEIO
+    assert bus.read_i2c_block_data(SENSORS[2], 0, 2) == [0x52, 0xD0]
+
+
+def test_sensor_board_ignores_writes(plant, bus):
+    bus.write_byte_data(SENSORS[0], 0, 0x12)
+    bus.write_i2c_block_data(SENSORS[0], 3, [1, 2, 3])
+    assert bus.read_i2c_block_data(SENSORS[0], 0, 2) == [0x52, 0x08]
+
+
+@pytest.mark.parametrize(
+    'transfer',
+    [
+        lambda b: b.read_byte_data(0x30, 19),
+        lambda b: b.write_byte_data(0x30, 16, 0),
+        lambda b: b.read_i2c_block_data(0x30, 19, 2),
+        lambda b: b.write_i2c_block_data(0x30, 16, [0]),
+    ],
+    ids=['read_byte_data', 'write_byte_data', 'read_i2c_block_data', 'write_i2c_block_data'],
+)
+def test_absent_address_raises_enxio(bus, transfer):
+    with pytest.raises(OSError) as caught:
+        transfer(bus)
+    assert caught.value.errno == errno.ENXIO
+
+
+def test_silent_plant_fails_every_transfer(plant, bus):
+    plant.responsive = False
+    for address in (*SENSORS, *REGULATORS):
+        with pytest.raises(OSError) as caught:
+            bus.read_i2c_block_data(address, 19, 2)
+        assert caught.value.errno == errno.EREMOTEIO
+    with pytest.raises(OSError):
+        bus.write_byte_data(REGULATORS[0], 16, 0)
+    plant.responsive = True
+    assert bus.read_i2c_block_data(SENSORS[0], 0, 2) == [0x52, 0x08]
+
+
+def test_closed_bus_fails_every_transfer(bus):
+    bus.close()
+    with pytest.raises(OSError) as caught:
+        bus.read_i2c_block_data(SENSORS[0], 0, 2)
+    assert caught.value.errno == errno.EBADF
+
+
+@pytest.mark.parametrize(
+    'transfer',
+    [
+        lambda b: b.write_byte_data(0x20, 16, 256),
+        lambda b: b.write_byte_data(0x20, 16, -1),
+        lambda b: b.write_byte_data(0x20, 300, 0),
+        lambda b: b.write_i2c_block_data(0x20, 16, [1, 2.5]),
+        lambda b: b.read_i2c_block_data(0x20, 19, 33),
+        lambda b: b.read_i2c_block_data(0x20, 19, 0),
+    ],
+)
+def test_malformed_transfers_are_refused(plant, bus, transfer):
+    with pytest.raises(ValueError):
+        transfer(bus)
+    # Nothing half-written reached the plant.
+    assert plant.regulators[0].setpoint / PSI == pytest.approx(14.93, abs=0.01)
+
+
+def test_addresses_must_be_distinct_and_one_set_per_segment(plant):
+    with pytest.raises(ValueError, match='0x10'):
+        SimulatedI2cBus(FakePlant(segment_count=2), [ADDRESSES, ADDRESSES])
+    with pytest.raises(ValueError, match='2 address sets'):
+        SimulatedI2cBus(plant, [ADDRESSES, ADDRESSES])
+
+
+def test_clock_advances_the_plant_before_each_transfer(plant):
+    now = [10.0]
+    bus = SimulatedI2cBus(plant, [ADDRESSES], clock=lambda: now[0])
+    bus.read_i2c_block_data(SENSORS[0], 0, 2)
+    assert plant.stepped == []
+    now[0] = 10.25
+    bus.read_i2c_block_data(SENSORS[0], 0, 2)
+    bus.read_i2c_block_data(SENSORS[1], 0, 2)
+    now[0] = 10.5
+    bus.write_byte_data(REGULATORS[0], 16, 0)
+    assert plant.stepped == pytest.approx([0.25, 0.25])
+    assert bus.transfers == 4
