@@ -202,15 +202,17 @@ def segment_transform(kappa_x: float, kappa_y: float, length: float) -> FloatArr
         return transform
     nx, ny = kappa_x / kappa, kappa_y / kappa
     c, s = math.cos(theta), math.sin(theta)
+    # 1 - cos theta as 2 sin^2(theta / 2): no cancellation on nearly straight segments.
+    v = 2.0 * math.sin(0.5 * theta) ** 2
     # Rodrigues' formula for a unit axis (nx, ny, 0).
     transform[:3, :3] = np.array(
         [
-            [c + nx * nx * (1 - c), nx * ny * (1 - c), ny * s],
-            [nx * ny * (1 - c), c + ny * ny * (1 - c), -nx * s],
+            [c + nx * nx * v, nx * ny * v, ny * s],
+            [nx * ny * v, c + ny * ny * v, -nx * s],
             [-ny * s, nx * s, c],
         ]
     )
-    transform[:3, 3] = [ny * (1 - c) / kappa, -nx * (1 - c) / kappa, s / kappa]
+    transform[:3, 3] = [ny * v / kappa, -nx * v / kappa, s / kappa]
     return transform
 
 
