@@ -62,6 +62,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from skin_model.config import ExperimentConfig
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
 
@@ -262,6 +263,28 @@ class SimulatedI2cBus:
         self._clock = clock
         self._time = clock() if clock is not None else 0.0
         self._closed = False
+
+    @classmethod
+    def for_experiment(
+        cls,
+        plant: PlantLike,
+        experiment: ExperimentConfig,
+        clock: Callable[[], float] | None = None,
+    ) -> SimulatedI2cBus:
+        """
+        Put each segment's devices at the addresses its skin configuration names.
+
+        Every new bus is a power-up of its devices: the regulators start in manual hold.
+        """
+        addresses = []
+        for segment in experiment.segments:
+            if segment.skin.i2c is None:
+                raise ValueError(
+                    f'{experiment.source}: segment {segment.name!r} (skin {segment.skin.name!r}) '
+                    'has no i2c addresses'
+                )
+            addresses.append(segment.skin.i2c)
+        return cls(plant, addresses, clock)
 
     def _attach(self, address: int, device: I2cDevice) -> None:
         if address in self.devices:
