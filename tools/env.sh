@@ -12,5 +12,4 @@ fi
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export FASTRTPS_DEFAULT_PROFILES_FILE="${_skin_root}/skin_bringup/config/fastdds_loopback.xml"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
-export PYTHONDONTWRITEBYTECODE=1
 unset _skin_root

@@ -1,4 +1,5 @@
-"""Actuator safety of the driver: command validation, per-segment watchdog, estop latch, bounds.
+"""
+Actuator safety of the driver: command validation, per-segment watchdog, estop latch, bounds.
 
 This is the one place between any publisher and the hardware, so it is deliberately strict: a
 command that is malformed or out of range is refused whole (and counted), never repaired; the last
