@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from skin_model.actuator import ForceSurface
 from skin_model.kinematics import line_lengths
 from skin_model.units import PSI
-from skin_model.validation import finite, non_negative, positive
+from skin_model.validation import finite, non_negative, positive, vector
 
 Pressures = tuple[float, float, float, float]
 
@@ -154,16 +154,13 @@ class IncrementalPD:
         """
         One control period: returns base + accumulated pressures (Pa), each in [0, max].
 
-        ``desired`` and ``measured`` are (kappa_x, kappa_y) in 1/m, ``dt`` the period in s.
+        ``desired`` and ``measured`` are (kappa_x, kappa_y) in 1/m, ``dt`` the period in s. A
+        non-finite or wrongly sized argument raises ValueError and leaves the state untouched.
         """
         dt = positive('dt', dt, 's')
-        kx_d = finite('desired kappa_x', desired[0], '1/m')
-        ky_d = finite('desired kappa_y', desired[1], '1/m')
-        kx = finite('measured kappa_x', measured[0], '1/m')
-        ky = finite('measured kappa_y', measured[1], '1/m')
-        if len(base) != 4:
-            raise ValueError(f'base must have 4 pressures in Pa, got {len(base)}')
-        base_c = clamp_pressures(base, self.max_pressure)
+        kx_d, ky_d = vector('desired', desired, 2, '1/m')
+        kx, ky = vector('measured', measured, 2, '1/m')
+        base_c = clamp_pressures(vector('base', base, 4, 'Pa'), self.max_pressure)
         # Eq 8a/8c: y axis uses actuators 3 (kappa_y > 0) and 1; Eq 8b/8d: x uses 4 and 2.
         self._axis('y', ky_d, ky, dt, 2, 0, base_c)
         self._axis('x', kx_d, kx, dt, 3, 1, base_c)
