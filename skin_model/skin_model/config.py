@@ -13,6 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import re
 from typing import Any, TypeVar
 
 import yaml
@@ -45,6 +46,17 @@ class ConfigError(ValueError):
         )
 
 
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads 6e-2 and 1.0e3 as floats (YAML 1.2); YAML 1.1 needs 6.0e-2."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$'),
+    list('-+.0123456789'),
+)
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Parse a YAML mapping from ``path``; a missing, unreadable or other file is a ConfigError."""
     source = str(path)
@@ -53,7 +65,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     except OSError as error:
         raise ConfigError(source, '', f'cannot read file ({error.strerror})') from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)  # _Loader is a SafeLoader
     except yaml.YAMLError as error:
         mark = getattr(error, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
@@ -73,6 +85,8 @@ class Section:
         self._read: set[str] = set()
 
     def _where(self, key: str) -> str:
+        if not key:
+            return self.path
         return f'{self.path}.{key}' if self.path else key
 
     def error(self, key: str, problem: str) -> ConfigError:
@@ -81,11 +95,11 @@ class Section:
     def has(self, key: str) -> bool:
         return key in self.data
 
-    def _raw(self, key: str, default: Any) -> Any:
+    def _raw(self, key: str, default: Any, expected: str = '') -> Any:
         self._read.add(key)
         if key not in self.data:
             if default is _MISSING:
-                raise self.error(key, 'missing')
+                raise self.error(key, f'missing, expected {expected}' if expected else 'missing')
             return default
         return self.data[key]
 
@@ -99,7 +113,7 @@ class Section:
         strict_low: bool = False,
     ) -> float:
         """Read a finite number in ``unit``, optionally bounded; refuse booleans and strings."""
-        value = self._raw(key, default)
+        value = self._raw(key, default, f'a number in {unit}')
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(key, f'expected a number in {unit}, got {value!r}')
         number = float(value)
@@ -115,7 +129,7 @@ class Section:
     def integer(
         self, key: str, default: int = _MISSING, low: int | None = None, high: int | None = None
     ) -> int:
-        value = self._raw(key, default)
+        value = self._raw(key, default, 'an integer')
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, f'expected an integer, got {value!r}')
         if (low is not None and value < low) or (high is not None and value > high):
@@ -123,13 +137,13 @@ class Section:
         return value
 
     def string(self, key: str, default: str = _MISSING) -> str:
-        value = self._raw(key, default)
+        value = self._raw(key, default, 'a non-empty string')
         if not isinstance(value, str) or not value:
             raise self.error(key, f'expected a non-empty string, got {value!r}')
         return value
 
     def section(self, key: str, default: Mapping[str, Any] | None = _MISSING) -> Section:
-        value = self._raw(key, default)
+        value = self._raw(key, default, 'a mapping')
         if not isinstance(value, Mapping):
             raise self.error(key, f'expected a mapping, got {type(value).__name__}')
         return Section(value, self.source, self._where(key))
