@@ -1,0 +1,227 @@
+import re
+
+import pytest
+import yaml
+
+from skin_model import config, defaults
+from skin_model.config import ConfigError, load_experiment, parse_skin, skin_to_dict
+
+SEGMENT = """\
+robot: skin
+segments:
+  - name: seg0
+    skin: {skin}
+    material: dragon_skin_10_slow
+    radius: {radius}
+"""
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def skin_file(tmp_path, edit=None, name='skin.yaml'):
+    data = skin_to_dict(defaults.paper_skin())
+    if edit is not None:
+        edit(data)
+    return write(tmp_path, name, yaml.safe_dump(data))
+
+
+def assert_names(error, *parts):
+    message = str(error.value)
+    for part in parts:
+        assert part in message, f'{part!r} not in {message!r}'
+
+
+def test_default_experiment_without_a_file():
+    for path in (None, ''):
+        experiment = load_experiment(path)
+        assert experiment.robot == 'skin'
+        assert [s.name for s in experiment.segments] == ['seg0']
+        assert experiment.segments[0].radius == pytest.approx(0.0175)
+        assert experiment.max_pressure == pytest.approx(defaults.MAX_PRESSURE)
+
+
+def test_good_file_with_a_skin_file_next_to_it(tmp_path):
+    skin_file(tmp_path, name='myskin.yaml')
+    path = write(tmp_path, 'exp.yaml', SEGMENT.format(skin='myskin.yaml', radius=0.02))
+    experiment = load_experiment(path)
+    segment = experiment.segment('seg0')
+    assert segment.radius == pytest.approx(0.02)
+    assert segment.skin == defaults.paper_skin()
+    assert segment.bending_stiffness == pytest.approx(defaults.GENERALIZED_STIFFNESS)
+    assert experiment.source == str(path)
+    with pytest.raises(ValueError, match="segment 'seg9' is not in"):
+        experiment.segment('seg9')
+
+
+def test_skin_round_trips_through_yaml():
+    data = yaml.safe_load(yaml.safe_dump(skin_to_dict(defaults.paper_skin())))
+    assert parse_skin(data, 'skin.yaml') == defaults.paper_skin()
+
+
+def test_exponent_notation_is_a_number(tmp_path):
+    # SI values are small: 6e-2 N m^2 is the generalized stiffness. YAML 1.1 would read it as text.
+    text = SEGMENT.format(skin='paper_2019', radius='1.75e-2') + '    bending_stiffness: 6e-2\n'
+    segment = load_experiment(write(tmp_path, 'exp.yaml', text)).segments[0]
+    assert segment.bending_stiffness == pytest.approx(0.06)
+    assert segment.radius == pytest.approx(0.0175)
+
+
+def test_malformed_yaml(tmp_path):
+    path = write(tmp_path, 'exp.yaml', 'segments: [\n  - name: seg0\n')
+    with pytest.raises(ConfigError, match='malformed YAML at line') as error:
+        load_experiment(path)
+    assert_names(error, str(path))
+
+
+@pytest.mark.parametrize('text', ['', '- 1\n- 2\n', 'just text\n'])
+def test_not_a_mapping(tmp_path, text):
+    path = write(tmp_path, 'exp.yaml', text)
+    with pytest.raises(ConfigError, match='expected a YAML mapping') as error:
+        load_experiment(path)
+    assert_names(error, str(path))
+
+
+def test_missing_file(tmp_path):
+    path = tmp_path / 'nowhere.yaml'
+    with pytest.raises(ConfigError, match='cannot read file') as error:
+        load_experiment(path)
+    assert_names(error, str(path))
+
+
+@pytest.mark.parametrize(
+    'extra, field, unit',
+    [
+        ('    radius: -0.01\n', 'segments[0].radius', 'm'),
+        ("    radius: 'wide'\n", 'segments[0].radius', 'm'),
+        ('    radius: .nan\n', 'segments[0].radius', 'm'),
+        ('    length: 0\n', 'segments[0].length', 'm'),
+        ('    length: true\n', 'segments[0].length', 'm'),
+        ('    bending_stiffness: -60\n', 'segments[0].bending_stiffness', 'N m^2'),
+        ('    curvature_offset: [1]\n', 'segments[0].curvature_offset', '1/m'),
+        ('max_pressure: 800000.0\n', 'max_pressure', 'Pa'),
+        ('command_timeout: 0\n', 'command_timeout', 's'),
+    ],
+)
+def test_bad_value_names_file_field_and_unit(tmp_path, extra, field, unit):
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175).replace('    radius: 0.0175\n', '')
+    text += extra
+    path = write(tmp_path, 'exp.yaml', text)
+    with pytest.raises(ConfigError) as error:
+        load_experiment(path)
+    assert_names(error, str(path), field)
+    assert re.search(rf'(in|>|>=|<=) [-\d.e]*\s*{re.escape(unit)}\b', str(error.value)), str(
+        error.value
+    )
+    assert error.value.source == str(path)
+    assert error.value.field == field
+
+
+def test_unknown_field(tmp_path):
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175) + '    radus: 0.02\n'
+    path = write(tmp_path, 'exp.yaml', text)
+    with pytest.raises(ConfigError, match='unknown field') as error:
+        load_experiment(path)
+    assert_names(error, str(path), 'segments[0].radus')
+
+
+def test_unknown_top_level_field(tmp_path):
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175) + 'max_presure: 1e5\n'
+    with pytest.raises(ConfigError, match='max_presure: unknown field'):
+        load_experiment(write(tmp_path, 'exp.yaml', text))
+
+
+def test_unknown_preset(tmp_path):
+    path = write(tmp_path, 'exp.yaml', SEGMENT.format(skin='paper_2020', radius=0.0175))
+    with pytest.raises(ConfigError, match="unknown preset 'paper_2020'") as error:
+        load_experiment(path)
+    assert_names(error, str(path), 'segments[0].skin', 'paper_2019')
+
+
+def test_missing_skin_file(tmp_path):
+    path = write(tmp_path, 'exp.yaml', SEGMENT.format(skin='gone.yaml', radius=0.0175))
+    with pytest.raises(ConfigError, match='no such file') as error:
+        load_experiment(path)
+    assert_names(error, str(path), 'segments[0].skin', 'gone.yaml')
+
+
+def _set(*keys_value):
+    *keys, value = keys_value
+
+    def edit(data):
+        node = data
+        for key in keys[:-1]:
+            node = node[key]
+        node[keys[-1]] = value
+
+    return edit
+
+
+def _delete(*keys):
+    def edit(data):
+        node = data
+        for key in keys[:-1]:
+            node = node[key]
+        del node[keys[-1]]
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    'edit, field, unit',
+    [
+        (_set('sensors', 'v1', 'a0', -3.0), 'sensors.v1.a0', 'IC/m'),
+        (_set('sensors', 'v3', 'a1', 'many'), 'sensors.v3.a1', 'IC'),
+        (_set('sensors', 'h2', 'gauge_length', 0.0), 'sensors.h2.gauge_length', 'm'),
+        (_delete('sensors', 'v2', 'a0'), 'sensors.v2.a0', 'IC/m'),
+        (_set('sensors', 'v1', 'linear_max', 0.05), 'sensors.v1', 'm'),
+        (_set('actuators', 'a2', 'b1', None), 'actuators.a2.b1', 'N/Pa'),
+        (_delete('actuators', 'a4', 'b4'), 'actuators.a4.b4', 'N/m^2'),
+        (_set('actuators', 'a3', 'length_min', -0.08), 'actuators.a3.length_min', 'm'),
+        (_set('tab_length', -0.0275), 'tab_length', 'm'),
+        (_set('stretch', 'ratio', 1.5), 'stretch.ratio', 'm/m'),
+    ],
+)
+def test_bad_calibration_file_names_file_field_and_unit(tmp_path, edit, field, unit):
+    skin_path = skin_file(tmp_path, edit)
+    experiment = write(tmp_path, 'exp.yaml', SEGMENT.format(skin='skin.yaml', radius=0.0175))
+    with pytest.raises(ConfigError) as error:
+        load_experiment(experiment)
+    # The error is about the calibration file, not the experiment that names it.
+    assert error.value.source == str(skin_path)
+    assert error.value.field == field
+    message = str(error.value)
+    assert message.startswith(f'{skin_path}: {field}: '), message
+    assert re.search(rf'[\s(]{re.escape(unit)}\b', message), message
+
+
+def test_unknown_sensor_in_calibration_file(tmp_path):
+    skin_path = skin_file(tmp_path, _set('sensors', 'v5', {'a0': 1.0}))
+    with pytest.raises(ConfigError, match='sensors.v5: unknown field') as error:
+        config.parse_skin(yaml.safe_load(skin_path.read_text()), str(skin_path))
+    assert_names(error, str(skin_path))
+
+
+def test_bad_material_file(tmp_path):
+    write(tmp_path, 'mat.yaml', 'name: gel\ndensity: -1000\n')
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175).replace(
+        'dragon_skin_10_slow', 'mat.yaml'
+    )
+    with pytest.raises(ConfigError) as error:
+        load_experiment(write(tmp_path, 'exp.yaml', text))
+    assert_names(error, str(tmp_path / 'mat.yaml'), 'density', 'kg/m^3')
+
+
+def test_bad_names_and_duplicates(tmp_path):
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175).replace('robot: skin', 'robot: Skin!')
+    with pytest.raises(ConfigError, match='robot: expected a lower-case ROS name'):
+        load_experiment(write(tmp_path, 'a.yaml', text))
+    one = SEGMENT.format(skin='paper_2019', radius=0.0175)
+    two = one + one.split('segments:\n', 1)[1]
+    with pytest.raises(ConfigError, match='segment names must be unique'):
+        load_experiment(write(tmp_path, 'b.yaml', two))
+    with pytest.raises(ConfigError, match='segments: expected a non-empty list'):
+        load_experiment(write(tmp_path, 'c.yaml', 'segments: []\n'))
