@@ -1,0 +1,373 @@
+"""
+Per-sample state estimation of one segment: counts -> filtered lengths -> curvature, rest geometry.
+
+The estimator node is a thin shell around ``SegmentEstimator`` (one raw sample in, one ``Estimate``
+out) and ``RestSampler`` (rest samples in, the segment geometry out). Everything here is pure and
+deterministic: time is whatever stamp the caller passes, in seconds.
+
+Pipeline per sample (2019 §III-B, §V-A; 2018 §II-A, §IV-C):
+
+1. counts -> length through each sensor's calibration, IC = a0 l + a1 (2019 §IV-A);
+2. a reading is *sane* when it is finite and inside the calibrated linear range; an insane reading
+   is never smoothed or used, and its channel's filter restarts, so that when it comes back no
+   stale value is blended in;
+3. the exponential filter s_f = alpha s_r + (1 - alpha) s_f,prev on each sane channel
+   (2019 §III-B);
+4. curvature from the vertical sensors against each sensor's own rest length, at the radius of the
+   sensor line (learned radius + skin standoff), by the equation the sane sensors allow (2019 Eq 1,
+   2018 Eqs 1-2; skin_model.kinematics.estimate_curvature);
+5. the constant correction e (2018 Eq 5, 1.5 1/m in 2019 §V-A) on axes measured by one stretched
+   sensor.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from skin_model.calibration import SensorCalibration
+from skin_model.filters import DEFAULT_ALPHA, ExponentialFilter
+from skin_model.geometry import rest_geometry, RestGeometry
+from skin_model.kinematics import (
+    apply_curvature_offset,
+    CurvatureUnobservableError,
+    estimate_curvature,
+    STRETCH_THRESHOLD,
+)
+from skin_model.skin import SENSOR_NAMES, SkinSpec
+from skin_model.units import PSI
+from skin_model.validation import finite, in_range, non_negative, positive
+
+#: Where the curvature offset goes: each single-sensor axis, or the magnitude (2018 Eq 5).
+OFFSET_MODES = ('per_axis', 'magnitude')
+#: No raw sample for this long (s) and the readings are stale: nothing is estimated from them.
+DEFAULT_STALE_TIMEOUT = 0.5
+#: Default averaging window of a geometry measurement (s).
+DEFAULT_GEOMETRY_DURATION = 1.0
+#: Fewest all-sane samples a geometry measurement averages.
+DEFAULT_MIN_GEOMETRY_SAMPLES = 10
+#: A vertical sensor whose filtered length has a larger standard deviation (m) over the window
+#: says the segment was moving: its rest length would be wrong.
+DEFAULT_REST_SPREAD = 0.3e-3
+#: A measured gauge pressure above this (Pa) means an actuator is pressurised: not at rest.
+DEFAULT_REST_PRESSURE = 0.5 * PSI
+
+
+@dataclass(frozen=True)
+class SensorReading:
+    """One sensor of one sample."""
+
+    name: str  # v1..v4, h1, h2
+    length: float  # m, filtered; NaN when the reading is not sane
+    sane: bool
+    problem: str  # why the reading is not sane, naming the unit; '' when sane
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What one raw sample gives: six filtered lengths and, when it can be told, the curvature."""
+
+    stamp: float  # s, the caller's time of the raw sample
+    sensors: tuple[SensorReading, ...]
+    #: (kappa_x, kappa_y) in 1/m after the offset; None when no curvature may be published.
+    curvature: tuple[float, float] | None
+    #: How each axis was found ('pair', 'sensor N', 'rest'); empty when there is no curvature.
+    methods: tuple[str, str]
+    #: Why there is no curvature; '' when there is one.
+    reason: str
+
+    @property
+    def lengths(self) -> tuple[float, ...]:
+        return tuple(s.length for s in self.sensors)
+
+    @property
+    def all_sane(self) -> bool:
+        return all(s.sane for s in self.sensors)
+
+    @property
+    def problems(self) -> tuple[str, ...]:
+        return tuple(s.problem for s in self.sensors if s.problem)
+
+
+def check_reading(calibration: SensorCalibration, name: str, counts: float) -> tuple[float, str]:
+    """
+    Length (m) of one reading and why it is not sane ('' when it is).
+
+    Sane means finite and inside the calibrated linear region [linear_min, linear_max]: below it a
+    sensor is slack (2018 §IV-C), above it saturated; the fit is not trusted outside.
+    """
+    if not math.isfinite(counts):
+        return math.nan, f'{name}: no reading ({counts} IC)'
+    length = calibration.length(counts)
+    if length < calibration.linear_min:
+        return length, (
+            f'{name}: {length * 1e3:.1f} mm is below the calibrated range '
+            f'[{calibration.linear_min * 1e3:.1f}, {calibration.linear_max * 1e3:.1f}] mm (slack)'
+        )
+    if length > calibration.linear_max:
+        return length, (
+            f'{name}: {length * 1e3:.1f} mm is above the calibrated range '
+            f'[{calibration.linear_min * 1e3:.1f}, {calibration.linear_max * 1e3:.1f}] mm '
+            '(saturated)'
+        )
+    return length, ''
+
+
+class SegmentEstimator:
+    """
+    The estimator of one segment: feed raw samples, get filtered lengths and curvature.
+
+    ``geometry`` must be set (from a RestSampler) before any curvature is estimated. A gap of more
+    than ``stale_timeout`` between samples restarts every filter: readings from before a driver
+    restart are never blended into new ones.
+    """
+
+    def __init__(
+        self,
+        skin: SkinSpec,
+        curvature_offset: float,
+        alpha: float = DEFAULT_ALPHA,
+        offset_mode: str = 'per_axis',
+        stretch_threshold: float = STRETCH_THRESHOLD,
+        stale_timeout: float = DEFAULT_STALE_TIMEOUT,
+    ) -> None:
+        self.skin = skin
+        self.curvature_offset = finite('curvature_offset', curvature_offset, '1/m')
+        self._filters = [ExponentialFilter(alpha) for _ in SENSOR_NAMES]
+        self._alpha = self._filters[0].alpha
+        self.offset_mode = offset_mode
+        self.stretch_threshold = stretch_threshold
+        self.stale_timeout = stale_timeout
+        self.geometry: RestGeometry | None = None
+        self.last_stamp: float | None = None
+
+    # --- settings, each validated with its unit ------------------------------------------------
+    @property
+    def alpha(self) -> float:
+        return self._alpha
+
+    @alpha.setter
+    def alpha(self, value: float) -> None:
+        filters = [ExponentialFilter(value) for _ in SENSOR_NAMES]
+        # A new decay rate starts every channel afresh: mixing two rates has no meaning.
+        self._filters = filters
+        self._alpha = filters[0].alpha
+
+    @property
+    def offset_mode(self) -> str:
+        return self._offset_mode
+
+    @offset_mode.setter
+    def offset_mode(self, value: str) -> None:
+        if value not in OFFSET_MODES:
+            raise ValueError(
+                f'offset_mode must be one of {", ".join(OFFSET_MODES)}, got {value!r}'
+            )
+        self._offset_mode = value
+
+    @property
+    def stretch_threshold(self) -> float:
+        return self._stretch_threshold
+
+    @stretch_threshold.setter
+    def stretch_threshold(self, value: float) -> None:
+        self._stretch_threshold = in_range('stretch_threshold', value, 0.0, 0.1, '(strain)')
+
+    @property
+    def stale_timeout(self) -> float:
+        return self._stale_timeout
+
+    @stale_timeout.setter
+    def stale_timeout(self, value: float) -> None:
+        self._stale_timeout = positive('stale_timeout', value, 's')
+
+    @property
+    def sensor_radius(self) -> float | None:
+        """Radius (m) of the vertical sensors' line: learned radius plus the skin's standoff."""
+        if self.geometry is None:
+            return None
+        return self.geometry.radius + self.skin.sensor_standoff
+
+    # --- per sample ------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the filter state (after stale readings): the next sample passes unfiltered."""
+        for channel in self._filters:
+            channel.reset()
+
+    def is_stale(self, now: float) -> bool:
+        """Tell whether no sample arrived within ``stale_timeout`` of ``now`` (or none ever)."""
+        return self.last_stamp is None or now - self.last_stamp > self._stale_timeout
+
+    def stale_reason(self, now: float) -> str:
+        if self.last_stamp is None:
+            return 'no sensors/raw received yet'
+        return (
+            f'stale: no sensors/raw for {now - self.last_stamp:.2f} s '
+            f'(stale_timeout {self._stale_timeout:g} s)'
+        )
+
+    def update(self, counts: Sequence[float], stamp: float) -> Estimate:
+        """Process one raw sample [v1, v2, v3, v4, h1, h2] (IC) that arrived at ``stamp`` (s)."""
+        if len(counts) != len(SENSOR_NAMES):
+            raise ValueError(
+                f'sensors/raw must have {len(SENSOR_NAMES)} values [v1, v2, v3, v4, h1, h2] '
+                f'in IC, got {len(counts)}'
+            )
+        stamp = finite('stamp', stamp, 's')
+        if self.is_stale(stamp):
+            self.reset()
+        self.last_stamp = stamp
+        sensors = []
+        for index, (name, calibration) in enumerate(
+            zip(SENSOR_NAMES, self.skin.sensors, strict=True)
+        ):
+            length, problem = check_reading(calibration, name, float(counts[index]))
+            if problem:
+                self._filters[index].reset()
+                sensors.append(SensorReading(name, math.nan, False, problem))
+            else:
+                filtered = self._filters[index].update([length])[0]
+                sensors.append(SensorReading(name, filtered, True, ''))
+        readings = tuple(sensors)
+        if self.geometry is None:
+            return Estimate(stamp, readings, None, ('', ''), 'geometry not learned yet')
+        return self._curvature(stamp, readings, self.geometry)
+
+    def _curvature(
+        self, stamp: float, readings: tuple[SensorReading, ...], geometry: RestGeometry
+    ) -> Estimate:
+        vertical = readings[:4]
+        valid = [s.sane for s in vertical]
+        # An insane sensor is flagged invalid and never read; its rest length stands in so the
+        # length vector stays finite.
+        lengths = [
+            s.length if s.sane else rest
+            for s, rest in zip(vertical, geometry.rest_lengths, strict=True)
+        ]
+        radius = geometry.radius + self.skin.sensor_standoff
+        try:
+            raw = estimate_curvature(
+                lengths, geometry.rest_lengths, radius, valid, self._stretch_threshold
+            )
+        except CurvatureUnobservableError as error:
+            problems = '; '.join(s.problem for s in vertical if s.problem)
+            return Estimate(stamp, readings, None, ('', ''), f'{error} ({problems})')
+        kappa = self.apply_offset(raw.kappa_x, raw.kappa_y, raw.method_x, raw.method_y)
+        return Estimate(stamp, readings, kappa, (raw.method_x, raw.method_y), '')
+
+    def apply_offset(
+        self, kappa_x: float, kappa_y: float, method_x: str, method_y: str
+    ) -> tuple[float, float]:
+        """
+        Add the constant correction e where it belongs (2018 Eq 5; 1.5 1/m in 2019 §V-A).
+
+        The error comes from the fabric an elongating sensor takes up before it stretches, so it
+        is in every axis measured by one stretched sensor ('sensor N'). A pair difference (2018
+        Eq 1) cancels it, and an axis at rest reads zero: neither is corrected. 'magnitude' adds e
+        to |kappa| as 2018 Eq 5 prints it, when any axis came from a single sensor.
+        """
+        single_x = method_x.startswith('sensor')
+        single_y = method_y.startswith('sensor')
+        offset = self.curvature_offset
+        if self._offset_mode == 'magnitude':
+            if single_x or single_y:
+                return apply_curvature_offset(kappa_x, kappa_y, offset, per_axis=False)
+            return kappa_x, kappa_y
+        kx = apply_curvature_offset(kappa_x, 0.0, offset)[0] if single_x else kappa_x
+        ky = apply_curvature_offset(0.0, kappa_y, offset)[1] if single_y else kappa_y
+        return kx, ky
+
+
+class GeometryError(ValueError):
+    """A rest measurement that cannot give a trustworthy geometry; the message says why."""
+
+
+class RestSampler:
+    """
+    Measure the segment at rest over a window (2019 §V-A): vertical rest lengths, l_seg, Eq 4 r.
+
+    Only samples whose six readings are all sane are averaged. The measurement fails, naming the
+    reason, when too few samples were sane, when a vertical sensor moved (the segment was not at
+    rest) or when an actuator was pressurised during the window.
+    """
+
+    def __init__(
+        self,
+        skin: SkinSpec,
+        duration: float,
+        started_at: float,
+        min_samples: int = DEFAULT_MIN_GEOMETRY_SAMPLES,
+        max_spread: float = DEFAULT_REST_SPREAD,
+        rest_pressure: float = DEFAULT_REST_PRESSURE,
+    ) -> None:
+        self.skin = skin
+        self.duration = positive('duration', duration, 's')
+        self.started_at = finite('started_at', started_at, 's')
+        if isinstance(min_samples, bool) or not isinstance(min_samples, int) or min_samples < 1:
+            raise ValueError(f'min_samples must be an integer >= 1 (samples), got {min_samples!r}')
+        self.min_samples = min_samples
+        self.max_spread = positive('max_spread', max_spread, 'm')
+        self.rest_pressure = non_negative('rest_pressure', rest_pressure, 'Pa')
+        self.total = 0
+        self._vertical: list[tuple[float, ...]] = []
+        self._horizontal: list[tuple[float, ...]] = []
+        self._last_problems: tuple[str, ...] = ()
+        self._pressure_problem = ''
+
+    @property
+    def sane_count(self) -> int:
+        return len(self._vertical)
+
+    def add(self, estimate: Estimate) -> None:
+        """Take one sample if it falls in the window."""
+        if estimate.stamp < self.started_at:
+            return
+        self.total += 1
+        if estimate.all_sane:
+            lengths = estimate.lengths
+            self._vertical.append(lengths[:4])
+            self._horizontal.append(lengths[4:])
+        else:
+            self._last_problems = estimate.problems
+
+    def add_pressures(self, pressures: Sequence[float]) -> None:
+        """Take the measured gauge pressures (Pa): an actuated segment is not at rest."""
+        for index, value in enumerate(pressures):
+            if math.isfinite(value) and value > self.rest_pressure and not self._pressure_problem:
+                self._pressure_problem = (
+                    f'actuator {index + 1} measured {value / PSI:.2f} psi ({value:.0f} Pa), above '
+                    f'{self.rest_pressure / PSI:.2f} psi: the segment must be unactuated'
+                )
+
+    def done(self, now: float) -> bool:
+        return now - self.started_at >= self.duration
+
+    def result(self) -> RestGeometry:
+        """Return the geometry of the window; raise GeometryError naming what was wrong."""
+        if self._pressure_problem:
+            raise GeometryError(self._pressure_problem)
+        counted = f'{self.sane_count} of {self.total} samples in {self.duration:g} s'
+        why = f'; last problem: {"; ".join(self._last_problems)}' if self._last_problems else ''
+        if self.sane_count < self.min_samples:
+            raise GeometryError(
+                f'only {counted} had all six sensors sane (need {self.min_samples}){why}'
+            )
+        if 2 * self.sane_count < self.total:
+            raise GeometryError(f'only {counted} had all six sensors sane{why}')
+        vertical = np.array(self._vertical)
+        horizontal = np.array(self._horizontal)
+        spread = vertical.std(axis=0)
+        worst = int(np.argmax(spread))
+        if spread[worst] > self.max_spread:
+            raise GeometryError(
+                f'segment not at rest: {SENSOR_NAMES[worst]} varied by '
+                f'{spread[worst] * 1e3:.2f} mm (std) over the window, more than '
+                f'{self.max_spread * 1e3:.2f} mm'
+            )
+        try:
+            return rest_geometry(vertical, horizontal, self.skin.tab_length, self.skin.stretch)
+        except ValueError as error:
+            raise GeometryError(str(error)) from None

@@ -1,0 +1,272 @@
+import math
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+from skin_model import defaults
+from skin_model.learning import (
+    ActuationClaims,
+    bend_direction,
+    DEFAULT_SETTLE_TIMEOUT,
+    GoalError,
+    plan_steps,
+    same_segment,
+    settle_timeout,
+    SettleCriteria,
+    Settled,
+    SettleDetector,
+    Step,
+    step_sample,
+    summarize,
+    unsettled_sample,
+)
+from skin_model.stiffness import MIN_CURVATURE, second_moment_solid
+from skin_model.units import PSI
+
+R = 0.0175
+L = 0.100
+MAX_P = 25.0 * PSI
+SKIN = defaults.paper_skin()
+
+
+def test_default_plan_is_2019_sequence():
+    # 2019 §V-B: each actuator in turn at 15.0, 18.5 and 22.0 psi, 12 samples.
+    steps = plan_steps([], [], MAX_P)
+    assert len(steps) == 12
+    assert [s.index for s in steps] == list(range(1, 13))
+    assert [s.actuator for s in steps] == [1, 1, 1, 2, 2, 2, 3, 3, 3, 4, 4, 4]
+    assert [s.pressure / PSI for s in steps] == pytest.approx([15.0, 18.5, 22.0] * 4)
+    assert steps[4].command == (0.0, 18.5 * PSI, 0.0, 0.0)
+
+
+def test_plan_keeps_the_order_asked_for():
+    steps = plan_steps(bytes([3, 1]), [100e3], MAX_P)
+    assert [(s.actuator, s.pressure) for s in steps] == [(3, 100e3), (1, 100e3)]
+
+
+@pytest.mark.parametrize(
+    'actuators, pressures, match',
+    [
+        ([0], [], r'actuators\[0\] = 0: actuators are numbered 1..4'),
+        ([1, 5], [], r'actuators\[1\] = 5'),
+        ([2, 2], [], r'name an actuator twice'),
+        ([], [-1.0], r'pressures\[0\] = -1 Pa .* outside \[0, 172369\] Pa'),
+        ([], [100e3, 200e3], r'pressures\[1\] = 200000 Pa \(29.0 psi\) is outside'),
+        ([], [math.nan], r'pressures\[0\] = nan must be a finite gauge pressure \(Pa\)'),
+        ([], [math.inf], r'pressures\[0\] = inf'),
+    ],
+)
+def test_bad_goals_are_refused_naming_field_and_unit(actuators, pressures, match):
+    with pytest.raises(GoalError, match=match):
+        plan_steps(actuators, pressures, 172369.0)
+
+
+def test_settle_timeout_defaults_and_bounds():
+    assert settle_timeout(0.0) == DEFAULT_SETTLE_TIMEOUT
+    assert settle_timeout(1.5) == 1.5
+    for bad in (-1.0, math.nan, math.inf, 1e6):
+        with pytest.raises(GoalError, match='settle_timeout'):
+            settle_timeout(bad)
+
+
+# --- settle detection -------------------------------------------------------------------------
+
+
+def feed(detector, t0, t1, kappa, pressure, rate=100.0, rng=None):
+    """Stream curvature and pressures to ``detector``; return the first time it settled."""
+    settled_at = None
+    for t in np.arange(t0, t1, 1.0 / rate):
+        kx, ky = kappa(t)
+        p = pressure(t)
+        if rng is not None:
+            kx += rng.normal(0.0, 0.02)
+            p = [v + rng.normal(0.0, 0.05 * PSI) for v in p]
+        detector.add_pressures(t, p)
+        detector.add_curvature(t, kx, ky)
+        if settled_at is None and detector.settled:
+            settled_at = t
+    return settled_at
+
+
+def test_settles_once_pressure_and_curvature_have_stopped_moving():
+    target = 18.5 * PSI
+    det = SettleDetector((0.0, target, 0.0, 0.0), SettleCriteria(), started_at=0.0)
+
+    # The regulator fills in 0.3 s; the segment follows with a 0.1 s lag.
+    def pressure(t):
+        return [0.0, target * min(1.0, max(0.0, (t - 0.05) / 0.3)), 0.0, 0.0]
+
+    def kappa(t):
+        return (-2.0 * (1.0 - math.exp(-max(0.0, t - 0.1) / 0.1)), 0.0)
+
+    rng = np.random.default_rng(3)
+    settled_at = feed(det, 0.0, 3.0, kappa, pressure, rng=rng)
+    assert settled_at is not None
+    # Not before the pressure is in band for a full window, and not long after.
+    assert 0.6 < settled_at < 1.2
+    state = det.state()
+    assert state.kappa_x == pytest.approx(-2.0, abs=0.02)
+    assert state.pressures[1] == pytest.approx(target, abs=0.05 * PSI)
+
+
+def test_the_state_before_the_command_does_not_pass_for_settled():
+    # Right after a new command everything is still and flat: the old state must not count.
+    det = SettleDetector((15.0 * PSI, 0.0, 0.0, 0.0), SettleCriteria(), started_at=1.0)
+    feed(det, 0.0, 1.0, lambda t: (0.0, 0.0), lambda t: [0.0] * 4)
+    assert not det.settled
+    assert det.state() is None
+    feed(det, 1.0, 2.0, lambda t: (0.0, 0.0), lambda t: [0.0] * 4)
+    assert not det.settled
+    assert 'actuator 1 measured 0.00 psi, not within 2.00 psi of 15.00 psi' in det.problem()
+
+
+def test_a_creeping_bend_is_not_settled():
+    det = SettleDetector((0.0, 0.0, 20.0 * PSI, 0.0), SettleCriteria(curvature_rate=0.3), 0.0)
+    feed(det, 0.0, 2.0, lambda t: (0.0, 1.0 + 0.5 * t), lambda t: [0.0, 0.0, 20.0 * PSI, 0.0])
+    assert not det.settled
+    assert det.curvature_rate() == pytest.approx(0.5, rel=1e-6)
+    assert 'curvature still changing at 0.50 1/m/s' in det.problem()
+
+
+def test_a_drifting_pressure_is_not_settled():
+    crit = SettleCriteria(pressure_rate=1.0 * PSI, pressure_tolerance=3.0 * PSI)
+    det = SettleDetector((0.0, 0.0, 20.0 * PSI, 0.0), crit, 0.0)
+    feed(det, 0.0, 1.0, lambda t: (0.0, 2.0), lambda t: [0.0, 0.0, (19.0 + 2.0 * t) * PSI, 0.0])
+    assert 'actuator 3 pressure still changing at 2.00 psi/s' in det.problem()
+
+
+def test_without_curvature_nothing_settles():
+    det = SettleDetector((0.0,) * 4, SettleCriteria(), 0.0)
+    for t in np.arange(0.0, 1.0, 0.01):
+        det.add_pressures(t, [0.0] * 4)
+    assert det.problem() == 'no curvature received'
+
+
+def test_settle_criteria_are_validated():
+    with pytest.raises(ValueError, match=r'window must be > 0 s'):
+        SettleCriteria(window=0.0)
+    with pytest.raises(ValueError, match=r'curvature_rate must be > 0 1/m/s'):
+        SettleCriteria(curvature_rate=-1.0)
+    with pytest.raises(ValueError, match=r'target must have 4 pressures in Pa'):
+        SettleDetector((0.0,), SettleCriteria(), 0.0)
+
+
+# --- samples ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize('actuator, direction', [(1, (0, -1)), (2, (-1, 0)), (3, (0, 1)),
+                                                 (4, (1, 0))])
+def test_bend_direction_follows_2019_eq7(actuator, direction):
+    # 2019 Eq 7: kappa_y > 0 is made by actuator 3, kappa_y < 0 by 1, kappa_x > 0 by 4, < 0 by 2.
+    assert bend_direction(actuator) == pytest.approx(direction)
+
+
+def test_step_sample_by_hand():
+    surface = SKIN.actuators[0]
+    step = Step(1, 1, 18.5 * PSI)
+    settled = Settled(0.1, -2.0, (18.4 * PSI, 0.0, 0.0, 0.0))
+    sample = step_sample(step, settled, R, L, surface)
+    kappa = math.hypot(0.1, -2.0)
+    # 2019 Eq 6a: l_a,1 = l_seg (1 + kappa_y r).
+    l_a = L * (1.0 - 2.0 * R)
+    force = surface.force(18.4 * PSI, l_a)
+    assert sample.accepted and sample.note == ''
+    assert sample.curvature == pytest.approx(kappa)
+    assert sample.pressure == 18.4 * PSI  # the measured pressure, not the command
+    assert sample.actuator_length == pytest.approx(l_a, abs=1e-15)
+    assert sample.force == pytest.approx(force, rel=1e-12)
+    assert sample.stiffness == pytest.approx(R * force / kappa, rel=1e-12)  # 2019 Eq 2
+
+
+def test_small_curvature_is_excluded():
+    sample = step_sample(
+        Step(2, 2, 15.0 * PSI), Settled(-0.2, 0.0, (0.0, 15 * PSI, 0.0, 0.0)), R, L,
+        SKIN.actuators[1],
+    )
+    assert not sample.accepted and math.isnan(sample.stiffness)
+    assert f'below {MIN_CURVATURE:g} 1/m' in sample.note
+
+
+def test_bend_the_wrong_way_is_excluded():
+    # Actuator 3 makes kappa_y > 0; a settled kappa_y < 0 means a numbering mistake.
+    sample = step_sample(
+        Step(1, 3, 20.0 * PSI), Settled(0.0, -2.0, (0.0, 0.0, 20 * PSI, 0.0)), R, L,
+        SKIN.actuators[2],
+    )
+    assert not sample.accepted
+    assert 'does not point the way actuator 3 bends' in sample.note
+
+
+def test_unsettled_step_is_reported_not_averaged():
+    sample = unsettled_sample(Step(3, 1, 22 * PSI), None, 3.0, 'curvature still changing')
+    assert not sample.accepted
+    assert sample.note == 'did not settle within 3 s: curvature still changing'
+    result = summarize([sample], defaults.MATERIALS['dragon_skin_10_slow'], R)
+    assert not result.success and result.samples == ()
+    assert 'no valid sample in 1 steps' in result.message
+
+
+def _equilibrium(surface, pressure, stiffness):
+    def balance(kappa):
+        return R * surface.force(pressure, L * (1.0 - kappa * R)) - stiffness * kappa
+
+    return optimize.brentq(balance, 1e-6, 20.0, xtol=1e-14)
+
+
+@pytest.mark.parametrize('stiffness', [0.065, 0.105, 0.085])
+def test_sequence_on_the_static_model_recovers_stiffness_and_modulus(stiffness):
+    samples = []
+    for step in plan_steps([], [], MAX_P):
+        surface = SKIN.actuators[step.actuator - 1]
+        kappa = _equilibrium(surface, step.pressure, stiffness)
+        dx, dy = bend_direction(step.actuator)
+        settled = Settled(kappa * dx, kappa * dy, step.command)
+        samples.append(step_sample(step, settled, R, L, surface))
+    assert all(s.accepted for s in samples)
+    material = defaults.MATERIALS['smooth_sil_935']
+    result = summarize(samples, material, R)
+    assert result.success
+    assert len(result.samples) == 12
+    assert result.statistics.mean == pytest.approx(stiffness, rel=1e-9)
+    # 2018 Eq 4: E = K_b / I for the solid section at the learned radius.
+    assert result.elastic_modulus == pytest.approx(stiffness / second_moment_solid(R), rel=1e-9)
+    assert '12 of 12 steps' in result.message
+
+
+def test_summary_statistics_and_exclusions():
+    step = Step(1, 1, 1.0)
+    good = [
+        step_sample(step, Settled(0.0, -k, (p, 0.0, 0.0, 0.0)), R, L, SKIN.actuators[0])
+        for k, p in ((2.0, 120e3), (2.1, 125e3), (1.9, 118e3))
+    ]
+    bad = unsettled_sample(step, None, 3.0, 'x')
+    result = summarize([*good, bad], None, R)
+    values = [g.stiffness for g in good]
+    assert result.statistics.mean == pytest.approx(np.mean(values))
+    assert result.statistics.std == pytest.approx(np.std(values, ddof=1))
+    assert result.statistics.count == 3
+    assert result.elastic_modulus == 0.0  # no material: I unknown
+    assert '(1 excluded)' in result.message
+    # A tube wider than the segment has no section: I unknown, E = 0.
+    foam = defaults.MATERIALS['polyethylene_foam']
+    assert summarize(good, foam, 0.005).elastic_modulus == 0.0
+
+
+def test_same_segment_tolerances():
+    assert same_segment(0.0175, 0.100, 0.0178, 0.1015)
+    assert not same_segment(0.0175, 0.100, 0.0200, 0.100)
+    assert not same_segment(0.0175, 0.100, 0.0175, 0.120)
+
+
+def test_actuation_claims_follow_the_latest_source_stamp():
+    claims = ActuationClaims()
+    assert claims.owner == '' and not claims.held_by_other('/skin/seg0/learner')
+    # A late joiner gets the controller's claim and the learner's old release in either order.
+    claims.update('/skin/seg0/controller', 20.0)
+    claims.update('', 10.0)
+    assert claims.owner == '/skin/seg0/controller'
+    assert claims.held_by_other('/skin/seg0/learner')
+    assert not claims.held_by_other('/skin/seg0/controller')
+    claims.update('', 30.0)
+    assert not claims.held_by_other('/skin/seg0/learner')
