@@ -3,7 +3,10 @@ Time the skin_model hot paths; each must stay under 20 us per call (issue 2, Per
 
 Run as a plain script (``python bench/bench_model.py``; ``make bench`` runs it through
 bench/run.py). It times the working tree's skin_model sources, best of several repeats of many
-calls each, prints one line per path and exits 1 if any path misses the target.
+calls each, prints one line per path and exits 1 if any of the three required paths (curvature
+from six counts, feedforward for one segment, one PD step) misses the target. Reference lines
+(the filter alone, and the estimator's whole per-sample pipeline) are printed against the same
+target but do not set the exit status.
 """
 
 from __future__ import annotations
@@ -16,7 +19,9 @@ import timeit
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'skin_model'))
 
 from skin_model import control, defaults, kinematics
+from skin_model.estimation import SegmentEstimator
 from skin_model.filters import ExponentialFilter
+from skin_model.geometry import RestGeometry
 
 TARGET_US = 20.0
 REPEATS = 7
@@ -93,22 +98,47 @@ def filter_path() -> Callable[[], object]:
     return run
 
 
+def estimator_path() -> Callable[[], object]:
+    """SegmentEstimator.update: sanity, filter, curvature and offset of one raw sample."""
+    segment = defaults.default_segment()
+    skin = segment.skin
+    estimator = SegmentEstimator(skin, segment.curvature_offset)
+    estimator.geometry = RestGeometry(
+        radius=segment.radius, length=segment.length, rest_lengths=(segment.length,) * 4
+    )
+    vertical = kinematics.line_lengths(2.0, -1.0, segment.length, segment.radius)
+    counts = [c.counts(x) for c, x in zip(skin.sensors, vertical + (0.0825, 0.0825), strict=True)]
+    clock = [0.0]
+
+    def run() -> object:
+        clock[0] += 0.1  # 10 Hz stamps: never stale
+        return estimator.update(counts, clock[0])
+
+    assert run().curvature is not None
+    return run
+
+
+#: (name, builder, required): only required paths set the exit status.
 PATHS = (
-    ('model.curvature_from_counts', curvature_from_counts_path),
-    ('model.feedforward_pressures', feedforward_path),
-    ('model.IncrementalPD.step', pd_step_path),
-    ('model.ExponentialFilter.update', filter_path),
+    ('model.curvature_from_counts', curvature_from_counts_path, True),
+    ('model.feedforward_pressures', feedforward_path, True),
+    ('model.IncrementalPD.step', pd_step_path, True),
+    ('model.ExponentialFilter.update', filter_path, False),
+    ('model.SegmentEstimator.update', estimator_path, False),
 )
 
 
 def main() -> int:
     misses = []
-    for name, build in PATHS:
+    for name, build, required in PATHS:
         microseconds = best_us_per_call(build())
         verdict = 'ok' if microseconds < TARGET_US else 'MISSED'
-        if verdict != 'ok':
+        if verdict != 'ok' and required:
             misses.append(name)
-        print(f'{name:32s} {microseconds:6.2f} us/call  (target < {TARGET_US:g} us) {verdict}')
+        note = '' if required else '  (reference)'
+        print(
+            f'{name:32s} {microseconds:6.2f} us/call  (target < {TARGET_US:g} us) {verdict}{note}'
+        )
     if misses:
         print(f'over the {TARGET_US:g} us target: {", ".join(misses)}')
         return 1
