@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'driver = skin_driver.driver:main',
+            'device = skin_driver.device:main',
         ],
     },
 )
