@@ -1,0 +1,520 @@
+"""
+The simulated plant: a stack of skinned soft segments, its regulators, sensors and faults.
+
+Per physics step (default 1 kHz) the regulators decide their valves on their quantised readings
+and integrate their pressures; each actuator pulls with its true force surface (2019 Eq 3) at the
+length the current bend gives it (2019 Eq 6); and the stack's curvatures advance by the exact
+zero-order-hold discretisation of its linear dynamics (skin_sim.mechanics), the actuator forces
+held over the step. At rest the discrete map's fixed point is exactly K_b kappa = r F(p, l(kappa))
+(2019 Eqs 2, 6, 7 in reverse), with gravity's share. Sensors are read on demand, so noise is drawn
+per reading from the seeded generator; nothing depends on the wall clock.
+
+When every regulator has reached an exact fixed point (pressure and valves unchanged by a step)
+and the mechanics have converged (no state moves by more than the convergence tolerance scaled by
+the slowest mode, i.e. the state is within CONVERGENCE_TOLERANCE of equilibrium), the plant stops
+stepping and only counts time until something changes: a set point, a register, a fault.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+from operator import mul
+
+import numpy as np
+
+from skin_model.config import ExperimentConfig
+from skin_model.kinematics import line_lengths, stack_transforms
+from skin_model.validation import FloatArray
+from skin_sim.config import HANGING, SegmentTruth, sim_config, SimConfig
+from skin_sim.faults import (
+    DeviceSilent,
+    Fault,
+    RegulatorLeak,
+    RegulatorStuck,
+    SensorDead,
+    SensorDropout,
+    SensorFault,
+    SensorNaN,
+    SensorStuck,
+)
+from skin_sim.mechanics import discretise, SegmentBody, stack_matrices, state_space
+from skin_sim.regulator import adc_from_pressure, CROSSED, pressure_from_adc, Regulator
+from skin_sim.sensors import sensor_lengths, SkinReader
+
+#: How close to equilibrium (1/m) the mechanics must be before the plant stops stepping them.
+CONVERGENCE_TOLERANCE = 1e-7
+#: Floor of the per-step change test: float round-off of the state update itself.
+_ROUNDOFF = 1e-13
+#: Steps between convergence tests while every regulator is at rest.
+_CHECK_EVERY = 16
+
+# Actuator record in the inner loop: (slot, l0, dl/dkappa_x, dl/dkappa_y, generalised force per N
+# as a complex number (x plane real, y plane imaginary), b0, b1, b2, b3, b4).
+_Actuator = tuple[int, float, float, float, complex, float, float, float, float, float]
+
+
+def _body(truth: SegmentTruth) -> SegmentBody:
+    material = truth.material
+    inner = material.inner_radius
+    area = math.pi * (truth.radius**2 - inner**2)
+    skin_density = truth.skin.mass / truth.length
+    return SegmentBody(
+        length=truth.length,
+        bending_stiffness=truth.bending_stiffness,
+        linear_density=material.density * area + skin_density,
+        # Slices of a (hollow) cylinder, rho pi (ro^4 - ri^4) / 4, and the skin as a thin shell.
+        rotary_density=material.density * math.pi * (truth.radius**4 - inner**4) / 4.0
+        + skin_density * truth.radius**2 / 2.0,
+        tip_mass=truth.tip_mass,
+        damping_time=material.damping_time,
+        creep_ratio=material.creep_ratio,
+        creep_time=material.creep_time,
+    )
+
+
+def _actuators(index: int, truth: SegmentTruth) -> tuple[_Actuator, ...]:
+    # 2019 Eq 6 is affine in the curvature: read its coefficients off skin_model's line_lengths
+    # rather than restate the sensor layout here.
+    rest = line_lengths(0.0, 0.0, truth.length, truth.radius)
+    along_x = line_lengths(1.0, 0.0, truth.length, truth.radius)
+    along_y = line_lengths(0.0, 1.0, truth.length, truth.radius)
+    out = []
+    for i, surface in enumerate(truth.skin.spec.actuators):
+        ax = along_x[i] - rest[i]
+        ay = along_y[i] - rest[i]
+        out.append(
+            (
+                4 * index + i,
+                rest[i],
+                ax,
+                ay,
+                complex(-ax, -ay),  # virtual work: Q = -F dl/dkappa
+                surface.b0,
+                surface.b1,
+                surface.b2,
+                surface.b3,
+                surface.b4,
+            )
+        )
+    return tuple(out)
+
+
+class Plant:
+    """
+    A simulated stack of N skinned segments, base first, with its true parameters.
+
+    Estimators and controllers must see only sensor_counts and measured_pressures; everything
+    named ``true_*`` and tip_poses is ground truth for evaluation.
+    """
+
+    def __init__(self, config: SimConfig, seed: int | None = None) -> None:
+        self.config = config
+        self.segment_count = len(config.segments)
+        self.physics_rate = config.physics_rate
+        self._dt = 1.0 / config.physics_rate
+        self._steps = 0
+        self._carry = 0.0  # physics steps requested but not yet taken (< 1)
+        truths = config.segments
+        count = self.segment_count
+
+        matrices = stack_matrices(
+            [_body(t) for t in truths], config.gravity, config.base_orientation == HANGING
+        )
+        lowest = float(np.linalg.eigvalsh(matrices.static_stiffness).min())
+        if lowest <= 0.0:
+            raise ValueError(
+                f'base_orientation {config.base_orientation!r}: the stack buckles under its own '
+                f'weight (lowest static stiffness {lowest:.3g} N m^3); stiffen or shorten it'
+            )
+        self.matrices = matrices
+        a, b = state_space(matrices)
+        ad, bd = discretise(a, b, self._dt)
+        self._rows = [tuple(row) for row in np.hstack([ad, bd]).tolist()]
+        slowest = float(np.max(np.abs(np.linalg.eigvals(ad))))
+        if not slowest < 1.0:
+            raise ValueError(f'the stack dynamics are not stable (spectral radius {slowest})')
+        self._step_tolerance = max(CONVERGENCE_TOLERANCE * (1.0 - slowest), _ROUNDOFF)
+        # The state is [kappa_j, kappa_j', z_j] per segment, x plane in the real part and y plane
+        # in the imaginary part: both planes share the same real matrices, so one complex
+        # multiply-add advances both.
+        self._state: list[complex] = [0j] * (3 * count)
+        self._scales = [1.0] * count + [self._dt] * count + [1.0] * count
+        self._actuators = [_actuators(j, t) for j, t in enumerate(truths)]
+        self._readers = [SkinReader(t.length, t.radius, t.skin) for t in truths]
+
+        self._regulators = [
+            Regulator(
+                config.supply_pressure,
+                self._dt,
+                config.fill_time,
+                config.vent_time,
+                on_change=self._wake,
+                slot=slot,
+            )
+            for slot in range(4 * count)
+        ]
+        self._pressures = [0.0] * (4 * count)
+        self._active: list[Regulator] = []
+        self._awake = True
+        self._generic = False  # tests set it to run a single segment through _run_stack
+
+        root = np.random.SeedSequence(config.seed if seed is None else seed)
+        self._noise = [np.random.Generator(np.random.PCG64(s)) for s in root.spawn(count)]
+        self._chance = [np.random.Generator(np.random.PCG64(s)) for s in root.spawn(count)]
+        self._sensor_faults: list[dict[int, SensorFault]] = [{} for _ in range(count)]
+        self._last_counts: list[FloatArray | None] = [None] * count
+        self._responsive = True
+
+    @classmethod
+    def from_experiment(cls, experiment: ExperimentConfig, seed: int | None = None) -> Plant:
+        """Build the plant of an experiment's ``sim`` section; ``seed`` overrides its seed."""
+        return cls(sim_config(experiment), seed)
+
+    # -- time ------------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self._steps / self.physics_rate
+
+    @property
+    def steps(self) -> int:
+        """Physics steps taken so far."""
+        return self._steps
+
+    @property
+    def quiescent(self) -> bool:
+        """True while the plant is at an exact rest and skips its physics steps."""
+        return not self._awake
+
+    def step(self, duration: float) -> None:
+        """Advance by ``duration`` s in whole physics steps; the remainder carries to the next."""
+        if not (isinstance(duration, int | float) and math.isfinite(duration) and duration >= 0):
+            raise ValueError(f'duration must be a finite number >= 0 s, got {duration!r}')
+        self._carry += duration * self.physics_rate
+        # The epsilon absorbs the float error of duration * rate (0.01 * 1000 = 9.999...).
+        count = int(self._carry + 1e-6)
+        if count > 0:
+            self._carry -= count
+            self._run(count)
+
+    def _wake(self, regulator: Regulator) -> None:
+        if regulator not in self._active:
+            self._active.append(regulator)
+        self._awake = True
+
+    def _pulling(self, segment: int) -> list[_Actuator]:
+        """Actuators of ``segment`` that hold pressure: ForceSurface.force is 0 for the others."""
+        pressures = self._pressures
+        return [a for a in self._actuators[segment] if pressures[a[0]] > 0.0]
+
+    def _run(self, count: int) -> None:
+        self._steps += count
+        if not self._awake:
+            return
+        if self.segment_count == 1 and not self._generic:
+            self._run_single(count)
+        else:
+            self._run_stack(count)
+
+    def _run_stack(self, count: int) -> None:
+        rows = self._rows
+        active = self._active
+        state = self._state
+        scales = self._scales
+        tolerance = self._step_tolerance
+        pressures = self._pressures
+        pulling = [self._pulling(j) for j in range(self.segment_count)]
+        for step in range(1, count + 1):
+            if active:
+                moving = []
+                for regulator in active:
+                    change = regulator.advance()
+                    if change:
+                        moving.append(regulator)
+                        slot = regulator.slot
+                        pressures[slot] = regulator._pressure
+                        if change == CROSSED:
+                            pulling[slot // 4] = self._pulling(slot // 4)
+                active = moving
+            forces = []
+            for terms, q in zip(pulling, state, strict=False):  # the state starts with kappa
+                kappa_x = q.real
+                kappa_y = q.imag
+                generalised = 0j
+                for slot, l0, ax, ay, g, b0, b1, b2, b3, b4 in terms:
+                    p = pressures[slot]
+                    # ForceSurface.force (2019 Eq 3, tension only); test_plant pins the two equal.
+                    length = l0 + ax * kappa_x + ay * kappa_y
+                    f = b0 + b1 * p + (b2 + b3 * p + b4 * length) * length
+                    if f > 0.0:
+                        generalised += f * g
+                forces.append(generalised)
+            augmented = state + forces
+            previous = state
+            state = [sum(map(mul, row, augmented)) for row in rows]
+            if not active and step % _CHECK_EVERY == 0:
+                for new, old, scale in zip(state, previous, scales, strict=True):
+                    if abs(new - old) * scale > tolerance:
+                        break
+                else:
+                    self._awake = False
+                    break
+        self._state = state
+        self._active = active
+
+    def _run_single(self, count: int) -> None:
+        # _run_stack unrolled for one segment (3 states, 1 input); test_plant pins them equal.
+        (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23) = self._rows
+        q, v, z = self._state
+        active = self._active
+        pressures = self._pressures
+        tolerance = self._step_tolerance
+        dt = self._dt
+        terms = self._pulling(0)
+        for step in range(1, count + 1):
+            if active:
+                moving = []
+                for regulator in active:
+                    change = regulator.advance()
+                    if change:
+                        moving.append(regulator)
+                        pressures[regulator.slot] = regulator._pressure
+                        if change == CROSSED:
+                            terms = self._pulling(0)
+                active = moving
+            kappa_x = q.real
+            kappa_y = q.imag
+            u = 0j
+            for slot, l0, ax, ay, g, b0, b1, b2, b3, b4 in terms:
+                p = pressures[slot]
+                length = l0 + ax * kappa_x + ay * kappa_y
+                f = b0 + b1 * p + (b2 + b3 * p + b4 * length) * length
+                if f > 0.0:
+                    u += f * g
+            q_new = a00 * q + a01 * v + a02 * z + a03 * u
+            v_new = a10 * q + a11 * v + a12 * z + a13 * u
+            z_new = a20 * q + a21 * v + a22 * z + a23 * u
+            if (
+                not active
+                and step % _CHECK_EVERY == 0
+                and abs(q_new - q) <= tolerance
+                and abs(v_new - v) * dt <= tolerance
+                and abs(z_new - z) <= tolerance
+            ):
+                q, v, z = q_new, v_new, z_new
+                self._awake = False
+                break
+            q, v, z = q_new, v_new, z_new
+        self._state = [q, v, z]
+        self._active = active
+
+    # -- commands --------------------------------------------------------------------------
+
+    def _segment_index(self, segment: int) -> int:
+        if (
+            isinstance(segment, bool)
+            or not isinstance(segment, int | np.integer)
+            or not 0 <= segment < self.segment_count
+        ):
+            raise ValueError(
+                f'segment must be an integer in [0, {self.segment_count - 1}], got {segment!r}'
+            )
+        return int(segment)
+
+    def set_setpoints(self, segment: int, pressures: Sequence[float]) -> None:
+        """Write the four regulator set points of ``segment`` (Pa gauge, <= supply_pressure)."""
+        index = self._segment_index(segment)
+        try:
+            values = [float(p) for p in pressures]
+        except (TypeError, ValueError):
+            raise ValueError(
+                f'pressures must be 4 numbers in Pa, got {pressures!r}'
+            ) from None
+        if len(values) != 4:
+            raise ValueError(f'pressures must have 4 values in Pa, got {len(values)}')
+        supply = self.config.supply_pressure
+        for i, value in enumerate(values):
+            if not math.isfinite(value):
+                raise ValueError(f'pressures[{i}] must be finite (Pa), got {value}')
+            if value < 0.0:
+                raise ValueError(f'pressures[{i}] must be >= 0 Pa gauge, got {value:g}')
+            if value > supply:
+                raise ValueError(
+                    f'pressures[{i}] ({value:.0f} Pa) is above the supply pressure '
+                    f'({supply:.0f} Pa)'
+                )
+        for i, value in enumerate(values):
+            self._regulators[4 * index + i].setpoint = value
+
+    def regulator(self, segment: int, actuator: int) -> Regulator:
+        """Return the regulator driving ``actuator`` (0..3) of ``segment``."""
+        index = self._segment_index(segment)
+        if isinstance(actuator, bool) or not isinstance(actuator, int) or not 0 <= actuator < 4:
+            raise ValueError(f'actuator must be an integer in [0, 3], got {actuator!r}')
+        return self._regulators[4 * index + actuator]
+
+    def vent_all(self) -> None:
+        """Command 0 Pa everywhere and open every vent valve now."""
+        for regulator in self._regulators:
+            regulator.vent()
+
+    # -- what the device reports -----------------------------------------------------------
+
+    def sensor_counts(self, segment: int) -> FloatArray:
+        """
+        One reading of the six sensors [v1..v4, h1, h2] of ``segment`` in IC (integers as floats).
+
+        Through each sensor's true calibration, with Gaussian noise drawn now; faults applied last.
+        """
+        index = self._segment_index(segment)
+        reader = self._readers[index]
+        q = self._state[index]
+        clean = reader.counts(q.real, q.imag)
+        # Always draw all six so a fault on one sensor leaves the others' noise unchanged.
+        noise = self._noise[index].standard_normal(6).tolist()
+        std = reader.skin.noise_std
+        # round() rounds half to even, as numpy.rint does.
+        counts: FloatArray = np.array(
+            [float(round(c + std * n)) for c, n in zip(clean, noise, strict=True)]
+        )
+        previous = self._last_counts[index]
+        for sensor, fault in self._sensor_faults[index].items():
+            if isinstance(fault, SensorStuck):
+                counts[sensor] = fault.counts if fault.counts is not None else 0.0
+            elif isinstance(fault, SensorDead):
+                counts[sensor] = 0.0
+            elif isinstance(fault, SensorNaN):
+                counts[sensor] = math.nan
+            elif isinstance(fault, SensorDropout):
+                missed = self._chance[index].random() < fault.probability
+                if missed and previous is not None:
+                    counts[sensor] = previous[sensor]
+        self._last_counts[index] = counts.copy()
+        return counts
+
+    def measured_pressures(self, segment: int) -> FloatArray:
+        """Return the pressures (Pa) the regulators' 10-bit sensors report (252.7 Pa steps)."""
+        index = self._segment_index(segment)
+        return np.array(
+            [
+                pressure_from_adc(adc_from_pressure(r.pressure))
+                for r in self._regulators[4 * index : 4 * index + 4]
+            ]
+        )
+
+    @property
+    def responsive(self) -> bool:
+        """False while a DeviceSilent fault is active: transports must stop answering."""
+        return self._responsive
+
+    # -- ground truth ----------------------------------------------------------------------
+
+    def true_curvature(self, segment: int) -> tuple[float, float]:
+        """Return the true (kappa_x, kappa_y) of ``segment``, 1/m."""
+        q = self._state[self._segment_index(segment)]
+        return q.real, q.imag
+
+    def true_geometry(self, segment: int) -> tuple[float, float]:
+        """Return the true (radius, length) of ``segment``, m."""
+        truth = self.config.segments[self._segment_index(segment)]
+        return truth.radius, truth.length
+
+    def true_bending_stiffness(self, segment: int) -> float:
+        """Return the true K_b of skin and segment, N m^2 (without gravity's share)."""
+        return self.config.segments[self._segment_index(segment)].bending_stiffness
+
+    def true_pressures(self, segment: int) -> FloatArray:
+        """Return the true gauge pressures in the four actuators, Pa."""
+        index = self._segment_index(segment)
+        return np.array([r.pressure for r in self._regulators[4 * index : 4 * index + 4]])
+
+    def true_actuator_lengths(self, segment: int) -> FloatArray:
+        """Return the true actuator lengths (2019 Eq 6 at the segment radius), m."""
+        index = self._segment_index(segment)
+        truth = self.config.segments[index]
+        return np.array(line_lengths(*self.true_curvature(index), truth.length, truth.radius))
+
+    def true_forces(self, segment: int) -> FloatArray:
+        """Return the true tensions: ForceSurface.force at the true pressure and length, N."""
+        index = self._segment_index(segment)
+        truth = self.config.segments[index]
+        lengths = self.true_actuator_lengths(index)
+        pressures = self.true_pressures(index)
+        return np.array(
+            [
+                surface.force(float(p), float(length))
+                for surface, p, length in zip(
+                    truth.skin.spec.actuators, pressures, lengths, strict=True
+                )
+            ]
+        )
+
+    def true_sensor_lengths(self, segment: int) -> FloatArray:
+        """Noise-free lengths the six sensors have now, m."""
+        index = self._segment_index(segment)
+        truth = self.config.segments[index]
+        return np.array(
+            sensor_lengths(
+                *self.true_curvature(index), truth.length, truth.radius, truth.skin
+            )
+        )
+
+    def tip_poses(self) -> list[FloatArray]:
+        """4x4 pose of every segment's tip in the base frame (z along the base segment)."""
+        curvatures = [self.true_curvature(j) for j in range(self.segment_count)]
+        return stack_transforms(curvatures, [t.length for t in self.config.segments])
+
+    # -- faults ----------------------------------------------------------------------------
+
+    def inject(self, fault: Fault) -> None:
+        """Inject ``fault``; a sensor's new fault replaces its old one."""
+        if isinstance(fault, DeviceSilent):
+            self._responsive = False
+            return
+        if not isinstance(fault, SensorStuck | SensorDead | SensorNaN | SensorDropout |
+                          RegulatorLeak | RegulatorStuck):
+            raise TypeError(f'not a skin_sim fault: {fault!r}')
+        index = self._segment_index(fault.segment)
+        if isinstance(fault, RegulatorLeak):
+            self._regulators[4 * index + fault.actuator].set_fault(leak=fault.rate)
+        elif isinstance(fault, RegulatorStuck):
+            self._regulators[4 * index + fault.actuator].set_fault(stuck=True)
+        else:
+            if isinstance(fault, SensorStuck) and fault.counts is None:
+                previous = self._last_counts[index]
+                if previous is None or not math.isfinite(previous[fault.sensor]):
+                    # Never read (or last read NaN): freeze at what the board would say now.
+                    truth = self.config.segments[index]
+                    lengths = sensor_lengths(
+                        *self.true_curvature(index), truth.length, truth.radius, truth.skin
+                    )
+                    value = float(
+                        np.rint(truth.skin.spec.sensors[fault.sensor].counts(lengths[fault.sensor]))
+                    )
+                else:
+                    value = float(previous[fault.sensor])
+                fault = SensorStuck(fault.segment, fault.sensor, value)
+            self._sensor_faults[index][fault.sensor] = fault
+
+    def clear_faults(self) -> None:
+        """Remove every injected fault: sensors answer, valves move, leaks stop, device answers."""
+        for faults in self._sensor_faults:
+            faults.clear()
+        for regulator in self._regulators:
+            if regulator.stuck or regulator.leak_rate:
+                regulator.set_fault(stuck=False, leak=0.0)
+        self._responsive = True
+
+    def faults(self) -> list[Fault]:
+        """List the faults active now."""
+        out: list[Fault] = [f for faults in self._sensor_faults for f in faults.values()]
+        for slot, regulator in enumerate(self._regulators):
+            if regulator.leak_rate:
+                out.append(RegulatorLeak(slot // 4, slot % 4, regulator.leak_rate))
+            if regulator.stuck:
+                out.append(RegulatorStuck(slot // 4, slot % 4))
+        if not self._responsive:
+            out.append(DeviceSilent())
+        return out
