@@ -33,16 +33,20 @@ mid-scale zero): it is harmless only because the firmware also powers up in manu
 The model hands the registers to the plant's regulator, which runs the bang-bang in Pa: a set
 point code c stands for the centre of ADC codes 4c..4c+3, where the firmware's comparison of
 ``adc >> 2`` with c changes sides; the half band becomes Pa at 0.147 psi a unit. Deviations
-from the firmware, all outside what the backend does: a mode other than 0 or 1 runs neither
-control branch on the PIC, freezing the valves; the model closes both. A desired state other
-than 0-2 leaves the valves as they were, as on the PIC. The firmware's unsigned
-``set point - half band`` wraps when the half band exceeds the set point; the plant's Pa
-arithmetic does not. Reads past the array return 0xFF (the PIC would send whatever RAM follows).
+from the firmware: codes 0..25 stand for pressures below atmosphere, where the PIC keeps its
+vent valve open for good; the plant takes them as 0 Pa and closes the valve once the actuator
+is at atmosphere, which changes no pressure. A mode other than 0 or 1 runs neither control
+branch on the PIC, freezing the valves; the model closes both. A desired state other than 0-2
+leaves the valves as they were, as on the PIC. The firmware's unsigned ``set point - half
+band`` wraps when the half band exceeds the set point; the plant's Pa arithmetic does not.
+Reads past the array return 0xFF (the PIC would send whatever RAM follows).
 
 Sensor board: each answers every read with its latest capacitive count in instruction cycles
 (IC), a 16-bit unsigned integer, high byte first; bytes past the second read 0xFF (the board
 has released SDA). Written bytes, including the command byte of a block read, are ignored.
 Counts are clipped to 0..65535; a board whose count is NaN (a plant fault) does not answer.
+A segment's six boards share one plant sample per instant of plant time: reads while the plant
+stands still return the same counts, as boards that have not finished a new measurement would.
 
 Every transfer to an address nobody answers raises OSError(ENXIO), as Linux i2c-dev does for a
 NACK in the address phase; while the plant is not responsive (a DeviceSilent fault) every
@@ -130,6 +134,9 @@ class PlantLike(Protocol):
     """The part of a skin_sim Plant the bus reads and drives."""
 
     @property
+    def time(self) -> float: ...
+
+    @property
     def segment_count(self) -> int: ...
 
     @property
@@ -199,7 +206,8 @@ class RegulatorFirmware:
     def _apply(self) -> None:
         """Hand the control registers to the plant regulator, as the firmware's loop would."""
         regulator = self.regulator
-        regulator.setpoint = setpoint_pressure(self.registers[SETPOINT_HIGH])
+        # Below-atmosphere codes vent to 0 Pa either way; the plant takes only gauge set points.
+        regulator.setpoint = max(setpoint_pressure(self.registers[SETPOINT_HIGH]), 0.0)
         regulator.half_band = self.registers[HALF_BAND] * SETPOINT_UNIT
         mode = self.registers[OPERATION_MODE]
         if mode == AUTOMATIC:
@@ -211,12 +219,29 @@ class RegulatorFirmware:
             regulator.manual_valves = _STATE_VALVES[state]
 
 
+class SegmentSampler:
+    """One sample of a segment's six counts per instant of plant time, shared by its boards."""
+
+    def __init__(self, plant: PlantLike, segment: int) -> None:
+        self.plant = plant
+        self.segment = segment
+        self._time = math.nan
+        self._counts: NDArray[np.float64] | None = None
+
+    def counts(self) -> NDArray[np.float64]:
+        now = self.plant.time
+        # Each plant read draws fresh noise; boards measure at their own pace, not per read.
+        if self._counts is None or now != self._time:
+            self._counts = self.plant.sensor_counts(self.segment)
+            self._time = now
+        return self._counts
+
+
 class SensorBoard:
     """A capacitive sensor board: every read returns its count, 16 bits big-endian."""
 
-    def __init__(self, plant: PlantLike, segment: int, sensor: int) -> None:
-        self.plant = plant
-        self.segment = segment
+    def __init__(self, sampler: SegmentSampler, sensor: int) -> None:
+        self.sampler = sampler
         self.sensor = sensor
 
     def write(self, data: bytes) -> None:
@@ -224,7 +249,7 @@ class SensorBoard:
         del data
 
     def read(self, length: int) -> bytes:
-        count = float(self.plant.sensor_counts(self.segment)[self.sensor])
+        count = float(self.sampler.counts()[self.sensor])
         if math.isnan(count):
             raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
         value = int(min(max(round(count), 0), _COUNT_MAX))
@@ -255,8 +280,9 @@ class SimulatedI2cBus:
         self.plant = plant
         self.devices: dict[int, I2cDevice] = {}
         for segment, addresses in enumerate(addresses_per_segment):
+            sampler = SegmentSampler(plant, segment)
             for sensor, address in enumerate(addresses.sensors):
-                self._attach(address, SensorBoard(plant, segment, sensor))
+                self._attach(address, SensorBoard(sampler, sensor))
             for actuator, address in enumerate(addresses.regulators):
                 self._attach(address, RegulatorFirmware(plant.regulator(segment, actuator)))
         self.transfers = 0

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import errno
 
 import numpy as np
 from numpy.typing import NDArray
 import pytest
 
+from skin_model import defaults
+from skin_model.config import ExperimentConfig
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
+from skin_sim.faults import DeviceSilent, SensorDead, SensorNaN, SensorStuck
 from skin_sim.i2c_devices import SimulatedI2cBus
+from skin_sim.plant import Plant
 
 SENSORS = (0x10, 0x11, 0x12, 0x13, 0x14, 0x15)
 REGULATORS = (0x20, 0x21, 0x22, 0x23)
@@ -46,12 +50,16 @@ class FakePlant:
         default_factory=lambda: [FakeRegulator() for _ in range(4)]
     )
     stepped: list[float] = field(default_factory=list)
+    time: float = 0.0
+    samples: int = 0
 
     def step(self, duration: float) -> None:
         self.stepped.append(duration)
+        self.time += duration
 
     def sensor_counts(self, segment: int) -> NDArray[np.float64]:
         assert segment == 0
+        self.samples += 1
         return self.counts.copy()
 
     def regulator(self, segment: int, actuator: int) -> FakeRegulator:
@@ -90,9 +98,13 @@ def test_setpoint_write_reaches_the_plant_regulator(plant, bus):
     assert plant.regulators[1].setpoint / PSI == pytest.approx(14.93, abs=0.01)
 
 
-def test_setpoint_zero_lies_below_atmosphere(plant, bus):
-    bus.write_byte_data(0x20, 16, 0)
-    assert plant.regulators[0].setpoint / PSI == pytest.approx(-3.695, abs=0.001)
+@pytest.mark.parametrize('code', [0, 1, 25])
+def test_setpoints_below_atmosphere_reach_the_plant_as_zero(plant, bus, code):
+    # Code 25 is -0.03 psi, code 0 -3.7 psi: either way the firmware vents to atmosphere.
+    bus.write_byte_data(0x20, 16, code)
+    assert plant.regulators[0].setpoint == 0.0
+    bus.write_byte_data(0x20, 16, 26)
+    assert plant.regulators[0].setpoint / PSI == pytest.approx(0.117, abs=0.001)
 
 
 @pytest.mark.parametrize(
@@ -160,6 +172,17 @@ def test_unknown_mode_closes_both_valves(plant, bus):
     bus.write_byte_data(0x20, 18, 2)
     bus.write_byte_data(0x20, 22, 5)
     assert (plant.regulators[0].mode, plant.regulators[0].manual_valves) == (1, 0)
+
+
+def test_a_segment_s_boards_share_one_sample_per_instant(plant, bus):
+    for address in SENSORS:
+        bus.read_i2c_block_data(address, 0, 2)
+    assert plant.samples == 1
+    plant.counts[0] = 30000.0
+    assert bus.read_i2c_block_data(SENSORS[0], 0, 2) == [0x52, 0x08]
+    plant.step(0.001)
+    assert bus.read_i2c_block_data(SENSORS[0], 0, 2) == [0x75, 0x30]
+    assert plant.samples == 2
 
 
 def test_sensor_boards_return_counts_big_endian(plant, bus):
@@ -263,3 +286,106 @@ def test_clock_advances_the_plant_before_each_transfer(plant):
     bus.write_byte_data(REGULATORS[0], 16, 0)
     assert plant.stepped == pytest.approx([0.25, 0.25])
     assert bus.transfers == 4
+
+
+# On the real plant: registers drive its regulators, boards read its sensors.
+
+
+@pytest.fixture
+def real() -> tuple[Plant, SimulatedI2cBus]:
+    experiment = ExperimentConfig()
+    plant = Plant.from_experiment(experiment, seed=3)
+    return plant, SimulatedI2cBus.for_experiment(plant, experiment)
+
+
+def test_real_plant_powers_up_in_manual_hold(real):
+    plant, _ = real
+    for actuator in range(4):
+        regulator = plant.regulator(0, actuator)
+        assert (regulator.mode, regulator.manual_valves) == (1, 0)
+        assert regulator.setpoint / PSI == pytest.approx(14.93, abs=0.01)
+    plant.step(1.0)
+    assert list(plant.true_pressures(0)) == [0.0] * 4
+
+
+def test_real_plant_regulates_to_a_written_setpoint(real):
+    plant, bus = real
+    bus.write_byte_data(REGULATORS[1], 16, 128)  # ADC 512..515: 15.07 psi
+    bus.write_byte_data(REGULATORS[1], 22, 0)
+    plant.step(3.0)
+    regulator = plant.regulator(0, 1)
+    assert regulator.setpoint / PSI == pytest.approx((513.5 / 1023 - 0.1) * 37.5)
+    # Settled inside the dead band: the default half band is 10 units, 1.47 psi.
+    assert regulator.pressure / PSI == pytest.approx(15.07, abs=10 * UNIT_PSI)
+    assert regulator.pressure > 13.0 * PSI
+    high, low = bus.read_i2c_block_data(REGULATORS[1], 19, 2)
+    assert (high << 2) | (low >> 6) == regulator.sensor_adc()
+    assert plant.regulator(0, 0).pressure == 0.0  # still in manual hold
+
+
+def test_real_plant_narrow_half_band_settles_closer(real):
+    plant, bus = real
+    bus.write_byte_data(REGULATORS[2], 21, 1)
+    bus.write_byte_data(REGULATORS[2], 16, 128)
+    bus.write_byte_data(REGULATORS[2], 22, 0)
+    plant.step(3.0)
+    assert plant.regulator(0, 2).pressure / PSI == pytest.approx(15.07, abs=2 * UNIT_PSI)
+
+
+def test_real_plant_manual_states_fill_and_vent(real):
+    plant, bus = real
+    bus.write_byte_data(REGULATORS[0], 18, 2)
+    plant.step(0.1)
+    filled = plant.regulator(0, 0).pressure
+    assert filled > 5.0 * PSI
+    bus.write_byte_data(REGULATORS[0], 18, 1)
+    plant.step(0.5)
+    assert plant.regulator(0, 0).pressure == pytest.approx(filled)
+    bus.write_byte_data(REGULATORS[0], 18, 0)
+    plant.step(2.0)
+    assert plant.regulator(0, 0).pressure < 0.01 * PSI
+
+
+def test_real_plant_sensor_boards_report_its_counts(real):
+    plant, bus = real
+    plant.step(0.5)
+    counts = [int.from_bytes(bytes(bus.read_i2c_block_data(a, 0, 2)), 'big') for a in SENSORS]
+    truth = plant.config.segments[0].skin.spec.sensors
+    lengths = plant.true_sensor_lengths(0)
+    expected = [c.counts(length) for c, length in zip(truth, lengths, strict=True)]
+    assert 15000 < min(expected)
+    assert counts == pytest.approx(expected, abs=20.0)  # noise std 3 IC
+
+
+def test_real_plant_sensor_faults_reach_the_bus(real):
+    plant, bus = real
+    plant.inject(SensorStuck(0, 2, 23456.0))
+    plant.inject(SensorDead(0, 3))
+    plant.inject(SensorNaN(0, 4))
+    plant.step(0.01)
+    assert bus.read_i2c_block_data(SENSORS[2], 0, 2) == [0x5B, 0xA0]
+    assert bus.read_i2c_block_data(SENSORS[3], 0, 2) == [0, 0]
+    with pytest.raises(OSError):
+        bus.read_i2c_block_data(SENSORS[4], 0, 2)
+
+
+def test_real_plant_device_silent_fails_every_transfer(real):
+    plant, bus = real
+    plant.inject(DeviceSilent())
+    for address in (*SENSORS, *REGULATORS):
+        with pytest.raises(OSError) as caught:
+            bus.read_i2c_block_data(address, 19, 2)
+        assert caught.value.errno == errno.EREMOTEIO
+    with pytest.raises(OSError):
+        bus.write_byte_data(REGULATORS[0], 22, 0)
+    assert plant.regulator(0, 0).mode == 1  # the write never arrived
+    plant.clear_faults()
+    bus.write_byte_data(REGULATORS[0], 22, 0)
+    assert plant.regulator(0, 0).mode == 0
+
+
+def test_for_experiment_needs_addresses_on_every_segment(real):
+    plant, _ = real
+    bare = replace(defaults.default_segment(), skin=replace(defaults.paper_skin(), i2c=None))
+    with pytest.raises(ValueError, match="segment 'seg0'.*no i2c addresses"):
+        SimulatedI2cBus.for_experiment(plant, ExperimentConfig(segments=(bare,)))
