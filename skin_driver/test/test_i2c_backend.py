@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 import errno
 import math
 
-import numpy as np
-from numpy.typing import NDArray
 import pytest
 
 from skin_driver.backend import DeviceError
@@ -24,7 +22,9 @@ from skin_model import defaults
 from skin_model.config import ConfigError, ExperimentConfig
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
+from skin_sim.faults import DeviceSilent, SensorNaN, SensorStuck
 from skin_sim.i2c_devices import RegulatorFirmware, SimulatedI2cBus
+from skin_sim.plant import Plant
 
 MAX = defaults.MAX_PRESSURE
 SKIN = defaults.paper_skin()
@@ -42,55 +42,12 @@ def two_segments() -> ExperimentConfig:
     return ExperimentConfig(segments=(base, tip))
 
 
-@dataclass
-class FakeRegulator:
-    setpoint: float = 0.0
-    half_band: float = 0.0
-    mode: int = 0
-    manual_valves: int = 0
-    pressure: float = 0.0
-
-    def sensor_adc(self) -> int:
-        return min(max(round(1023 * (0.1 + 0.8 * self.pressure / (30 * PSI))), 0), 1023)
-
-
-@dataclass
-class FakePlant:
-    segment_count: int
-    responsive: bool = True
-    counts: list[NDArray[np.float64]] = field(default_factory=list)
-    regulators: list[list[FakeRegulator]] = field(default_factory=list)
-
-    @classmethod
-    def from_experiment(cls, experiment: ExperimentConfig) -> FakePlant:
-        n = len(experiment.segments)
-        return cls(
-            segment_count=n,
-            counts=[
-                np.arange(6, dtype=np.float64) * 100.0 + 21000.0 + 1000.0 * s for s in range(n)
-            ],
-            regulators=[[FakeRegulator() for _ in range(4)] for _ in range(n)],
-        )
-
-    def step(self, duration: float) -> None:
-        for row in self.regulators:
-            for regulator in row:
-                if regulator.mode == 0:
-                    regulator.pressure = max(regulator.setpoint, 0.0)
-
-    def sensor_counts(self, segment: int) -> NDArray[np.float64]:
-        return self.counts[segment].copy()
-
-    def regulator(self, segment: int, actuator: int) -> FakeRegulator:
-        return self.regulators[segment][actuator]
-
-
 class Rig:
-    """A plant, the register model on it and an open backend."""
+    """A real plant, the register model on it and an open backend on that model."""
 
     def __init__(self, experiment: ExperimentConfig, max_pressure: float = MAX) -> None:
         self.experiment = experiment
-        self.plant = FakePlant.from_experiment(experiment)
+        self.plant = Plant.from_experiment(experiment, seed=11)
         self.buses: list[SimulatedI2cBus] = []
         self.backend = I2cBackend(experiment, self.open_bus, max_pressure, clock=lambda: 7.0)
         self.backend.open()
@@ -103,9 +60,18 @@ class Rig:
         self.buses.append(SimulatedI2cBus.for_experiment(self.plant, self.experiment))
         return self.buses[-1]
 
-    def settle(self, setpoints: Sequence[tuple[float, float, float, float]], cycles: int = 3):
+    def regulators(self, segment: int = 0):
+        return [self.plant.regulator(segment, a) for a in range(4)]
+
+    def registers(self, address: int) -> bytearray:
+        firmware = self.bus.devices[address]
+        assert isinstance(firmware, RegulatorFirmware)
+        return firmware.registers
+
+    def run(self, setpoints: Sequence[tuple[float, float, float, float]], duration: float):
+        """Cycle at 100 Hz for ``duration`` s of plant time; return the last reading."""
         reading = None
-        for _ in range(cycles):
+        for _ in range(round(duration / 0.01)):
             reading = self.backend.cycle(setpoints, 0.01)
             self.plant.step(0.01)
         return reading
@@ -116,96 +82,132 @@ def rig() -> Rig:
     return Rig(ExperimentConfig())
 
 
+VENTED = (0.0, 0.0, 0.0, 0.0)
+
+
 def test_open_vents_then_switches_to_automatic(rig):
-    for regulator in rig.plant.regulators[0]:
+    for address, regulator in zip(SKIN.i2c.regulators, rig.regulators(), strict=True):
+        registers = rig.registers(address)
+        assert (registers[16], registers[21], registers[22]) == (0, 10, 0)
         assert regulator.mode == 0
-        assert regulator.setpoint == pytest.approx(setpoint_to_pa(0))
+        assert regulator.setpoint == 0.0
         assert regulator.half_band == pytest.approx(10 * SETPOINT_UNIT)
 
 
 def test_commands_reach_the_plant(rig):
     command = (15.0 * PSI, 0.0, 22.0 * PSI, MAX)
     rig.backend.cycle([command], 0.01)
-    regulators = rig.plant.regulators[0]
+    regulators = rig.regulators()
     assert [r.mode for r in regulators] == [0] * 4
+    codes = [rig.registers(a)[16] for a in SKIN.i2c.regulators]
+    assert codes == [128, 25, 175, 195]
     # Nearest set point unit, within half a unit (0.073 psi) of the command.
-    setpoints = [r.setpoint / PSI for r in regulators[:3]]
-    assert setpoints == pytest.approx([15.0, 0.0, 22.0], abs=SETPOINT_UNIT / PSI / 2)
+    assert regulators[0].setpoint / PSI == pytest.approx(15.0, abs=SETPOINT_UNIT / PSI / 2)
+    assert regulators[1].setpoint == 0.0
+    assert regulators[2].setpoint / PSI == pytest.approx(22.0, abs=SETPOINT_UNIT / PSI / 2)
     # The limit itself lands on the highest unit at or below it, 24.90 psi.
     assert regulators[3].setpoint == pytest.approx(setpoint_to_pa(195))
     assert regulators[3].setpoint < MAX
 
 
-def test_readings_come_back_in_pa_and_ic(rig):
-    reading = rig.settle([(15.0 * PSI, 0.0, 22.0 * PSI, 8.0 * PSI)])
+def test_pressures_come_back_in_pa(rig):
+    command = (15.0 * PSI, 0.0, 22.0 * PSI, 8.0 * PSI)
+    reading = rig.run([command], 3.0)
     assert reading.stamp == 7.0
     (segment,) = reading.segments
-    truth = [r.pressure for r in rig.plant.regulators[0]]
-    # 10-bit read-back: within half an ADC code of the truth, 0.018 psi.
+    truth = list(rig.plant.true_pressures(0))
+    # The 10-bit read-back is what the regulators' sensors say, within half a code of the truth.
+    assert segment.pressures == pytest.approx(list(rig.plant.measured_pressures(0)), abs=1e-6)
     half_code = adc_to_pa(0.5) - adc_to_pa(0.0)
     assert segment.pressures == pytest.approx(truth, abs=half_code)
-    assert [p / PSI for p in segment.pressures] == pytest.approx([15.0, 0.0, 22.0, 8.0], abs=0.1)
-    assert segment.counts == tuple(rig.plant.counts[0])
-    assert segment.true_curvature is None
+    # And the bang-bang has settled inside its dead band around each command.
+    band = 11 * SETPOINT_UNIT
+    assert segment.pressures == pytest.approx(command, abs=band)
+    assert truth[0] > 13.0 * PSI and truth[2] > 20.0 * PSI and truth[1] == 0.0
+
+
+def test_counts_come_back_in_ic(rig):
+    rest = rig.run([VENTED], 0.5).segments[0].counts
+    reading = rig.run([(0.0, 0.0, 20.0 * PSI, 0.0)], 2.0)
+    counts = reading.segments[0].counts
+    calibrations = rig.plant.config.segments[0].skin.spec.sensors
+    lengths = rig.plant.true_sensor_lengths(0)
+    expected = [c.counts(length) for c, length in zip(calibrations, lengths, strict=True)]
+    assert all(c == int(c) for c in counts)
+    assert counts == pytest.approx(expected, abs=20.0)  # reading noise: 3 IC std
+    # Actuator 3 bends the segment away from sensor 1, which stretches by about 1 mm.
+    assert lengths[0] > 0.1009
+    assert counts[0] > rest[0] + 80
+    rig.plant.inject(SensorStuck(0, 5, 23456.0))
+    reading = rig.run([VENTED], 0.01)
+    assert reading.segments[0].counts[5] == 23456.0
+    assert reading.segments[0].true_curvature is None
 
 
 def test_two_segments_are_served_from_their_own_addresses():
     rig = Rig(two_segments())
-    reading = rig.settle([(0.0, 0.0, 0.0, 0.0), (10.0 * PSI, 0.0, 0.0, 0.0)])
-    assert [r.setpoint / PSI for r in rig.plant.regulators[1]][0] == pytest.approx(10.0, abs=0.08)
-    assert rig.plant.regulators[0][0].setpoint < 0.0
-    assert reading.segments[1].counts == tuple(rig.plant.counts[1])
-    assert reading.segments[0].counts == tuple(rig.plant.counts[0])
+    reading = rig.run([VENTED, (10.0 * PSI, 0.0, 0.0, 0.0)], 2.0)
+    assert rig.plant.regulator(1, 0).setpoint / PSI == pytest.approx(10.0, abs=0.08)
+    assert rig.plant.regulator(0, 0).setpoint == 0.0
+    assert reading.segments[1].pressures[0] / PSI == pytest.approx(10.0, abs=1.6)
+    assert reading.segments[0].pressures[0] / PSI == pytest.approx(0.0, abs=0.02)
+    rig.plant.inject(SensorStuck(1, 0, 30000.0))
+    reading = rig.run([VENTED, VENTED], 0.01)
+    assert reading.segments[1].counts[0] == 30000.0
+    assert reading.segments[0].counts[0] != 30000.0
 
 
 def test_transfers_are_counted(rig):
     before = rig.backend.counters()['transfers']
-    rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+    rig.backend.cycle([VENTED], 0.01)
     # Four set points, one automatic-mode refresh, four pressures, six counts.
     assert rig.backend.counters()['transfers'] - before == 15
+    assert set(rig.backend.counters()) >= {
+        'transfers',
+        'regulator_errors',
+        'sensor_errors',
+        'bus_errors',
+        'open_errors',
+        'opens',
+    }
 
 
-def test_a_silent_sensor_board_gives_nan_and_is_counted(rig):
-    del rig.bus.devices[SKIN.i2c.sensors[4]]
-    reading = rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+def test_a_nan_sensor_gives_nan_and_is_counted(rig):
+    rig.plant.inject(SensorNaN(0, 4))
+    reading = rig.run([VENTED], 0.01)
     counts = reading.segments[0].counts
     assert math.isnan(counts[4])
-    assert [c for i, c in enumerate(counts) if i != 4] == [
-        21000.0,
-        21100.0,
-        21200.0,
-        21300.0,
-        21500.0,
-    ]
+    assert all(math.isfinite(c) for i, c in enumerate(counts) if i != 4)
     assert rig.backend.counters()['sensor_errors'] == 1
-    rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+    rig.run([VENTED], 0.01)
     assert rig.backend.counters()['sensor_errors'] == 2
 
 
-def test_a_nan_count_reaches_the_reading_as_nan(rig):
-    rig.plant.counts[0][1] = math.nan
-    reading = rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+def test_an_absent_sensor_board_gives_nan_and_is_counted(rig):
+    del rig.bus.devices[SKIN.i2c.sensors[1]]
+    reading = rig.backend.cycle([VENTED], 0.01)
     assert math.isnan(reading.segments[0].counts[1])
     assert rig.backend.counters()['sensor_errors'] == 1
+    assert rig.backend.counters()['regulator_errors'] == 0
 
 
 def test_a_silent_regulator_raises_device_error_naming_it(rig):
     del rig.bus.devices[SKIN.i2c.regulators[1]]
     with pytest.raises(DeviceError, match='seg0 regulator a2 at 0x21'):
-        rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+        rig.backend.cycle([VENTED], 0.01)
     assert rig.backend.counters()['regulator_errors'] == 1
 
 
 def test_a_silent_device_raises_device_error(rig):
-    rig.plant.responsive = False
+    rig.plant.inject(DeviceSilent())
     with pytest.raises(DeviceError):
-        rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+        rig.backend.cycle([VENTED], 0.01)
     rig.backend.close()
     with pytest.raises(DeviceError):
         rig.backend.open()
-    rig.plant.responsive = True
+    rig.plant.clear_faults()
     rig.backend.open()
-    assert rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01).segments[0].counts[0] == 21000.0
+    assert len(rig.backend.cycle([VENTED], 0.01).segments[0].counts) == 6
 
 
 class LostSensorBus:
@@ -230,9 +232,9 @@ class LostSensorBus:
 def test_losing_the_bus_raises_device_error(rig):
     rig.bus.close()
     with pytest.raises(DeviceError):
-        rig.backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+        rig.backend.cycle([VENTED], 0.01)
     experiment = ExperimentConfig()
-    plant = FakePlant.from_experiment(experiment)
+    plant = Plant.from_experiment(experiment)
     backend = I2cBackend(
         experiment,
         lambda: LostSensorBus(SimulatedI2cBus.for_experiment(plant, experiment), SKIN.i2c.sensors),
@@ -240,8 +242,9 @@ def test_losing_the_bus_raises_device_error(rig):
     )
     backend.open()
     with pytest.raises(DeviceError, match='bus lost'):
-        backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+        backend.cycle([VENTED], 0.01)
     assert backend.counters()['bus_errors'] == 1
+    assert backend.counters()['sensor_errors'] == 0
 
 
 def test_a_bus_that_cannot_be_opened_raises_device_error():
@@ -253,49 +256,54 @@ def test_a_bus_that_cannot_be_opened_raises_device_error():
         backend.open()
     assert backend.counters()['open_errors'] == 1
     with pytest.raises(DeviceError, match='not open'):
-        backend.cycle([(0.0, 0.0, 0.0, 0.0)], 0.01)
+        backend.cycle([VENTED], 0.01)
     backend.vent()  # best effort: nothing to vent through, and no exception
     backend.close()
 
 
 def test_vent_opens_every_vent_valve_and_the_next_cycle_resumes_control(rig):
-    rig.backend.cycle([(20.0 * PSI,) * 4], 0.01)
+    rig.run([(20.0 * PSI,) * 4], 2.0)
+    assert min(rig.plant.true_pressures(0)) > 18.0 * PSI
     rig.backend.vent()
-    for regulator in rig.plant.regulators[0]:
+    for address, regulator in zip(SKIN.i2c.regulators, rig.regulators(), strict=True):
         assert (regulator.mode, regulator.manual_valves) == (1, 0b10)
-        assert regulator.setpoint == pytest.approx(setpoint_to_pa(0))
-    rig.backend.cycle([(5.0 * PSI,) * 4], 0.01)
-    for regulator in rig.plant.regulators[0]:
+        assert rig.registers(address)[16] == 0
+    rig.plant.step(2.0)
+    assert max(rig.plant.true_pressures(0)) < 0.01 * PSI
+    rig.run([(5.0 * PSI,) * 4], 2.0)
+    for regulator in rig.regulators():
         assert regulator.mode == 0
         assert regulator.setpoint / PSI == pytest.approx(5.0, abs=0.08)
+        assert regulator.pressure / PSI == pytest.approx(5.0, abs=1.6)
 
 
 def test_vent_is_best_effort_and_reopens_a_closed_bus(rig):
-    rig.backend.cycle([(20.0 * PSI,) * 4], 0.01)
+    rig.run([(20.0 * PSI,) * 4], 2.0)
     del rig.bus.devices[SKIN.i2c.regulators[0]]
     rig.backend.vent()
-    assert [r.manual_valves for r in rig.plant.regulators[0][1:]] == [0b10] * 3
+    assert [r.manual_valves for r in rig.regulators()[1:]] == [0b10] * 3
     assert rig.backend.counters()['regulator_errors'] == 1
+    # Closed (after a fault, say): vent opens a bus of its own, vents and closes it again.
     rig.backend.close()
-    rig.plant.regulators[0][3].manual_valves = 0
     rig.backend.vent()
     assert len(rig.buses) == 2
-    assert rig.plant.regulators[0][3].manual_valves == 0b10
+    assert [r.manual_valves for r in rig.regulators()] == [0b10] * 4
     with pytest.raises(OSError):
         rig.buses[-1].read_i2c_block_data(SKIN.i2c.sensors[0], 0, 2)
+    rig.plant.step(2.0)
+    assert max(rig.plant.true_pressures(0)) < 0.01 * PSI
 
 
 def test_a_regulator_that_restarted_is_put_back_under_automatic_control(rig):
     command = [(12.0 * PSI,) * 4]
-    rig.backend.cycle(command, 0.01)
+    rig.run(command, 0.01)
     # A brown-out: the firmware comes back in manual hold with its power-up set point.
     address = SKIN.i2c.regulators[2]
-    rig.bus.devices[address] = RegulatorFirmware(rig.plant.regulators[0][2])
-    assert rig.plant.regulators[0][2].mode == 1
-    for _ in range(4):
-        rig.backend.cycle(command, 0.01)
-    assert rig.plant.regulators[0][2].mode == 0
-    assert rig.plant.regulators[0][2].setpoint / PSI == pytest.approx(12.0, abs=0.08)
+    rig.bus.devices[address] = RegulatorFirmware(rig.plant.regulator(0, 2))
+    assert rig.plant.regulator(0, 2).mode == 1
+    rig.run(command, 0.04)
+    assert rig.plant.regulator(0, 2).mode == 0
+    assert rig.plant.regulator(0, 2).setpoint / PSI == pytest.approx(12.0, abs=0.08)
 
 
 @pytest.mark.parametrize(
@@ -311,9 +319,13 @@ def test_out_of_range_set_points_are_refused_before_any_transfer(rig, bad):
 
 def test_malformed_set_point_lists_are_refused(rig):
     with pytest.raises(ValueError, match='1 segments'):
-        rig.backend.cycle([(0.0,) * 4, (0.0,) * 4], 0.01)
+        rig.backend.cycle([VENTED, VENTED], 0.01)
     with pytest.raises(ValueError, match='4 set points'):
         rig.backend.cycle([(0.0,) * 3], 0.01)
+
+
+def never_opened() -> I2cBus:
+    pytest.fail('the backend opened a bus it should have refused to build')
 
 
 def test_a_segment_without_addresses_is_a_configuration_error():
@@ -329,10 +341,6 @@ def test_segments_sharing_addresses_are_a_configuration_error():
     )
     with pytest.raises(ConfigError, match="0x10 of segment 'seg1'.*'seg0'"):
         I2cBackend(experiment, never_opened, MAX)
-
-
-def never_opened() -> I2cBus:
-    pytest.fail('the backend opened a bus it should have refused to build')
 
 
 @pytest.mark.parametrize(
@@ -351,9 +359,20 @@ def test_bad_constructor_arguments_are_refused(kwargs, match):
         I2cBackend(ExperimentConfig(), never_opened, **kwargs)
 
 
-def test_the_limit_code_follows_max_pressure():
+def test_a_lower_limit_lowers_the_highest_code():
     rig = Rig(ExperimentConfig(), max_pressure=10.0 * PSI)
     rig.backend.cycle([(10.0 * PSI,) * 4], 0.01)
     code = max_setpoint_code(10.0 * PSI)
-    assert rig.plant.regulators[0][0].setpoint == pytest.approx(setpoint_to_pa(code))
-    assert rig.plant.regulators[0][0].setpoint <= 10.0 * PSI
+    assert rig.registers(SKIN.i2c.regulators[0])[16] == code == 93
+    assert rig.plant.regulator(0, 0).setpoint == pytest.approx(setpoint_to_pa(code))
+    assert rig.plant.regulator(0, 0).setpoint <= 10.0 * PSI
+
+
+def test_a_narrower_half_band_is_written_on_open():
+    experiment = ExperimentConfig()
+    plant = Plant.from_experiment(experiment)
+    backend = I2cBackend(
+        experiment, lambda: SimulatedI2cBus.for_experiment(plant, experiment), MAX, half_band=3
+    )
+    backend.open()
+    assert plant.regulator(0, 0).half_band == pytest.approx(3 * SETPOINT_UNIT)

@@ -6,7 +6,6 @@ import math
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-import numpy as np
 
 from skin_driver.i2c_backend import (
     I2cBackend,
@@ -16,43 +15,19 @@ from skin_driver.i2c_backend import (
 )
 from skin_model.config import ExperimentConfig
 from skin_sim.i2c_devices import SimulatedI2cBus
+from skin_sim.plant import Plant
 
 EXPERIMENT = ExperimentConfig()
 REGULATORS = set(EXPERIMENT.segments[0].skin.i2c.regulators)
-
-
-class Regulators:
-    """Plant stand-in: registers only, so thousands of cycles stay cheap."""
-
-    class Regulator:
-        setpoint = 0.0
-        half_band = 0.0
-        mode = 1
-        manual_valves = 0
-
-        def sensor_adc(self) -> int:
-            return 102
-
-    def __init__(self) -> None:
-        self.segment_count = 1
-        self.responsive = True
-        self.regulators = [self.Regulator() for _ in range(4)]
-
-    def step(self, duration: float) -> None:
-        del duration
-
-    def sensor_counts(self, segment: int):
-        return np.full(6, 21000.0)
-
-    def regulator(self, segment: int, actuator: int):
-        return self.regulators[actuator]
+# One plant for every example: each example's bus powers its regulators up afresh.
+PLANT = Plant.from_experiment(EXPERIMENT)
 
 
 class RecordingBus(SimulatedI2cBus):
     """The register model, keeping every set point byte written to a regulator."""
 
     def __init__(self) -> None:
-        super().__init__(Regulators(), [EXPERIMENT.segments[0].skin.i2c])
+        super().__init__(PLANT, [EXPERIMENT.segments[0].skin.i2c])
         self.setpoint_writes: list[int] = []
 
     def write_byte_data(self, i2c_addr, register, value, force=None):
@@ -95,6 +70,8 @@ def test_no_command_sequence_writes_above_the_limit_code(max_pressure, commands,
             continue
         assert valid, f'{command} accepted with max_pressure {max_pressure}'
         accepted += 1
+        # What the plant's regulators were told to hold stays inside the limit too.
+        assert all(PLANT.regulator(0, a).setpoint <= max_pressure for a in range(4))
     backend.vent()
     assert len(bus.setpoint_writes) == 4 * (accepted + 2)  # open, cycles, vent
     for code in bus.setpoint_writes:
