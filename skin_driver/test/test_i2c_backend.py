@@ -17,6 +17,7 @@ from skin_driver.i2c_backend import (
     max_setpoint_code,
     setpoint_to_pa,
     SETPOINT_UNIT,
+    smbus_factory,
 )
 from skin_model import defaults
 from skin_model.config import ConfigError, ExperimentConfig
@@ -376,3 +377,11 @@ def test_a_narrower_half_band_is_written_on_open():
     )
     backend.open()
     assert plant.regulator(0, 0).half_band == pytest.approx(3 * SETPOINT_UNIT)
+
+
+def test_a_missing_linux_bus_is_a_device_error(tmp_path):
+    # Through real smbus2: opening a /dev/i2c-N that is not there fails as hardware would.
+    backend = I2cBackend(ExperimentConfig(), smbus_factory(str(tmp_path / 'i2c-99')), MAX)
+    with pytest.raises(DeviceError, match='cannot open the i2c bus'):
+        backend.open()
+    assert backend.counters()['open_errors'] == 1
