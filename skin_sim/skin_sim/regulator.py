@@ -26,8 +26,13 @@ SUPPLY_PRESSURE = 206843.0  # Pa
 #: takes 1.32 fill_time from a 30 psi supply, 0.26 s; 22 -> 0 psi vents in about 0.8 s.
 FILL_TIME = 0.20  # s
 VENT_TIME = 0.10  # s
-#: The highest pressure the sensor can report (the ADC at 1023).
-SENSOR_MAX = (1.0 - ADC_LOW) / ADC_SPAN * SENSOR_FULL_SCALE  # Pa
+#: The pressures the sensor's 10-bit codes 0 and 1023 stand for: the span of a set point
+#: register. A set point below 0 Pa (codes under the 102 of atmosphere) is legal firmware state:
+#: the regulator then vents for good.
+SENSOR_MIN = -ADC_LOW / ADC_SPAN * SENSOR_FULL_SCALE  # Pa, -3.75 psi
+SENSOR_MAX = (1.0 - ADC_LOW) / ADC_SPAN * SENSOR_FULL_SCALE  # Pa, 33.75 psi
+#: Below this gauge pressure (Pa) a venting actuator is at atmosphere: it ends the exponential.
+ATMOSPHERE_TOLERANCE = 1e-3
 
 AUTOMATIC = 0
 MANUAL = 1
@@ -133,15 +138,16 @@ class Regulator:
 
     @property
     def setpoint(self) -> float:
-        """Set point, Pa gauge."""
+        """Set point, Pa gauge; the register's range, [SENSOR_MIN, SENSOR_MAX]."""
         return self._setpoint
 
     @setpoint.setter
     def setpoint(self, value: float) -> None:
-        value = non_negative('setpoint', value, 'Pa')
-        if value > SENSOR_MAX:
+        value = finite('setpoint', value, 'Pa')
+        if not SENSOR_MIN <= value <= SENSOR_MAX:
             raise ValueError(
-                f'setpoint must be <= {SENSOR_MAX:.0f} Pa (the sensor range), got {value:g}'
+                f'setpoint must lie in [{SENSOR_MIN:.0f}, {SENSOR_MAX:.0f}] Pa (the sensor '
+                f'range), got {value:g}'
             )
         if value != self._setpoint:
             self._setpoint = value
@@ -296,7 +302,7 @@ class Regulator:
                 changed = CHANGED
         target = self._target
         new = target + (p - target) * self._decay - self._drop
-        if new < 0.0:
+        if new < ATMOSPHERE_TOLERANCE:
             new = 0.0  # a leak or vent stops at atmospheric pressure
         if new != p:
             self._pressure = new
