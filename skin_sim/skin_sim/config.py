@@ -19,6 +19,11 @@ Schema (every field optional; errors name the file, the field and its unit)::
           length: 0.100                   # m
           bending_stiffness: 0.065        # N m^2
           tip_mass: 0.0                   # kg, a payload at the segment's tip
+      faults:                     # skin_sim.faults, injected by the plant at simulated time `at`
+        - kind: sensor_dead       # or sensor_nan, sensor_stuck (counts: IC, default its last),
+          at: 5.0                 # s    sensor_dropout (probability), regulator_leak (actuator,
+          segment: 0              #      rate: Pa/s), regulator_stuck (actuator), device_silent
+          sensor: 1               # 0..5 as in sensors/raw; actuators are 0..3
 
 Without ``segments`` every configured segment gets the true material preset named like its
 configured material, the configured radius and length, and the true skin ``paper_2019``.
@@ -32,6 +37,16 @@ from pathlib import Path
 
 from skin_model.config import ConfigError, ExperimentConfig, Section
 from skin_model.validation import non_negative, positive
+from skin_sim.faults import (
+    DeviceSilent,
+    Fault,
+    RegulatorLeak,
+    RegulatorStuck,
+    SensorDead,
+    SensorDropout,
+    SensorNaN,
+    SensorStuck,
+)
 from skin_sim.presets import (
     load_material_preset,
     load_skin_preset,
@@ -101,6 +116,14 @@ class SegmentTruth:
 
 
 @dataclass(frozen=True)
+class ScheduledFault:
+    """A fault the plant injects by itself once its simulated time reaches ``at`` (s)."""
+
+    at: float  # s of simulated time
+    fault: Fault
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """Everything the plant needs: the true stack and the simulation settings."""
 
@@ -113,6 +136,7 @@ class SimConfig:
     fill_time: float = FILL_TIME  # s
     vent_time: float = VENT_TIME  # s
     source: str = '<code>'
+    faults: tuple[ScheduledFault, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.segments:
@@ -172,6 +196,11 @@ def sim_config(experiment: ExperimentConfig) -> SimConfig:
         segments = tuple(
             _default_segment(experiment, index, base) for index in range(len(experiment.segments))
         )
+    faults = tuple(
+        _fault(entry, len(segments)) for entry in (
+            section.sections('faults') if section.has('faults') else ()
+        )
+    )
     section.finish()
     try:
         return SimConfig(
@@ -184,6 +213,7 @@ def sim_config(experiment: ExperimentConfig) -> SimConfig:
             fill_time=fill_time,
             vent_time=vent_time,
             source=source,
+            faults=faults,
         )
     except ValueError as error:
         raise ConfigError(source, 'sim', str(error)) from None
@@ -232,3 +262,37 @@ def _segment(section: Section, configured_material: str, base: Path) -> SegmentT
         )
     except ValueError as error:
         raise ConfigError(section.source, section.path, str(error)) from None
+
+
+def _fault(section: Section, segment_count: int) -> ScheduledFault:
+    """One ``sim.faults`` entry: a skin_sim.faults fault and when it strikes."""
+    kind = section.string('kind')
+    at = section.number('at', 's', 0.0, low=0.0)
+    fault: Fault
+    if kind == 'device_silent':
+        fault = DeviceSilent()
+    else:
+        segment = section.integer('segment', 0, low=0, high=segment_count - 1)
+        if kind.startswith('sensor_'):
+            sensor = section.integer('sensor', low=0, high=5)
+        else:
+            actuator = section.integer('actuator', low=0, high=3)
+        if kind == 'sensor_dead':
+            fault = SensorDead(segment, sensor)
+        elif kind == 'sensor_nan':
+            fault = SensorNaN(segment, sensor)
+        elif kind == 'sensor_stuck':
+            counts = section.raw('counts', None)
+            fault = SensorStuck(segment, sensor, None if counts is None else section.number(
+                'counts', 'IC'))
+        elif kind == 'sensor_dropout':
+            fault = SensorDropout(segment, sensor, section.number(
+                'probability', '(per reading)', low=0.0, high=1.0))
+        elif kind == 'regulator_leak':
+            fault = RegulatorLeak(segment, actuator, section.number('rate', 'Pa/s', low=0.0))
+        elif kind == 'regulator_stuck':
+            fault = RegulatorStuck(segment, actuator)
+        else:
+            raise section.error('kind', f'unknown fault kind {kind!r}')
+    section.finish()
+    return ScheduledFault(at, fault)

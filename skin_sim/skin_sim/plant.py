@@ -165,6 +165,9 @@ class Plant:
         self._sensor_faults: list[dict[int, SensorFault]] = [{} for _ in range(count)]
         self._last_counts: list[FloatArray | None] = [None] * count
         self._responsive = True
+        # Faults the configuration schedules, soonest first; due ones strike as time passes.
+        self._scheduled = sorted(config.faults, key=lambda f: f.at)
+        self._inject_due()
 
     @classmethod
     def from_experiment(cls, experiment: ExperimentConfig, seed: int | None = None) -> Plant:
@@ -198,6 +201,11 @@ class Plant:
         if count > 0:
             self._carry -= count
             self._run(count)
+        self._inject_due()
+
+    def _inject_due(self) -> None:
+        while self._scheduled and self._scheduled[0].at <= self.time:
+            self.inject(self._scheduled.pop(0).fault)
 
     def _wake(self, regulator: Regulator) -> None:
         if regulator not in self._active:
