@@ -1,0 +1,177 @@
+"""Driver graph tests: the driver as a process on a private domain, one per backend."""
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped
+import pytest
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+PSI = 6894.757
+NS = '/skin/seg0'
+COMMANDER = '''
+import sys
+import rclpy
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+node = rclpy.create_node('commander')
+pub = node.create_publisher(Float64MultiArray, '/skin/seg0/pressure/command', 10)
+values = [float(v) for v in sys.argv[1:]]
+node.create_timer(0.1, lambda: pub.publish(Float64MultiArray(data=values)))
+print('commanding', flush=True)
+rclpy.spin(node)
+'''
+
+
+class Streams:
+    """The driver's outputs for seg0, collected by the probe."""
+
+    def __init__(self, probe, truth=False):
+        self.probe = probe
+        self.raw = probe.collect(Float64MultiArray, f'{NS}/sensors/raw')
+        self.measured = probe.collect(Float64MultiArray, f'{NS}/pressure/measured')
+        self.applied = probe.collect(Float64MultiArray, f'{NS}/pressure/applied')
+        self.truth = probe.collect(Vector3Stamped, f'{NS}/ground_truth/curvature') if truth else []
+        self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        self.command_pub = probe.node.create_publisher(
+            Float64MultiArray, f'{NS}/pressure/command', 10)
+
+    def command_for(self, values, duration):
+        """Publish ``values`` at 10 Hz for ``duration`` s, as a controller would."""
+        deadline = time.monotonic() + duration
+        while time.monotonic() < deadline:
+            self.command_pub.publish(Float64MultiArray(data=list(values)))
+            self.probe.spin_for(0.1)
+
+    def command_until(self, values, condition, timeout):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.command_pub.publish(Float64MultiArray(data=list(values)))
+            if self.probe.spin_until(condition, 0.1):
+                return True
+        return False
+
+    def device_status(self):
+        for array in reversed(self.diagnostics):
+            for status in array.status:
+                if status.name.endswith(': device'):
+                    return status
+        return None
+
+
+def values_of(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def start_driver(graph, **params):
+    params.setdefault('seed', 3)
+    driver = graph.start('skin_driver', 'driver', params=params, name='driver')
+    return driver
+
+
+def assert_readings_and_actuation(streams, tolerance):
+    """Commands reach the plant and readings come back with the right values and units."""
+    assert streams.probe.spin_until(lambda: len(streams.raw) > 5, 20.0), 'no sensors/raw'
+    raw = streams.raw[-1]
+    assert raw.layout.dim[0].label == 'sensor' and raw.layout.dim[0].size == 6
+    assert len(raw.data) == 6
+    # Instruction cycles of the paper's sensors at their installed lengths: about 2e4.
+    assert all(15000.0 < c < 40000.0 for c in raw.data), raw.data
+    rest_v2 = raw.data[1]
+    target = 20.0 * PSI
+    reached = streams.command_until(
+        [0.0, 0.0, 0.0, target],
+        lambda: bool(streams.measured) and abs(streams.measured[-1].data[3] - target) < tolerance,
+        timeout=10.0)
+    assert reached, f'measured pressure never reached {target:.0f} Pa: {streams.measured[-1:]}'
+    measured = streams.measured[-1]
+    assert measured.layout.dim[0].label == 'actuator' and len(measured.data) == 4
+    assert all(abs(p) < tolerance for p in measured.data[:3])
+    streams.command_for([0.0, 0.0, 0.0, target], 0.8)
+    assert list(streams.applied[-1].data) == [0.0, 0.0, 0.0, target]
+    # Actuator 4 bends to +kappa_x (2019 Eq 7b), which stretches sensor 2 (2019 Eq 1a).
+    assert streams.raw[-1].data[1] > rest_v2 + 50.0, (rest_v2, streams.raw[-1].data)
+    return rest_v2
+
+
+@pytest.mark.graph
+def test_sim_backend_serves_sensors_actuators_truth_and_safety(graph):
+    start_driver(graph, backend='sim')
+    streams = Streams(graph.probe, truth=True)
+    assert_readings_and_actuation(streams, tolerance=1.6 * PSI)
+    assert streams.truth and streams.truth[-1].vector.x > 1.0, 'ground truth did not bend'
+    assert abs(streams.truth[-1].vector.y) < 0.2
+
+    # Malformed commands are refused whole and counted; the last valid command stays.
+    held = [0.0, 0.0, 0.0, 20.0 * PSI]
+    for bad in ([1.0, 2.0], [math.nan, 0.0, 0.0, 0.0], [0.0, math.inf, 0.0, 0.0],
+                [0.0, 0.0, -5.0, 0.0], [0.0, 0.0, 0.0, 1e6]):
+        streams.command_pub.publish(Float64MultiArray(data=bad))
+        streams.command_for(held, 0.1)
+    streams.command_for(held, 0.3)
+    assert list(streams.applied[-1].data) == held
+    assert all(0.0 <= p <= 25.0 * PSI for msg in streams.applied for p in msg.data)
+    assert graph.probe.spin_until(
+        lambda: any(values_of(s).get('rejected_commands') == '5'
+                    for a in streams.diagnostics[-1:] for s in a.status), 3.0)
+
+    # Estop vents at once and latches while commands keep coming; reset needs a fresh command.
+    estop = graph.probe.wait_for_service(Trigger, '/skin/estop')
+    assert graph.probe.call(estop, Trigger.Request()).success
+    streams.command_for(held, 0.5)
+    assert list(streams.applied[-1].data) == [0.0] * 4
+    assert streams.measured[-1].data[3] < 2.0 * PSI, 'estop did not vent'
+    assert graph.probe.spin_until(
+        lambda: streams.device_status().level == DiagnosticStatus.WARN, 2.5)
+    reset = graph.probe.wait_for_service(Trigger, '/skin/reset')
+    assert graph.probe.call(reset, Trigger.Request()).success
+    streams.command_for(held, 0.3)
+    assert list(streams.applied[-1].data) == held
+
+
+@pytest.mark.graph
+def test_watchdog_vents_when_the_commanding_process_dies(graph):
+    start_driver(graph, backend='sim', rate=100.0)
+    streams = Streams(graph.probe)
+    target = 18.0 * PSI
+    commander = graph.start_python('commander', '-c', COMMANDER, '0', str(target), '0', '0')
+    commander.wait_for_output('commanding')
+    assert graph.probe.spin_until(
+        lambda: bool(streams.applied) and streams.applied[-1].data[1] == target, 15.0)
+    assert graph.probe.spin_until(
+        lambda: abs(streams.measured[-1].data[1] - target) < 1.6 * PSI, 5.0)
+    killed_at = time.monotonic()
+    commander.kill()
+    assert graph.probe.spin_until(lambda: streams.applied[-1].data[1] == 0.0, 2.0)
+    vented_after = time.monotonic() - killed_at
+    # command_timeout 0.5 s plus one 10 ms period, plus a margin for the DDS hop to the probe.
+    assert vented_after <= 0.5 + 0.01 + 0.05, f'vented {vented_after:.3f} s after the kill'
+    assert graph.probe.spin_until(lambda: streams.measured[-1].data[1] < 0.5 * PSI, 2.0)
+    assert graph.probe.spin_until(
+        lambda: any(values_of(s).get('watchdog_timeouts') == '1'
+                    for a in streams.diagnostics[-1:] for s in a.status), 3.0)
+
+
+@pytest.mark.graph
+def test_i2c_backend_through_the_register_model(graph):
+    start_driver(graph, backend='i2c', i2c_bus='sim')
+    streams = Streams(graph.probe)
+    # One 8-bit set point unit is 0.147 psi and the regulator holds within its 1.47 psi band.
+    assert_readings_and_actuation(streams, tolerance=1.8 * PSI)
+    status = streams.device_status()
+    assert status is not None and status.hardware_id == 'i2c'
+    assert int(values_of(status)['transfers']) > 0
+
+
+def test_bad_configuration_is_refused_naming_the_field(graph, tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('robot: skin\nsegments:\n  - name: seg0\n    skin: paper_2019\n'
+                    '    material: smooth_sil_935\n    radius: -0.01\n')
+    driver = start_driver(graph, backend='sim', config=str(path))
+    assert driver.popen.wait(20) == 2
+    stderr = driver.stderr()
+    assert 'bad.yaml: segments[0].radius' in stderr and ' m' in stderr
+    assert 'Traceback' not in stderr
+    graph.processes.remove(driver)  # exited with its error code on purpose
