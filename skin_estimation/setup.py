@@ -22,6 +22,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'estimator = skin_estimation.estimator:main',
+            'learner = skin_estimation.learner:main',
         ],
     },
 )

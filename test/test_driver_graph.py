@@ -11,7 +11,7 @@ from std_srvs.srv import Trigger
 
 PSI = 6894.757
 NS = '/skin/seg0'
-COMMANDER = '''
+COMMANDER = """
 import sys
 import rclpy
 from std_msgs.msg import Float64MultiArray
@@ -22,7 +22,7 @@ values = [float(v) for v in sys.argv[1:]]
 node.create_timer(0.1, lambda: pub.publish(Float64MultiArray(data=values)))
 print('commanding', flush=True)
 rclpy.spin(node)
-'''
+"""
 
 
 class Streams:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import build, truth
 from skin_model.units import PSI
+from skin_sim.testing import plant as build
+from skin_sim.testing import segment as truth
 
 
 def step_response(plant, command, duration=3.0):

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from conftest import build
 from skin_model.units import PSI
 from skin_sim import (
     DeviceSilent,
@@ -19,6 +18,7 @@ from skin_sim import (
     SensorStuck,
 )
 from skin_sim.regulator import DEFAULT_HALF_BAND
+from skin_sim.testing import plant as build
 
 
 def test_stuck_sensor_freezes_at_its_last_value():

@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import build, settle, truth
 from skin_model.units import PSI
+from skin_sim.testing import plant as build
+from skin_sim.testing import segment as truth
+from skin_sim.testing import settle
 
 
 def apparent_stiffness(segments, orientation: str, psi: float = 22.0) -> float:

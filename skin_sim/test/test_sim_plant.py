@@ -9,11 +9,13 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from conftest import build, settle, truth
 from skin_model.config import ExperimentConfig
 from skin_model.kinematics import stack_transforms
 from skin_model.units import PSI
 from skin_sim import Plant, SensorDropout
+from skin_sim.testing import plant as build
+from skin_sim.testing import segment as truth
+from skin_sim.testing import settle
 
 SUPPLY = 206843.0
 

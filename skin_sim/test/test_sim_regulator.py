@@ -6,7 +6,6 @@ import math
 
 import pytest
 
-from conftest import build
 from skin_model.units import PSI
 from skin_sim import RegulatorLeak
 from skin_sim.regulator import (
@@ -17,6 +16,7 @@ from skin_sim.regulator import (
     pressure_from_adc,
     SENSOR_MIN,
 )
+from skin_sim.testing import plant as build
 
 
 @pytest.mark.parametrize(

@@ -5,12 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import build, settle, truth
 from skin_model import defaults
 from skin_model.geometry import horizontal_length, radius_from_horizontal, SkinStretch
 from skin_model.kinematics import apply_curvature_offset, estimate_curvature
 from skin_model.units import PSI
 from skin_sim.sensors import fabric_length, sensor_lengths, SkinReader, vertical_lengths
+from skin_sim.testing import plant as build
+from skin_sim.testing import segment as truth
+from skin_sim.testing import settle
 
 NOMINAL = defaults.paper_skin()
 

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from conftest import build, settle, truth
 from skin_model.kinematics import line_lengths, segment_transform, SENSOR_DIRECTIONS
 from skin_model.units import PSI
 from skin_sim import SegmentTruth
+from skin_sim.testing import plant as build
+from skin_sim.testing import segment as truth
+from skin_sim.testing import settle
 
 PRESETS = ('dragon_skin_10_slow', 'smooth_sil_935', 'polyethylene_foam')
 # Gauss-Legendre nodes for the exact gravity potential along the segment.
