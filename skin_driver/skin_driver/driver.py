@@ -237,9 +237,11 @@ class Driver(Node):
                 self.cycles += 1
                 self._cycle_times.append(now)
             next_cycle += period
-            if next_cycle < now:
-                next_cycle = now  # overran: restart the schedule instead of bursting to catch up
-            self._stop.wait(next_cycle - now)
+            if now - next_cycle > period:
+                # More than a period late: restart the schedule rather than burst to catch up;
+                # a smaller lateness is absorbed, so the average rate stays the configured one.
+                next_cycle = now
+            self._stop.wait(max(0.0, next_cycle - now))
 
     def _device_fault(self, message: str) -> None:
         self.gate.vent_all()
