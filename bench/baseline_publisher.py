@@ -1,4 +1,4 @@
-"""Baseline for the driver benchmark: an rclpy node that only publishes what the driver publishes."""
+"""Baseline of the driver benchmark: an rclpy node that only publishes what the driver does."""
 
 import sys
 
