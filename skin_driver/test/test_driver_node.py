@@ -1,0 +1,58 @@
+"""Tier 2: the driver node in this process, on a fresh rclpy context, with the sim backend."""
+
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from skin_driver.driver import Driver
+
+
+@pytest.fixture
+def driver():
+    context = Context()
+    rclpy.init(context=context, domain_id=231)
+    node = Driver(context=context)
+    try:
+        yield node
+    finally:
+        node.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def test_max_pressure_may_only_be_lowered(driver):
+    result = driver.set_parameters([Parameter('max_pressure', value=300e3)])[0]
+    assert not result.successful and 'max_pressure' in result.reason and 'Pa' in result.reason
+    assert driver.gate.max_pressure == pytest.approx(172368.925)
+    assert driver.set_parameters([Parameter('max_pressure', value=100e3)])[0].successful
+    assert driver.gate.max_pressure == 100e3
+    assert driver.gate.check([0.0, 0.0, 0.0, 120e3]) is not None
+
+
+def test_ranges_and_read_only_parameters_are_enforced(driver):
+    assert not driver.set_parameters([Parameter('rate', value=5000.0)])[0].successful
+    assert not driver.set_parameters([Parameter('backend', value='serial')])[0].successful
+    assert not driver.set_parameters([Parameter('config', value='/tmp/x.yaml')])[0].successful
+    result = driver.set_parameters([Parameter('command_timeout', value=0.25)])[0]
+    assert result.successful and driver.gate.command_timeout == 0.25
+
+
+def test_unknown_backend_is_refused_by_name():
+    context = Context()
+    rclpy.init(context=context, domain_id=231)
+    try:
+        with pytest.raises(ValueError, match='parameter backend must be one of sim, serial, i2c'):
+            Driver(context=context, parameter_overrides=[Parameter('backend', value='can')])
+    finally:
+        context.try_shutdown()
+
+
+def test_shutdown_vents_the_plant(driver):
+    plant = driver.backend.plant
+    driver.gate.submit(0, [0.0, 0.0, 0.0, 100e3], now=time.monotonic())
+    plant.set_setpoints(0, [0.0, 0.0, 0.0, 100e3])
+    driver.shutdown()
+    assert all(plant.regulator(0, i).setpoint == 0.0 for i in range(4))
