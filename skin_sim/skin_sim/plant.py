@@ -49,9 +49,14 @@ _ROUNDOFF = 1e-13
 #: Steps between convergence tests while every regulator is at rest.
 _CHECK_EVERY = 16
 
-# Actuator record in the inner loop: (slot, l0, dl/dkappa_x, dl/dkappa_y, generalised force per N
-# as a complex number (x plane real, y plane imaginary), b0, b1, b2, b3, b4).
-_Actuator = tuple[int, float, float, float, complex, float, float, float, float, float]
+#: A plane whose states all stay below this (1/m, 1/m/s scaled by dt) with no input is set to
+#: exactly zero, so the kernels can skip it: far below anything a sensor resolves (1 IC is
+#: about 5e-3 1/m).
+_FLUSH = 1e-12
+
+# Actuator record in the inner loop: (slot, l0, dl/dkappa_x, dl/dkappa_y, b0, b1, b2, b3, b4).
+# By virtual work its generalised force is Q = -F (dl/dkappa_x, dl/dkappa_y).
+_Actuator = tuple[int, float, float, float, float, float, float, float, float]
 
 
 def _body(truth: SegmentTruth) -> SegmentBody:
@@ -89,7 +94,6 @@ def _actuators(index: int, truth: SegmentTruth) -> tuple[_Actuator, ...]:
                 rest[i],
                 ax,
                 ay,
-                complex(-ax, -ay),  # virtual work: Q = -F dl/dkappa
                 surface.b0,
                 surface.b1,
                 surface.b2,
@@ -135,10 +139,10 @@ class Plant:
         if not slowest < 1.0:
             raise ValueError(f'the stack dynamics are not stable (spectral radius {slowest})')
         self._step_tolerance = max(CONVERGENCE_TOLERANCE * (1.0 - slowest), _ROUNDOFF)
-        # The state is [kappa_j, kappa_j', z_j] per segment, x plane in the real part and y plane
-        # in the imaginary part: both planes share the same real matrices, so one complex
-        # multiply-add advances both.
-        self._state: list[complex] = [0j] * (3 * count)
+        # Per bending plane the state is [kappa_j..., kappa_j'..., z_j...] (skin_sim.mechanics);
+        # both planes share the same matrices.
+        self._x = [0.0] * (3 * count)
+        self._y = [0.0] * (3 * count)
         self._scales = [1.0] * count + [self._dt] * count + [1.0] * count
         self._actuators = [_actuators(j, t) for j, t in enumerate(truths)]
         self._readers = [SkinReader(t.length, t.radius, t.skin) for t in truths]
@@ -226,56 +230,81 @@ class Plant:
         else:
             self._run_stack(count)
 
+    def _regulate(self, active: list[Regulator]) -> tuple[list[Regulator], set[int]]:
+        """Step the moving regulators; return those still moving and the segments to re-pull."""
+        moving = []
+        crossed = set()
+        pressures = self._pressures
+        for regulator in active:
+            change = regulator.advance()
+            if change:
+                moving.append(regulator)
+                slot = regulator.slot
+                pressures[slot] = regulator._pressure
+                if change == CROSSED:
+                    crossed.add(slot // 4)
+        return moving, crossed
+
     def _run_stack(self, count: int) -> None:
         rows = self._rows
         active = self._active
-        state = self._state
+        x, y = self._x, self._y
         scales = self._scales
         tolerance = self._step_tolerance
         pressures = self._pressures
-        pulling = [self._pulling(j) for j in range(self.segment_count)]
+        n = self.segment_count
+        pulling = [self._pulling(j) for j in range(n)]
         for step in range(1, count + 1):
             if active:
-                moving = []
-                for regulator in active:
-                    change = regulator.advance()
-                    if change:
-                        moving.append(regulator)
-                        slot = regulator.slot
-                        pressures[slot] = regulator._pressure
-                        if change == CROSSED:
-                            pulling[slot // 4] = self._pulling(slot // 4)
-                active = moving
-            forces = []
-            for terms, q in zip(pulling, state, strict=False):  # the state starts with kappa
-                kappa_x = q.real
-                kappa_y = q.imag
-                generalised = 0j
-                for slot, l0, ax, ay, g, b0, b1, b2, b3, b4 in terms:
+                active, crossed = self._regulate(active)
+                for j in crossed:
+                    pulling[j] = self._pulling(j)
+            ux = [0.0] * n
+            uy = [0.0] * n
+            for j, terms in enumerate(pulling):
+                kappa_x = x[j]
+                kappa_y = y[j]
+                for slot, l0, ax, ay, b0, b1, b2, b3, b4 in terms:
                     p = pressures[slot]
-                    # ForceSurface.force (2019 Eq 3, tension only); test_plant pins the two equal.
+                    # ForceSurface.force (2019 Eq 3, tension only); test_sim_plant pins the two.
                     length = l0 + ax * kappa_x + ay * kappa_y
                     f = b0 + b1 * p + (b2 + b3 * p + b4 * length) * length
                     if f > 0.0:
-                        generalised += f * g
-                forces.append(generalised)
-            augmented = state + forces
-            previous = state
-            state = [sum(map(mul, row, augmented)) for row in rows]
-            if not active and step % _CHECK_EVERY == 0:
-                for new, old, scale in zip(state, previous, scales, strict=True):
-                    if abs(new - old) * scale > tolerance:
-                        break
-                else:
+                        ux[j] -= f * ax
+                        uy[j] -= f * ay
+            previous_x, previous_y = x, y
+            if any(x) or any(ux):
+                augmented = x + ux
+                x = [sum(map(mul, row, augmented)) for row in rows]
+            if any(y) or any(uy):
+                augmented = y + uy
+                y = [sum(map(mul, row, augmented)) for row in rows]
+            if step % _CHECK_EVERY == 0:
+                if not any(ux) and all(
+                    abs(a) * s <= _FLUSH for a, s in zip(x, scales, strict=True)
+                ):
+                    x = [0.0] * (3 * n)
+                if not any(uy) and all(
+                    abs(a) * s <= _FLUSH for a, s in zip(y, scales, strict=True)
+                ):
+                    y = [0.0] * (3 * n)
+                if not active and all(
+                    abs(new - old) * s <= tolerance
+                    for new, old, s in zip(
+                        x + y, previous_x + previous_y, scales + scales, strict=True
+                    )
+                ):
                     self._awake = False
                     break
-        self._state = state
+        self._x, self._y = x, y
         self._active = active
 
     def _run_single(self, count: int) -> None:
-        # _run_stack unrolled for one segment (3 states, 1 input); test_plant pins them equal.
+        # _run_stack unrolled for one segment (3 states, 1 input per plane) in plain float
+        # locals, the fastest arithmetic CPython has; test_sim_dynamics pins the two equal.
         (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23) = self._rows
-        q, v, z = self._state
+        qx, vx, zx = self._x
+        qy, vy, zy = self._y
         active = self._active
         pressures = self._pressures
         tolerance = self._step_tolerance
@@ -283,39 +312,53 @@ class Plant:
         terms = self._pulling(0)
         for step in range(1, count + 1):
             if active:
-                moving = []
-                for regulator in active:
-                    change = regulator.advance()
-                    if change:
-                        moving.append(regulator)
-                        pressures[regulator.slot] = regulator._pressure
-                        if change == CROSSED:
-                            terms = self._pulling(0)
-                active = moving
-            kappa_x = q.real
-            kappa_y = q.imag
-            u = 0j
-            for slot, l0, ax, ay, g, b0, b1, b2, b3, b4 in terms:
+                active, crossed = self._regulate(active)
+                if crossed:
+                    terms = self._pulling(0)
+            ux = uy = 0.0
+            for slot, l0, ax, ay, b0, b1, b2, b3, b4 in terms:
                 p = pressures[slot]
-                length = l0 + ax * kappa_x + ay * kappa_y
+                length = l0 + ax * qx + ay * qy
                 f = b0 + b1 * p + (b2 + b3 * p + b4 * length) * length
                 if f > 0.0:
-                    u += f * g
-            q_new = a00 * q + a01 * v + a02 * z + a03 * u
-            v_new = a10 * q + a11 * v + a12 * z + a13 * u
-            z_new = a20 * q + a21 * v + a22 * z + a23 * u
-            if (
-                not active
-                and step % _CHECK_EVERY == 0
-                and abs(q_new - q) <= tolerance
-                and abs(v_new - v) * dt <= tolerance
-                and abs(z_new - z) <= tolerance
-            ):
-                q, v, z = q_new, v_new, z_new
-                self._awake = False
-                break
-            q, v, z = q_new, v_new, z_new
-        self._state = [q, v, z]
+                    ux -= f * ax
+                    uy -= f * ay
+            if qx or vx or zx or ux:
+                nqx = a00 * qx + a01 * vx + a02 * zx + a03 * ux
+                nvx = a10 * qx + a11 * vx + a12 * zx + a13 * ux
+                nzx = a20 * qx + a21 * vx + a22 * zx + a23 * ux
+            else:
+                nqx = nvx = nzx = 0.0
+            if qy or vy or zy or uy:
+                nqy = a00 * qy + a01 * vy + a02 * zy + a03 * uy
+                nvy = a10 * qy + a11 * vy + a12 * zy + a13 * uy
+                nzy = a20 * qy + a21 * vy + a22 * zy + a23 * uy
+            else:
+                nqy = nvy = nzy = 0.0
+            if step % _CHECK_EVERY == 0:
+                if not ux and abs(nqx) <= _FLUSH and abs(nvx) * dt <= _FLUSH and (
+                    abs(nzx) <= _FLUSH
+                ):
+                    nqx = nvx = nzx = 0.0
+                if not uy and abs(nqy) <= _FLUSH and abs(nvy) * dt <= _FLUSH and (
+                    abs(nzy) <= _FLUSH
+                ):
+                    nqy = nvy = nzy = 0.0
+                if (
+                    not active
+                    and abs(nqx - qx) <= tolerance
+                    and abs(nvx - vx) * dt <= tolerance
+                    and abs(nzx - zx) <= tolerance
+                    and abs(nqy - qy) <= tolerance
+                    and abs(nvy - vy) * dt <= tolerance
+                    and abs(nzy - zy) <= tolerance
+                ):
+                    qx, vx, zx, qy, vy, zy = nqx, nvx, nzx, nqy, nvy, nzy
+                    self._awake = False
+                    break
+            qx, vx, zx, qy, vy, zy = nqx, nvx, nzx, nqy, nvy, nzy
+        self._x = [qx, vx, zx]
+        self._y = [qy, vy, zy]
         self._active = active
 
     # -- commands --------------------------------------------------------------------------
@@ -378,8 +421,7 @@ class Plant:
         """
         index = self._segment_index(segment)
         reader = self._readers[index]
-        q = self._state[index]
-        clean = reader.counts(q.real, q.imag)
+        clean = reader.counts(self._x[index], self._y[index])
         # Always draw all six so a fault on one sensor leaves the others' noise unchanged.
         noise = self._noise[index].standard_normal(6).tolist()
         std = reader.skin.noise_std
@@ -421,8 +463,8 @@ class Plant:
 
     def true_curvature(self, segment: int) -> tuple[float, float]:
         """Return the true (kappa_x, kappa_y) of ``segment``, 1/m."""
-        q = self._state[self._segment_index(segment)]
-        return q.real, q.imag
+        index = self._segment_index(segment)
+        return self._x[index], self._y[index]
 
     def true_geometry(self, segment: int) -> tuple[float, float]:
         """Return the true (radius, length) of ``segment``, m."""

@@ -96,7 +96,7 @@ def test_each_actuator_bends_its_way(actuator, sign):
 def test_inline_force_is_the_force_surface():
     plant = build()
     surfaces = plant.config.segments[0].skin.spec.actuators
-    for slot, l0, ax, ay, _, b0, b1, b2, b3, b4 in plant._actuators[0]:
+    for slot, l0, ax, ay, b0, b1, b2, b3, b4 in plant._actuators[0]:
         for p in (0.0, 1e3, 69e3, 150e3, 206e3):
             for kx, ky in ((0.0, 0.0), (4.0, -3.0), (-6.0, 2.0)):
                 length = l0 + ax * kx + ay * ky
