@@ -200,6 +200,12 @@ def test_documented_example_frames():
     assert protocol.encode(Pong(0x0102, 1, 172369, 500)).hex(' ') == (
         '09 01 81 02 01 01 51 a1 02 05 f4 01 af 29 00'
     )
+    assert protocol.encode(VentAll(0x0103)).hex(' ') == '07 01 03 03 01 56 ee 00'
+    error = ErrorReport(0x0102, protocol.ErrorCode.SEGMENT_COUNT, 'serving 1 segments, got 2')
+    assert protocol.encode(error).hex(' ') == (
+        '22 01 ee 02 01 02 19 73 65 72 76 69 6e 67 20 31 20 73 65 67 6d 65 6e 74 73 '
+        '2c 20 67 6f 74 20 32 2f 86 00'
+    )
 
 
 @pytest.mark.parametrize(
