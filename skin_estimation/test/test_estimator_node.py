@@ -1,0 +1,236 @@
+"""Tier 2: the estimator node in this process, fed synthetic sensors/raw on a private domain."""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from estimation_fixtures import open_ros, set_parameter
+from geometry_msgs.msg import Vector3Stamped
+import pytest
+from rclpy.exceptions import ParameterException
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from skin_estimation.common import LATCHED_QOS
+from skin_estimation.estimator import Estimator
+from skin_interfaces.msg import SegmentGeometry
+from skin_interfaces.srv import LearnGeometry
+from skin_model import defaults
+from skin_model.geometry import horizontal_length
+
+SKIN = defaults.paper_skin()
+R = 0.0175
+L = 0.100
+ros = pytest.fixture(open_ros, name='ros')
+NS = '/skin/seg0'
+FAST = {'geometry_duration': 0.2, 'min_geometry_samples': 5}
+
+
+def raw_message(lengths, label='sensor'):
+    msg = Float64MultiArray()
+    msg.layout.dim.append(MultiArrayDimension(label=label, size=len(lengths), stride=len(lengths)))
+    msg.data = [cal.counts(x) if not math.isnan(x) else math.nan
+                for cal, x in zip(SKIN.sensors, lengths, strict=False)]
+    return msg
+
+
+def rest_lengths(kx=0.0, ky=0.0):
+    strains = (ky * R, kx * R, -ky * R, -kx * R)
+    lh = horizontal_length(R, SKIN.tab_length, SKIN.stretch)
+    # Compressed sensors are slack and keep their rest length (2018 §IV-C).
+    return [L * (1.0 + max(s, 0.0)) for s in strains] + [lh, lh]
+
+
+class Feed:
+    """Publish synthetic raw samples at about 100 Hz and collect the estimator's outputs."""
+
+    def __init__(self, ros, namespace=NS):
+        node = ros.helper
+        self.ros = ros
+        self.raw_pub = node.create_publisher(Float64MultiArray, f'{namespace}/sensors/raw', 10)
+        self.curvature = []
+        self.lengths = []
+        self.geometry = []
+        self.diagnostics = []
+        node.create_subscription(Vector3Stamped, f'{namespace}/curvature', self.curvature.append,
+                                 10)
+        node.create_subscription(Float64MultiArray, f'{namespace}/sensors/length',
+                                 self.lengths.append, 10)
+        node.create_subscription(SegmentGeometry, f'{namespace}/geometry', self.geometry.append,
+                                 LATCHED_QOS)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
+
+    def send(self, lengths, duration, label='sensor'):
+        ticks = int(duration / 0.01)
+        for _ in range(ticks):
+            self.raw_pub.publish(raw_message(lengths, label))
+            self.ros.spin_for(0.01)
+
+    def until(self, lengths, condition, timeout):
+        for _ in range(int(timeout / 0.01)):
+            if condition():
+                return True
+            self.raw_pub.publish(raw_message(lengths))
+            self.ros.spin_for(0.01)
+        return condition()
+
+    def estimator_status(self):
+        for array in reversed(self.diagnostics):
+            for status in array.status:
+                if status.name.startswith('estimator'):
+                    return status
+        return None
+
+
+def test_parameters_are_validated_on_set(ros):
+    node = ros.make(Estimator)
+    for name, value, reason in [
+        ('alpha', 0.0, 'alpha'),
+        ('alpha', 1.5, 'alpha'),
+        ('offset_mode', 'sideways', 'offset_mode: must be one of per_axis, magnitude'),
+        ('stale_timeout', 0.0, 'stale_timeout'),
+        ('stretch_threshold', 0.5, 'stretch_threshold'),
+        ('min_geometry_samples', 0, 'min_geometry_samples'),
+        ('rest_pressure', -5.0, 'rest_pressure'),
+        ('config', '/tmp/other.yaml', 'read-only'),
+        ('segment', 'seg1', 'read-only'),
+    ]:
+        result = set_parameter(node, name, value)
+        assert not result.successful, (name, value)
+        assert reason in result.reason, result.reason
+    assert node.pipeline.alpha == 0.8  # nothing of a refused set was applied
+    assert set_parameter(node, 'alpha', 0.5).successful
+    assert node.pipeline.alpha == 0.5
+    assert set_parameter(node, 'offset_mode', 'magnitude').successful
+    assert node.pipeline.offset_mode == 'magnitude'
+
+
+def test_alpha_zero_names_parameter_and_unit(ros):
+    result = set_parameter(ros.make(Estimator), 'alpha', 0.0)
+    assert result.reason == (
+        'alpha: alpha must be > 0 (unitless): 0 would never take a new sample')
+
+
+@pytest.mark.parametrize('params, error, match', [
+    ({'offset_mode': 'both'}, ValueError, 'offset_mode must be one of per_axis, magnitude'),
+    ({'alpha': 2.0}, ParameterException, 'alpha'),
+    ({'segment': 'seg7'}, ValueError, "segment 'seg7' is not in <default> .segments: seg0"),
+    ({'config': '/nonexistent/exp.yaml'}, ValueError, 'cannot read file'),
+])
+def test_bad_start_up_parameters_are_refused(ros, params, error, match):
+    with pytest.raises(error, match=match):
+        ros.make(Estimator, params)
+
+
+def test_geometry_curvature_and_insane_readings(ros):
+    node = ros.make(Estimator, FAST)
+    feed = Feed(ros)
+    assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0), 'no geometry at start-up'
+    geometry = feed.geometry[-1]
+    assert geometry.radius == pytest.approx(R, abs=1e-6)
+    assert geometry.length == pytest.approx(L, abs=1e-6)
+    assert list(geometry.rest_lengths) == pytest.approx([L] * 4, abs=1e-6)
+    assert geometry.curvature_offset == 1.5
+    assert geometry.header.frame_id == 'skin/seg0/base'
+
+    # A bend about y stretches sensor 1: kappa_y = strain / r, plus the 1.5 1/m offset.
+    feed.curvature.clear()
+    feed.send(rest_lengths(ky=3.0), 0.3)
+    assert feed.curvature, 'no curvature'
+    last = feed.curvature[-1]
+    assert last.vector.y == pytest.approx(3.0 + 1.5, abs=1e-6)
+    assert last.vector.x == 0.0 and last.vector.z == 0.0
+    assert last.header.frame_id == 'skin/seg0/base'
+    assert list(feed.lengths[-1].data)[:4] == pytest.approx(rest_lengths(ky=3.0)[:4], abs=1e-9)
+
+    # Sensor 1 (the one that tells this bend) dies: kappa_y unobservable, nothing published.
+    dead = rest_lengths(ky=3.0)
+    dead[0] = math.nan
+    feed.send(dead, 0.1)
+    feed.curvature.clear()
+    feed.diagnostics.clear()
+    feed.send(dead, 1.3)
+    assert feed.curvature == []
+    status = feed.estimator_status()
+    assert status is not None
+    assert status.level == b'\x02'
+    assert 'kappa_y unobservable' in status.message and 'v1: no reading' in status.message
+    assert math.isnan(feed.lengths[-1].data[0])
+
+    # A malformed sample is refused whole; a good one brings curvature back.
+    feed.curvature.clear()
+    feed.send(rest_lengths(ky=3.0), 0.05, label='actuator')
+    assert feed.curvature == []
+    assert 'layout label' in node._bad_input
+    assert feed.until(rest_lengths(ky=3.0), lambda: feed.curvature, 1.0)
+
+
+def test_stale_readings_stop_curvature_and_say_so(ros):
+    ros.make(Estimator, {**FAST, 'stale_timeout': 0.2})
+    feed = Feed(ros)
+    assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
+    feed.send(rest_lengths(), 0.2)
+    feed.curvature.clear()
+    feed.diagnostics.clear()
+
+    # No raw at all: after stale_timeout the diagnostics say why curvature stopped.
+    def stale_reported():
+        status = feed.estimator_status()
+        return status is not None and 'stale' in status.message
+
+    assert ros.spin_until(stale_reported, 3.0)
+    status = feed.estimator_status()
+    assert status.message.startswith('no curvature: stale: no sensors/raw for ')
+    assert 'stale_timeout 0.2 s' in status.message
+    assert feed.curvature == []
+
+
+def test_learn_geometry_service(ros):
+    ros.make(Estimator, FAST)
+    feed = Feed(ros)
+    assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
+    client = ros.helper.create_client(LearnGeometry, f'{NS}/learn_geometry')
+    assert ros.spin_until(client.service_is_ready, 5.0)
+
+    def call(duration, lengths):
+        future = client.call_async(LearnGeometry.Request(duration=duration))
+        assert feed.until(lengths, future.done, 5.0), 'learn_geometry did not answer'
+        return future.result()
+
+    for bad in (-1.0, math.nan, 1e3):
+        response = call(bad, rest_lengths())
+        assert not response.success
+        assert 'duration must lie in [0, 60] s' in response.message
+
+    longer = rest_lengths()
+    longer[:4] = [0.102, 0.101, 0.103, 0.100]
+    response = call(0.3, longer)
+    assert response.success, response.message
+    assert response.length == pytest.approx(0.1015, abs=2e-4)
+    assert list(response.rest_lengths) == pytest.approx(longer[:4], abs=5e-4)
+    assert response.radius == pytest.approx(R, abs=1e-6)
+    assert ros.spin_until(lambda: feed.geometry[-1].length == response.length, 2.0)
+
+    # A horizontal sensor out of range: too few sane samples, the old geometry stands.
+    broken = rest_lengths()
+    broken[5] = 0.2
+    response = call(0.0, broken)
+    assert not response.success
+    assert 'h2' in response.message and 'above the calibrated range' in response.message
+    assert 'previous one stands' in response.message
+
+
+def test_namespace_gives_relative_names_and_the_segment(ros, tmp_path):
+    config = tmp_path / 'two.yaml'
+    config.write_text(
+        'robot: arm\nsegments:\n'
+        '  - {name: seg0, skin: paper_2019, material: dragon_skin_10_slow}\n'
+        '  - {name: seg1, skin: paper_2019, material: smooth_sil_935}\n'
+    )
+    node = ros.make(Estimator, {'config': str(config), **FAST}, namespace='/arm/seg1')
+    assert node.segment.spec.name == 'seg1'
+    assert node.segment.spec.material.name == 'smooth_sil_935'
+    feed = Feed(ros, namespace='/arm/seg1')
+    assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
+    assert feed.geometry[-1].header.frame_id == 'arm/seg1/base'
+    # Outside a namespace, absolute names of the configured robot and segment.
+    other = ros.make(Estimator, {'config': str(config), 'segment': 'seg0'})
+    assert other.segment.prefix == '/arm/seg0/'
