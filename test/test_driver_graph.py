@@ -175,3 +175,43 @@ def test_bad_configuration_is_refused_naming_the_field(graph, tmp_path):
     assert 'bad.yaml: segments[0].radius' in stderr and ' m' in stderr
     assert 'Traceback' not in stderr
     graph.processes.remove(driver)  # exited with its error code on purpose
+
+
+def start_device(graph, link, name):
+    device = graph.start('skin_driver', 'device', '--link', str(link), '--seed', '5', name=name)
+    device.wait_for_output('/dev/pts/')
+    return device
+
+
+@pytest.mark.graph
+def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_path):
+    link = tmp_path / 'skin_tty'
+    first = start_device(graph, link, 'device_a')
+    start_driver(graph, backend='serial', port=str(link), reconnect_max=0.5)
+    streams = Streams(graph.probe)
+    assert_readings_and_actuation(streams, tolerance=1.6 * PSI)
+    status = streams.device_status()
+    assert status is not None and status.hardware_id == 'serial'
+    assert int(values_of(status)['frames_ok']) > 0
+
+    # Unplug: the device vanishes. Diagnostics go to ERROR and the driver stays alive.
+    first.stop()
+    unplugged_at = len(streams.raw)
+    assert graph.probe.spin_until(
+        lambda: (s := streams.device_status()) is not None and s.level == DiagnosticStatus.ERROR,
+        5.0), 'diagnostics never reported the lost device'
+    driver = next(p for p in graph.processes if p.name == 'driver')
+    assert driver.alive()
+    stalled = len(streams.raw)
+    graph.probe.spin_for(0.5)
+    assert len(streams.raw) == stalled, 'readings kept coming from an unplugged device'
+    assert stalled - unplugged_at < 10
+
+    # Replug at the same path: readings resume within 2 s.
+    start_device(graph, link, 'device_b')
+    replugged_at = time.monotonic()
+    assert graph.probe.spin_until(lambda: len(streams.raw) > stalled + 5, 5.0)
+    resumed_after = time.monotonic() - replugged_at
+    assert resumed_after <= 2.0, f'readings resumed {resumed_after:.2f} s after the replug'
+    assert graph.probe.spin_until(
+        lambda: streams.device_status().level == DiagnosticStatus.OK, 3.0)
