@@ -39,7 +39,7 @@ from skin_sim.faults import (
     SensorStuck,
 )
 from skin_sim.mechanics import discretise, SegmentBody, stack_matrices, state_space
-from skin_sim.regulator import adc_from_pressure, CROSSED, pressure_from_adc, Regulator
+from skin_sim.regulator import CROSSED, Regulator
 from skin_sim.sensors import sensor_lengths, SkinReader
 
 #: How close to equilibrium (1/m) the mechanics must be before the plant stops stepping them.
@@ -311,10 +311,16 @@ class Plant:
         dt = self._dt
         terms = self._pulling(0)
         for step in range(1, count + 1):
-            if active:
-                active, crossed = self._regulate(active)
-                if crossed:
-                    terms = self._pulling(0)
+            if active:  # _regulate, inlined
+                moving = []
+                for regulator in active:
+                    change = regulator.advance()
+                    if change:
+                        moving.append(regulator)
+                        pressures[regulator.slot] = regulator._pressure
+                        if change == CROSSED:
+                            terms = self._pulling(0)
+                active = moving
             ux = uy = 0.0
             for slot, l0, ax, ay, b0, b1, b2, b3, b4 in terms:
                 p = pressures[slot]
@@ -447,12 +453,8 @@ class Plant:
     def measured_pressures(self, segment: int) -> FloatArray:
         """Return the pressures (Pa) the regulators' 10-bit sensors report (252.7 Pa steps)."""
         index = self._segment_index(segment)
-        return np.array(
-            [
-                pressure_from_adc(adc_from_pressure(r.pressure))
-                for r in self._regulators[4 * index : 4 * index + 4]
-            ]
-        )
+        regulators = self._regulators[4 * index : 4 * index + 4]
+        return np.array([r.measured_pressure() for r in regulators])
 
     @property
     def responsive(self) -> bool:

@@ -91,13 +91,15 @@ class Regulator:
         '_e_both',
         '_k_fill',
         '_k_vent',
-        '_t_fill',
-        '_t_stop',
-        '_t_vent',
+        '_fill_start',
+        '_fill_hold',
+        '_vent_start',
+        '_vent_hold',
         '_target',
         '_decay',
         '_drop',
         '_on_change',
+        '_reported',
         'slot',
     )
 
@@ -131,6 +133,7 @@ class Regulator:
         self._target = 0.0
         self._decay = 1.0
         self._drop = 0.0
+        self._reported = (math.nan, 0.0)  # (pressure, what the sensor reports at it)
         self._thresholds()
         self._flow()
 
@@ -218,7 +221,11 @@ class Regulator:
 
     def measured_pressure(self) -> float:
         """Return what the regulator's sensor reports, Pa (quantised to 252.7 Pa)."""
-        return pressure_from_adc(self.sensor_adc())
+        pressure, reported = self._reported
+        if pressure != self._pressure:  # a held pressure is read at every driver cycle
+            reported = pressure_from_adc(adc_from_pressure(self._pressure))
+            self._reported = (self._pressure, reported)
+        return reported
 
     # -- plant side ------------------------------------------------------------------------
 
@@ -247,11 +254,21 @@ class Regulator:
             self._on_change(self)
 
     def _thresholds(self) -> None:
-        # Decisions compare the integer reading with unrounded levels, as firmware comparing the
-        # ADC word with scaled set point registers would.
-        self._t_fill = adc_level(self._setpoint - self._half_band)
-        self._t_stop = adc_level(self._setpoint)
-        self._t_vent = adc_level(self._setpoint + self._half_band)
+        # The firmware compares its rounded 10-bit code with set point +- half band: fill starts
+        # at code < level(sp - hb) and holds while code < level(sp); venting starts at code >
+        # level(sp + hb) and holds while code > level(sp). A code is round(level), so code < t
+        # exactly when level < ceil(t) - 1/2, and code > t when level >= floor(t) + 1/2: the
+        # same decisions on the quantised reading, without rounding at every step.
+        def below(t: float) -> float:
+            return math.ceil(t) - 0.5
+
+        def above(t: float) -> float:
+            return math.floor(t) + 0.5 if t < ADC_MAX else math.inf  # code <= 1023
+
+        self._fill_start = below(adc_level(self._setpoint - self._half_band))
+        self._fill_hold = below(adc_level(self._setpoint))
+        self._vent_start = above(adc_level(self._setpoint + self._half_band))
+        self._vent_hold = above(adc_level(self._setpoint))
 
     def _flow(self) -> None:
         # Exact solution of p' = fill (supply - p) / tau_f - vent p / tau_v - leak over one step,
@@ -290,11 +307,10 @@ class Regulator:
                 filling = bool(self._manual & FILL_VALVE)
                 venting = bool(self._manual & VENT_VALVE)
             else:
-                # adc_from_pressure, inlined: this runs every physics step while air moves.
+                # adc_level, inlined: this runs every physics step while air moves.
                 level = ADC_MAX * (ADC_LOW + ADC_SPAN * p / SENSOR_FULL_SCALE)
-                adc = (ADC_MAX if level >= ADC_MAX else int(level + 0.5)) if level > 0.0 else 0
-                filling = adc < (self._t_stop if self._filling else self._t_fill)
-                venting = adc > (self._t_stop if self._venting else self._t_vent)
+                filling = level < (self._fill_hold if self._filling else self._fill_start)
+                venting = level >= (self._vent_hold if self._venting else self._vent_start)
             if filling is not self._filling or venting is not self._venting:
                 self._filling = filling
                 self._venting = venting

@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import math
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import pytest
 
 from skin_model.units import PSI
 from skin_sim import RegulatorLeak
 from skin_sim.regulator import (
     adc_from_pressure,
+    adc_level,
     ADC_STEP,
     DEFAULT_HALF_BAND,
     FILL_TIME,
     pressure_from_adc,
+    Regulator,
     SENSOR_MIN,
 )
 from skin_sim.testing import plant as build
@@ -166,3 +170,27 @@ def test_register_validation():
         regulator.manual_valves = 4
     with pytest.raises(AttributeError):
         regulator.pressure = 5.0  # type: ignore[misc]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(SENSOR_MIN, 30.0 * PSI),
+    st.floats(0.0, 5.0 * PSI),
+    st.floats(0.0, 30.0 * PSI),
+    st.booleans(),
+    st.booleans(),
+)
+def test_valve_decisions_are_made_on_the_10_bit_code(setpoint, half_band, pressure, fill, vent):
+    regulator = Regulator(206843.0, 1e-3)
+    regulator.setpoint = setpoint
+    regulator.half_band = half_band
+    regulator._pressure = pressure
+    regulator._filling, regulator._venting = fill, vent
+    regulator.advance()
+    # The firmware's rule, on the rounded reading: fill below sp - hb until sp, vent above
+    # sp + hb until sp.
+    code = adc_from_pressure(pressure)
+    stop = adc_level(setpoint)
+    expect_fill = code < (stop if fill else adc_level(setpoint - half_band))
+    expect_vent = code > (stop if vent else adc_level(setpoint + half_band))
+    assert regulator.valves == (1 if expect_fill else 0) | (2 if expect_vent else 0)
