@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import math
-from operator import mul
 
 import numpy as np
 
@@ -143,7 +142,9 @@ class Plant:
         # both planes share the same matrices.
         self._x = [0.0] * (3 * count)
         self._y = [0.0] * (3 * count)
-        self._scales = [1.0] * count + [self._dt] * count + [1.0] * count
+        # Velocities are compared as their change over one step.
+        self._scale_column = np.array([[1.0]] * count + [[self._dt]] * count + [[1.0]] * count)
+        self._transition = np.hstack([ad, bd])
         self._actuators = [_actuators(j, t) for j, t in enumerate(truths)]
         self._readers = [SkinReader(t.length, t.radius, t.skin) for t in truths]
 
@@ -246,57 +247,51 @@ class Plant:
         return moving, crossed
 
     def _run_stack(self, count: int) -> None:
-        rows = self._rows
-        active = self._active
-        x, y = self._x, self._y
-        scales = self._scales
+        # Both planes as the two columns of one array, [state; inputs], so that one BLAS product
+        # with [Ad Bd] advances the whole stack: for N >= 2 that beats any Python loop.
+        n = self.segment_count
+        transition = self._transition
+        scales = self._scale_column
         tolerance = self._step_tolerance
         pressures = self._pressures
-        n = self.segment_count
+        active = self._active
+        buffer = np.empty((4 * n, 2))
+        buffer[: 3 * n, 0] = self._x
+        buffer[: 3 * n, 1] = self._y
+        state = buffer[: 3 * n]
+        inputs = buffer[3 * n :]
         pulling = [self._pulling(j) for j in range(n)]
         for step in range(1, count + 1):
             if active:
                 active, crossed = self._regulate(active)
                 for j in crossed:
                     pulling[j] = self._pulling(j)
-            ux = [0.0] * n
-            uy = [0.0] * n
-            for j, terms in enumerate(pulling):
-                kappa_x = x[j]
-                kappa_y = y[j]
+            forces = []
+            for terms, (kappa_x, kappa_y) in zip(pulling, state[:n].tolist(), strict=True):
+                ux = uy = 0.0
                 for slot, l0, ax, ay, b0, b1, b2, b3, b4 in terms:
                     p = pressures[slot]
                     # ForceSurface.force (2019 Eq 3, tension only); test_sim_plant pins the two.
                     length = l0 + ax * kappa_x + ay * kappa_y
                     f = b0 + b1 * p + (b2 + b3 * p + b4 * length) * length
                     if f > 0.0:
-                        ux[j] -= f * ax
-                        uy[j] -= f * ay
-            previous_x, previous_y = x, y
-            if any(x) or any(ux):
-                augmented = x + ux
-                x = [sum(map(mul, row, augmented)) for row in rows]
-            if any(y) or any(uy):
-                augmented = y + uy
-                y = [sum(map(mul, row, augmented)) for row in rows]
+                        ux -= f * ax
+                        uy -= f * ay
+                forces.append((ux, uy))
+            inputs[:] = forces
             if step % _CHECK_EVERY == 0:
-                if not any(ux) and all(
-                    abs(a) * s <= _FLUSH for a, s in zip(x, scales, strict=True)
-                ):
-                    x = [0.0] * (3 * n)
-                if not any(uy) and all(
-                    abs(a) * s <= _FLUSH for a, s in zip(y, scales, strict=True)
-                ):
-                    y = [0.0] * (3 * n)
-                if not active and all(
-                    abs(new - old) * s <= tolerance
-                    for new, old, s in zip(
-                        x + y, previous_x + previous_y, scales + scales, strict=True
-                    )
-                ):
+                previous = state.copy()
+                state[:] = transition @ buffer
+                # A plane at rest to within _FLUSH and without input is set to exactly zero.
+                idle = ~inputs.any(axis=0) & (np.abs(state) * scales <= _FLUSH).all(axis=0)
+                state[:, idle] = 0.0
+                if not active and (np.abs(state - previous) * scales <= tolerance).all():
                     self._awake = False
                     break
-        self._x, self._y = x, y
+            else:
+                state[:] = transition @ buffer
+        self._x = state[:, 0].tolist()
+        self._y = state[:, 1].tolist()
         self._active = active
 
     def _run_single(self, count: int) -> None:
