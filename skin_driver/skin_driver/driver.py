@@ -231,7 +231,12 @@ class Driver(Node):
             except DeviceError as error:
                 self._device_fault(str(error))
                 continue
-            self._publish(reading, setpoints)
+            try:
+                self._publish(reading, setpoints)
+            except Exception:
+                if not self.context.ok():
+                    break  # SIGINT shut the context down under this thread: the node is ending
+                raise
             now = time.monotonic()
             with self._state_lock:
                 self.cycles += 1
