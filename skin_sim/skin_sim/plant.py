@@ -198,9 +198,13 @@ class Plant:
 
     def step(self, duration: float) -> None:
         """Advance by ``duration`` s in whole physics steps; the remainder carries to the next."""
-        if not (isinstance(duration, int | float) and math.isfinite(duration) and duration >= 0):
+        try:
+            seconds = float(duration)
+        except (TypeError, ValueError):
+            seconds = math.nan
+        if not (math.isfinite(seconds) and seconds >= 0.0):
             raise ValueError(f'duration must be a finite number >= 0 s, got {duration!r}')
-        self._carry += duration * self.physics_rate
+        self._carry += seconds * self.physics_rate
         # The epsilon absorbs the float error of duration * rate (0.01 * 1000 = 9.999...).
         count = int(self._carry + 1e-6)
         if count > 0:

@@ -47,7 +47,7 @@ def test_time_advances_in_whole_steps_and_carries_the_rest():
     assert plant.time == pytest.approx(10.003)
 
 
-@pytest.mark.parametrize('duration', [-0.1, math.nan, math.inf])
+@pytest.mark.parametrize('duration', [-0.1, math.nan, math.inf, 'soon', None])
 def test_bad_durations(duration):
     with pytest.raises(ValueError, match='duration must be a finite number >= 0 s'):
         build().step(duration)
