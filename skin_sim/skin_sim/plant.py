@@ -133,7 +133,6 @@ class Plant:
         self.matrices = matrices
         a, b = state_space(matrices)
         ad, bd = discretise(a, b, self._dt)
-        self._rows = [tuple(row) for row in np.hstack([ad, bd]).tolist()]
         slowest = float(np.max(np.abs(np.linalg.eigvals(ad))))
         if not slowest < 1.0:
             raise ValueError(f'the stack dynamics are not stable (spectral radius {slowest})')
@@ -145,6 +144,7 @@ class Plant:
         # Velocities are compared as their change over one step.
         self._scale_column = np.array([[1.0]] * count + [[self._dt]] * count + [[1.0]] * count)
         self._transition = np.hstack([ad, bd])
+        self._rows = [tuple(row) for row in self._transition.tolist()]
         self._actuators = [_actuators(j, t) for j, t in enumerate(truths)]
         self._readers = [SkinReader(t.length, t.radius, t.skin) for t in truths]
 
@@ -407,9 +407,13 @@ class Plant:
     def regulator(self, segment: int, actuator: int) -> Regulator:
         """Return the regulator driving ``actuator`` (0..3) of ``segment``."""
         index = self._segment_index(segment)
-        if isinstance(actuator, bool) or not isinstance(actuator, int) or not 0 <= actuator < 4:
+        if (
+            isinstance(actuator, bool)
+            or not isinstance(actuator, int | np.integer)
+            or not 0 <= actuator < 4
+        ):
             raise ValueError(f'actuator must be an integer in [0, 3], got {actuator!r}')
-        return self._regulators[4 * index + actuator]
+        return self._regulators[4 * index + int(actuator)]
 
     def vent_all(self) -> None:
         """Command 0 Pa everywhere and open every vent valve now."""
