@@ -103,9 +103,11 @@ def check_reading(calibration: SensorCalibration, name: str, counts: float) -> t
         return math.nan, f'{name}: no reading ({counts} IC)'
     length = calibration.length(counts)
     if length < calibration.linear_min:
+        # Shorter than its own unstretched gauge no sensor can be: the board, not the bend.
+        why = 'slack' if length >= calibration.gauge_length else 'dead or disconnected?'
         return length, (
             f'{name}: {length * 1e3:.1f} mm is below the calibrated range '
-            f'[{calibration.linear_min * 1e3:.1f}, {calibration.linear_max * 1e3:.1f}] mm (slack)'
+            f'[{calibration.linear_min * 1e3:.1f}, {calibration.linear_max * 1e3:.1f}] mm ({why})'
         )
     if length > calibration.linear_max:
         return length, (

@@ -201,6 +201,9 @@ def test_check_reading_names_sensor_and_unit():
     length, problem = check_reading(cal, 'v4', cal.counts(0.080))
     assert length == pytest.approx(0.080)
     assert problem.startswith('v4: 80.0 mm is below the calibrated range [88.0,')
+    assert problem.endswith('mm (slack)')
+    # 0 IC, a board with a broken lead, is shorter than the unstretched gauge: not slack.
+    assert check_reading(cal, 'v4', 0.0)[1].endswith('mm (dead or disconnected?)')
     assert check_reading(cal, 'v4', math.nan)[1] == 'v4: no reading (nan IC)'
 
 
