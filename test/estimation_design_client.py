@@ -53,6 +53,7 @@ def main() -> int:
     spin_until(goal_future.done)
     handle = goal_future.result()
     report['accepted'] = handle.accepted
+    started = time.monotonic()
     if handle.accepted:
         result_future = handle.get_result_async()
         spin_until(result_future.done)
@@ -64,6 +65,7 @@ def main() -> int:
             'ci95': result.ci95, 'samples': list(result.samples),
             'elastic_modulus': result.elastic_modulus,
         }
+        report['learn_seconds'] = time.monotonic() - started
     report['feedback_steps'] = [f.step for f in feedback]
     report['curvature_messages'] = len(curvatures)
     report['curvature_frame'] = curvatures[-1].header.frame_id if curvatures else ''

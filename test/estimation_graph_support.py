@@ -18,12 +18,13 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
+from std_msgs.msg import Float64MultiArray
+import yaml
+
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model import defaults
 from skin_model.config import load_yaml, skin_to_dict
 from skin_sim.presets import SKIN_DIR
-from std_msgs.msg import Float64MultiArray
-import yaml
 
 PSI = 6894.757
 #: 2019 Table I actuation states, psi (p1, p2, p3, p4).
@@ -115,7 +116,15 @@ class Stack:
         self.probe = probe
         self.curvature = probe.collect(Vector3Stamped, f'{self.ns}/curvature')
         self.truth = probe.collect(Vector3Stamped, f'{self.ns}/ground_truth/curvature')
-        self.measured = probe.collect(Float64MultiArray, f'{self.ns}/pressure/measured')
+        self.measured: list[Float64MultiArray] = []
+        self.measured_at: list[float] = []  # monotonic s of arrival, one per measured message
+
+        def on_measured(msg: Float64MultiArray) -> None:
+            self.measured.append(msg)
+            self.measured_at.append(time.monotonic())
+
+        probe.node.create_subscription(Float64MultiArray, f'{self.ns}/pressure/measured',
+                                       on_measured, 10)
         self.geometry = probe.collect(SegmentGeometry, f'{self.ns}/geometry', latched_qos())
         self.model = probe.collect(SegmentModel, f'{self.ns}/model', latched_qos())
         self.commands: list[tuple[float, list[float]]] = []
