@@ -1,0 +1,160 @@
+"""
+Estimation costs (issue 5, Performance): learning sequence wall time, estimator cost per sample.
+
+1. The full default learn_stiffness sequence (12 steps, 2019 §V-B) on the sim backend in real time
+   (time_scale 1), driver, estimator and learner as processes on a private loopback domain;
+   target under 12 s, set by the plant's settling (each step ends when the curvature and the
+   measured pressures have stopped moving), not by fixed waits.
+2. The estimator's cost per raw sample: the pure pipeline (skin_model.estimation) and the node's
+   whole sensors/raw callback (message to array, pipeline, two messages built and published),
+   called in this process.
+"""
+
+from pathlib import Path
+import statistics
+import sys
+import tempfile
+import time
+import timeit
+
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent / 'test'), str(HERE.parent / 'skin_model')]
+
+from graph_harness import Graph, next_domain_id, PROFILE  # noqa: E402
+
+TARGET_S = 12.0
+PSI = 6894.757
+
+
+def learning_time() -> tuple[float, str]:
+    from estimation_graph_support import latched_qos
+    from rclpy.action import ActionClient
+
+    from skin_interfaces.action import LearnStiffness
+    from skin_interfaces.msg import SegmentGeometry
+
+    with tempfile.TemporaryDirectory() as directory:
+        graph = Graph(Path(directory))
+        try:
+            params = {'backend': 'sim', 'time_scale': 1.0, 'seed': 5}
+            graph.start('skin_driver', 'driver', params=params, name='driver')
+            graph.start('skin_estimation', 'estimator', name='estimator')
+            graph.start('skin_estimation', 'learner', name='learner')
+            probe = graph.probe
+            geometry = probe.collect(SegmentGeometry, '/skin/seg0/geometry', latched_qos())
+            if not probe.spin_until(lambda: bool(geometry), 40.0):
+                raise RuntimeError('no geometry from the estimator')
+            client = ActionClient(probe.node, LearnStiffness, '/skin/seg0/learn_stiffness')
+            if not probe.spin_until(client.server_is_ready, 15.0):
+                raise RuntimeError('no learn_stiffness server')
+            probe.spin_for(0.5)  # curvature and pressures reach the learner
+            steps = []
+            goal = client.send_goal_async(
+                LearnStiffness.Goal(),
+                feedback_callback=lambda f: steps.append((time.monotonic(), f.feedback)))
+            if not probe.spin_until(goal.done, 10.0) or not goal.result().accepted:
+                raise RuntimeError('goal not accepted')
+            started = time.monotonic()
+            result = goal.result().get_result_async()
+            if not probe.spin_until(result.done, 90.0):
+                raise RuntimeError('no result within 90 s')
+            elapsed = time.monotonic() - started
+            outcome = result.result().result
+            previous = started
+            lines = []
+            for stamp, step in steps:
+                lines.append(f'    step {step.step:2d}: actuator {step.actuator} at '
+                             f'{step.pressure / PSI:4.1f} psi, {stamp - previous:.2f} s, kappa '
+                             f'{step.curvature:.2f} 1/m, '
+                             + (f'K_b {step.sample * 1e3:.1f} kN mm^2' if step.accepted
+                                else f'excluded ({step.note})'))
+                previous = stamp
+            lines.append(f'    {outcome.message}')
+            return elapsed, '\n'.join(lines)
+        finally:
+            problems = graph.close()
+            if problems:
+                print('\n'.join(problems), file=sys.stderr)
+
+
+def pipeline_us() -> tuple[float, float]:
+    """Best and median us per SegmentEstimator.update on a bent segment's six counts."""
+    from skin_model import defaults, kinematics
+    from skin_model.estimation import SegmentEstimator
+    from skin_model.geometry import horizontal_length, RestGeometry
+
+    segment = defaults.default_segment()
+    skin = segment.skin
+    estimator = SegmentEstimator(skin, segment.curvature_offset)
+    estimator.geometry = RestGeometry(segment.radius, segment.length, (segment.length,) * 4)
+    lh = horizontal_length(segment.radius, skin.tab_length, skin.stretch)
+    vertical = kinematics.line_lengths(0.0, -2.5, segment.length, segment.radius)
+    counts = [c.counts(x) for c, x in zip(skin.sensors, (*vertical, lh, lh), strict=True)]
+    clock = [0.0]
+
+    def run() -> None:
+        clock[0] += 0.01
+        estimator.update(counts, clock[0])
+
+    timer = timeit.Timer(run)
+    number = 20000
+    times = [t / number * 1e6 for t in timer.repeat(repeat=7, number=number)]
+    assert estimator.update(counts, clock[0] + 0.01).curvature is not None
+    return min(times), statistics.median(times)
+
+
+def callback_us() -> tuple[float, float]:
+    """Best and median us per Estimator._on_raw: the node's whole per-sample work, no DDS wait."""
+    import os
+
+    import rclpy
+    from rclpy.context import Context
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    sys.path.insert(0, str(HERE.parent / 'skin_estimation'))
+    from skin_estimation.estimator import Estimator
+    from skin_model import defaults, kinematics
+    from skin_model.geometry import horizontal_length, RestGeometry
+
+    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
+    rclpy.logging.set_logger_level('estimator', rclpy.logging.LoggingSeverity.WARN)
+    context = Context()
+    rclpy.init(context=context, domain_id=next_domain_id())
+    node = Estimator(context=context)
+    try:
+        segment = defaults.default_segment()
+        skin = segment.skin
+        geometry = RestGeometry(segment.radius, segment.length, (segment.length,) * 4)
+        node.geometry = geometry
+        node.pipeline.geometry = geometry
+        lh = horizontal_length(segment.radius, skin.tab_length, skin.stretch)
+        vertical = kinematics.line_lengths(0.0, -2.5, segment.length, segment.radius)
+        msg = Float64MultiArray()
+        msg.layout.dim.append(MultiArrayDimension(label='sensor', size=6, stride=6))
+        msg.data = [c.counts(x) for c, x in zip(skin.sensors, (*vertical, lh, lh), strict=True)]
+        timer = timeit.Timer(lambda: node._on_raw(msg))
+        number = 5000
+        times = [t / number * 1e6 for t in timer.repeat(repeat=5, number=number)]
+        return min(times), statistics.median(times)
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def main() -> int:
+    best, median = pipeline_us()
+    print(f'estimator pipeline (skin_model.estimation.SegmentEstimator.update): '
+          f'{best:.1f} us per sample (median of 7 runs {median:.1f} us)')
+    best, median = callback_us()
+    print(f'estimator sensors/raw callback (array in, pipeline, sensors/length and curvature '
+          f'published): {best:.1f} us per sample (median {median:.1f} us)')
+    elapsed, steps = learning_time()
+    verdict = 'ok' if elapsed < TARGET_S else 'OVER TARGET'
+    print(f'learn_stiffness default sequence (12 steps, sim backend, real time): {elapsed:.2f} s '
+          f'(target < {TARGET_S:g} s) {verdict}')
+    print(steps)
+    return 0 if elapsed < TARGET_S else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
