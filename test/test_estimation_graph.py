@@ -10,6 +10,7 @@ knows only DESIGN §3-4), a cancel mid-sequence, and the driver restarting under
 import json
 import math
 from pathlib import Path
+import signal
 import time
 
 from action_msgs.msg import GoalStatus
@@ -17,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from estimation_graph_support import (
     curvature_errors,
     hold,
+    latched_qos,
     mean_truth,
     PSI,
     Stack,
@@ -27,6 +29,7 @@ from estimation_graph_support import (
 from graph_harness import Graph
 import pytest
 from rclpy.action import ActionClient
+from std_msgs.msg import String
 
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
@@ -248,3 +251,26 @@ def test_driver_restart_aborts_the_goal_and_the_estimator_resumes(presets):
     assert probe.spin_until(lambda: len(stack.curvature) > mark + 20, 30.0), \
         'the estimator did not resume after the driver came back'
     assert probe.spin_until(lambda: estimator_says('ok'), 5.0)
+
+
+def test_learner_vents_and_releases_on_the_way_out(presets):
+    # Last in the module: it stops the Dragon Skin learner.
+    graph, stacks = presets
+    probe = graph.probe
+    stack = stacks['dragon']
+    owner = probe.collect(String, f'{stack.ns}/actuation/owner', latched_qos())
+    feedback = []
+    _, handle = run_goal(probe, stack, LearnStiffness.Goal(), feedback)
+    assert handle.accepted
+    assert probe.spin_until(lambda: len(feedback) >= 1, 30.0)
+    assert probe.spin_until(lambda: owner and owner[-1].data == '/learner', 5.0), \
+        [m.data for m in owner]
+    assert max(stack.commands[-1][1]) > 0.0
+    stopped = time.monotonic()
+    stack.learner.send_signal(signal.SIGINT)
+    assert probe.spin_until(lambda: stack.commands[-1][1] == [0.0] * 4, 3.0), \
+        'no vent from the stopping learner'
+    vented = next(t for t, v in stack.commands if t >= stopped and v == [0.0] * 4)
+    assert probe.spin_until(lambda: owner[-1].data == '', 3.0)
+    assert stack.learner.stop() == 0
+    print(f'learner SIGINT: vent command {1e3 * (vented - stopped):.0f} ms after the signal')

@@ -6,11 +6,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import math
 import signal
+import threading
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -141,25 +142,29 @@ def finite_or_nan(value: float) -> float:
     return value if math.isfinite(value) else math.nan
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def run(factory: Callable[[], Node], logger_name: str) -> None:
     """
     Run a node as a ROS 2 executable: init, spin, clean shutdown on SIGINT, SIGTERM or context end.
 
     rclpy's own SIGINT handler would shut the context down before ``finally`` runs, and a node
-    that must vent on the way out could no longer publish: so SIGINT and SIGTERM raise
-    KeyboardInterrupt instead, and the node's ``shutdown`` runs while its context is still up.
+    that must vent on the way out could no longer publish. Raising KeyboardInterrupt from a signal
+    handler is no better: it can land inside rclpy's message conversion and surface as a
+    RuntimeError. So SIGINT and SIGTERM only set a flag, the executor is spun with a 0.1 s wait
+    so the flag is seen promptly, and the node's ``shutdown`` runs while its context is still up.
     """
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
+    signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            # The same timeout every call: rclpy keeps its ready-callback iterator only while
+            # spin_once's arguments do not change.
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ConfigError, ParameterException) as error:

@@ -199,6 +199,8 @@ class Learner(Node):
         self.learned: tuple[float, float, int] | None = None  # K_b, std, samples
         self.learned_at: _Geometry | None = None
         self._busy = False  # a goal is accepted or running
+        self._active: ServerGoalHandle | None = None  # the running goal
+        self._closing = False  # shutdown() ran: the node is going away
         self._owning = False
         self._command: tuple[float, ...] | None = None  # re-published while a goal runs
         self._wait: _Wait | None = None
@@ -431,6 +433,7 @@ class Learner(Node):
         assert geometry is not None  # checked when the goal was accepted
         samples: list[StepSample] = []
         self._cancel_handle = None
+        self._active = goal_handle
         self._claim()
         self._status = f'learning: {len(steps)} steps'
         self.get_logger().info(
@@ -470,10 +473,14 @@ class Learner(Node):
             self._finished(result.message)
             return msg
         finally:
-            self._vent_now()
-            self._release()
+            # After shutdown() the node is being destroyed with this coroutine still pending:
+            # shutdown() has vented and released already, and the publishers are gone.
+            if not self._closing:
+                self._vent_now()
+                self._release()
             self._wait = None
             self._cancel_handle = None
+            self._active = None
             self._busy = False
 
     async def _rest(self) -> tuple[Outcome | None, str]:
@@ -564,10 +571,16 @@ class Learner(Node):
         self.diag_pub.publish(array)
 
     def shutdown(self) -> None:
-        """Vent the segment and give the actuators back before the node goes away."""
+        """Vent the segment, end a running goal and give the actuators back, then go."""
         if self._busy or self._owning:
             self._vent_now()
         self._release()
+        active = self._active
+        if active is not None and active.is_active:
+            self.get_logger().warning('shutting down: running learn_stiffness goal aborted, '
+                                      'segment vented')
+            active.abort()
+        self._closing = True
         for publisher in (self.command_pub, self.owner_pub):
             publisher.wait_for_all_acked(Duration(seconds=0.5))
 
