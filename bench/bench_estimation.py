@@ -27,6 +27,7 @@ PSI = 6894.757
 
 
 def learning_time() -> tuple[float, str]:
+    from diagnostic_msgs.msg import DiagnosticArray
     from estimation_graph_support import latched_qos
     from rclpy.action import ActionClient
 
@@ -47,7 +48,15 @@ def learning_time() -> tuple[float, str]:
             client = ActionClient(probe.node, LearnStiffness, '/skin/seg0/learn_stiffness')
             if not probe.spin_until(client.server_is_ready, 15.0):
                 raise RuntimeError('no learn_stiffness server')
-            probe.spin_for(0.5)  # curvature and pressures reach the learner
+            # Ask once the learner says a goal would run (geometry, fresh pressures, curvature).
+            diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+            def ready() -> bool:
+                return any(s.name == 'learner: skin/seg0' and s.message.startswith('ready')
+                           for a in diagnostics[-3:] for s in a.status)
+
+            if not probe.spin_until(ready, 20.0):
+                raise RuntimeError('the learner never became ready')
             steps = []
             goal = client.send_goal_async(
                 LearnStiffness.Goal(),

@@ -48,10 +48,20 @@ def main() -> int:
     spin_until(action.server_is_ready)
     spin_until(lambda: len(curvatures) > 0)
     feedback = []
-    goal_future = action.send_goal_async(LearnStiffness.Goal(),
-                                         feedback_callback=lambda f: feedback.append(f.feedback))
-    spin_until(goal_future.done)
-    handle = goal_future.result()
+    # A learner that has not yet seen fresh readings refuses a goal (it says why on
+    # /diagnostics); a client simply asks again a little later.
+    attempts = 0
+    while True:
+        attempts += 1
+        goal_future = action.send_goal_async(
+            LearnStiffness.Goal(), feedback_callback=lambda f: feedback.append(f.feedback))
+        spin_until(goal_future.done)
+        handle = goal_future.result()
+        if handle.accepted or attempts == 5:
+            break
+        retry_at = time.monotonic() + 1.0
+        spin_until(lambda at=retry_at: time.monotonic() > at)
+    report['attempts'] = attempts
     report['accepted'] = handle.accepted
     started = time.monotonic()
     if handle.accepted:

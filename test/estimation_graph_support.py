@@ -142,6 +142,17 @@ class Stack:
     def command(self, psi: tuple[float, ...]) -> None:
         self.command_pub.publish(Float64MultiArray(data=[p * PSI for p in psi]))
 
+    def wait_learner_ready(self, diagnostics: list[DiagnosticArray], timeout: float = 20.0):
+        """Wait until the learner's diagnostics say a goal would be accepted now."""
+        def ready() -> bool:
+            status = self.status(diagnostics, 'learner')
+            return status is not None and status.message.startswith('ready')
+
+        if not self.probe.spin_until(ready, timeout):
+            status = self.status(diagnostics, 'learner')
+            raise AssertionError(f'{self.robot} learner not ready: '
+                                 f'{status.message if status else "no diagnostics"}')
+
     def status(self, diagnostics: list[DiagnosticArray], node: str):
         """The latest diagnostic status of ``node`` ('estimator', 'learner') for this robot."""
         for array in reversed(diagnostics):

@@ -43,6 +43,7 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path):
     assert probe.spin_until(lambda: custom.geometry and custom.model and faulty.geometry, 40.0)
 
     # --- a stiffness no preset uses, by the default sequence ------------------------------------
+    custom.wait_learner_ready(diagnostics)
     client = ActionClient(probe.node, LearnStiffness, f'{custom.ns}/learn_stiffness')
     assert probe.spin_until(client.server_is_ready, 15.0)
     feedback = []

@@ -123,7 +123,9 @@ def test_table_i_error_never_above_bound(table_i, robot):
         assert error <= TABLE_I_BOUND, f'{robot} {state}: truth {truth}, max error {error:.3f}'
 
 
-def run_goal(probe, stack, goal, feedback, timeout=60.0):
+def run_goal(graph, stack, goal, feedback):
+    probe = graph.probe
+    stack.wait_learner_ready(graph.diagnostics)
     client = ActionClient(probe.node, LearnStiffness, f'{stack.ns}/learn_stiffness')
     assert probe.spin_until(client.server_is_ready, 15.0)
     future = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(
@@ -140,7 +142,7 @@ def test_default_sequence_learns_the_stiffness(presets):
     client = graph.start_python('design_client', str(CLIENT), dragon.ns, '90')
     # ... and Smooth-Sil through the probe, at the same time.
     feedback = []
-    _, handle = run_goal(probe, smooth, LearnStiffness.Goal(), feedback)
+    _, handle = run_goal(graph, smooth, LearnStiffness.Goal(), feedback)
     assert handle.accepted
     started = time.monotonic()
     result_future = handle.get_result_async()
@@ -190,7 +192,7 @@ def test_cancel_mid_sequence_vents_within_one_control_period(presets):
     probe = graph.probe
     stack = stacks['dragon']
     feedback = []
-    _, handle = run_goal(probe, stack, LearnStiffness.Goal(), feedback)
+    _, handle = run_goal(graph, stack, LearnStiffness.Goal(), feedback)
     assert handle.accepted
     assert probe.spin_until(lambda: len(feedback) >= 2, 30.0), 'no second step'
     # Mid-step: the third pressure is being held.
@@ -229,7 +231,7 @@ def test_driver_restart_aborts_the_goal_and_the_estimator_resumes(presets):
     probe = graph.probe
     stack = stacks['smooth']
     feedback = []
-    _, handle = run_goal(probe, stack, LearnStiffness.Goal(), feedback)
+    _, handle = run_goal(graph, stack, LearnStiffness.Goal(), feedback)
     assert handle.accepted
     assert probe.spin_until(lambda: len(feedback) >= 1, 30.0)
     stack.driver.kill()  # a crash: no clean-up, no vent from the driver itself
@@ -260,7 +262,7 @@ def test_learner_vents_and_releases_on_the_way_out(presets):
     stack = stacks['dragon']
     owner = probe.collect(String, f'{stack.ns}/actuation/owner', latched_qos())
     feedback = []
-    _, handle = run_goal(probe, stack, LearnStiffness.Goal(), feedback)
+    _, handle = run_goal(graph, stack, LearnStiffness.Goal(), feedback)
     assert handle.accepted
     assert probe.spin_until(lambda: len(feedback) >= 1, 30.0)
     assert probe.spin_until(lambda: owner and owner[-1].data == '/learner', 5.0), \

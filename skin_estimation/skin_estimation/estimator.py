@@ -174,9 +174,10 @@ class Estimator(Node):
             'offset_mode': _check_offset_mode,
             'stretch_threshold': lambda v: setattr(trial, 'stretch_threshold', v),
             'stale_timeout': lambda v: setattr(trial, 'stale_timeout', v),
-            'geometry_duration': lambda v: in_range('value', v, 0.05, MAX_GEOMETRY_DURATION, 's'),
+            'geometry_duration': lambda v: in_range('geometry_duration', v, 0.05,
+                                                    MAX_GEOMETRY_DURATION, 's'),
             'min_geometry_samples': _check_min_samples,
-            'rest_pressure': lambda v: in_range('value', v, 0.0, 100e3, 'Pa'),
+            'rest_pressure': lambda v: in_range('rest_pressure', v, 0.0, 100e3, 'Pa'),
         }
         reason = parameter_error(params, checks)
         if reason:

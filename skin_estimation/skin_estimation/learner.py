@@ -59,6 +59,7 @@ from skin_model.learning import (
     unsettled_sample,
 )
 from skin_model.units import PSI
+from skin_model.validation import in_range
 
 VENTED = (0.0, 0.0, 0.0, 0.0)
 
@@ -151,11 +152,12 @@ class Learner(Node):
             'curvature_rate': lambda v: SettleCriteria(curvature_rate=v),
             'pressure_tolerance': lambda v: SettleCriteria(pressure_tolerance=v),
             'pressure_rate': lambda v: SettleCriteria(pressure_rate=v),
-            'settle_timeout': lambda v: _bounded(v, 0.1, MAX_SETTLE_TIMEOUT, 's'),
-            'rest_timeout': lambda v: _bounded(v, 0.1, MAX_SETTLE_TIMEOUT, 's'),
-            'vent_pressure': lambda v: _bounded(v, 50.0, 20e3, 'Pa'),
-            'stale_timeout': lambda v: _bounded(v, 0.05, 10.0, 's'),
-            'command_rate': lambda v: _bounded(v, 4.0, 100.0, 'Hz'),
+            'settle_timeout': lambda v: in_range('settle_timeout', v, 0.1, MAX_SETTLE_TIMEOUT,
+                                                 's'),
+            'rest_timeout': lambda v: in_range('rest_timeout', v, 0.1, MAX_SETTLE_TIMEOUT, 's'),
+            'vent_pressure': lambda v: in_range('vent_pressure', v, 50.0, 20e3, 'Pa'),
+            'stale_timeout': lambda v: in_range('stale_timeout', v, 0.05, 10.0, 's'),
+            'command_rate': lambda v: in_range('command_rate', v, 4.0, 100.0, 'Hz'),
         }
         reason = parameter_error(
             [self.get_parameter(name) for name in self._checks], self._checks
@@ -374,9 +376,9 @@ class Learner(Node):
         """Command ``command`` and wait until it settles, times out, is cancelled or aborted."""
         now = time.monotonic()
         detector = SettleDetector(command, criteria, now)
-        wait = _Wait(detector, now + timeout, Future())
-        if self._cancel_handle is not None:
+        if self._cancel_handle is not None:  # cancelled between two steps
             return Outcome.CANCEL, '', detector
+        wait = _Wait(detector, now + timeout, Future())
         self._wait = wait
         self._send(command)
         outcome, reason = await wait.future
@@ -388,6 +390,19 @@ class Learner(Node):
         self._last_rejection = reason
         self.get_logger().warning(f'learn_stiffness goal rejected: {reason}')
         return GoalResponse.REJECT
+
+    def _not_ready(self) -> str:
+        """Why a goal could not run now ('' when it could): geometry and fresh readings."""
+        if self.geometry is None:
+            return 'no geometry from the estimator yet (learn_geometry first)'
+        now = time.monotonic()
+        stale = self._param('stale_timeout')
+        if self._last_pressure is None or now - self._last_pressure > stale:
+            return f'no pressure/measured in the last {stale:g} s: is the driver running?'
+        if self._last_curvature is None or now - self._last_curvature > stale:
+            return (f'no curvature in the last {stale:g} s: the estimator is not publishing it '
+                    '(see /diagnostics)')
+        return ''
 
     def _on_goal(self, goal: LearnStiffness.Goal) -> GoalResponse:
         if self._busy:
@@ -401,16 +416,9 @@ class Learner(Node):
             settle_timeout(goal.settle_timeout, self._param('settle_timeout'))
         except GoalError as error:
             return self._reject(str(error))
-        if self.geometry is None:
-            return self._reject('no geometry from the estimator yet (learn_geometry first)')
-        now = time.monotonic()
-        stale = self._param('stale_timeout')
-        if self._last_pressure is None or now - self._last_pressure > stale:
-            return self._reject(f'no pressure/measured in the last {stale:g} s: is the driver '
-                                'running?')
-        if self._last_curvature is None or now - self._last_curvature > stale:
-            return self._reject(f'no curvature in the last {stale:g} s: the estimator is not '
-                                'publishing it (see /diagnostics)')
+        not_ready = self._not_ready()
+        if not_ready:
+            return self._reject(not_ready)
         self._busy = True
         self._last_rejection = ''
         return GoalResponse.ACCEPT
@@ -547,13 +555,16 @@ class Learner(Node):
             name=f'{self.get_name()}: {self.segment.robot}/{self.segment.spec.name}',
             hardware_id=f'{self.segment.robot}/{self.segment.spec.name}',
         )
-        if self.geometry is None:
-            status.level, status.message = DiagnosticStatus.WARN, 'waiting for geometry'
-        elif self._last_rejection and not self._busy:
-            status.level = DiagnosticStatus.WARN
-            status.message = f'last goal rejected: {self._last_rejection}'
-        else:
+        # The message says whether a goal would be accepted now, and why not.
+        if self._busy:
             status.level, status.message = DiagnosticStatus.OK, self._status
+        elif not_ready := self._not_ready():
+            status.level, status.message = DiagnosticStatus.WARN, f'not ready: {not_ready}'
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'ready'
+        if self._last_rejection and not self._busy:
+            status.level = DiagnosticStatus.WARN
+            status.message += f'; last goal rejected: {self._last_rejection}'
         learned = self.learned
         stiffness = learned[0] if learned else self.segment.spec.bending_stiffness
         values = {
@@ -583,11 +594,6 @@ class Learner(Node):
         self._closing = True
         for publisher in (self.command_pub, self.owner_pub):
             publisher.wait_for_all_acked(Duration(seconds=0.5))
-
-
-def _bounded(value: float, low: float, high: float, unit: str) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and low <= value <= high):
-        raise ValueError(f'must lie in [{low:g}, {high:g}] {unit}, got {value!r}')
 
 
 def _result_message(success: bool, message: str, samples: list[StepSample],

@@ -94,8 +94,11 @@ class StaticSegment:
 
     def send_goal(self, **fields):
         assert self.ros.spin_until(self.client.server_is_ready, 5.0)
-        # Let curvature and pressures reach the learner before asking.
-        self.ros.spin_for(0.3)
+        # Ask once the learner has seen pressures and curvature (what a goal needs, other than
+        # geometry, which some tests withhold on purpose).
+        learner = next(n for n in self.ros.nodes if isinstance(n, Learner))
+        assert self.ros.spin_until(
+            lambda: None not in (learner._last_pressure, learner._last_curvature), 5.0)
         future = self.client.send_goal_async(
             LearnStiffness.Goal(**fields), feedback_callback=lambda f: self.feedback.append(
                 f.feedback))
