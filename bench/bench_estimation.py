@@ -134,7 +134,6 @@ def callback_us() -> tuple[float, float]:
         segment = defaults.default_segment()
         skin = segment.skin
         geometry = RestGeometry(segment.radius, segment.length, (segment.length,) * 4)
-        node.geometry = geometry
         node.pipeline.geometry = geometry
         lh = horizontal_length(segment.radius, skin.tab_length, skin.stretch)
         vertical = kinematics.line_lengths(0.0, -2.5, segment.length, segment.radius)

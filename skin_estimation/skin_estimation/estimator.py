@@ -151,7 +151,6 @@ class Estimator(Node):
                             callback_group=ReentrantCallbackGroup())
         self.create_timer(1.0, self._diagnostics)
 
-        self.geometry: RestGeometry | None = None
         self._measurement: _Measurement | None = None
         self._last: Estimate | None = None
         self._bad_input = ''
@@ -165,6 +164,11 @@ class Estimator(Node):
 
     def _param(self, name: str):  # type: ignore[no-untyped-def]
         return self.get_parameter(name).value
+
+    @property
+    def geometry(self) -> RestGeometry | None:
+        """The geometry curvature is estimated against (None until the first measurement)."""
+        return self.pipeline.geometry
 
     # --- parameters -----------------------------------------------------------------------
     def _on_set_parameters(self, params: list[rclpy.Parameter]) -> SetParametersResult:
@@ -263,7 +267,6 @@ class Estimator(Node):
         measurement.future.set_result(geometry)
 
     def _set_geometry(self, geometry: RestGeometry) -> None:
-        self.geometry = geometry
         self.pipeline.geometry = geometry
         self._geometry_note = ''
         msg = SegmentGeometry()
