@@ -1,1 +1,1 @@
-"""The driver node, its device backends (sim, serial, i2c), the serial codec and the device twin."""
+"""The driver node, its backends (sim, serial, i2c), the serial codec and the device twin."""

@@ -1,7 +1,9 @@
 import math
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import pytest
+
 from skin_driver.backend import VENTED
 from skin_driver.safety import CommandGate
 

@@ -26,8 +26,9 @@ SENSOR_DIRECTIONS: tuple[tuple[float, float], ...] = (
 )
 #: 2018 sensor k is 2019 sensor MAP_2018_TO_2019[k] (2018 numbers the +kappa_x sensor 4).
 MAP_2018_TO_2019 = {1: 1, 2: 4, 3: 3, 4: 2}
-#: Default strain a vertical sensor must exceed its rest length by to count as stretched.
-STRETCH_THRESHOLD = 0.003
+#: Default strain a vertical sensor must exceed its rest length by to count as stretched: six
+#: times the strain noise of one reading (3 IC on the paper's 121 IC/mm sensors, 100 mm long).
+STRETCH_THRESHOLD = 0.0015
 
 
 class CurvatureUnobservableError(ValueError):
@@ -180,8 +181,9 @@ def apply_curvature_offset(
     magnitude = math.hypot(kappa_x, kappa_y)
     if magnitude == 0.0:
         return 0.0, 0.0
-    scale = (magnitude + offset) / magnitude
-    return kappa_x * scale, kappa_y * scale
+    # Direction first: (magnitude + offset) / magnitude overflows for a subnormal magnitude.
+    grown = magnitude + offset
+    return kappa_x / magnitude * grown, kappa_y / magnitude * grown
 
 
 def segment_transform(kappa_x: float, kappa_y: float, length: float) -> FloatArray:

@@ -148,11 +148,11 @@ def test_invalid_needed_sensor_raises(kx, ky, valid, axis, sensor):
 
 
 def test_rest_within_threshold_reads_zero():
-    lengths = line_lengths(0.1, -0.1, L, R)  # 0.175 % strain, below the 0.3 % threshold
+    lengths = line_lengths(0.05, -0.05, L, R)  # 0.0875 % strain, below the 0.15 % threshold
     est = estimate_curvature(lengths, (L,) * 4, R)
     assert (est.kappa_x, est.kappa_y, est.method_x, est.method_y) == (0.0, 0.0, 'rest', 'rest')
     est = estimate_curvature(lengths, (L,) * 4, R, threshold=0.0)
-    assert (est.kappa_x, est.kappa_y) == pytest.approx((0.1, -0.1), abs=1e-12)
+    assert (est.kappa_x, est.kappa_y) == pytest.approx((0.05, -0.05), abs=1e-12)
 
 
 def test_estimate_rejects_malformed_input():
