@@ -34,19 +34,12 @@ HERE = Path(__file__).resolve().parent
 for package in ('skin_model', 'skin_sim'):
     sys.path.insert(0, str(HERE.parent / package))
 
+from skin_model import defaults  # noqa: E402
 from skin_model.units import PSI  # noqa: E402
 from skin_sim.testing import plant as make_plant  # noqa: E402
 from skin_sim.testing import segment  # noqa: E402
 
-TABLE_I = [
-    (20, 0, 0, 0),
-    (0, 15, 0, 0),
-    (0, 15, 15, 0),
-    (20, 0, 0, 10),
-    (0, 0, 17, 0),
-    (10, 0, 0, 15),
-    (0, 0, 0, 22),
-]
+TABLE_I = defaults.TABLE_I_STATES_PSI  # 2019 Table I, psi
 CYCLE = 0.01  # s, the driver's period
 REQUIRED = 200.0  # x real time, one segment, active
 

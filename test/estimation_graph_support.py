@@ -28,15 +28,7 @@ from skin_sim.presets import SKIN_DIR
 
 PSI = 6894.757
 #: 2019 Table I actuation states, psi (p1, p2, p3, p4).
-TABLE_I = [
-    (20, 0, 0, 0),
-    (0, 15, 0, 0),
-    (0, 15, 15, 0),
-    (20, 0, 0, 10),
-    (0, 0, 17, 0),
-    (10, 0, 0, 15),
-    (0, 0, 0, 22),
-]
+TABLE_I = defaults.TABLE_I_STATES_PSI  # 2019 Table I, psi
 #: 2019 §V-A: the state estimate's error never exceeded this (1/m).
 TABLE_I_BOUND = 0.7
 #: Gauge of the vertical sensors on the short-segment skin (m): the default skin's 80 mm gauge

@@ -39,8 +39,7 @@ pytestmark = pytest.mark.graph
 #: True K_b (N m^2) of the sim's presets, the 2019 §V-B learned values.
 PRESETS = {'dragon': ('dragon_skin_10_slow', 0.065), 'smooth': ('smooth_sil_935', 0.105)}
 CLIENT = Path(__file__).resolve().parent / 'estimation_design_client.py'
-#: The skin's dead band: a bend below offset + stretch threshold / r stretches no sensor enough.
-DEAD_BAND = 1.5 + 0.003 / 0.0175  # 1/m
+
 
 
 @pytest.fixture(scope='module')
@@ -89,37 +88,10 @@ def table_i(presets):
     return results
 
 
-def observable(truth):
-    """Tell whether every axis is at rest or bent past the skin's dead band (with noise margin)."""
-    return all(abs(k) < 0.05 or abs(k) > DEAD_BAND + 0.05 for k in truth)
-
-
-@pytest.mark.parametrize('robot', list(PRESETS))
-def test_table_i_error_within_bound_where_the_skin_sees_the_bend(table_i, robot):
-    rows = [row for row in table_i[robot] if observable(row[1])]
-    assert rows, f'{robot}: no Table I state bends past the dead band'
-    for state, truth, error, count in rows:
-        assert count >= 40, f'{robot} {state}: only {count} estimates in 0.5 s'
-        assert error <= TABLE_I_BOUND, f'{robot} {state}: truth {truth}, max error {error:.3f}'
-
-
-@pytest.mark.parametrize('robot', list(PRESETS))
-def test_table_i_states_inside_the_dead_band_read_as_rest(table_i, robot):
-    # A bend the skin cannot see (2.625 mm of fabric slack, 1.5 1/m) reads as no bend on that
-    # axis: never a wrong sign, never more than the dead band off.
-    for state, truth, error, count in table_i[robot]:
-        if not observable(truth):
-            assert count >= 40, f'{robot} {state}: the estimate stopped ({count})'
-            assert error <= math.hypot(*truth) + 0.1, (robot, state, truth, error)
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "sim physics: the skin preset's 2.625 mm fabric slack hides every bend under 1.67 1/m, and "
-    'most 2019 Table I states bend less than that about some axis on the sim (Dragon Skin '
-    '0.7-1.6 1/m, Smooth-Sil 0.5-1.4): no estimator can see them'))
 @pytest.mark.parametrize('robot', list(PRESETS))
 def test_table_i_error_never_above_bound(table_i, robot):
-    for state, truth, error, _ in table_i[robot]:
+    for state, truth, error, count in table_i[robot]:
+        assert count >= 40, f'{robot} {state}: only {count} estimates in 0.5 s'
         assert error <= TABLE_I_BOUND, f'{robot} {state}: truth {truth}, max error {error:.3f}'
 
 

@@ -11,4 +11,4 @@ segments:
     radius: 0.0175                # m, nominal; the estimator learns the real one (2019 Eq 4)
     length: 0.100                 # m, nominal; learned from the vertical rest lengths
     bending_stiffness: 0.060      # N m^2 (generalised 60 kN mm^2, 2019 §V-B) until learned
-    curvature_offset: 1.5         # 1/m (2019 §V-A)
+    curvature_offset: 0.4         # 1/m, this skin's (the paper's hardware needed 1.5, 2019 §V-A)

@@ -29,11 +29,23 @@ HORIZONTAL_GAUGE_LENGTH = 2.0 * math.pi * 0.0175 - TAB_LENGTH - HORIZONTAL_PREST
 
 RADIUS = 0.0175  # m (2019 §III)
 LENGTH = 0.100  # m
-CURVATURE_OFFSET = 1.5  # 1/m (2019 §V-A)
+#: The offset the paper's hardware needed (2019 §V-A).
+PAPER_CURVATURE_OFFSET = 1.5  # 1/m
+#: The packaged default skin's offset. A constant offset of 1.5 1/m cannot be a dead band on the
+#: paper's own Table I states (they bend 1.4-2.5 1/m, and the paper bounds their error by
+#: 0.7 1/m): such a dead band would hide them. Our simulated skin's fabric slack of 0.7 mm under-
+#: reads by 0.4 1/m on the 100 mm x 17.5 mm segment; set 1.5 in an experiment file for the paper's
+#: hardware.
+CURVATURE_OFFSET = 0.4  # 1/m
 GENERALIZED_STIFFNESS = kn_mm2_to_n_m2(60.0)  # N m^2 (2019 §V-B)
 MAX_PRESSURE = 25.0 * PSI  # Pa
 COMMAND_TIMEOUT = 0.5  # s
 LEARNING_PRESSURES = (15.0 * PSI, 18.5 * PSI, 22.0 * PSI)  # Pa (2019 §V-B)
+#: 2019 Table I: the seven actuation states of the state-estimation test, (p1, p2, p3, p4) in psi.
+TABLE_I_STATES_PSI: tuple[tuple[float, float, float, float], ...] = (
+    (20, 0, 0, 0), (0, 15, 0, 0), (0, 15, 15, 0), (20, 0, 0, 10), (0, 0, 17, 0), (10, 0, 0, 15),
+    (0, 0, 0, 22),
+)
 #: 2019 §V-B learned K_b of skin and segment, N m^2, as (mean, std).
 LEARNED_STIFFNESS = {
     'dragon_skin_10_slow': (kn_mm2_to_n_m2(65.0), kn_mm2_to_n_m2(4.0)),

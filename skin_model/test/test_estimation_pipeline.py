@@ -80,8 +80,8 @@ def test_no_curvature_until_geometry_exists():
 
 @pytest.mark.parametrize('kx, ky', [(3.0, 0.0), (-2.5, 0.0), (0.0, 4.0), (0.0, -3.0), (2.0, -2.0)])
 def test_single_sensor_bend_with_slack_is_corrected_by_the_offset(kx, ky):
-    # The sim's skin: 2.625 mm of fabric slack is 1.5 1/m on a 100 mm x 17.5 mm segment
-    # (2019 §V-A). Each stretched sensor is short by the slack, so per axis the offset restores it.
+    # The paper's 1.5 1/m offset as a fabric slack on a 100 mm x 17.5 mm segment (2019 §V-A):
+    # each stretched sensor is short by the slack, so per axis the offset restores it.
     slack = 1.5 * np.mean(REST) * R
     est = estimator_with_geometry()
     lengths = bent_lengths(kx, ky, slack=slack)

@@ -18,7 +18,7 @@ MATERIAL_DIR = PRESET_DIR / 'materials'
 SKIN_DIR = PRESET_DIR / 'skins'
 
 #: Defaults of a skin's simulator-only fields (the ``sim`` mapping of a skin file).
-DEFAULT_SENSOR_SLACK = 0.002625  # m, gives the papers' 1.5 1/m offset on 100 mm x 17.5 mm
+DEFAULT_SENSOR_SLACK = 0.0007  # m: 0.4 1/m of offset on 100 mm x 17.5 mm (2018 Eq 5)
 DEFAULT_BUCKLE_RATIO = 0.05
 DEFAULT_NOISE_STD = 3.0  # IC
 DEFAULT_SKIN_MASS = 0.040  # kg
@@ -60,8 +60,8 @@ class SkinPreset:
     """A true skin: its real calibrations and force surfaces and the simulator-only physics."""
 
     spec: SkinSpec
-    #: Fabric dead band a vertical sensor takes up before it stretches, m. The papers' constant
-    #: curvature offset (2019 §V-A: 1.5 1/m) is this slack over l_seg * r.
+    #: Fabric dead band a vertical sensor takes up before it stretches, m. The constant curvature
+    #: offset (2018 Eq 5; 0.4 1/m for this skin) is this slack over l_seg * r.
     sensor_slack: float = DEFAULT_SENSOR_SLACK
     #: A compressed (buckled) sensor reads its installed length less this fraction of the
     #: compression.

@@ -12,9 +12,9 @@ def fabric_length(kinematic: float, installed: float, slack: float, buckle_ratio
     Length (m) a vertical sensor really has when the line it is sewn along is ``kinematic`` long.
 
     Elongating, the fabric first takes up its dead band ``slack`` before it pulls the sensor:
-    measured = installed + max(0, elongation - slack). On the papers' 100 mm x 17.5 mm segment a
-    2.625 mm slack is exactly their constant curvature offset, 2.625 mm / (100 mm * 17.5 mm) =
-    1.5 1/m (2019 §V-A, 2018 Eq 5): the sensor under-reads every bend by the same curvature.
+    measured = installed + max(0, elongation - slack). That is a constant curvature offset (2018 Eq
+    5): on the papers' 100 mm x 17.5 mm segment the default 0.7 mm slack under-reads every bend by
+    0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m, and bends below it are not seen at all.
     Compressed, the sensor goes slack or buckles (2018 §II-A): it keeps about its installed
     length, shortened only by ``buckle_ratio`` of the compression, and says nothing reliable
     about the bend.

@@ -83,9 +83,9 @@ def test_true_skin_deviates_slightly_from_the_nominal_one():
 
 def test_skin_simulator_fields():
     skin = load_skin_preset('paper_2019')
-    assert skin.sensor_slack == 0.002625
-    # The papers' constant offset, from the slack: 2.625 mm / (100 mm * 17.5 mm).
-    assert skin.sensor_slack / (0.100 * 0.0175) == pytest.approx(1.5)
+    assert skin.sensor_slack == 0.0007
+    # The default experiment's constant offset, from the slack: 0.7 mm / (100 mm * 17.5 mm).
+    assert skin.sensor_slack / (0.100 * 0.0175) == pytest.approx(defaults.CURVATURE_OFFSET)
     assert skin.noise_std > 0.0
     assert skin.spec.i2c is not None
 

@@ -78,9 +78,9 @@ def test_slack_is_the_papers_curvature_offset():
     lengths = nominal_lengths(mean_reading(plant))
     estimate = estimate_curvature(lengths[:4], [0.1] * 4, 0.0175)
     assert estimate.method_x == 'sensor 2'  # only the stretched sensor is used
-    # The raw estimate under-reads by slack / (l r) = 1.5 1/m; 2019's offset corrects it.
-    assert kappa_x - estimate.kappa_x == pytest.approx(1.5, abs=0.1)
-    corrected = apply_curvature_offset(estimate.kappa_x, estimate.kappa_y, 1.5)
+    # The raw estimate under-reads by slack / (l r) = 0.4 1/m; the offset corrects it.
+    assert kappa_x - estimate.kappa_x == pytest.approx(0.4, abs=0.1)
+    corrected = apply_curvature_offset(estimate.kappa_x, estimate.kappa_y, 0.4)
     assert corrected[0] == pytest.approx(kappa_x, abs=0.1)
     assert kappa_y == pytest.approx(0.0, abs=1e-12)
 
@@ -97,7 +97,7 @@ def test_vertical_sensors_under_a_bend():
     skin = truth().skin
     lengths = vertical_lengths(4.0, 0.0, 0.1, 0.0175, skin)
     stretch = 4.0 * 0.0175 * 0.1
-    assert lengths[1] == pytest.approx(0.1 + stretch - 0.002625)  # sensor 2 stretched
+    assert lengths[1] == pytest.approx(0.1 + stretch - skin.sensor_slack)  # sensor 2 stretched
     assert lengths[3] == pytest.approx(0.1 - 0.05 * stretch)  # sensor 4 buckled
     assert lengths[0] == lengths[2] == pytest.approx(0.1)  # on the neutral axis
 
@@ -116,7 +116,7 @@ def test_standoff_moves_the_sensor_line_out():
         base.skin, spec=dataclasses.replace(base.skin.spec, sensor_standoff=0.002)
     )
     lengths = vertical_lengths(4.0, 0.0, 0.1, 0.0175, skin)
-    assert lengths[1] == pytest.approx(0.1 + 4.0 * 0.0195 * 0.1 - 0.002625)
+    assert lengths[1] == pytest.approx(0.1 + 4.0 * 0.0195 * 0.1 - skin.sensor_slack)
 
 
 def test_reader_equals_the_reference_model():

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from skin_model import defaults
 from skin_model.kinematics import line_lengths, segment_transform, SENSOR_DIRECTIONS
 from skin_model.units import PSI
 from skin_sim import SegmentTruth
@@ -93,15 +94,7 @@ def test_stiffness_from_equilibrium_is_the_true_one():
 
 
 # 2019 Table I (psi); the paper's Fig 4(b) shows these states at a few 1/m on Dragon Skin.
-TABLE_I = [
-    (20, 0, 0, 0),
-    (0, 15, 0, 0),
-    (0, 15, 15, 0),
-    (20, 0, 0, 10),
-    (0, 0, 17, 0),
-    (10, 0, 0, 15),
-    (0, 0, 0, 22),
-]
+TABLE_I = defaults.TABLE_I_STATES_PSI  # 2019 Table I, psi
 
 
 @pytest.mark.parametrize('state', TABLE_I)

@@ -9,11 +9,11 @@ segments:
     radius: 0.0175                # m
     length: 0.100                 # m
     bending_stiffness: 0.060      # N m^2
-    curvature_offset: 1.5         # 1/m
+    curvature_offset: 0.4         # 1/m
   - name: seg1
     skin: paper_2019
     material: dragon_skin_10_slow
     radius: 0.0175                # m
     length: 0.100                 # m
     bending_stiffness: 0.060      # N m^2
-    curvature_offset: 1.5         # 1/m
+    curvature_offset: 0.4         # 1/m

@@ -63,10 +63,11 @@ i2c:
   regulators: [0x20, 0x21, 0x22, 0x23]
 # What only the simulator knows about this skin.
 sim:
-  # Fabric dead band an elongating vertical sensor takes up before it stretches. It is the physical
-  # origin of the papers' constant curvature offset: 2.625 mm / (100 mm * 17.5 mm) = 1.5 1/m
-  # (2019 §V-A, 2018 Eq 5).
-  sensor_slack: 0.002625    # m
+  # Fabric dead band an elongating vertical sensor takes up before it stretches: the physical
+  # origin of a constant curvature offset (2018 Eq 5), 0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m.
+  # Not the paper's 1.5 1/m: a dead band that wide would hide most 2019 Table I bends (1.4-2.5
+  # 1/m), which the paper measured to 0.7 1/m (skin_model.defaults.CURVATURE_OFFSET).
+  sensor_slack: 0.0007      # m
   # A compressed sensor buckles: it reads its installed length less this fraction of the
   # compression, not the kinematic length (2018 §II-A, §IV-C).
   buckle_ratio: 0.05
