@@ -55,7 +55,8 @@ def curvature_from_counts_path() -> Callable[[], object]:
         return kinematics.apply_curvature_offset(estimate.kappa_x, estimate.kappa_y, offset)
 
     kx, ky = run()
-    assert abs(kx - 3.5) < 1e-9 and abs(ky + 2.5) < 1e-9, (kx, ky)
+    # Per axis the offset adds to each measured bend's magnitude (2018 Eq 5, per axis).
+    assert abs(kx - (2.0 + offset)) < 1e-9 and abs(ky + (1.0 + offset)) < 1e-9, (kx, ky)
     return run
 
 
