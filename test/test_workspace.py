@@ -52,7 +52,9 @@ def test_package_layout(package):
     assert build_type == 'ament_python'
     assert (root / 'resource' / package).is_file()
     assert (root / package / '__init__.py').is_file()
-    assert (root / 'test').is_dir()
+    modules = [m for m in (root / package).glob('*.py') if m.name != '__init__.py']
+    if modules:  # a package of the next phase holds no code yet, and so no tests
+        assert any((root / 'test').glob('test_*.py')), f'{package} has code but no tests'
     setup_cfg = (root / 'setup.cfg').read_text()
     assert f'install_scripts=$base/lib/{package}' in setup_cfg
     assert f"package_name = '{package}'" in (root / 'setup.py').read_text()
