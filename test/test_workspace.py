@@ -52,6 +52,7 @@ def test_package_layout(package):
     assert build_type == 'ament_python'
     assert (root / 'resource' / package).is_file()
     assert (root / package / '__init__.py').is_file()
+    assert (root / 'test').is_dir()
     modules = [m for m in (root / package).glob('*.py') if m.name != '__init__.py']
     if modules:  # a package of the next phase holds no code yet, and so no tests
         assert any((root / 'test').glob('test_*.py')), f'{package} has code but no tests'
