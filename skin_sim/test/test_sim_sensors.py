@@ -71,7 +71,7 @@ def test_horizontal_change_between_radii_is_the_delta_skin_spring():
     assert change == pytest.approx(predicted, rel=0.03)
 
 
-def test_slack_is_the_papers_curvature_offset():
+def test_slack_is_the_skins_curvature_offset():
     plant = build()
     settle(plant, 0, [0.0, 0.0, 0.0, 22.0 * PSI])
     kappa_x, kappa_y = plant.true_curvature(0)
