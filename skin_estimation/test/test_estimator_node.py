@@ -7,9 +7,9 @@ from estimation_fixtures import open_ros, set_parameter
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.exceptions import ParameterException
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
-from skin_estimation.common import LATCHED_QOS
+from skin_estimation.common import array_message, LATCHED_QOS
 from skin_estimation.estimator import Estimator
 from skin_interfaces.msg import SegmentGeometry
 from skin_interfaces.srv import LearnGeometry
@@ -25,11 +25,8 @@ FAST = {'geometry_duration': 0.2, 'min_geometry_samples': 5}
 
 
 def raw_message(lengths, label='sensor'):
-    msg = Float64MultiArray()
-    msg.layout.dim.append(MultiArrayDimension(label=label, size=len(lengths), stride=len(lengths)))
-    msg.data = [cal.counts(x) if not math.isnan(x) else math.nan
-                for cal, x in zip(SKIN.sensors, lengths, strict=False)]
-    return msg
+    return array_message([cal.counts(x) if not math.isnan(x) else math.nan
+                          for cal, x in zip(SKIN.sensors, lengths, strict=False)], label)
 
 
 def rest_lengths(kx=0.0, ky=0.0):

@@ -10,9 +10,9 @@ from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
 from scipy import optimize
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, String
 
-from skin_estimation.common import LATCHED_QOS
+from skin_estimation.common import array_message, LATCHED_QOS
 from skin_estimation.learner import Learner
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
@@ -26,13 +26,6 @@ R = 0.0175
 L = 0.100
 TRUE_KB = 0.080  # N m^2
 SKIN = defaults.paper_skin()
-
-
-def array(values, label):
-    msg = Float64MultiArray()
-    msg.layout.dim.append(MultiArrayDimension(label=label, size=len(values), stride=len(values)))
-    msg.data = [float(v) for v in values]
-    return msg
 
 
 class StaticSegment:
@@ -80,7 +73,7 @@ class StaticSegment:
         # Regulators: first-order approach to the command, 50 ms.
         self.measured = [m + (c - m) * 0.2 for m, c in zip(self.measured, self.command,
                                                             strict=True)]
-        self.pressure_pub.publish(array(self.measured, 'actuator'))
+        self.pressure_pub.publish(array_message(self.measured, 'actuator'))
         kx = ky = 0.0
         for index, p in enumerate(self.measured):
             if p > 100.0:
