@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import math
 import threading
 
-from skin_driver.backend import Pressures, VENTED
+from skin_model.pressures import clamp_pressures, Pressures, VENTED
 
 
 @dataclass
@@ -57,7 +57,7 @@ class CommandGate:
             self._max_pressure = value
             # A lowered ceiling applies at once, also to the command being held.
             for segment in self.segments:
-                segment.command = _bounded(segment.command, value)
+                segment.command = clamp_pressures(segment.command, value)
 
     @property
     def estopped(self) -> bool:
@@ -108,7 +108,7 @@ class CommandGate:
                     state.command = VENTED
                     out.append(VENTED)
                     continue
-                out.append(_bounded(state.command, self._max_pressure))
+                out.append(clamp_pressures(state.command, self._max_pressure))
             return out
 
     def estop(self) -> None:
@@ -135,9 +135,3 @@ class CommandGate:
             for state in self.segments:
                 state.command = VENTED
                 state.received_at = None
-
-
-def _bounded(pressures: Sequence[float], max_pressure: float) -> Pressures:
-    # Last line of defence: even a held command is re-bounded on every cycle.
-    p = [min(max(v, 0.0), max_pressure) if math.isfinite(v) else 0.0 for v in pressures]
-    return p[0], p[1], p[2], p[3]

@@ -4,8 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-from skin_driver.backend import VENTED
 from skin_driver.safety import CommandGate
+from skin_model.pressures import VENTED
 
 MAX = 172368.925
 

@@ -6,18 +6,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from skin_model.actuator import ForceSurface
+from skin_model.defaults import MAX_PRESSURE
 from skin_model.kinematics import line_lengths
+from skin_model.pressures import clamp_pressures, Pressures
 from skin_model.units import PSI
 from skin_model.validation import finite, non_negative, positive, vector
-
-Pressures = tuple[float, float, float, float]
 
 #: 2019 §V-B gains: kp = 0.75 psi per 1/m, kd = 0.005 psi s per 1/m, run at 10 Hz.
 DEFAULT_KP = 0.75 * PSI  # Pa per 1/m
 DEFAULT_KD = 0.005 * PSI  # Pa s per 1/m
 DEFAULT_RATE = 10.0  # Hz
-#: The driver's default ceiling, 25 psi.
-DEFAULT_MAX_PRESSURE = 25.0 * PSI  # Pa
 
 
 def feedforward_forces(
@@ -70,12 +68,6 @@ def feedforward_pressures(
     return p[0], p[1], p[2], p[3]
 
 
-def clamp_pressures(pressures: Sequence[float], max_pressure: float) -> Pressures:
-    """Bound each pressure to [0, max_pressure] Pa; NaN becomes 0 (vented), never passed on."""
-    out = [min(max(p, 0.0), max_pressure) if p == p else 0.0 for p in pressures]
-    if len(out) != 4:
-        raise ValueError(f'pressures must have 4 values in Pa, got {len(out)}')
-    return out[0], out[1], out[2], out[3]
 
 
 @dataclass
@@ -99,7 +91,7 @@ class IncrementalPD:
         self,
         kp: float = DEFAULT_KP,
         kd: float = DEFAULT_KD,
-        max_pressure: float = DEFAULT_MAX_PRESSURE,
+        max_pressure: float = MAX_PRESSURE,
     ) -> None:
         self.kp = non_negative('kp', kp, 'Pa per 1/m')
         self.kd = non_negative('kd', kd, 'Pa s per 1/m')

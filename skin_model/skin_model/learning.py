@@ -21,6 +21,7 @@ import numpy as np
 from skin_model.actuator import ForceSurface
 from skin_model.defaults import LEARNING_PRESSURES
 from skin_model.kinematics import line_lengths, SENSOR_DIRECTIONS
+from skin_model.pressures import Pressures
 from skin_model.skin import MaterialSpec
 from skin_model.stiffness import (
     bending_stiffness,
@@ -32,7 +33,6 @@ from skin_model.stiffness import (
 from skin_model.units import PSI
 from skin_model.validation import finite, positive
 
-Pressures = tuple[float, float, float, float]
 ACTUATORS = (1, 2, 3, 4)
 #: Default longest wait for one step to settle (s).
 DEFAULT_SETTLE_TIMEOUT = 3.0

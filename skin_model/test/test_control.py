@@ -4,11 +4,11 @@ import pytest
 
 from skin_model import control, defaults
 from skin_model.control import (
-    clamp_pressures,
     feedforward_forces,
     feedforward_pressures,
     IncrementalPD,
 )
+from skin_model.pressures import clamp_pressures
 
 PSI = 6894.757
 R, L = 0.0175, 0.100
