@@ -22,9 +22,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
-from skin_driver.backend import Backend, DeviceError, Pressures, Reading
+from skin_driver.backend import Backend, DeviceError, Reading
 from skin_driver.safety import CommandGate
 from skin_model.config import ExperimentConfig, load_experiment
+from skin_model.pressures import Pressures
 
 BACKENDS = ('sim', 'serial', 'i2c')
 SENSOR_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

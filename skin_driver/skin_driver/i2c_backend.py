@@ -44,8 +44,9 @@ import math
 import time
 from typing import Protocol
 
-from skin_driver.backend import DeviceError, Pressures, Reading, SegmentReading
+from skin_driver.backend import DeviceError, Reading, SegmentReading
 from skin_model.config import ConfigError, ExperimentConfig
+from skin_model.pressures import Pressures
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
 

@@ -11,9 +11,10 @@ import time
 import serial
 
 from skin_driver import protocol
-from skin_driver.backend import DeviceError, Pressures, Reading, SegmentReading
+from skin_driver.backend import DeviceError, Reading, SegmentReading
 from skin_driver.protocol import ErrorReport, Message, Ping, Pong, Readings, SetAndPoll, Status
 from skin_model import defaults
+from skin_model.pressures import Pressures
 
 #: Everything pyserial and the OS raise when a port is missing, vanishes or is closed under us
 #: (select() on a closed port's fd -1 raises ValueError).

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from skin_driver.backend import Backend, DeviceError, Pressures, Reading, SegmentReading
+from skin_driver.backend import Backend, DeviceError, Reading, SegmentReading
+from skin_model.pressures import Pressures
 from skin_sim.plant import Plant
 
 
