@@ -9,6 +9,7 @@ find_package(builtin_interfaces REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SegmentGeometry.msg"
   "msg/SegmentModel.msg"
+  "srv/ClaimActuation.srv"
   "srv/LearnGeometry.srv"
   "action/LearnStiffness.action"
   DEPENDENCIES std_msgs builtin_interfaces
