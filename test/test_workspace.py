@@ -4,8 +4,8 @@ import xml.etree.ElementTree as ET
 from graph_harness import bound_addresses, executable_path, REPO
 import pytest
 
-PYTHON_PACKAGES = ['skin_model', 'skin_sim', 'skin_driver', 'skin_estimation', 'skin_control',
-                   'skin_bag', 'skin_bringup']
+PYTHON_PACKAGES = ['skin_model', 'skin_ros', 'skin_sim', 'skin_driver', 'skin_estimation',
+                   'skin_control', 'skin_bag', 'skin_bringup']
 ALL_PACKAGES = ['skin_interfaces', *PYTHON_PACKAGES]
 
 

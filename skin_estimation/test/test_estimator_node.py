@@ -3,10 +3,10 @@
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_fixtures import open_ros, set_parameter
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.exceptions import ParameterException
+from ros_fixtures import open_ros, set_parameter
 from std_msgs.msg import Float64MultiArray
 
 from skin_estimation.common import array_message, LATCHED_QOS

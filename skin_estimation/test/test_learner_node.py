@@ -5,10 +5,10 @@ import time
 
 from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_fixtures import open_ros, set_parameter
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
+from ros_fixtures import open_ros, set_parameter
 from scipy import optimize
 from std_msgs.msg import Float64MultiArray, String
 

@@ -1,0 +1,40 @@
+"""Labelled std_msgs/Float64MultiArray of DESIGN §3: build them, and read them back checked."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+#: The dimension label of each array topic (DESIGN §3).
+SENSOR_LABEL = 'sensor'
+ACTUATOR_LABEL = 'actuator'
+
+
+def array_message(values: Sequence[float], label: str) -> Float64MultiArray:
+    """
+    Build a Float64MultiArray with one labelled dimension (DESIGN §3 layouts).
+
+    A value that is not finite goes out as NaN, the stack's one mark of "no valid reading".
+    """
+    msg = Float64MultiArray()
+    msg.layout.dim.append(MultiArrayDimension(label=label, size=len(values), stride=len(values)))
+    msg.data = [float(v) if math.isfinite(v) else math.nan for v in values]
+    return msg
+
+
+def array_values(msg: Float64MultiArray, label: str, size: int, unit: str) -> list[float]:
+    """
+    Return the values of a DESIGN §3 array, or raise ValueError naming layout, size and unit.
+
+    The size is checked before anything is copied, so a huge array costs nothing. Values are not
+    checked for finiteness here: NaN is how a failed sensor is reported.
+    """
+    dims = msg.layout.dim
+    if dims and dims[0].label != label:
+        raise ValueError(f'layout label must be {label!r}, got {dims[0].label[:40]!r}')
+    count = len(msg.data)
+    if count != size:
+        raise ValueError(f'expected {size} values in {unit}, got {count}')
+    return [float(v) for v in msg.data]

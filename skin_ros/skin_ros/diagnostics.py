@@ -1,0 +1,170 @@
+"""
+The diagnostics builder: typed key/values on /diagnostics, readiness included.
+
+Every node reports one DiagnosticStatus per subject (device, segment) once a second. Values are
+typed on the way in and formatted one way on the way out (booleans ``true``/``false``, floats to
+six significant digits), so readers compare values instead of parsing sentences. Readiness (can
+this node do its job now, and if not, why) travels as the keys ``ready`` and ``not_ready``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+import enum
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from skin_ros.qos import DIAGNOSTICS_QOS
+
+DIAGNOSTICS_TOPIC = '/diagnostics'
+READY_KEY = 'ready'
+NOT_READY_KEY = 'not_ready'
+#: Longest text a value or message carries: a device or a peer cannot flood the log.
+MAX_TEXT = 256
+
+Value = str | int | float | bool | None
+
+
+class Level(enum.IntEnum):
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+
+
+def printable(text: str, limit: int = MAX_TEXT) -> str:
+    """
+    Return ``text`` with control and non-ASCII characters escaped, cut at ``limit`` characters.
+
+    Anything a device or another process says passes through here before it reaches a log line or
+    /diagnostics, so it cannot forge lines (newlines, carriage returns) or terminal escapes.
+    """
+    out = []
+    for char in text:
+        if ' ' <= char <= '~':
+            out.append(char)
+        else:
+            out.append(char.encode('unicode_escape').decode('ascii') if ord(char) < 256
+                       else f'\\u{ord(char):04x}')
+    result = ''.join(out)
+    return result if len(result) <= limit else result[: limit - 3] + '...'
+
+
+def format_value(value: Value) -> str:
+    """Format a typed value the one way every reader expects."""
+    if value is None:
+        return ''
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return 'nan' if math.isnan(value) else f'{value:.6g}'
+    return printable(value)
+
+
+def parse_bool(text: str) -> bool:
+    """Read back a boolean value written by ``format_value``."""
+    if text not in ('true', 'false'):
+        raise ValueError(f"expected 'true' or 'false', got {text!r}")
+    return text == 'true'
+
+
+@dataclass(frozen=True)
+class Readiness:
+    """Whether a node could do its job now (accept a goal, enable), and why not."""
+
+    ready: bool
+    reason: str = ''
+
+    @classmethod
+    def now(cls) -> Readiness:
+        return cls(True)
+
+    @classmethod
+    def blocked(cls, reason: str) -> Readiness:
+        return cls(False, reason)
+
+
+@dataclass
+class Status:
+    """One subject's status, built up during a report; the worst level given wins."""
+
+    name: str
+    hardware_id: str = ''
+    level: Level = Level.OK
+    message: str = 'ok'
+    values: dict[str, Value] = field(default_factory=dict)
+
+    def report(self, level: Level, message: str) -> None:
+        """Add a finding: the worst level wins and its message leads; the others follow it."""
+        if self.level == Level.OK and self.message == 'ok':
+            self.level, self.message = level, message
+        elif level > self.level:
+            self.level, self.message = level, f'{message}; {self.message}'
+        else:
+            self.message = f'{self.message}; {message}'
+
+    def set(self, **values: Value) -> None:
+        self.values.update(values)
+
+    def readiness(self, readiness: Readiness) -> None:
+        self.values[READY_KEY] = readiness.ready
+        self.values[NOT_READY_KEY] = readiness.reason
+
+    def to_msg(self) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=bytes([int(self.level)]),
+            name=printable(self.name),
+            message=printable(self.message),
+            hardware_id=printable(self.hardware_id),
+            values=[KeyValue(key=k, value=format_value(v)) for k, v in self.values.items()],
+        )
+
+
+def status_values(status: DiagnosticStatus) -> dict[str, str]:
+    """Return the key/values of a received status as a dict."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+def level_of(status: DiagnosticStatus) -> Level:
+    """Return the level of a received status (a bytes field in rclpy)."""
+    raw = status.level
+    return Level(raw[0] if isinstance(raw, bytes | bytearray) else int(raw))
+
+
+class DiagnosticsPublisher:
+    """
+    Publish ``collect()`` on /diagnostics every ``period`` s of wall time.
+
+    Wall time, because a node on ``use_sim_time`` whose clock has stopped (a paused bag) must still
+    say so; the array is stamped with the node's ROS clock.
+    """
+
+    def __init__(
+        self, node: Node, collect: Callable[[], Iterable[Status]], period: float = 1.0
+    ) -> None:
+        self._node = node
+        self._collect = collect
+        self._publisher = node.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS
+        )
+        self._timer = node.create_timer(
+            period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+
+    def publish(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        array.status = [status.to_msg() for status in self._collect()]
+        self._publisher.publish(array)
+
+
+def subject_name(node: Node, subject: str) -> str:
+    """Name a status by the convention ``<node name>: <subject>``."""
+    return f'{node.get_name()}: {subject}'
+

@@ -1,0 +1,26 @@
+"""The QoS profiles of DESIGN §3, chosen once per kind of topic."""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: sensors/raw, sensors/length, pressure/measured, pressure/applied, curvature, ground truth:
+#: every sample matters to filters, settle detection and bags, so delivery is reliable.
+STREAM_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
+#: pressure/command, curvature/reference: reliable, and deep enough to ride out a late executor.
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
+#: geometry, model, actuation/owner: the last value is the state, and late joiners get it at once.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: /diagnostics, as diagnostic_aggregator and rqt_robot_monitor subscribe to it.
+DIAGNOSTICS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)

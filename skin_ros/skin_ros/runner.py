@@ -1,0 +1,128 @@
+"""
+The one runner of every executable: init, spin, and a clean, venting shutdown whatever happens.
+
+rclpy's own SIGINT handler would shut the context down before ``finally`` runs, and a node that
+must vent on the way out could no longer publish. Raising KeyboardInterrupt from a signal handler
+is no better: it lands wherever the main thread is, inside rclpy's message conversion or inside a
+shutdown that is joining a device thread, and a second Ctrl-C would then cut the vent short. So
+SIGINT and SIGTERM only set a flag, however often they arrive; the executor spins with a 0.1 s
+wait so the flag is seen promptly, and the node's ``shutdown`` (the vent hook) always runs while
+its context is still up.
+
+Exit codes: 0 after SIGINT, SIGTERM or an external shutdown; 2 when the node refused its
+configuration or parameters (nothing was started, so nothing was actuated); 1 when it failed while
+running (an exception out of a callback, or ``SkinNode.fail``), after the vent hook ran.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+import signal
+import threading
+import traceback
+from types import FrameType
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from skin_model.config import ConfigError
+from skin_ros.params import ParameterError
+
+#: Errors a node's constructor raises for a bad experiment file or parameter value.
+CONFIGURATION_ERRORS = (ConfigError, ParameterError, ParameterException, ValueError)
+EXIT_FAILED = 1
+EXIT_CONFIGURATION = 2
+
+
+class SkinNode(Node):
+    """
+    A node of the stack: ``run`` calls ``shutdown`` on the way out and watches ``failure``.
+
+    ``shutdown`` is the vent hook: a node that commands actuators vents and releases them there. A
+    node thread that cannot go on calls ``fail``; the runner then stops the node loudly (exit 1)
+    after the vent hook, rather than letting the thread end unseen.
+    """
+
+    def __init__(self, node_name: str, **kwargs: object) -> None:
+        super().__init__(node_name, **kwargs)  # type: ignore[arg-type]
+        self._failure_lock = threading.Lock()
+        self._failure: str | None = None
+
+    @property
+    def failure(self) -> str | None:
+        with self._failure_lock:
+            return self._failure
+
+    def fail(self, reason: str) -> None:
+        """Ask the runner to stop this node with ``reason`` (thread-safe; the first one stays)."""
+        with self._failure_lock:
+            if self._failure is None:
+                self._failure = reason
+
+    def shutdown(self) -> None:
+        """Vent hook, called once before the node is destroyed; override to vent and release."""
+
+
+def run(factory: Callable[[], Node], name: str, args: Sequence[str] | None = None) -> None:
+    """Run the node ``factory`` builds as a ROS 2 executable; exits the process on failure."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+
+    def request_stop(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    logger = rclpy.logging.get_logger(name)
+    code = 0
+    node: Node | None = None
+    try:
+        try:
+            node = factory()
+        except CONFIGURATION_ERRORS as error:
+            logger.fatal(f'not started: {error}')
+            code = EXIT_CONFIGURATION
+            return
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            # The same timeout every call: rclpy keeps its ready-callback iterator only while
+            # spin_once's arguments do not change.
+            executor.spin_once(timeout_sec=0.1)
+            failure = node.failure if isinstance(node, SkinNode) else None
+            if failure is not None:
+                logger.fatal(f'stopping: {failure}')
+                code = EXIT_FAILED
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as error:
+        logger.fatal(
+            f'stopping on an unexpected {type(error).__name__}: {error}\n{traceback.format_exc()}'
+        )
+        code = EXIT_FAILED
+    finally:
+        if node is not None:
+            code = _close(node) or code
+        rclpy.try_shutdown()
+        if code:
+            raise SystemExit(code)
+
+
+def _close(node: Node) -> int:
+    """Run the vent hook and destroy the node; return EXIT_FAILED if the hook itself failed."""
+    code = 0
+    shutdown = getattr(node, 'shutdown', None)
+    if shutdown is not None:
+        try:
+            shutdown()
+        except Exception as error:
+            rclpy.logging.get_logger(node.get_name()).error(
+                f'shutdown failed: {type(error).__name__}: {error}\n{traceback.format_exc()}'
+            )
+            code = EXIT_FAILED
+    node.destroy_node()
+    return code
