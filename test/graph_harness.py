@@ -22,13 +22,16 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / 'skin_bringup' / 'config' / 'fastdds_loopback.xml'
-# Fast DDS derives ports from the domain id (7400 + 250 d); ids above 232 overflow.
-_DOMAINS = itertools.count((os.getpid() * 7) % 90)
+# Fast DDS derives ports from the domain id (7400 + 250 d); ids above 232 overflow. Test sessions
+# that run side by side on one machine (two checkouts, or CI beside a developer) each take their
+# own range with SKIN_TEST_DOMAINS=low-high, so their graphs never meet.
+_LOW, _HIGH = (int(v) for v in os.environ.get('SKIN_TEST_DOMAINS', '10-99').split('-'))
+_DOMAINS = itertools.count((os.getpid() * 7) % (_HIGH - _LOW + 1))
 
 
 def next_domain_id() -> int:
-    """Return a domain id no other graph of this test session uses (10..99, then 110..199...)."""
-    return 10 + next(_DOMAINS) % 90
+    """Return a domain id no other graph of this test session uses, cycling through the range."""
+    return _LOW + next(_DOMAINS) % (_HIGH - _LOW + 1)
 
 
 def executable_path(package: str, executable: str) -> Path:

@@ -2,6 +2,7 @@
 
 import time
 
+from graph_harness import next_domain_id
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -13,7 +14,7 @@ from skin_driver.driver import Driver
 @pytest.fixture
 def driver():
     context = Context()
-    rclpy.init(context=context, domain_id=231)
+    rclpy.init(context=context, domain_id=next_domain_id())
     node = Driver(context=context)
     try:
         yield node
@@ -42,7 +43,7 @@ def test_ranges_and_read_only_parameters_are_enforced(driver):
 
 def test_unknown_backend_is_refused_by_name():
     context = Context()
-    rclpy.init(context=context, domain_id=231)
+    rclpy.init(context=context, domain_id=next_domain_id())
     try:
         with pytest.raises(ValueError, match='parameter backend must be one of sim, serial, i2c'):
             Driver(context=context, parameter_overrides=[Parameter('backend', value='can')])
