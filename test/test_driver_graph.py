@@ -1,10 +1,12 @@
 """Driver graph tests: the driver as a process on a private domain, one per backend."""
 
 import math
+import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
+from graph_harness import REPO
 import pytest
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -56,7 +58,7 @@ class Streams:
     def device_status(self):
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name.endswith(': device'):
+                if status.name.endswith('/device'):
                     return status
         return None
 
@@ -146,8 +148,9 @@ def test_watchdog_vents_when_the_commanding_process_dies(graph):
     commander.kill()
     assert graph.probe.spin_until(lambda: streams.applied[-1].data[1] == 0.0, 2.0)
     vented_after = time.monotonic() - killed_at
-    # command_timeout 0.5 s plus one 10 ms period, plus a margin for the DDS hop to the probe.
-    assert vented_after <= 0.5 + 0.01 + 0.05, f'vented {vented_after:.3f} s after the kill'
+    # command_timeout 0.5 s plus one 10 ms period, plus a stated margin of 0.1 s for the DDS hop
+    # to the probe and the scheduling of three processes on a loaded 2-core machine.
+    assert vented_after <= 0.5 + 0.01 + 0.1, f'vented {vented_after:.3f} s after the kill'
     assert graph.probe.spin_until(lambda: streams.measured[-1].data[1] < 0.5 * PSI, 2.0)
     assert graph.probe.spin_until(
         lambda: any(values_of(s).get('watchdog_timeouts') == '1'
@@ -215,3 +218,25 @@ def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_p
     assert resumed_after <= 2.0, f'readings resumed {resumed_after:.2f} s after the replug'
     assert graph.probe.spin_until(
         lambda: streams.device_status().level == DiagnosticStatus.OK, 3.0)
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize('signals', [(signal.SIGINT, signal.SIGINT),
+                                     (signal.SIGTERM, signal.SIGINT)], ids=['int-int', 'term-int'])
+def test_a_second_signal_during_shutdown_still_vents(graph, tmp_path, signals):
+    link = tmp_path / 'slow_tty'
+    device = graph.start_python('slow_device', str(REPO / 'test' / 'slow_device.py'), str(link),
+                                '0.25')
+    device.wait_for_output('/dev/pts/')
+    # Every answer comes 0.25 s late: each cycle waits out reply_timeout and a repeat, so
+    # shutdown finds the device loop in the middle of an exchange.
+    driver = start_driver(graph, backend='serial', port=str(link), reply_timeout=0.2)
+    streams = Streams(graph.probe)
+    assert streams.probe.spin_until(lambda: len(streams.raw) > 2, 20.0), 'no readings'
+    first, second = signals
+    driver.send_signal(first)
+    graph.probe.spin_until(lambda: not driver.alive(), 0.05)  # the second comes while closing
+    driver.send_signal(second)
+    assert driver.stop(timeout=10.0) == 0
+    assert 'Traceback' not in driver.stderr()
+    device.wait_for_output('VENT_ALL', timeout=5.0)

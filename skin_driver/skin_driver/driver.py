@@ -2,202 +2,275 @@
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
-import math
+from dataclasses import dataclass
 import threading
 import time
+import traceback
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from skin_driver.backend import Backend, DeviceError, Reading
-from skin_driver.safety import CommandGate
-from skin_model.config import ExperimentConfig, load_experiment
-from skin_model.pressures import Pressures
+from skin_driver.backend import Backend, Condition, DeviceError, Reading
+from skin_driver.safety import check_reading, CommandGate
+from skin_interfaces.srv import ClaimActuation
+from skin_model.config import ConfigError, ExperimentConfig, load_experiment
+from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
+from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
+from skin_ros.params import parameter, ParameterTable
+from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.runner import run, SkinNode
+from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
 
 BACKENDS = ('sim', 'serial', 'i2c')
-SENSOR_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: First wait before reopening a device after a fault, s (doubles up to reconnect_max).
+FIRST_BACKOFF = 0.05
+#: The cycle rate counts as too slow below this fraction of the target, over RATE_WINDOW s.
+MIN_RATE_FRACTION = 0.5
+RATE_WINDOW = 1.0
+#: A fault stays ERROR on /diagnostics at least this long, so a device that faults and recovers
+#: between two reports is still seen to have faulted.
+FAULT_HOLD = 2.0
 
 
-def make_backend(kind: str, experiment: ExperimentConfig, node: Node) -> Backend:
-    """Build the backend named by the ``backend`` parameter from the node's other parameters."""
-    seed = node.get_parameter('seed').value
-    time_scale = node.get_parameter('time_scale').value
-    if kind == 'sim':
+@dataclass(frozen=True)
+class DriverParameters(ExperimentParameters):
+    backend: str = parameter('sim', 'device backend', choices=BACKENDS, read_only=True)
+    rate: float = parameter(100.0, 'device cycle and sensors/raw publish rate', unit='Hz',
+                            low=1.0, high=1000.0)
+    max_pressure: float = parameter(
+        0.0, "highest gauge pressure ever sent; 0 = the experiment file's (default 25 psi = "
+        '172369 Pa); may only be lowered below it', unit='Pa', low=0.0, high=700e3)
+    command_timeout: float = parameter(
+        0.0, 'vent a segment whose pressure/command stops for this long; 0 = the experiment '
+        "file's (default 0.5 s)", unit='s', low=0.0, high=10.0)
+    seed: int = parameter(0, 'random seed of the simulated plant (sim backend, i2c_bus sim)',
+                          low=0, high=2**31 - 1, read_only=True)
+    time_scale: float = parameter(
+        1.0, 'simulated seconds per second of cycle period (sim): 1 = in step with wall time',
+        low=0.01, high=100.0, read_only=True)
+    publish_clock: bool = parameter(
+        False, "sim backend: publish the plant's time on /clock, for nodes on use_sim_time",
+        read_only=True)
+    port: str = parameter('/dev/ttyACM0', 'serial port of the Arduino bridge (serial backend)',
+                          read_only=True)
+    baudrate: int = parameter(115200, 'serial baud rate (serial backend)', unit='bit/s',
+                              low=9600, high=4000000, read_only=True)
+    reply_timeout: float = parameter(
+        0.1, 'serial backend: longest wait for the answer to one request', unit='s',
+        low=0.001, high=5.0, read_only=True)
+    max_missed: int = parameter(
+        3, 'serial backend: consecutive unanswered requests after which the device is lost',
+        low=1, high=100, read_only=True)
+    i2c_bus: str = parameter('/dev/i2c-1', 'I2C bus device (i2c backend), or "sim" for the '
+                             'register-level model', read_only=True)
+    reconnect_max: float = parameter(2.0, 'longest wait between reconnection attempts (the '
+                                     'back-off doubles up to it)', unit='s', low=0.05, high=60.0)
+
+    def __post_init__(self) -> None:
+        if self.publish_clock and self.backend != 'sim':
+            raise ValueError(
+                f'publish_clock: only the sim backend has a clock of its own, not {self.backend}')
+
+
+BackendFactory = Callable[[DriverParameters, ExperimentConfig], Backend]
+
+
+def make_backend(params: DriverParameters, experiment: ExperimentConfig) -> Backend:
+    """Build the backend named by the ``backend`` parameter from the other parameters."""
+    if params.backend == 'sim':
         from skin_driver.sim_backend import SimBackend
         from skin_sim.plant import Plant
 
-        return SimBackend(Plant.from_experiment(experiment, seed=seed), time_scale=time_scale)
-    if kind == 'serial':
+        return SimBackend(Plant.from_experiment(experiment, seed=params.seed),
+                          time_scale=params.time_scale)
+    if params.backend == 'serial':
         from skin_driver.serial_backend import SerialBackend
 
         return SerialBackend(
-            port=node.get_parameter('port').value,
-            baudrate=node.get_parameter('baudrate').value,
+            port=params.port,
+            baudrate=params.baudrate,
             segment_count=len(experiment.segments),
             max_pressure=experiment.max_pressure,
+            reply_timeout=params.reply_timeout,
+            max_missed=params.max_missed,
         )
     from skin_driver.i2c_backend import I2cBackend
 
-    bus = node.get_parameter('i2c_bus').value
-    if bus == 'sim':
+    if params.i2c_bus == 'sim':
         # The register-level model of the regulators and sensor boards on a simulated stack.
         from skin_driver.sim_backend import PlantClock
         from skin_sim.i2c_devices import SimulatedI2cBus
         from skin_sim.plant import Plant
 
-        plant = Plant.from_experiment(experiment, seed=seed)
+        plant = Plant.from_experiment(experiment, seed=params.seed)
         backend = I2cBackend(experiment, lambda: SimulatedI2cBus.for_experiment(plant, experiment),
                              experiment.max_pressure)
-        return PlantClock(backend, plant, time_scale)
+        return PlantClock(backend, plant, params.time_scale)
     from smbus2 import SMBus
 
+    bus = params.i2c_bus
     return I2cBackend(experiment, lambda: SMBus(bus), experiment.max_pressure)
 
 
-class Driver(Node):
-    def __init__(self, **kwargs: object) -> None:
+class Driver(SkinNode):
+    def __init__(self, *, backend_factory: BackendFactory = make_backend,
+                 **kwargs: object) -> None:
         super().__init__('driver', **kwargs)
-        read_only = {'read_only': True}
-        self.declare_parameter('config', '', ParameterDescriptor(
-            description='experiment YAML (robot, segments, skins); empty = packaged default',
-            **read_only))
-        self.declare_parameter('backend', 'sim', ParameterDescriptor(
-            description='device backend: sim, serial or i2c', **read_only))
-        self.declare_parameter('rate', 100.0, ParameterDescriptor(
-            description='device cycle and sensors/raw publish rate, Hz',
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=1000.0)]))
-        self.declare_parameter('max_pressure', 0.0, ParameterDescriptor(
-            description='highest gauge pressure ever sent, Pa; 0 = the experiment file value '
-                        '(default 25 psi = 172369 Pa); may only be lowered below it',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=700e3)]))
-        self.declare_parameter('command_timeout', 0.0, ParameterDescriptor(
-            description='vent a segment whose pressure/command stops for this long, s; '
-                        '0 = the experiment file value (default 0.5 s)',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0)]))
-        self.declare_parameter('seed', 0, ParameterDescriptor(
-            description='random seed of the simulated plant (sim backend, i2c_bus sim)',
-            integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1)], **read_only))
-        self.declare_parameter('time_scale', 1.0, ParameterDescriptor(
-            description='simulated seconds per cycle period (sim): 1 = in step with ROS time',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=100.0)],
-            **read_only))
-        self.declare_parameter('port', '/dev/ttyACM0', ParameterDescriptor(
-            description='serial port of the Arduino bridge (serial backend)', **read_only))
-        self.declare_parameter('baudrate', 115200, ParameterDescriptor(
-            description='serial baud rate, bit/s (serial backend)',
-            integer_range=[IntegerRange(from_value=9600, to_value=4000000)], **read_only))
-        self.declare_parameter('i2c_bus', '/dev/i2c-1', ParameterDescriptor(
-            description='I2C bus device (i2c backend), or "sim" for the register-level model',
-            **read_only))
-        self.declare_parameter('reconnect_max', 2.0, ParameterDescriptor(
-            description='longest wait between reconnection attempts, s (back-off doubles to it)',
-            floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0)]))
-
-        kind = self.get_parameter('backend').value
-        if kind not in BACKENDS:
-            raise ValueError(
-                f'parameter backend must be one of {", ".join(BACKENDS)}, got {kind!r}')
-        self.experiment = load_experiment(self.get_parameter('config').value)
+        self.settings = ParameterTable(self, DriverParameters, self._apply)
+        params = self.settings.values
+        self.experiment = load_experiment(params.config)
         self.robot = self.experiment.robot
         self.segment_names = [s.name for s in self.experiment.segments]
-        max_pressure = self.get_parameter('max_pressure').value or self.experiment.max_pressure
-        if max_pressure > self.experiment.max_pressure:
-            raise ValueError(
-                f"parameter max_pressure = {max_pressure:g} Pa exceeds the experiment file's "
-                f'{self.experiment.max_pressure:g} Pa; it may only be lowered')
-        timeout = self.get_parameter('command_timeout').value or self.experiment.command_timeout
-        self.gate = CommandGate(len(self.segment_names), max_pressure, timeout)
-        self.period = 1.0 / self.get_parameter('rate').value
-        self.backend = make_backend(kind, self.experiment, self)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.backend = backend_factory(params, self.experiment)
+        limit = self.backend.limits().max_pressure
+        if self.experiment.max_pressure > limit:
+            raise ConfigError(
+                self.experiment.source, 'max_pressure',
+                f'{self.experiment.max_pressure:.0f} Pa is more than the {self.backend.name} '
+                f'backend can deliver and measure ({limit:.0f} Pa)')
+        self.settings.add_check(self._check)
+        #: The stricter of the experiment's and the device's limit, Pa (the device may lower it
+        #: when it is opened).
+        self.device_max_pressure = limit
+        self.gate = CommandGate(len(self.segment_names), self._max_pressure(params),
+                                self._command_timeout(params))
+        self.period = 1.0 / params.rate
 
         ns = f'/{self.robot}'
         self.raw_pubs = [self.create_publisher(Float64MultiArray, f'{ns}/{s}/sensors/raw',
-                                               SENSOR_QOS) for s in self.segment_names]
+                                               STREAM_QOS) for s in self.segment_names]
         self.pressure_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/measured', SENSOR_QOS)
+            Float64MultiArray, f'{ns}/{s}/pressure/measured', STREAM_QOS)
             for s in self.segment_names]
         # What actually reached the device after the safety gate: the record of what was actuated.
         self.applied_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/applied', SENSOR_QOS)
+            Float64MultiArray, f'{ns}/{s}/pressure/applied', STREAM_QOS)
             for s in self.segment_names]
         self.truth_pubs = [self.create_publisher(
-            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', SENSOR_QOS)
-            for s in self.segment_names] if kind == 'sim' else []
+            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_QOS)
+            for s in self.segment_names] if params.backend == 'sim' else []
+        self.owner_pubs = [self.create_publisher(String, f'{ns}/{s}/{OWNER_TOPIC}', LATCHED_QOS)
+                           for s in self.segment_names]
+        self.clock_pub = (self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+                          if params.publish_clock else None)
         for index, segment in enumerate(self.segment_names):
             self.create_subscription(Float64MultiArray, f'{ns}/{segment}/pressure/command',
                                      self._command_callback(index), COMMAND_QOS)
+            self.create_service(ClaimActuation, f'{ns}/{segment}/{CLAIM_SERVICE}',
+                                self._claim_callback(index))
         self.create_service(Trigger, f'{ns}/estop', self._estop)
         self.create_service(Trigger, f'{ns}/reset', self._reset)
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(1.0, self._publish_diagnostics)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # Ownership changes in the device thread too (a lapsed claim): publish them from here.
+        self._published_owners = -1
+        self.create_timer(0.05, self._publish_owners, clock=steady)
+        self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
 
         self._state_lock = threading.Lock()
         self.connected = False
-        self.last_error = ''
-        self.cycles = 0
+        self.last_fault = ''
+        self.faults = 0
+        self._fault_at = -float('inf')
         self.reconnects = 0
-        self._cycle_times: list[float] = []
+        self._connected_at = float('inf')
+        self.conditions: frozenset[Condition] = frozenset()
+        self.condition_counts = dict.fromkeys(Condition, 0)
+        self.segment_problems = [''] * len(self.segment_names)
+        self._cycle_times: deque[float] = deque()
         self._stop = threading.Event()
-        self._loop = threading.Thread(target=self._device_loop, name='device', daemon=True)
+        self._loop = threading.Thread(target=self._device_thread, name='device', daemon=True)
+        self._publish_owners()
         self._loop.start()
         self.get_logger().info(
-            f'{kind} backend, {len(self.segment_names)} segment(s) under {ns}, '
-            f'{1.0 / self.period:g} Hz, max_pressure {max_pressure:g} Pa, '
-            f'command_timeout {timeout:g} s')
+            f'{params.backend} backend, {len(self.segment_names)} segment(s) under {ns}, '
+            f'{params.rate:g} Hz, max_pressure {self.gate.max_pressure:g} Pa, '
+            f'command_timeout {self.gate.command_timeout:g} s')
 
     # --- parameters -------------------------------------------------------------------------
-    def _on_set_parameters(self, params: list[rclpy.Parameter]) -> SetParametersResult:
-        for param in params:
-            if param.name == 'max_pressure':
-                value = param.value or self.experiment.max_pressure
-                if value > self.experiment.max_pressure:
-                    return SetParametersResult(successful=False, reason=(
-                        f"max_pressure {value:g} Pa exceeds the experiment file's "
-                        f'{self.experiment.max_pressure:g} Pa (Pa, may only be lowered)'))
-            if param.name == 'command_timeout' and param.value < 0.0:
-                return SetParametersResult(successful=False,
-                                           reason='command_timeout must be >= 0 s')
-        for param in params:
-            if param.name == 'max_pressure':
-                self.gate.max_pressure = param.value or self.experiment.max_pressure
-            elif param.name == 'command_timeout':
-                self.gate.command_timeout = param.value or self.experiment.command_timeout
-            elif param.name == 'rate':
-                self.period = 1.0 / param.value
-        return SetParametersResult(successful=True)
+    def _max_pressure(self, params: DriverParameters) -> float:
+        return min(params.max_pressure or self.experiment.max_pressure, self.device_max_pressure)
 
-    # --- commands and services --------------------------------------------------------------
+    def _command_timeout(self, params: DriverParameters) -> float:
+        return params.command_timeout or self.experiment.command_timeout
+
+    def _check(self, params: DriverParameters) -> None:
+        if params.max_pressure > self.experiment.max_pressure:
+            raise ValueError(
+                f"max_pressure: {params.max_pressure:g} Pa exceeds the experiment file's "
+                f'{self.experiment.max_pressure:g} Pa (Pa, it may only be lowered)')
+
+    def _apply(self, params: DriverParameters) -> None:
+        self.gate.max_pressure = self._max_pressure(params)
+        self.gate.command_timeout = self._command_timeout(params)
+        self.period = 1.0 / params.rate
+
+    # --- commands, claims and services ------------------------------------------------------
     def _command_callback(self, index: int) -> Callable[[Float64MultiArray], None]:
         name = self.segment_names[index]
 
         def callback(msg: Float64MultiArray) -> None:
-            reason = self.gate.submit(index, list(msg.data), time.monotonic())
+            dims = msg.layout.dim
+            if dims and dims[0].label != ACTUATOR_LABEL:
+                reason = (f'pressure/command layout label must be {ACTUATOR_LABEL!r}, '
+                          f'got {printable(dims[0].label, 40)!r}')
+                self.gate.reject(index, reason)
+            else:
+                reason = self.gate.submit(index, msg.data, time.monotonic())
             if reason is not None:
                 self.get_logger().warning(f'{name}: rejected command: {reason}',
                                           throttle_duration_sec=1.0)
 
         return callback
 
+    def _claim_callback(
+        self, index: int
+    ) -> Callable[[ClaimActuation.Request, ClaimActuation.Response], ClaimActuation.Response]:
+        name = self.segment_names[index]
+
+        def callback(request: ClaimActuation.Request,
+                     response: ClaimActuation.Response) -> ClaimActuation.Response:
+            claimant = request.claimant
+            if not (claimant.startswith('/') and claimant.isprintable() and len(claimant) <= 256):
+                response.success = False
+                response.message = (f'claimant must be the fully qualified node name of the '
+                                    f'caller (e.g. /{self.robot}/{name}/controller), got '
+                                    f'{printable(claimant, 60)!r}')
+            elif request.claim:
+                response.success, response.message = self.gate.claim(index, claimant,
+                                                                     time.monotonic())
+            else:
+                response.success, response.message = self.gate.release(index, claimant)
+            response.owner = self.gate.owners()[index]
+            self._publish_owners()
+            verb = 'claim' if request.claim else 'release'
+            self.get_logger().info(f'{name}: {verb} by {printable(claimant, 60)}: '
+                                   f'{response.message}')
+            return response
+
+        return callback
+
+    def _publish_owners(self) -> None:
+        version = self.gate.owner_version
+        if version == self._published_owners:
+            return
+        self._published_owners = version
+        for publisher, owner in zip(self.owner_pubs, self.gate.owners(), strict=True):
+            publisher.publish(String(data=owner))
+
     def _estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.gate.estop()
-        self.get_logger().warning('estop: venting every actuator, latched until reset')
+        self._publish_owners()
+        self.get_logger().warning('estop: venting every actuator and revoking every claim, '
+                                  'latched until reset')
         response.success = True
-        response.message = 'vented every actuator; latched until reset'
+        response.message = 'vented every actuator and revoked every claim; latched until reset'
         return response
 
     def _reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -208,67 +281,129 @@ class Driver(Node):
         return response
 
     # --- device loop (its own thread: device I/O never blocks the executor) ----------------
+    def _device_thread(self) -> None:
+        try:
+            self._device_loop()
+        except BaseException as error:  # the thread must never end unseen
+            self._vent_quietly()
+            self.fail(f'device thread ended: {type(error).__name__}: {error}')
+
     def _device_loop(self) -> None:
-        backoff = 0.05
-        next_cycle = time.monotonic()
+        backoff = FIRST_BACKOFF
         while not self._stop.is_set():
-            if not self.connected:
-                try:
-                    self.backend.open()
-                except DeviceError as error:
-                    self._set_error(f'cannot open device: {error}')
-                    self._stop.wait(backoff)
-                    backoff = min(2.0 * backoff, self.get_parameter('reconnect_max').value)
-                    continue
-                with self._state_lock:
-                    self.connected = True
-                    self.reconnects += 1
-                backoff = 0.05
-                next_cycle = time.monotonic()
-            period = self.period
-            setpoints = self.gate.setpoints(time.monotonic())
             try:
-                reading = self.backend.cycle(setpoints, period)
+                if not self.connected:
+                    self._open()
+                    backoff = FIRST_BACKOFF
+                self._run_cycles()
             except DeviceError as error:
-                self._device_fault(str(error))
-                continue
-            try:
-                self._publish(reading, setpoints)
-            except Exception:
-                if not self.context.ok():
-                    break  # SIGINT shut the context down under this thread: the node is ending
-                raise
+                self._fault(str(error))
+            except Exception as error:  # any defect vents and reconnects
+                if self._stop.is_set() or not self.context.ok():
+                    break  # the node is ending under this thread: publishing may fail now
+                self._fault(f'{type(error).__name__}: {error}', traceback.format_exc())
+            if self._stop.wait(backoff):
+                break
+            backoff = min(2.0 * backoff, self.settings.values.reconnect_max)
+
+    def _open(self) -> None:
+        self.backend.open()
+        limits = self.backend.limits()
+        if limits.watchdog_timeout is not None and limits.watchdog_timeout < self.period:
+            self._close_quietly()
+            raise DeviceError(
+                f'refusing the device: its watchdog ({limits.watchdog_timeout * 1e3:.0f} ms) is '
+                f"shorter than the driver's cycle ({self.period * 1e3:.0f} ms) and would vent "
+                'between cycles')
+        if limits.max_pressure < self.device_max_pressure:
+            self.device_max_pressure = limits.max_pressure
+            self.gate.max_pressure = self._max_pressure(self.settings.values)
+            self.get_logger().warning(
+                f'the device limits pressure to {limits.max_pressure:.0f} Pa: max_pressure is '
+                f'now {self.gate.max_pressure:.0f} Pa')
+        with self._state_lock:
+            self.connected = True
+            self.reconnects += 1
+            self._connected_at = time.monotonic()
+
+    def _run_cycles(self) -> None:
+        """Cycle until stopped; a device fault or any other error leaves by an exception."""
+        next_cycle = time.monotonic()
+        owed = 0.0  # simulated time already given to an early watchdog cycle
+        while not self._stop.is_set():
+            period = self.period
+            deadline = self.gate.next_deadline()
+            # Wake for a watchdog deadline between cycles: a vent must not wait for the cycle.
+            wake = next_cycle if deadline is None else min(next_cycle, deadline + 1e-4)
+            if self._stop.wait(max(0.0, wake - time.monotonic())):
+                return
             now = time.monotonic()
+            early = wake < next_cycle
+            step = (now - (next_cycle - period) - owed) if early else period - owed
+            setpoints = self.gate.setpoints(now)
+            reading = self.backend.cycle(setpoints, max(step, 0.0))
+            self._handle(reading)
+            if early:
+                owed += max(step, 0.0)
+                continue
+            owed = 0.0
             with self._state_lock:
-                self.cycles += 1
                 self._cycle_times.append(now)
             next_cycle += period
             if now - next_cycle > period:
                 # More than a period late: restart the schedule rather than burst to catch up;
                 # a smaller lateness is absorbed, so the average rate stays the configured one.
                 next_cycle = now
-            self._stop.wait(max(0.0, next_cycle - now))
 
-    def _device_fault(self, message: str) -> None:
-        self.gate.vent_all()
-        self.backend.vent()
-        self.backend.close()
+    def _handle(self, raw: Reading) -> None:
+        reading, problems = check_reading(raw, self.device_max_pressure)
+        if Condition.REGULATOR_FAULT in reading.conditions:
+            problems = [p or 'the device reports a regulator fault' for p in problems]
+        for index, problem in enumerate(problems):
+            self.gate.inhibit(index, problem)
+        with self._state_lock:
+            self.conditions = reading.conditions
+            for condition in reading.conditions:
+                self.condition_counts[condition] += 1
+            self.segment_problems = problems
+        self._publish(reading)
+
+    def _fault(self, message: str, details: str = '') -> None:
+        self._vent_quietly()
+        self._close_quietly()
         with self._state_lock:
             self.connected = False
-        self._set_error(f'device fault: {message}')
-        self.get_logger().error(f'device fault, vented and reconnecting: {message}',
+            self.last_fault = message
+            self.faults += 1
+            self._fault_at = time.monotonic()
+        self.get_logger().error(f'device fault, vented and reconnecting: {printable(message)}'
+                                + (f'\n{details}' if details else ''),
                                 throttle_duration_sec=1.0)
+        self.diagnostics.publish()
 
-    def _set_error(self, message: str) -> None:
-        with self._state_lock:
-            self.last_error = message
+    def _vent_quietly(self) -> None:
+        self.gate.vent_all()
+        try:
+            self.backend.vent()
+        except Exception as error:  # venting must not stop the fault path
+            self.get_logger().error(f'vent failed: {type(error).__name__}: {error}')
 
-    def _publish(self, reading: Reading, setpoints: list[Pressures]) -> None:
-        stamp = self.get_clock().now().to_msg()
+    def _close_quietly(self) -> None:
+        try:
+            self.backend.close()
+        except Exception as error:  # a close that fails leaves nothing to do
+            self.get_logger().error(f'close failed: {type(error).__name__}: {error}')
+
+    def _publish(self, reading: Reading) -> None:
+        if self.clock_pub is not None:
+            stamp = Time(nanoseconds=round(reading.stamp * 1e9)).to_msg()
+            self.clock_pub.publish(ClockMsg(clock=stamp))
+        else:
+            stamp = self.get_clock().now().to_msg()
         for index, segment in enumerate(reading.segments):
-            self.raw_pubs[index].publish(_array(segment.counts, 'sensor'))
-            self.pressure_pubs[index].publish(_array(segment.pressures, 'actuator'))
-            self.applied_pubs[index].publish(_array(setpoints[index], 'actuator'))
+            self.raw_pubs[index].publish(array_message(segment.counts, SENSOR_LABEL))
+            self.pressure_pubs[index].publish(array_message(segment.pressures, ACTUATOR_LABEL))
+            self.applied_pubs[index].publish(array_message(segment.applied, ACTUATOR_LABEL))
             if self.truth_pubs and segment.true_curvature is not None:
                 truth = Vector3Stamped()
                 truth.header.stamp = stamp
@@ -277,77 +412,78 @@ class Driver(Node):
                 self.truth_pubs[index].publish(truth)
 
     # --- diagnostics --------------------------------------------------------------------------
-    def _publish_diagnostics(self) -> None:
+    def cycle_rate(self) -> float:
+        """Cycles per second over the last RATE_WINDOW s (or two periods, if longer)."""
         now = time.monotonic()
+        window = max(RATE_WINDOW, 2.0 * self.period)
         with self._state_lock:
-            recent = [t for t in self._cycle_times if now - t <= 2.0]
-            self._cycle_times = recent
-            connected, error = self.connected, self.last_error
-        rate = (len(recent) - 1) / (recent[-1] - recent[0]) if len(recent) > 2 else 0.0
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        device = DiagnosticStatus(name=f'{self.get_name()}: device', hardware_id=self.backend.name)
+            while self._cycle_times and now - self._cycle_times[0] > window:
+                self._cycle_times.popleft()
+            return len(self._cycle_times) / window
+
+    def _diagnose(self) -> list[Status]:
+        now = time.monotonic()
+        rate = self.cycle_rate()
+        target = 1.0 / self.period
+        with self._state_lock:
+            connected, fault, fault_age = self.connected, self.last_fault, now - self._fault_at
+            connected_for = now - self._connected_at
+            conditions = self.conditions
+            counts = {c.value: n for c, n in self.condition_counts.items()}
+            problems = list(self.segment_problems)
+            connections = self.reconnects
+        device = Status(subject_name(self, f'{self.robot}/device'), self.backend.name)
         if not connected:
-            device.level, device.message = DiagnosticStatus.ERROR, error or 'not connected'
-        elif self.gate.estopped:
-            device.level, device.message = DiagnosticStatus.WARN, 'estop latched: all vented'
-        else:
-            device.level, device.message = DiagnosticStatus.OK, 'connected'
-        values = {'backend': self.backend.name, 'connected': str(connected),
-                  'cycle_rate_hz': f'{rate:.1f}', 'target_rate_hz': f'{1.0 / self.period:.1f}',
-                  'estopped': str(self.gate.estopped), 'connections': str(self.reconnects),
-                  'max_pressure_pa': f'{self.gate.max_pressure:.0f}'}
-        values.update({k: str(v) for k, v in self.backend.counters().items()})
-        device.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        array.status.append(device)
+            device.report(Level.ERROR, f'device fault: {fault}' if fault else 'not connected')
+        elif fault_age < FAULT_HOLD:
+            device.report(Level.ERROR, f'device fault {fault_age:.1f} s ago, reconnected: {fault}')
+        elif connected_for > RATE_WINDOW and rate < MIN_RATE_FRACTION * target:
+            device.report(Level.ERROR, f'cycle rate {rate:.1f} Hz is below half the target '
+                                       f'{target:.1f} Hz')
+        if self.gate.estopped:
+            device.report(Level.WARN, 'estop latched: all vented')
+        for condition in sorted(conditions, key=lambda c: c.value):
+            device.report(Level.WARN, f'device reports {condition.value.replace("_", " ")}')
+        device.set(backend=self.backend.name, connected=connected, cycle_rate_hz=rate,
+                   target_rate_hz=target, estopped=self.gate.estopped, connections=connections,
+                   faults=self.faults, last_fault=fault, max_pressure_pa=self.gate.max_pressure,
+                   device_max_pressure_pa=self.device_max_pressure,
+                   command_timeout_s=self.gate.command_timeout, **counts)
+        device.set(**dict(self.backend.counters()))
+        statuses = [device]
+        owners = self.gate.owners()
         for index, name in enumerate(self.segment_names):
             state = self.gate.segments[index]
-            status = DiagnosticStatus(name=f'{self.get_name()}: {name}',
-                                      hardware_id=self.backend.name)
+            status = Status(subject_name(self, f'{self.robot}/{name}'), self.backend.name)
+            if problems[index]:
+                status.report(Level.ERROR, f'vented: {problems[index]}')
             if state.timed_out:
-                status.level = DiagnosticStatus.WARN
-                status.message = 'commands stopped: vented by the watchdog'
-            elif state.rejected and state.last_rejection:
-                status.level, status.message = DiagnosticStatus.WARN, state.last_rejection
-            else:
-                status.level, status.message = DiagnosticStatus.OK, 'ok'
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-                ('accepted_commands', state.accepted), ('rejected_commands', state.rejected),
-                ('watchdog_timeouts', state.timeouts))]
-            array.status.append(status)
-        self.diag_pub.publish(array)
+                status.report(Level.WARN, 'commands stopped: vented by the watchdog')
+            if state.rejected and state.last_rejection:
+                status.report(Level.WARN, state.last_rejection)
+            status.set(owner=owners[index], accepted_commands=state.accepted,
+                       rejected_commands=state.rejected, watchdog_timeouts=state.timeouts,
+                       claim_lapses=state.lapses, inhibited=state.inhibited)
+            statuses.append(status)
+        return statuses
 
     # --- shutdown -------------------------------------------------------------------------------
     def shutdown(self) -> None:
         """Stop the device loop and vent every actuator before the node goes away."""
         self._stop.set()
+        # The loop leaves within one device exchange (bounded by reply_timeout * max_missed).
         self._loop.join(timeout=5.0)
         self.gate.estop()
-        self.backend.vent()
-        self.backend.close()
+        self._vent_quietly()
+        self._close_quietly()
+        self._publish_owners()
+        for publisher in self.owner_pubs:
+            publisher.wait_for_all_acked(Duration(seconds=0.2))
 
 
-def _array(values: tuple[float, ...], label: str) -> Float64MultiArray:
-    msg = Float64MultiArray()
-    msg.layout.dim.append(MultiArrayDimension(label=label, size=len(values), stride=len(values)))
-    msg.data = [float(v) if math.isfinite(v) else math.nan for v in values]
-    return msg
+def main() -> None:
+    run(Driver, 'driver')
 
 
-def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = Driver()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        # A bad parameter or configuration file: say which and stop, nothing was actuated.
-        rclpy.logging.get_logger('driver').fatal(str(error))
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
+if __name__ == '__main__':
+    main()

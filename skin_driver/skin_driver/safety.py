@@ -1,10 +1,18 @@
 """
-Actuator safety of the driver: command validation, per-segment watchdog, estop latch, bounds.
+Actuator safety of the driver: validation, watchdog, ownership, inhibits, estop, bounds, readings.
 
 This is the one place between any publisher and the hardware, so it is deliberately strict: a
 command that is malformed or out of range is refused whole (and counted), never repaired; the last
 valid command stays until the watchdog vents the segment. Whatever happens, every set point that
 leaves here lies in [0, max_pressure].
+
+Ownership (DESIGN §3: exactly one node commands a segment at a time) is granted here too, by name:
+a claim succeeds when the segment is free or already held by the same claimant. A claim is a
+lease kept alive by commands: when its holder sends nothing for ``command_timeout`` (it died, or
+hung), the watchdog vents the segment and the claim lapses with it, so a killed node never locks
+a segment. An estop vents everything and revokes every claim: after the reset nothing actuates
+until a node claims again. An inhibit (a device fault on a segment) holds it vented, whatever is
+commanded, until the fault clears.
 """
 
 from __future__ import annotations
@@ -14,7 +22,14 @@ from dataclasses import dataclass
 import math
 import threading
 
+from skin_driver.backend import Reading, SegmentReading
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
+
+#: Counts a sensor board can report, IC: a u16 whose top value means "did not answer".
+COUNT_RANGE = (0.0, 65535.0)
+#: How far outside [0, the device's limit] a measured pressure may read and still be a reading
+#: (sensor offset, overshoot), as a fraction of the limit; beyond it the regulator is faulty.
+PRESSURE_MARGIN = 0.1
 
 
 @dataclass
@@ -26,6 +41,11 @@ class SegmentSafety:
     timeouts: int = 0
     timed_out: bool = False
     last_rejection: str = ''
+    owner: str = ''  # fully qualified name of the node holding the segment, '' = nobody
+    #: Monotonic s of the grant or of the holder's last valid command: the lease runs from here.
+    lease_from: float | None = None
+    lapses: int = 0  # claims that lapsed because their holder stopped commanding
+    inhibited: str = ''  # why the segment is held vented ('' = it is not)
 
 
 class CommandGate:
@@ -44,6 +64,8 @@ class CommandGate:
         self.segments = [SegmentSafety() for _ in range(segment_count)]
         self._estopped = False
         self.estops = 0
+        #: Incremented on every change of ownership, so a publisher knows when to publish.
+        self.owner_version = 0
 
     @property
     def max_pressure(self) -> float:
@@ -89,36 +111,115 @@ class CommandGate:
             state.command = (float(values[0]), float(values[1]), float(values[2]),
                              float(values[3]))
             state.received_at = now
+            if state.owner:
+                state.lease_from = now
             state.accepted += 1
             state.timed_out = False
             return None
 
+    def reject(self, segment: int, reason: str) -> None:
+        """Count a command refused before it reached ``check`` (its layout, its type)."""
+        with self._lock:
+            state = self.segments[segment]
+            state.rejected += 1
+            state.last_rejection = reason
+
     def setpoints(self, now: float) -> list[Pressures]:
-        """Set points to send now: vented under estop or when a segment's commands stopped."""
+        """Set points to send now: vented under estop, inhibit, or when commands stopped."""
         with self._lock:
             out = []
             for state in self.segments:
-                if self._estopped or state.received_at is None:
+                self._expire(state, now)
+                if self._estopped or state.inhibited or state.received_at is None:
                     out.append(VENTED)
-                    continue
-                if now - state.received_at > self.command_timeout:
-                    if not state.timed_out:
-                        state.timed_out = True
-                        state.timeouts += 1
-                    state.command = VENTED
-                    out.append(VENTED)
-                    continue
-                out.append(clamp_pressures(state.command, self._max_pressure))
+                else:
+                    out.append(clamp_pressures(state.command, self._max_pressure))
             return out
 
+    def _expire(self, state: SegmentSafety, now: float) -> None:
+        if state.received_at is not None and now - state.received_at > self.command_timeout:
+            if not state.timed_out:
+                state.timed_out = True
+                state.timeouts += 1
+            state.command = VENTED
+            state.received_at = None
+        if (state.owner and state.lease_from is not None
+                and now - state.lease_from > self.command_timeout):
+            state.owner = ''
+            state.lease_from = None
+            state.lapses += 1
+            self.owner_version += 1
+
+    def next_deadline(self) -> float | None:
+        """Return the earliest monotonic time at which a held command or a claim expires."""
+        with self._lock:
+            deadlines = []
+            for state in self.segments:
+                for start in (state.received_at, state.lease_from if state.owner else None):
+                    if start is not None:
+                        deadlines.append(start + self.command_timeout)
+            return min(deadlines) if deadlines else None
+
+    # --- ownership ------------------------------------------------------------------------
+    def claim(self, segment: int, claimant: str, now: float) -> tuple[bool, str]:
+        """Grant ``segment`` to ``claimant`` if it is free or already theirs; say why not."""
+        with self._lock:
+            state = self.segments[segment]
+            self._expire(state, now)
+            if self._estopped:
+                return False, 'estop latched: reset it before claiming'
+            if state.owner == claimant:
+                return True, 'already held'
+            if state.owner:
+                return False, f'held by {state.owner}'
+            state.owner = claimant
+            state.lease_from = now
+            # The new holder starts from a vented segment, whatever was commanded before.
+            state.command = VENTED
+            state.received_at = None
+            self.owner_version += 1
+            return True, 'granted'
+
+    def release(self, segment: int, claimant: str) -> tuple[bool, str]:
+        """Take ``segment`` back from its owner ``claimant`` and vent it."""
+        with self._lock:
+            state = self.segments[segment]
+            if state.owner != claimant:
+                owner = state.owner or 'nobody'
+                return False, f'{claimant} does not hold it (owner: {owner})'
+            state.owner = ''
+            state.lease_from = None
+            state.command = VENTED
+            state.received_at = None
+            self.owner_version += 1
+            return True, 'released'
+
+    def owners(self) -> tuple[str, ...]:
+        with self._lock:
+            return tuple(state.owner for state in self.segments)
+
+    # --- faults and estop -------------------------------------------------------------------
+    def inhibit(self, segment: int, reason: str) -> None:
+        """Hold ``segment`` vented while ``reason`` lasts ('' lifts it); its command is dropped."""
+        with self._lock:
+            state = self.segments[segment]
+            if reason and not state.inhibited:
+                state.command = VENTED
+                state.received_at = None
+            state.inhibited = reason
+
     def estop(self) -> None:
-        """Vent everything and latch: commands are ignored until reset()."""
+        """Vent everything, revoke every claim and latch: commands are ignored until reset()."""
         with self._lock:
             self._estopped = True
             self.estops += 1
             for state in self.segments:
                 state.command = VENTED
                 state.received_at = None
+                if state.owner:
+                    state.owner = ''
+                    state.lease_from = None
+                    self.owner_version += 1
 
     def reset(self) -> None:
         """Release the estop latch; segments stay vented until a fresh command arrives."""
@@ -135,3 +236,37 @@ class CommandGate:
             for state in self.segments:
                 state.command = VENTED
                 state.received_at = None
+
+
+def check_reading(reading: Reading, max_measurable: float) -> tuple[Reading, list[str]]:
+    """
+    Return ``reading`` with implausible values replaced by NaN, and one problem per segment.
+
+    A count outside the u16 range of a sensor board (or not finite) is a board that did not
+    answer; a measured pressure further than PRESSURE_MARGIN outside [0, ``max_measurable``] Pa is
+    a regulator whose sensor (or link) is broken: the driver must not trust, or publish, either.
+    Problems name segment, sensor or actuator, the value and the plausible range; '' = none.
+    """
+    low = -PRESSURE_MARGIN * max_measurable
+    high = (1.0 + PRESSURE_MARGIN) * max_measurable
+    segments = []
+    problems = []
+    for segment in reading.segments:
+        counts = tuple(
+            c if math.isfinite(c) and COUNT_RANGE[0] < c < COUNT_RANGE[1] else math.nan
+            for c in segment.counts
+        )
+        pressures = []
+        problem = ''
+        for actuator, value in enumerate(segment.pressures):
+            if math.isfinite(value) and low <= value <= high:
+                pressures.append(value)
+                continue
+            pressures.append(math.nan)
+            if not problem:
+                problem = (f'implausible measured pressure on a{actuator + 1}: {value:g} Pa '
+                           f'(plausible {low:.0f} to {high:.0f} Pa)')
+        problems.append(problem)
+        segments.append(SegmentReading(counts, tuple(pressures), segment.applied,
+                                       segment.true_curvature))
+    return Reading(reading.stamp, tuple(segments), reading.conditions), problems

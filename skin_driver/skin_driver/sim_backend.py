@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from skin_driver.backend import Backend, DeviceError, Reading, SegmentReading
+from skin_driver.backend import Backend, DeviceError, DeviceLimits, Reading, SegmentReading
 from skin_model.pressures import Pressures
 from skin_sim.plant import Plant
 
@@ -53,6 +53,9 @@ class SimBackend:
     def vent(self) -> None:
         self.plant.vent_all()
 
+    def limits(self) -> DeviceLimits:
+        return DeviceLimits(self.plant.config.supply_pressure)
+
     def counters(self) -> Mapping[str, int]:
         return {'cycles': self._cycles, 'silent_cycles': self._silent}
 
@@ -86,6 +89,9 @@ class PlantClock:
 
     def vent(self) -> None:
         self.backend.vent()
+
+    def limits(self) -> DeviceLimits:
+        return self.backend.limits()
 
     def counters(self) -> Mapping[str, int]:
         return self.backend.counters()

@@ -45,7 +45,8 @@ def test_unknown_backend_is_refused_by_name():
     context = Context()
     rclpy.init(context=context, domain_id=next_domain_id())
     try:
-        with pytest.raises(ValueError, match='parameter backend must be one of sim, serial, i2c'):
+        expected = "parameter backend: expected one of sim, serial, i2c, got 'can'"
+        with pytest.raises(ValueError, match=expected):
             Driver(context=context, parameter_overrides=[Parameter('backend', value='can')])
     finally:
         context.try_shutdown()

@@ -5,16 +5,17 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
-from rclpy.exceptions import ParameterException
 from ros_fixtures import open_ros, set_parameter
 from std_msgs.msg import Float64MultiArray
 
-from skin_estimation.common import array_message, LATCHED_QOS
 from skin_estimation.estimator import Estimator
 from skin_interfaces.msg import SegmentGeometry
 from skin_interfaces.srv import LearnGeometry
 from skin_model import defaults
 from skin_model.geometry import horizontal_length
+from skin_ros.arrays import array_message
+from skin_ros.params import ParameterError
+from skin_ros.qos import LATCHED_QOS
 
 SKIN = defaults.paper_skin()
 R = 0.0175
@@ -82,7 +83,7 @@ def test_parameters_are_validated_on_set(ros):
     for name, value, reason in [
         ('alpha', 0.0, 'alpha'),
         ('alpha', 1.5, 'alpha'),
-        ('offset_mode', 'sideways', 'offset_mode: must be one of per_axis, magnitude'),
+        ('offset_mode', 'sideways', 'offset_mode: expected one of per_axis, magnitude'),
         ('stale_timeout', 0.0, 'stale_timeout'),
         ('stretch_threshold', 0.5, 'stretch_threshold'),
         ('min_geometry_samples', 0, 'min_geometry_samples'),
@@ -102,13 +103,12 @@ def test_parameters_are_validated_on_set(ros):
 
 def test_alpha_zero_names_parameter_and_unit(ros):
     result = set_parameter(ros.make(Estimator), 'alpha', 0.0)
-    assert result.reason == (
-        'alpha: alpha must be > 0 (unitless): 0 would never take a new sample')
+    assert result.reason == 'alpha must be > 0 (unitless): 0 would never take a new sample'
 
 
 @pytest.mark.parametrize('params, error, match', [
-    ({'offset_mode': 'both'}, ValueError, 'offset_mode must be one of per_axis, magnitude'),
-    ({'alpha': 2.0}, ParameterException, 'alpha'),
+    ({'offset_mode': 'both'}, ParameterError, 'offset_mode: expected one of per_axis, magnitude'),
+    ({'alpha': 2.0}, ParameterError, r'alpha: must lie in \[0, 1\] unitless, got 2'),
     ({'segment': 'seg7'}, ValueError, "segment 'seg7' is not in <default> .segments: seg0"),
     ({'config': '/nonexistent/exp.yaml'}, ValueError, 'cannot read file'),
 ])

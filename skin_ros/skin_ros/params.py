@@ -6,8 +6,9 @@ fields are declared with ``parameter(...)``: default, description, unit, range o
 read-only. ``ParameterTable`` declares each field on the node with a full descriptor, checks the
 start-up values (a ParameterError names the parameter and its unit), refuses a bad value set at run
 time with the same reason, and keeps a typed snapshot (the dataclass) that the node reads. A
-dataclass ``__post_init__`` that raises ValueError adds checks across fields; ``on_change`` is
-called with the new snapshot after every accepted change.
+dataclass ``__post_init__`` that raises ValueError adds checks across fields, ``add_check`` checks
+against what only the node knows; ``on_change`` is called with the new snapshot after every
+accepted change.
 """
 
 from __future__ import annotations
@@ -183,6 +184,7 @@ class ParameterTable(Generic[P]):
             self._values = schema(**values)
         except ValueError as error:
             raise ParameterError(f'parameter {error}') from None
+        self._checks: list[Callable[[P], None]] = []
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._commit)
 
@@ -191,13 +193,29 @@ class ParameterTable(Generic[P]):
         """The current values: a frozen snapshot, replaced whole on every accepted change."""
         return self._values
 
+    def add_check(self, check: Callable[[P], None]) -> None:
+        """
+        Add a check that needs more than the values (the experiment file, the device).
+
+        ``check`` raises ValueError naming the parameter and unit; it runs at once on the current
+        values (a failure is a ParameterError) and then on every change before it is accepted.
+        """
+        try:
+            check(self._values)
+        except ValueError as error:
+            raise ParameterError(f'parameter {error}') from None
+        self._checks.append(check)
+
     def _candidate(self, params: Sequence[Parameter]) -> P:
         values = dataclasses.asdict(self._values)  # type: ignore[call-overload]
         for param in params:
             item = self._fields.get(param.name)
             if item is not None:
                 values[param.name] = item.check(param.value)
-        return self._schema(**values)
+        candidate = self._schema(**values)
+        for check in self._checks:
+            check(candidate)
+        return candidate
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         try:

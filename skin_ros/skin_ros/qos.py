@@ -24,3 +24,8 @@ LATCHED_QOS = QoSProfile(
 DIAGNOSTICS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
+#: /clock from the sim backend or a played bag: reliable, so a recorder keeps every tick; rclpy's
+#: time source subscribes best effort, which a reliable publisher serves.
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
