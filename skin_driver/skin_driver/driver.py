@@ -101,7 +101,7 @@ def make_backend(params: DriverParameters, experiment: ExperimentConfig) -> Back
             reply_timeout=params.reply_timeout,
             max_missed=params.max_missed,
         )
-    from skin_driver.i2c_backend import I2cBackend
+    from skin_driver.i2c_backend import I2cBackend, smbus_factory
 
     if params.i2c_bus == 'sim':
         # The register-level model of the regulators and sensor boards on a simulated stack.
@@ -113,10 +113,7 @@ def make_backend(params: DriverParameters, experiment: ExperimentConfig) -> Back
         backend = I2cBackend(experiment, lambda: SimulatedI2cBus.for_experiment(plant, experiment),
                              experiment.max_pressure)
         return PlantClock(backend, plant, params.time_scale)
-    from smbus2 import SMBus
-
-    bus = params.i2c_bus
-    return I2cBackend(experiment, lambda: SMBus(bus), experiment.max_pressure)
+    return I2cBackend(experiment, smbus_factory(params.i2c_bus), experiment.max_pressure)
 
 
 class Driver(SkinNode):
@@ -217,6 +214,7 @@ class Driver(SkinNode):
 
         def callback(msg: Float64MultiArray) -> None:
             dims = msg.layout.dim
+            reason: str | None
             if dims and dims[0].label != ACTUATOR_LABEL:
                 reason = (f'pressure/command layout label must be {ACTUATOR_LABEL!r}, '
                           f'got {printable(dims[0].label, 40)!r}')

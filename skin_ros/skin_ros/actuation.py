@@ -153,7 +153,8 @@ class ActuationClient:
 
         timer = self._node.create_timer(timeout, expire, clock=self._steady)
         try:
-            return await future  # type: ignore[no-any-return]
+            response: ClaimActuation.Response | None = await future
+            return response
         finally:
             self._node.destroy_timer(timer)
 

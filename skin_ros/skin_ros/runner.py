@@ -16,7 +16,7 @@ running (an exception out of a callback, or ``SkinNode.fail``), after the vent h
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 import signal
 import threading
 import traceback
@@ -25,6 +25,7 @@ from types import FrameType
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -65,8 +66,13 @@ class SkinNode(Node):
     def shutdown(self) -> None:
         """Vent hook, called once before the node is destroyed; override to vent and release."""
 
+    def get_logger(self) -> RcutilsLogger:
+        """Return the node's logger (rclpy leaves this one unannotated)."""
+        logger: RcutilsLogger = super().get_logger()  # type: ignore[no-untyped-call]
+        return logger
 
-def run(factory: Callable[[], Node], name: str, args: Sequence[str] | None = None) -> None:
+
+def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
     """Run the node ``factory`` builds as a ROS 2 executable; exits the process on failure."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()

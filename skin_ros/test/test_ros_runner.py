@@ -1,0 +1,60 @@
+"""The runner as real processes: exit codes, the vent hook and signals, however they arrive."""
+
+from __future__ import annotations
+
+from pathlib import Path
+import signal
+
+import pytest
+
+SUBJECT = str(Path(__file__).with_name('runner_subject.py'))
+
+
+def start(graph, behaviour):
+    process = graph.start_python(f'subject_{behaviour}', SUBJECT, behaviour)
+    if behaviour != 'bad-config':
+        process.wait_for_output('running')
+    return process
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_signal_vents_and_exits_zero(graph, sig):
+    process = start(graph, 'idle')
+    assert process.stop(sig) == 0
+    assert 'vented' in process.stdout() and 'Traceback' not in process.stderr()
+
+
+def test_signals_during_a_slow_shutdown_do_not_cut_the_vent_short(graph):
+    process = start(graph, 'slow-shutdown')
+    process.send_signal(signal.SIGINT)
+    process.wait_for_output('shutting down')
+    process.send_signal(signal.SIGINT)
+    process.send_signal(signal.SIGTERM)
+    assert process.stop(signal.SIGINT) == 0
+    assert process.stdout().endswith('vented\n')
+    assert 'Traceback' not in process.stderr()
+
+
+def test_a_failing_callback_takes_the_node_down_loudly_after_the_vent(graph):
+    process = start(graph, 'raise-in-callback')
+    assert process.popen.wait(20) == 1
+    assert 'vented' in process.stdout()
+    assert 'stopping on an unexpected ZeroDivisionError: division by zero' in process.stderr()
+    graph.processes.remove(process)  # its non-zero exit is the point
+
+
+def test_fail_stops_the_node_with_its_reason(graph):
+    process = start(graph, 'fail')
+    assert process.popen.wait(20) == 1
+    assert 'vented' in process.stdout()
+    assert 'stopping: the device thread cannot go on' in process.stderr()
+    graph.processes.remove(process)
+
+
+def test_a_configuration_error_exits_two_without_a_traceback(graph):
+    process = start(graph, 'bad-config')
+    assert process.popen.wait(20) == 2
+    stderr = process.stderr()
+    assert 'not started: parameter rate: must lie in [1, 1000] Hz, got 0' in stderr
+    assert 'Traceback' not in stderr and 'vented' not in process.stdout()
+    graph.processes.remove(process)

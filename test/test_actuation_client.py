@@ -1,0 +1,86 @@
+"""Tier 2 across packages: the skin_ros actuation client against the real driver (sim backend)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.task import Future
+from ros_fixtures import open_ros
+from std_srvs.srv import Trigger
+
+from skin_driver.driver import Driver
+from skin_model.config import load_experiment
+from skin_ros.actuation import ActuationClient, ActuationError
+from skin_ros.segment import SegmentContext
+
+ros = pytest.fixture(open_ros, name='ros')
+PRESSURES = (0.0, 0.0, 0.0, 80e3)
+
+
+def client_node(ros, name, **kwargs):
+    node = ros.add(rclpy.create_node(name, namespace='/skin/seg0', context=ros.context))
+    experiment = load_experiment('')
+    context = SegmentContext(experiment, experiment.segments[0], '')
+    lost: list[str] = []
+    client = ActuationClient(node, context, on_lost=lost.append,
+                             callback_group=ReentrantCallbackGroup(), **kwargs)
+    return node, client, lost
+
+
+def claim(ros, client):
+    future = ros.executor.create_task(client.claim())
+    assert ros.spin_until(future.done, 5.0)
+    return future.result()
+
+
+def test_claim_command_feed_vent_release(ros):
+    driver = ros.add(Driver(context=ros.context))
+    _, client, lost = client_node(ros, 'controller')
+    plant = driver.backend.plant
+    with pytest.raises(ActuationError, match='does not hold the actuators of skin/seg0'):
+        client.command(PRESSURES)
+    result = claim(ros, client)
+    assert result.granted and result.owner == '/skin/seg0/controller' and client.holding
+    assert ros.spin_until(lambda: client.owner == '/skin/seg0/controller', 2.0)
+    sent = client.command([0.0, math.nan, -5.0, 1e9])  # bounded, NaN vents
+    assert sent == (0.0, 0.0, 0.0, driver.gate.max_pressure) and client.commands_clamped == 1
+    client.command(PRESSURES)
+    assert ros.spin_until(lambda: plant.regulator(0, 3).setpoint == 80e3, 2.0)
+    # Nothing new is commanded for three command timeouts: the client keeps the watchdog fed.
+    ros.spin_for(1.5)
+    assert plant.regulator(0, 3).setpoint == 80e3
+    assert driver.gate.segments[0].timeouts == 0 and driver.gate.owners()[0] == client.me
+    client.release()
+    assert not client.holding
+    assert ros.spin_until(lambda: client.owner == '' and plant.regulator(0, 3).setpoint == 0.0,
+                          2.0)
+    assert lost == []
+
+
+def test_a_second_claimant_is_refused_and_a_revoked_claim_is_reported(ros):
+    ros.add(Driver(context=ros.context))
+    _, learner, _ = client_node(ros, 'learner')
+    _, controller, lost = client_node(ros, 'controller')
+    assert claim(ros, controller).granted
+    controller.command(PRESSURES)
+    refused = claim(ros, learner)
+    assert not refused.granted and 'held by /skin/seg0/controller' in refused.message
+    assert not learner.holding
+    estop = ros.helper.create_client(Trigger, '/skin/estop')
+    assert ros.spin_until(estop.service_is_ready, 5.0)
+    ros.spin_until(lambda: controller.owner == controller.me, 2.0)
+    future: Future = estop.call_async(Trigger.Request())
+    assert ros.spin_until(lambda: future.done() and bool(lost), 5.0)
+    assert 'took back the actuators of skin/seg0' in lost[0] and not controller.holding
+    with pytest.raises(ActuationError):
+        controller.command(PRESSURES)
+
+
+def test_no_driver_is_said_at_once(ros):
+    _, client, _ = client_node(ros, 'controller')
+    result = claim(ros, client)
+    assert not result.granted
+    assert 'no driver serves /skin/seg0/actuation/claim' in result.message
