@@ -102,8 +102,7 @@ class Stack:
         self.driver = self.start_driver()
         self.estimator = graph.start('skin_estimation', 'estimator', name=f'{robot}_estimator',
                                      params={'config': str(config), **(estimator_params or {})})
-        self.learner = (graph.start('skin_estimation', 'learner', name=f'{robot}_learner',
-                                    params={'config': str(config)}) if learner else None)
+        self.learner = self.start_learner() if learner else None
         probe = graph.probe
         self.probe = probe
         self.curvature = probe.collect(Vector3Stamped, f'{self.ns}/curvature')
@@ -130,6 +129,10 @@ class Stack:
         return self.graph.start('skin_driver', 'driver', name=name or f'{self.robot}_driver',
                                 params={'config': str(self.config), 'backend': 'sim',
                                         'time_scale': 1.0, 'seed': self.seed})
+
+    def start_learner(self, name: str | None = None):
+        return self.graph.start('skin_estimation', 'learner', name=name or f'{self.robot}_learner',
+                                params={'config': str(self.config)})
 
     def command(self, psi: tuple[float, ...]) -> None:
         self.command_pub.publish(Float64MultiArray(data=[p * PSI for p in psi]))
@@ -160,7 +163,35 @@ def hold(stacks_and_states, duration: float, probe) -> None:
     while time.monotonic() < deadline:
         for stack, state in stacks_and_states:
             stack.command(state)
-        probe.spin_for(0.1)
+        probe.spin_for(0.1)  # the command period
+
+
+def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
+           tolerance: float = 0.02) -> None:
+    """
+    Command each stack's state at 10 Hz until its true curvature has stopped moving.
+
+    Settled: over the last ``window`` s of ground truth (driver stamps) both axes moved less than
+    ``tolerance`` 1/m. Fails the test if any stack is still moving after ``timeout`` s.
+    """
+    marks = {id(stack): len(stack.truth) for stack, _ in stacks_and_states}
+
+    def settled(stack) -> bool:
+        truths = stack.truth[marks[id(stack)]:]
+        if len(truths) < 2 or _stamp(truths[-1]) - _stamp(truths[0]) < window:
+            return False
+        recent = [t for t in truths if _stamp(t) >= _stamp(truths[-1]) - window]
+        return all(max(v) - min(v) < tolerance for v in (
+            [t.vector.x for t in recent], [t.vector.y for t in recent]))
+
+    deadline = time.monotonic() + timeout
+    while not all(settled(stack) for stack, _ in stacks_and_states):
+        if time.monotonic() > deadline:
+            moving = [stack.robot for stack, _ in stacks_and_states if not settled(stack)]
+            raise AssertionError(f'true curvature of {moving} still moving after {timeout} s')
+        for stack, state in stacks_and_states:
+            stack.command(state)
+        probe.spin_for(0.1)  # the command period
 
 
 def _stamp(msg) -> float:

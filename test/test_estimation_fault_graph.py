@@ -16,6 +16,7 @@ from estimation_graph_support import (
     curvature_errors,
     hold,
     mean_truth,
+    settle,
     Stack,
     TABLE_I_BOUND,
     write_experiment,
@@ -72,7 +73,7 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path):
     figures = []
     for state, observable in [((0, 22, 0, 0), True), ((0, 22, 18, 0), True),
                               ((0, 0, 0, 22), False), ((20, 0, 0, 0), False)]:
-        hold([(faulty, state)], 1.5, probe)
+        settle([(faulty, state)], probe)
         mark_estimates, mark_truth, mark_diag = (len(faulty.curvature), len(faulty.truth),
                                                  len(diagnostics))
         hold([(faulty, state)], 1.2, probe)
@@ -96,6 +97,6 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path):
                 in status.message, figures[-1]
             assert 'v2: ' in status.message and 'mm is below the calibrated range' \
                 in status.message, figures[-1]
-    hold([(faulty, (0, 0, 0, 0))], 0.5, probe)
+    settle([(faulty, (0, 0, 0, 0))], probe)
     print('\n'.join(figures))
     assert all(math.isfinite(c.vector.x) for c in faulty.curvature)
