@@ -14,9 +14,11 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>skin_interfaces</exec_depend>
   <exec_depend>skin_model</exec_depend>
+  <exec_depend>skin_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

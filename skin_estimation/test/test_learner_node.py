@@ -8,17 +8,22 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
+from rclpy.time import Time
 from ros_fixtures import open_ros, set_parameter
+from rosgraph_msgs.msg import Clock
 from scipy import optimize
 from std_msgs.msg import Float64MultiArray, String
 
-from skin_estimation.common import array_message, LATCHED_QOS
 from skin_estimation.learner import Learner
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
+from skin_interfaces.srv import ClaimActuation
 from skin_model import defaults
 from skin_model.learning import bend_direction
 from skin_model.units import PSI
+from skin_ros.arrays import ACTUATOR_LABEL, array_message
+from skin_ros.diagnostics import Level, level_of, parse_bool, status_values
+from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'
@@ -29,19 +34,31 @@ SKIN = defaults.paper_skin()
 
 
 class StaticSegment:
-    """Driver and estimator in one: regulators fill first-order, the bend is 2019 Eq 2 static."""
+    """
+    Driver and estimator in one: regulators fill first-order, the bend is 2019 Eq 2 static.
 
-    def __init__(self, ros, geometry=True):
+    As the driver it arbitrates the actuators: ``actuation/claim`` grants them when nobody or the
+    claimant already holds them and refuses naming the owner otherwise, releases them only for
+    their owner, vents the segment on every grant and release, and is the only writer of the
+    latched ``actuation/owner``, published after every change.
+    """
+
+    def __init__(self, ros, geometry=True, claims=True, sim_clock=None):
         node = ros.helper
         self.ros = ros
         self.command = [0.0] * 4
         self.measured = [0.0] * 4
         self.commands = []  # (monotonic s, values)
-        self.owner = []
+        self.holder = ''  # the node that holds the actuators, '' = nobody
+        self.claims = []  # (claimant, claim) of every request served
+        self.owner = []  # actuation/owner as received
         self.models = []
         self.feedback = []
         self.diagnostics = []
         self.alive = True
+        self.curvature = True  # the estimator publishes curvature
+        #: None: no /clock; else the sim time (s) published, and what it advances per tick.
+        self.sim_clock = sim_clock
         node.create_subscription(Float64MultiArray, f'{NS}/pressure/command', self._on_command,
                                  10)
         node.create_subscription(String, f'{NS}/actuation/owner',
@@ -53,10 +70,46 @@ class StaticSegment:
         self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
         self.geometry_pub = node.create_publisher(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
         self.owner_pub = node.create_publisher(String, f'{NS}/actuation/owner', LATCHED_QOS)
+        if claims:
+            node.create_service(ClaimActuation, f'{NS}/actuation/claim', self._on_claim)
+        if sim_clock is not None:
+            self.clock_pub = node.create_publisher(Clock, '/clock', 10)
+            self.now = sim_clock[0]
+        self.publish_owner()
         node.create_timer(0.01, self._tick)
         if geometry:
             self.publish_geometry()
         self.client = ActionClient(node, LearnStiffness, f'{NS}/learn_stiffness')
+
+    # --- the driver's side of ownership -------------------------------------------------------
+    def publish_owner(self):
+        self.owner_pub.publish(String(data=self.holder))
+
+    def give_to(self, holder):
+        """The driver grants the actuators to ``holder`` ('' takes them back): vent, publish."""
+        self.holder = holder
+        self.command = [0.0] * 4
+        self.publish_owner()
+
+    def _on_claim(self, request, response):
+        # The driver's answers (skin_driver.safety), word for word.
+        self.claims.append((request.claimant, request.claim))
+        if request.claim and self.holder == request.claimant:
+            response.success, response.message = True, 'already held'
+        elif request.claim and not self.holder:
+            response.success, response.message = True, 'granted'
+            self.give_to(request.claimant)
+        elif request.claim:
+            response.success, response.message = False, f'held by {self.holder}'
+        elif self.holder == request.claimant:
+            response.success, response.message = True, 'released'
+            self.give_to('')
+        else:
+            response.success = False
+            response.message = (f'{request.claimant} does not hold it '
+                                f'(owner: {self.holder or "nobody"})')
+        response.owner = self.holder
+        return response
 
     def publish_geometry(self, radius=R, length=L):
         msg = SegmentGeometry(radius=radius, length=length, rest_lengths=[length] * 4,
@@ -68,12 +121,15 @@ class StaticSegment:
         self.commands.append((time.monotonic(), list(msg.data)))
 
     def _tick(self):
+        if self.sim_clock is not None:
+            self.now += self.sim_clock[1]
+            self.clock_pub.publish(Clock(clock=Time(seconds=self.now).to_msg()))
         if not self.alive:
             return
         # Regulators: first-order approach to the command, 50 ms.
         self.measured = [m + (c - m) * 0.2 for m, c in zip(self.measured, self.command,
                                                             strict=True)]
-        self.pressure_pub.publish(array_message(self.measured, 'actuator'))
+        self.pressure_pub.publish(array_message(self.measured, ACTUATOR_LABEL))
         kx = ky = 0.0
         for index, p in enumerate(self.measured):
             if p > 100.0:
@@ -81,17 +137,19 @@ class StaticSegment:
                 dx, dy = bend_direction(index + 1)
                 kx += kappa * dx
                 ky += kappa * dy
-        msg = Vector3Stamped()
-        msg.vector.x, msg.vector.y = kx, ky
-        self.curvature_pub.publish(msg)
+        if self.curvature:
+            msg = Vector3Stamped()
+            msg.vector.x, msg.vector.y = kx, ky
+            self.curvature_pub.publish(msg)
 
     def send_goal(self, **fields):
         assert self.ros.spin_until(self.client.server_is_ready, 5.0)
         # Ask once the learner has seen pressures and curvature (what a goal needs, other than
         # geometry, which some tests withhold on purpose).
         learner = next(n for n in self.ros.nodes if isinstance(n, Learner))
+        readings = learner.readings
         assert self.ros.spin_until(
-            lambda: None not in (learner._last_pressure, learner._last_curvature), 5.0)
+            lambda: None not in (readings.pressure_at, readings.curvature_at), 5.0)
         future = self.client.send_goal_async(
             LearnStiffness.Goal(**fields), feedback_callback=lambda f: self.feedback.append(
                 f.feedback))
@@ -110,6 +168,15 @@ class StaticSegment:
                     return status
         return None
 
+    def wait_status(self, condition, timeout=3.0):
+        """Wait for a learner status whose key/values meet ``condition``; return them."""
+        def met():
+            status = self.learner_status()
+            return status is not None and condition(status_values(status))
+
+        assert self.ros.spin_until(met, timeout), self.learner_status()
+        return status_values(self.learner_status())
+
 
 def equilibrium(actuator, pressure):
     """Curvature where r F(p, l_a(kappa)) = K_b kappa (2019 Eqs 2, 3, 6)."""
@@ -124,6 +191,8 @@ def equilibrium(actuator, pressure):
 
 
 FAST = {'settle_window': 0.2}
+CONTROLLER = '/skin/seg0/controller'
+VENTED = [0.0] * 4
 
 
 def test_parameters_are_validated_on_set(ros):
@@ -131,7 +200,7 @@ def test_parameters_are_validated_on_set(ros):
     for name, value, reason in [
         ('settle_window', 0.0, 'settle_window'),
         ('curvature_rate', -1.0, 'curvature_rate'),
-        ('command_rate', 2.0, 'command_rate'),
+        ('check_rate', 2.0, 'check_rate'),
         ('vent_pressure', 1e6, 'vent_pressure'),
         ('settle_timeout', math.nan, 'settle_timeout'),
         ('config', 'x.yaml', 'read-only'),
@@ -139,8 +208,9 @@ def test_parameters_are_validated_on_set(ros):
         result = set_parameter(node, name, value)
         assert not result.successful, (name, value)
         assert reason in result.reason, result.reason
-    assert set_parameter(node, 'command_rate', 20.0).successful
-    assert node._command_timer.timer_period_ns == 50_000_000
+    assert set_parameter(node, 'check_rate', 20.0).successful
+    assert node._check_timer.timer_period_ns == 50_000_000
+    assert node.params.values.check_rate == 20.0
 
 
 @pytest.mark.parametrize('goal, reason', [
@@ -159,9 +229,9 @@ def test_bad_goals_are_rejected_with_the_reason(ros, goal, reason):
     assert reason in node._last_rejection
     assert ros.spin_until(lambda: (s := segment.learner_status()) is not None
                           and reason in s.message, 3.0)
-    # Nothing was actuated by a refused goal.
-    assert all(values == [0.0] * 4 for _, values in segment.commands)
-    assert segment.owner == []
+    # Nothing was actuated or even claimed by a refused goal.
+    assert all(values == VENTED for _, values in segment.commands)
+    assert segment.claims == [] and segment.holder == ''
 
 
 def test_no_goal_before_geometry(ros):
@@ -170,26 +240,47 @@ def test_no_goal_before_geometry(ros):
     assert not segment.send_goal().accepted
     assert 'no geometry from the estimator yet' in node._last_rejection
     assert segment.models == []  # no model before a geometry: the controller would misuse it
+    assert segment.claims == []
 
 
-def test_no_goal_while_another_node_owns_the_actuators(ros):
+def test_a_goal_is_refused_when_the_driver_refuses_the_claim(ros):
     node = ros.make(Learner, FAST)
     segment = StaticSegment(ros)
-    segment.owner_pub.publish(String(data='/skin/seg0/controller'))
-    assert ros.spin_until(lambda: node.claims.owner == '/skin/seg0/controller', 3.0)
+    segment.give_to(CONTROLLER)
+    assert ros.spin_until(lambda: node.actuation.owner == CONTROLLER, 3.0)
+    # /diagnostics says a goal would be refused now, and why.
+    values = segment.wait_status(lambda v: 'held by' in v['not_ready'])
+    assert values['ready'] == 'false'
+    assert values['not_ready'] == f'the actuators are held by {CONTROLLER} (actuation/owner)'
     assert not segment.send_goal().accepted
+    # The driver decided, and its reason is the rejection's.
+    assert segment.claims == [(node.get_fully_qualified_name(), True)]
     assert node._last_rejection == (
-        'the actuators are owned by /skin/seg0/controller (actuation/owner)')
-    segment.owner_pub.publish(String(data=''))
-    assert ros.spin_until(lambda: node.claims.owner == '', 3.0)
+        f'the driver did not grant the actuators: held by {CONTROLLER}')
+    assert segment.holder == CONTROLLER and not node.actuation.holding
+    assert all(values == VENTED for _, values in segment.commands)
+    assert not node._busy
+    # Once the controller lets go, the next goal is granted and runs.
+    segment.give_to('')
     handle = segment.send_goal(actuators=[3], pressures=[20.0 * PSI])
     assert handle.accepted
     assert segment.result(handle).status == GoalStatus.STATUS_SUCCEEDED
 
 
+def test_a_goal_is_refused_without_a_driver_to_grant_the_actuators(ros):
+    node = ros.make(Learner, FAST)
+    segment = StaticSegment(ros, claims=False)
+    assert not segment.send_goal().accepted
+    assert node._last_rejection == (
+        'the driver did not grant the actuators: no driver serves /skin/seg0/actuation/claim: '
+        'is the driver running?')
+    assert segment.commands == []
+
+
 def test_a_short_sequence_learns_and_publishes_the_model(ros):
     node = ros.make(Learner, FAST)
     segment = StaticSegment(ros)
+    me = node.get_fully_qualified_name()
     assert ros.spin_until(lambda: segment.models, 3.0)
     configured = segment.models[-1]
     assert configured.stiffness_source == SegmentModel.CONFIGURED
@@ -197,7 +288,7 @@ def test_a_short_sequence_learns_and_publishes_the_model(ros):
     assert configured.radius == R and configured.length == L
     handle = segment.send_goal(actuators=[4, 1], pressures=[18.5 * PSI, 22.0 * PSI])
     assert handle.accepted
-    # A second goal while one runs is refused.
+    # A second goal while one runs is refused, without asking the driver.
     other = segment.client.send_goal_async(LearnStiffness.Goal())
     assert ros.spin_until(other.done, 5.0)
     assert not other.result().accepted
@@ -222,9 +313,10 @@ def test_a_short_sequence_learns_and_publishes_the_model(ros):
     assert learned.bending_stiffness == result.bending_stiffness
     assert learned.stiffness_samples == 4
     # Claimed at the start, released at the end; the last command vents.
-    assert ros.spin_until(lambda: segment.owner[-1:] == [''], 2.0)
-    assert segment.owner == [node.get_fully_qualified_name(), '']
-    assert segment.commands[-1][1] == [0.0] * 4
+    assert ros.spin_until(lambda: segment.owner[-1:] == [''] and segment.holder == '', 2.0)
+    assert segment.claims == [(me, True), (me, False)]
+    assert segment.owner == ['', me, '']
+    assert segment.commands[-1][1] == VENTED
     # A re-measured geometry of the same segment keeps the learned K_b; another segment does not.
     segment.publish_geometry(radius=R + 0.0002)
     assert ros.spin_until(lambda: segment.models[-1].radius == R + 0.0002, 3.0)
@@ -240,7 +332,7 @@ def test_cancel_vents_at_once(ros):
     handle = segment.send_goal()
     assert handle.accepted
     assert ros.spin_until(lambda: len(segment.feedback) >= 2, 20.0)
-    assert any(values != [0.0] * 4 for _, values in segment.commands)
+    assert any(values != VENTED for _, values in segment.commands)
     cancel = handle.cancel_goal_async()
     asked = time.monotonic()
     assert ros.spin_until(cancel.done, 3.0)
@@ -248,13 +340,14 @@ def test_cancel_vents_at_once(ros):
     assert response.status == GoalStatus.STATUS_CANCELED
     assert response.result.message.startswith('canceled after 2 of 12 steps; vented')
     after = [(t, v) for t, v in segment.commands if t >= asked]
-    vents = [i for i, (_, v) in enumerate(after) if v == [0.0] * 4]
+    vents = [i for i, (_, v) in enumerate(after) if v == VENTED]
     assert vents, 'no vent after the cancel'
     # The vent comes within one 0.1 s control period of the request, and nothing but vents
     # follows it (a re-published step command already in flight may precede it).
     assert after[vents[0]][0] - asked < 0.1
-    assert all(v == [0.0] * 4 for _, v in after[vents[0]:])
-    assert node._busy is False and segment.owner[-1:] == ['']
+    assert all(v == VENTED for _, v in after[vents[0]:])
+    assert ros.spin_until(lambda: segment.holder == '' and segment.owner[-1:] == [''], 2.0)
+    assert node._busy is False
 
 
 def test_stale_readings_abort_and_vent(ros):
@@ -268,5 +361,117 @@ def test_stale_readings_abort_and_vent(ros):
     assert response.status == GoalStatus.STATUS_ABORTED
     assert 'stale readings: no pressure/measured for' in response.result.message
     assert 'vented' in response.result.message
-    # The vent may still be on its way when the result arrives.
-    assert ros.spin_until(lambda: segment.commands[-1][1] == [0.0] * 4, 1.0)
+    # The vent may still be on its way when the result arrives; the release follows it.
+    assert ros.spin_until(lambda: segment.commands[-1][1] == VENTED, 1.0)
+    assert ros.spin_until(lambda: segment.holder == '', 2.0)
+
+
+def test_the_goal_aborts_when_the_driver_takes_the_actuators_away(ros):
+    node = ros.make(Learner, FAST)
+    segment = StaticSegment(ros)
+    handle = segment.send_goal()
+    assert handle.accepted
+    assert ros.spin_until(lambda: len(segment.feedback) >= 1, 20.0)
+    assert node.actuation.holding and max(segment.command) > 0.0
+    # The controller is given the segment (the driver vents it on the grant).
+    segment.give_to(CONTROLLER)
+    response = segment.result(handle, timeout=5.0)
+    assert response.status == GoalStatus.STATUS_ABORTED
+    assert response.result.message == (
+        f'aborted after 1 of 12 steps: the driver gave the actuators of skin/seg0 to '
+        f'{CONTROLLER}; vented, model unchanged')
+    assert not node.actuation.holding and not node._busy
+    # The learner sends nothing more: no command after the loss (those it had sent before it
+    # heard of it may land after the grant's vent), and no release of what it no longer holds.
+    sent = node.actuation.commands_sent
+    assert ros.spin_until(lambda: len(segment.commands) == sent, 2.0)
+    ros.spin_for(0.5)  # five watchdog feed periods: a learner still commanding would show
+    assert node.actuation.commands_sent == sent and len(segment.commands) == sent
+    assert segment.holder == CONTROLLER
+    assert (node.get_fully_qualified_name(), False) not in segment.claims
+    # The model is unchanged, and once the controller lets go a new goal can run.
+    assert segment.models[-1].stiffness_source == SegmentModel.CONFIGURED
+    segment.give_to('')
+    handle = segment.send_goal(actuators=[2], pressures=[20.0 * PSI])
+    assert handle.accepted
+    assert segment.result(handle).status == GoalStatus.STATUS_SUCCEEDED
+
+
+def test_readiness_on_diagnostics(ros):
+    node = ros.make(Learner, FAST)
+    segment = StaticSegment(ros, geometry=False)
+    values = segment.wait_status(lambda v: 'no geometry' in v['not_ready'])
+    assert values['ready'] == 'false'
+    assert level_of(segment.learner_status()) == Level.WARN
+    assert segment.learner_status().message.startswith('not ready: no geometry')
+    assert values['stiffness_source'] == 'configured' and values['holding'] == 'false'
+    segment.publish_geometry()
+    values = segment.wait_status(lambda v: parse_bool(v['ready']))
+    assert values['not_ready'] == '' and segment.learner_status().message == 'ready'
+    assert level_of(segment.learner_status()) == Level.OK
+    assert float(values['bending_stiffness']) == pytest.approx(0.060)
+    # While a goal runs: not ready (another goal would be refused), holding the actuators.
+    handle = segment.send_goal()
+    assert handle.accepted
+    values = segment.wait_status(lambda v: v['holding'] == 'true')
+    assert values['ready'] == 'false'
+    assert values['not_ready'] == 'another learn_stiffness goal is running'
+    assert values['owner'] == node.get_fully_qualified_name()
+    assert values['state'].startswith('learning: ')
+    assert level_of(segment.learner_status()) == Level.OK
+    assert segment.learner_status().message == values['state']
+    cancel = handle.cancel_goal_async()
+    assert ros.spin_until(cancel.done, 3.0)
+    assert segment.result(handle).status == GoalStatus.STATUS_CANCELED
+    handle = segment.send_goal(actuators=[1], pressures=[20.0 * PSI])
+    assert segment.result(handle).status == GoalStatus.STATUS_SUCCEEDED
+    values = segment.wait_status(lambda v: v['stiffness_source'] == 'learned')
+    assert values['ready'] == 'true' and values['holding'] == 'false'
+    assert values['stiffness_samples'] == '1'
+    assert float(values['bending_stiffness']) == pytest.approx(TRUE_KB, rel=0.01)
+    assert values['last_result'].startswith('K_b = ')
+    # The driver goes away: not ready, because the readings are stale.
+    segment.alive = False
+    values = segment.wait_status(lambda v: 'pressure/measured' in v['not_ready'])
+    assert values['ready'] == 'false'
+
+
+def test_timeouts_run_on_the_ros_clock(ros):
+    # use_sim_time: /clock runs at half the wall rate. A step whose curvature the estimator
+    # withholds times out after settle_timeout s of sim time, i.e. 2 s of wall time.
+    node = ros.make(Learner, {**FAST, 'use_sim_time': True})
+    segment = StaticSegment(ros, sim_clock=(1000.0, 0.005))
+    assert ros.spin_until(lambda: node._now() >= 1000.0, 3.0)
+    handle = segment.send_goal(actuators=[3], pressures=[20.0 * PSI], settle_timeout=1.0)
+    assert handle.accepted
+    accepted_at = segment.now
+    segment.curvature = False
+    response = segment.result(handle, timeout=10.0)
+    (feedback,) = segment.feedback
+    assert feedback.note.startswith('did not settle within 1 s: no curvature for ')
+    assert feedback.note.endswith(': the estimator withholds it (see /diagnostics)')
+    assert response.status == GoalStatus.STATUS_ABORTED
+    # On the wall clock the step would have ended after 0.5 s of sim time.
+    assert segment.now - accepted_at > 0.9
+
+
+def test_shutdown_mid_goal_vents_releases_and_aborts(ros):
+    node = ros.make(Learner, FAST)
+    segment = StaticSegment(ros)
+    me = node.get_fully_qualified_name()
+    handle = segment.send_goal()
+    assert handle.accepted
+    assert ros.spin_until(lambda: len(segment.feedback) >= 1 and max(segment.command) > 0.0,
+                          20.0)
+    node.shutdown()  # what the runner calls on SIGINT or SIGTERM, before destroying the node
+    sent = node.actuation.commands_sent
+    assert ros.spin_until(lambda: len(segment.commands) == sent and segment.holder == '', 2.0)
+    assert segment.commands[-1][1] == VENTED  # the learner's own last command vents
+    assert segment.claims == [(me, True), (me, False)]
+    response = segment.result(handle, timeout=5.0)
+    assert response.status == GoalStatus.STATUS_ABORTED
+    assert response.result.message == ('aborted after 1 of 12 steps: the learner is shutting '
+                                       'down; vented, model unchanged')
+    # A second call (the fixture's) sends nothing.
+    node.shutdown()
+    assert node.actuation.commands_sent == sent

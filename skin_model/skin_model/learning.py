@@ -433,34 +433,6 @@ def same_segment(
     )
 
 
-
-class ActuationClaims:
-    """
-    Who commands a segment's actuators, from the latched ``actuation/owner`` topic.
-
-    Every claimant publishes its node name when it takes the actuators and '' when it lets go, on
-    one transient-local topic of depth 1. A late subscriber receives the last sample of every
-    publisher in no particular order, so the current owner is the sample with the latest source
-    timestamp, not the last one delivered.
-    """
-
-    def __init__(self) -> None:
-        self._owner = ''
-        self._stamp = -math.inf
-
-    def update(self, owner: str, source_stamp: float) -> None:
-        if source_stamp >= self._stamp:
-            self._owner = owner
-            self._stamp = source_stamp
-
-    @property
-    def owner(self) -> str:
-        return self._owner
-
-    def held_by_other(self, me: str) -> bool:
-        return self._owner not in ('', me)
-
-
 # --- the sequence as a state machine --------------------------------------------------------
 class Detector(Protocol):
     """What the sequence asks of a settle detector (``SettleDetector``, or one replacing it)."""

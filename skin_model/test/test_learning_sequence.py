@@ -6,7 +6,6 @@ from scipy import optimize
 
 from skin_model import defaults
 from skin_model.learning import (
-    ActuationClaims,
     bend_direction,
     DEFAULT_SETTLE_TIMEOUT,
     GoalError,
@@ -258,15 +257,3 @@ def test_same_segment_tolerances():
     assert not same_segment(0.0175, 0.100, 0.0200, 0.100)
     assert not same_segment(0.0175, 0.100, 0.0175, 0.120)
 
-
-def test_actuation_claims_follow_the_latest_source_stamp():
-    claims = ActuationClaims()
-    assert claims.owner == '' and not claims.held_by_other('/skin/seg0/learner')
-    # A late joiner gets the controller's claim and the learner's old release in either order.
-    claims.update('/skin/seg0/controller', 20.0)
-    claims.update('', 10.0)
-    assert claims.owner == '/skin/seg0/controller'
-    assert claims.held_by_other('/skin/seg0/learner')
-    assert not claims.held_by_other('/skin/seg0/controller')
-    claims.update('', 30.0)
-    assert not claims.held_by_other('/skin/seg0/learner')
