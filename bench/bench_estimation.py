@@ -33,6 +33,7 @@ def learning_time() -> tuple[float, str]:
 
     from skin_interfaces.action import LearnStiffness
     from skin_interfaces.msg import SegmentGeometry
+    from skin_ros.diagnostics import READY_KEY, status_values
 
     with tempfile.TemporaryDirectory() as directory:
         graph = Graph(Path(directory))
@@ -52,7 +53,8 @@ def learning_time() -> tuple[float, str]:
             diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
 
             def ready() -> bool:
-                return any(s.name == 'learner: skin/seg0' and s.message.startswith('ready')
+                return any(s.name == 'learner: skin/seg0'
+                           and status_values(s).get(READY_KEY) == 'true'
                            for a in diagnostics[-3:] for s in a.status)
 
             if not probe.spin_until(ready, 20.0):

@@ -24,6 +24,7 @@ import yaml
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model import defaults
 from skin_model.config import load_yaml, skin_to_dict
+from skin_ros.diagnostics import READY_KEY, status_values
 from skin_sim.presets import SKIN_DIR
 
 PSI = 6894.757
@@ -141,7 +142,7 @@ class Stack:
         """Wait until the learner's diagnostics say a goal would be accepted now."""
         def ready() -> bool:
             status = self.status(diagnostics, 'learner')
-            return status is not None and status.message.startswith('ready')
+            return status is not None and status_values(status).get(READY_KEY) == 'true'
 
         if not self.probe.spin_until(ready, timeout):
             status = self.status(diagnostics, 'learner')
