@@ -91,8 +91,11 @@ class Firmware:
     def __post_init__(self) -> None:
         if not 0 < self.max_pressure <= 0xFFFFFFFF:
             raise ValueError(f'max_pressure must lie in (0, 2**32) Pa, got {self.max_pressure}')
-        if not 0.0 < self.host_timeout <= 65.535:
-            raise ValueError(f'host_timeout must lie in (0, 65.535] s, got {self.host_timeout}')
+        # PONG carries it in whole ms: a shorter one would be reported as no time at all.
+        if not 0.001 <= self.host_timeout <= 65.535:
+            raise ValueError(
+                f'host_timeout must lie in [0.001, 65.535] s, got {self.host_timeout}'
+            )
         if not 0.0 < self.max_step <= self.max_catch_up:
             raise ValueError('max_step must be > 0 s and <= max_catch_up')
 
@@ -226,7 +229,8 @@ class Bridge:
         except ValueError as error:
             # A regulator that refuses its set point (above its supply): fail safe.
             self._vent()
-            return ErrorReport(message.seq, ErrorCode.INTERNAL, str(error)[:64])
+            text = protocol.escape_text(str(error).encode())
+            return ErrorReport(message.seq, ErrorCode.INTERNAL, text)
         self._setpoints = [(v[0], v[1], v[2], v[3]) for v in setpoints]
         self._commanded = True
         self._last_command = now
@@ -385,6 +389,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = args[: args.index('--ros-args')]
     parser = _parser()
     options = parser.parse_args(args)
+    if not math.isfinite(options.max_pressure):
+        parser.error(f'--max-pressure must be a finite number of Pa, got {options.max_pressure}')
     try:
         firmware = Firmware(
             max_pressure=math.floor(options.max_pressure), host_timeout=options.host_timeout

@@ -32,7 +32,7 @@ SENSORS_PER_SEGMENT: Final = 6
 ACTUATORS_PER_SEGMENT: Final = 4
 #: Count reported for a sensor board that did not answer (a real count saturates at 0xFFFE).
 COUNT_FAILED: Final = 0xFFFF
-#: Longest ERROR text in bytes (ASCII).
+#: Longest ERROR text a device sends, in bytes, and longest a host shows, in characters.
 MAX_ERROR_TEXT: Final = 64
 
 _HEADER = struct.Struct('<BBH')  # version, type, seq
@@ -282,19 +282,34 @@ class Readings:
         _check_segment_count(len(self.segments))
 
 
+def escape_text(data: bytes) -> str:
+    r"""
+    Return a device's text as printable ASCII: any other byte as ``\xNN``, cut at MAX_ERROR_TEXT.
+
+    Device text ends up in log lines: escaped here, it cannot forge lines or terminal escapes.
+    """
+    text = ''.join(chr(byte) if 0x20 <= byte < 0x7F else f'\\x{byte:02x}' for byte in data)
+    return text[:MAX_ERROR_TEXT]
+
+
 @dataclass(frozen=True)
 class ErrorReport:
     """Device to host: a request could not be served (seq echoes it) or a fault (seq 0)."""
 
     seq: int
     code: int
+    #: For humans: printable ASCII, at most MAX_ERROR_TEXT characters (decoded through
+    #: escape_text, so an ErrorReport's text is always safe to log).
     text: str = field(default='')
 
     def __post_init__(self) -> None:
         _check_seq(self.seq)
         _check_values('code', (self.code,), 1, 0, 0xFF)
-        if not self.text.isascii() or len(self.text) > MAX_ERROR_TEXT:
-            raise ValueError(f'error text must be ASCII of at most {MAX_ERROR_TEXT} bytes')
+        printable = self.text.isascii() and self.text.isprintable()
+        if not printable or len(self.text) > MAX_ERROR_TEXT:
+            raise ValueError(
+                f'error text must be printable ASCII of at most {MAX_ERROR_TEXT} bytes'
+            )
 
 
 Message: TypeAlias = Ping | Pong | SetAndPoll | VentAll | Readings | ErrorReport
@@ -370,7 +385,7 @@ def decode_payload(frame: bytes | bytearray) -> Message:
     try:
         return _decode_body(kind, seq, body)
     except ValueError as error:
-        # A field the value types refuse (reserved status bits, non-ASCII text).
+        # A field the value types refuse (reserved status bits).
         if isinstance(error, FrameError):
             raise
         raise FrameError(f'{kind.name}: {error}') from None
@@ -405,11 +420,8 @@ def _decode_body(kind: MessageType, seq: int, body: bytes) -> Message:
         raise FrameError(f'ERROR body of {len(body)} bytes is too short')
     code, length = _ERROR_HEAD.unpack_from(body)
     _expect_length(body, _ERROR_HEAD.size + length, kind)
-    try:
-        text = body[_ERROR_HEAD.size :].decode('ascii')
-    except UnicodeDecodeError:
-        raise FrameError('ERROR text is not ASCII') from None
-    return ErrorReport(seq, code, text)
+    # Whatever its text holds, an intact ERROR is a fault report and is never dropped for it.
+    return ErrorReport(seq, code, escape_text(body[_ERROR_HEAD.size :]))
 
 
 @dataclass

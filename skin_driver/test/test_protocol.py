@@ -228,6 +228,9 @@ def test_documented_example_frames():
         lambda: ErrorReport(1, 256, ''),
         lambda: ErrorReport(1, 1, 'x' * (MAX_ERROR_TEXT + 1)),
         lambda: ErrorReport(1, 1, 'kPa \N{GREEK SMALL LETTER MU}'),
+        lambda: ErrorReport(1, 1, 'ok\n[ERROR] forged line'),
+        lambda: ErrorReport(1, 1, '\x1b[2J'),
+        lambda: ErrorReport(1, 1, 'del \x7f'),
     ],
 )
 def test_messages_refuse_values_the_wire_cannot_carry(build):
@@ -251,7 +254,6 @@ def crc_valid_frame(body: bytes) -> bytes:
         (b'\x01\x02\x00\x00\x09' + b'\x00' * 144, 'malformed'),  # nine segments
         (b'\x01\x82\x00\x00' + b'\x00' * 4 + b'\x80\x01' + b'\x00' * 28, 'malformed'),  # status
         (b'\x01\xee\x00\x00\x01\x05abc', 'malformed'),  # text length beyond the frame
-        (b'\x01\xee\x00\x00\x01\x01\xb5', 'malformed'),  # not ASCII
         (b'\x01\x81', 'malformed'),  # too short for header and CRC
     ],
 )
@@ -260,6 +262,37 @@ def test_decoder_counts_frames_with_a_valid_crc_but_an_invalid_message(body, cou
     assert decoder.feed(crc_valid_frame(body) + protocol.encode(Ping(5))) == [Ping(5)]
     assert getattr(decoder.counters, counter) == 1
     assert decoder.counters.dropped == 1 and decoder.counters.frames == 1
+
+
+def error_frame(text: bytes, code: int = 4) -> bytes:
+    """An ERROR frame with any text bytes: ones ErrorReport refuses to build, as a device may."""
+    return crc_valid_frame(b'\x01\xee\x07\x00' + bytes((code, len(text))) + text)
+
+
+@pytest.mark.parametrize(
+    ('text', 'shown'),
+    [
+        (b'regulator 3 refused', 'regulator 3 refused'),
+        # Line and terminal forgery: every byte outside printable ASCII comes out as \xNN.
+        (
+            b'ok\r\n[ERROR] [driver]: forged\x1b[2J\x07',
+            'ok\\x0d\\x0a[ERROR] [driver]: forged\\x1b[2J\\x07',
+        ),
+        (b'\x00\x7f\x80\xb5\xff', '\\x00\\x7f\\x80\\xb5\\xff'),  # not ASCII: kept, escaped
+        (b'\\x41 stays as sent', '\\x41 stays as sent'),
+        (b'\n' * 64, '\\x0a' * 16),  # escapes count towards the bound
+        (b'x' * 200, 'x' * MAX_ERROR_TEXT),  # longer than a device may send: cut, not dropped
+    ],
+)
+def test_error_text_is_made_printable_and_bounded_where_it_is_decoded(text, shown):
+    decoder = FrameDecoder()
+    (report,) = decoder.feed(error_frame(text))
+    assert report == ErrorReport(7, 4, shown)
+    assert decoder.counters.dropped == 0
+    assert report.text.isprintable() and report.text.isascii()
+    assert len(report.text) <= MAX_ERROR_TEXT
+    # What was decoded is a valid message that re-encodes to itself (the escape is idempotent).
+    assert protocol.decode_payload(protocol.encode_payload(report)) == report
 
 
 def test_decoder_drops_a_crc_error_and_keeps_the_next_frame():
