@@ -33,6 +33,15 @@ set point 0 (below atmosphere: the firmware keeps releasing) and then switches e
 manual release, which opens the vent valve whatever its pressure sensor says; the next cycle
 returns it to automatic. Because a regulator that browns out restarts in manual hold, deaf to
 set points, one regulator per cycle is told again to run automatically, round robin.
+
+What the backend tells the driver besides the readings: ``applied`` is the pressure of each set
+point byte written (a byte below atmosphere, as for a 0 Pa command, vents: 0 Pa). The conditions
+are the ones the bus lets it tell honestly: SENSOR_FAULT when a board's read failed (its count is
+NaN), REGULATOR_FAULT when a regulator's read-back is no pressure at all (its ADC code at a rail,
+0 or 1023, where a disconnected or shorted sensor reads and no pressure of a 30 psi rig does, or
+a low byte whose bits 5..0, always zero from the firmware, are not). A regulator that does not
+answer raises DeviceError instead. Nothing here clamps (a set point above ``max_pressure`` is
+refused) and a bare bus has no device watchdog: ``limits()`` is the sensor span alone.
 """
 
 from __future__ import annotations
@@ -44,9 +53,9 @@ import math
 import time
 from typing import Protocol
 
-from skin_driver.backend import DeviceError, Reading, SegmentReading
+from skin_driver.backend import Condition, DeviceError, DeviceLimits, Reading, SegmentReading
 from skin_model.config import ConfigError, ExperimentConfig
-from skin_model.pressures import Pressures
+from skin_model.pressures import clamp_pressures, Pressures
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
 
@@ -116,6 +125,17 @@ def setpoint_code(pressure: float, ceiling: int = SETPOINT_MAX) -> int:
 def decode_pressure(data: Sequence[int]) -> int:
     """Return the 10-bit ADC code from the regulator's (index 19, index 20) bytes."""
     return (data[0] << 2) | (data[1] >> 6)
+
+
+def sensor_railed(adc: float) -> bool:
+    """
+    Return True when a regulator's sensor reading (10-bit ADC code) lies at or past a rail.
+
+    Over the rig's pressures (gauge, at most a 30 psi supply) the ASDX 030PG reads codes 102 to
+    921; 0 and 1023 (-3.75 and 33.75 psi) are where a disconnected, shorted or unpowered sensor
+    reads, so such a reading is a regulator fault, not a pressure. NaN is railed too.
+    """
+    return not 0.5 < adc < ADC_FULL_SCALE - 0.5
 
 
 def decode_count(data: Sequence[int]) -> int:
@@ -263,15 +283,29 @@ class I2cBackend:
                     self._write_regulator(segment, actuator, OPERATION_MODE, AUTOMATIC)
                     self._automatic.add(address)
         self._reassert_automatic()
+        conditions: set[Condition] = set()
         segments = []
         for segment, addresses in enumerate(self.addresses):
-            pressures = tuple(
-                adc_to_pa(decode_pressure(self._read_regulator(segment, actuator)))
-                for actuator in range(len(addresses.regulators))
-            )
+            pressures = []
+            for actuator in range(len(addresses.regulators)):
+                data = self._read_regulator(segment, actuator)
+                adc = decode_pressure(data)
+                if data[1] & 0x3F or sensor_railed(adc):
+                    conditions.add(Condition.REGULATOR_FAULT)
+                pressures.append(adc_to_pa(adc))
             counts = tuple(self._read_sensor(address) for address in addresses.sensors)
-            segments.append(SegmentReading(counts=counts, pressures=pressures))
-        return Reading(stamp=self._clock(), segments=tuple(segments))
+            if any(math.isnan(c) for c in counts):
+                conditions.add(Condition.SENSOR_FAULT)
+            # A byte below atmosphere vents for good: the regulator then holds 0 Pa gauge.
+            applied = clamp_pressures(
+                [setpoint_to_pa(code) for code in codes[segment]], self.max_pressure
+            )
+            segments.append(
+                SegmentReading(counts=counts, pressures=tuple(pressures), applied=applied)
+            )
+        return Reading(
+            stamp=self._clock(), segments=tuple(segments), conditions=frozenset(conditions)
+        )
 
     def vent(self) -> None:
         """Set point 0 and manual release on every regulator; best effort, never raises."""
@@ -303,6 +337,10 @@ class I2cBackend:
                 bus.close()
             except OSError:
                 pass
+
+    def limits(self) -> DeviceLimits:
+        """Return the regulators' 0-30 psi sensor span; a bare bus has no device watchdog."""
+        return DeviceLimits(max_pressure=SENSOR_SPAN)
 
     def counters(self) -> Mapping[str, int]:
         """Transfers attempted and failures by kind, since construction."""

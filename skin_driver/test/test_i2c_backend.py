@@ -9,12 +9,14 @@ import math
 
 import pytest
 
-from skin_driver.backend import DeviceError
+from skin_driver.backend import Condition, DeviceError, DeviceLimits
 from skin_driver.i2c_backend import (
     adc_to_pa,
     I2cBackend,
     I2cBus,
     max_setpoint_code,
+    sensor_railed,
+    SENSOR_SPAN,
     setpoint_to_pa,
     SETPOINT_UNIT,
     smbus_factory,
@@ -24,7 +26,7 @@ from skin_model.config import ConfigError, ExperimentConfig
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
 from skin_sim.faults import DeviceSilent, SensorNaN, SensorStuck
-from skin_sim.i2c_devices import RegulatorFirmware, SimulatedI2cBus
+from skin_sim.i2c_devices import pressure_bytes, RegulatorFirmware, RegulatorLike, SimulatedI2cBus
 from skin_sim.plant import Plant
 
 MAX = defaults.MAX_PRESSURE
@@ -385,3 +387,118 @@ def test_a_missing_linux_bus_is_a_device_error(tmp_path):
     with pytest.raises(DeviceError, match='cannot open the i2c bus'):
         backend.open()
     assert backend.counters()['open_errors'] == 1
+
+
+# --------------------------------------------------------------------------------------------
+# What the backend tells the driver besides the readings: applied, conditions, limits
+
+
+def test_applied_is_the_pressure_of_the_code_written(rig):
+    command = (15.0 * PSI, 0.0, 22.0 * PSI, MAX)
+    reading = rig.backend.cycle([command], 0.01)
+    assert [rig.registers(a)[16] for a in SKIN.i2c.regulators] == [128, 25, 175, 195]
+    applied = reading.segments[0].applied
+    # Code 25 stands for a pressure below atmosphere: the regulator vents, it holds 0 Pa gauge.
+    assert setpoint_to_pa(25) < 0.0
+    assert applied == (setpoint_to_pa(128), 0.0, setpoint_to_pa(175), setpoint_to_pa(195))
+    # What the firmware model hands its regulators (its own copy of the conversion).
+    assert applied == pytest.approx([r.setpoint for r in rig.regulators()], abs=1e-9)
+    assert all(isinstance(v, float) for v in applied)
+    assert reading.conditions == frozenset()
+
+
+def test_applied_after_a_vent_is_what_the_vent_wrote(rig):
+    rig.run([(20.0 * PSI,) * 4], 0.5)
+    rig.backend.vent()
+    assert [r.setpoint for r in rig.regulators()] == [0.0] * 4
+    # The driver's next, vented cycle: the regulators stay at atmosphere, and say so.
+    reading = rig.backend.cycle([VENTED], 0.01)
+    assert reading.segments[0].applied == VENTED
+    assert [r.setpoint for r in rig.regulators()] == [0.0] * 4
+
+
+def test_two_segments_report_their_own_applied_set_points():
+    rig = Rig(two_segments())
+    reading = rig.backend.cycle([VENTED, (10.0 * PSI, 0.0, 0.0, 5.0 * PSI)], 0.01)
+    assert reading.segments[0].applied == VENTED
+    tip = reading.segments[1].applied
+    assert tip[0] == pytest.approx(10.0 * PSI, abs=SETPOINT_UNIT / 2)
+    assert tip[3] == pytest.approx(5.0 * PSI, abs=SETPOINT_UNIT / 2)
+    assert tip == pytest.approx([rig.plant.regulator(1, a).setpoint for a in range(4)], abs=1e-9)
+
+
+def test_limits_are_the_sensor_span_without_a_watchdog(rig):
+    assert rig.backend.limits() == DeviceLimits(max_pressure=SENSOR_SPAN, watchdog_timeout=None)
+    assert SENSOR_SPAN == pytest.approx(30.0 * PSI)
+    closed = I2cBackend(ExperimentConfig(), never_opened, MAX)
+    assert closed.limits() == DeviceLimits(max_pressure=SENSOR_SPAN, watchdog_timeout=None)
+
+
+def test_a_failed_sensor_board_is_a_sensor_fault(rig):
+    rig.plant.inject(SensorNaN(0, 4))
+    assert rig.run([VENTED], 0.01).conditions == {Condition.SENSOR_FAULT}
+    rig.plant.clear_faults()
+    assert rig.run([VENTED], 0.01).conditions == frozenset()
+    del rig.bus.devices[SKIN.i2c.sensors[1]]
+    assert rig.backend.cycle([VENTED], 0.01).conditions == {Condition.SENSOR_FAULT}
+
+
+class RailedSensor(RegulatorFirmware):
+    """The regulator's firmware with its sensor's output at an ADC rail (disconnected, shorted)."""
+
+    def __init__(self, regulator: RegulatorLike, adc: int) -> None:
+        self.adc = adc
+        super().__init__(regulator)
+
+    def _refresh_pressure(self) -> None:
+        self.registers[19], self.registers[20] = pressure_bytes(self.adc)
+
+
+@pytest.mark.parametrize('adc', [0, 1023])
+def test_a_regulator_reading_at_an_adc_rail_is_a_regulator_fault(rig, adc):
+    address = SKIN.i2c.regulators[1]
+    rig.bus.devices[address] = RailedSensor(rig.plant.regulator(0, 1), adc)
+    reading = rig.backend.cycle([VENTED], 0.01)
+    assert reading.conditions == {Condition.REGULATOR_FAULT}
+    # The reading itself is passed on as the sensor gave it.
+    assert reading.segments[0].pressures[1] == adc_to_pa(adc)
+
+
+def test_sensor_rails_are_no_pressure_of_the_rig():
+    # Every code a healthy sensor gives between atmosphere and the 30 psi supply is in range.
+    assert not any(sensor_railed(code) for code in range(1, 1023))
+    assert sensor_railed(0) and sensor_railed(1023) and sensor_railed(math.nan)
+    assert sensor_railed(-5.0) and sensor_railed(2000.0)
+
+
+class GarbledPressureBus:
+    """A bus on which one regulator's pressure reads come back with low bits the PIC never sets."""
+
+    def __init__(self, bus: SimulatedI2cBus, address: int) -> None:
+        self.bus = bus
+        self.address = address
+
+    def write_byte_data(self, i2c_addr: int, register: int, value: int) -> None:
+        self.bus.write_byte_data(i2c_addr, register, value)
+
+    def read_i2c_block_data(self, i2c_addr: int, register: int, length: int) -> list[int]:
+        data = self.bus.read_i2c_block_data(i2c_addr, register, length)
+        if i2c_addr == self.address:
+            data[1] |= 0x3F  # a floating SDA line reads 1s
+        return data
+
+    def close(self) -> None:
+        self.bus.close()
+
+
+def test_a_pressure_read_the_firmware_cannot_have_sent_is_a_regulator_fault():
+    experiment = ExperimentConfig()
+    plant = Plant.from_experiment(experiment)
+    address = SKIN.i2c.regulators[3]
+    backend = I2cBackend(
+        experiment,
+        lambda: GarbledPressureBus(SimulatedI2cBus.for_experiment(plant, experiment), address),
+        MAX,
+    )
+    backend.open()
+    assert backend.cycle([VENTED], 0.01).conditions == {Condition.REGULATOR_FAULT}
