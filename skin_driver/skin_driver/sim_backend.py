@@ -3,14 +3,29 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
+import math
 
-from skin_driver.backend import Backend, DeviceError, Reading, SegmentReading
+from skin_driver.backend import (
+    Backend,
+    Condition,
+    DeviceError,
+    DeviceLimits,
+    Reading,
+    SegmentReading,
+)
 from skin_model.pressures import Pressures
 from skin_sim.plant import Plant
 
 
 class SimBackend:
-    """Steps the plant by ``period * time_scale`` per cycle: 1.0 keeps it in step with ROS time."""
+    """
+    Steps the plant by ``period * time_scale`` per cycle: 1.0 keeps it in step with ROS time.
+
+    It reports what a device could tell: SENSOR_FAULT for a NaN count, REGULATOR_FAULT for a
+    pressure that is not a number; ground truth only in ``true_curvature``. The plant has no
+    watchdog and cannot deliver more than its supply pressure, which ``limits()`` says.
+    """
 
     name = 'sim'
 
@@ -31,6 +46,10 @@ class SimBackend:
         pass  # nothing to release: the plant lives as long as the backend
 
     def cycle(self, setpoints: Sequence[Pressures], period: float) -> Reading:
+        if len(setpoints) != self.segment_count:
+            raise ValueError(
+                f'expected set points for {self.segment_count} segments, got {len(setpoints)}'
+            )
         # Time passes for the plant whether or not it answers, as it would for real hardware.
         if self.plant.responsive:
             for segment, pressures in enumerate(setpoints):
@@ -40,18 +59,33 @@ class SimBackend:
             self._silent += 1
             raise DeviceError('simulated device stopped answering')
         self._cycles += 1
-        segments = tuple(
-            SegmentReading(
-                counts=tuple(float(c) for c in self.plant.sensor_counts(i)),
-                pressures=tuple(float(p) for p in self.plant.measured_pressures(i)),
-                true_curvature=self.plant.true_curvature(i),
+        conditions: set[Condition] = set()
+        segments = []
+        for i, given in enumerate(setpoints):
+            counts = tuple(float(c) for c in self.plant.sensor_counts(i))
+            measured = tuple(float(p) for p in self.plant.measured_pressures(i))
+            if any(math.isnan(c) for c in counts):
+                conditions.add(Condition.SENSOR_FAULT)
+            if not all(math.isfinite(p) for p in measured):
+                conditions.add(Condition.REGULATOR_FAULT)
+            a1, a2, a3, a4 = (float(p) for p in given)
+            segments.append(
+                SegmentReading(
+                    counts=counts,
+                    pressures=measured,
+                    applied=(a1, a2, a3, a4),  # what set_setpoints gave the plant's regulators
+                    true_curvature=self.plant.true_curvature(i),
+                )
             )
-            for i in range(self.segment_count)
+        return Reading(
+            stamp=self.plant.time, segments=tuple(segments), conditions=frozenset(conditions)
         )
-        return Reading(stamp=self.plant.time, segments=segments)
 
     def vent(self) -> None:
         self.plant.vent_all()
+
+    def limits(self) -> DeviceLimits:
+        return DeviceLimits(max_pressure=self.plant.config.supply_pressure)
 
     def counters(self) -> Mapping[str, int]:
         return {'cycles': self._cycles, 'silent_cycles': self._silent}
@@ -86,6 +120,12 @@ class PlantClock:
 
     def vent(self) -> None:
         self.backend.vent()
+
+    def limits(self) -> DeviceLimits:
+        """Return the wrapped backend's limits, lowered to the plant's supply pressure."""
+        limits = self.backend.limits()
+        supply = self.plant.config.supply_pressure
+        return replace(limits, max_pressure=min(limits.max_pressure, supply))
 
     def counters(self) -> Mapping[str, int]:
         return self.backend.counters()
