@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+import inspect
 import math
 import os
 from pathlib import Path
+import re
 import select
 import signal
 import subprocess
@@ -17,10 +19,12 @@ import time
 import numpy as np
 import numpy.typing as npt
 import pytest
+from test_protocol import error_frame
 
 from skin_driver import protocol
-from skin_driver.backend import DeviceError
+from skin_driver.backend import Condition, DeviceError, DeviceLimits
 from skin_driver.device import Bridge, Firmware, Plant, PseudoTerminal, serve
+from skin_driver.i2c_backend import adc_to_pa, SENSOR_SPAN
 from skin_driver.protocol import (
     ErrorCode,
     ErrorReport,
@@ -245,11 +249,16 @@ def test_twin_readings_have_plausible_values_and_units(twins, backends):
     twin = twins()
     assert os.readlink(twin.link) == twin.path and twin.path.startswith('/dev/pts/')
     backend = backends(twin.link)
+    # Before a PONG: the regulators' 0-30 psi span, no watchdog known; then the firmware's own.
+    assert backend.limits() == DeviceLimits(max_pressure=SENSOR_SPAN, watchdog_timeout=None)
     backend.open()
     assert backend.device == Pong(backend.device.seq, 1, 172369, 500)
+    assert backend.limits() == DeviceLimits(max_pressure=172369.0, watchdog_timeout=0.5)
     reading = backend.cycle([VENTED], 0.01)
     assert reading.stamp == pytest.approx(time.monotonic(), abs=1.0)
+    assert reading.conditions == frozenset()
     (segment,) = reading.segments
+    assert segment.applied == VENTED
     assert segment.true_curvature is None  # a serial device cannot know it
     # Instruction cycles of the default skin at rest (2018 Table I offsets and the pre-strain).
     assert len(segment.counts) == 6
@@ -276,9 +285,12 @@ def test_twin_watchdog_vents_when_the_host_falls_silent(twins, backends):
     # 0.3 s until the watchdog, then seven vent time constants of the simulated regulators.
     time.sleep(1.0)
     # The same 100 kPa command as before: what comes back was sampled before it took effect.
-    (segment,) = backend.cycle([P1], 0.01).segments
+    reading = backend.cycle([P1], 0.01)
+    (segment,) = reading.segments
     assert segment.pressures[0] < 5000.0
     assert backend.counters()['device_watchdog_vents'] == 1
+    assert reading.conditions == {Condition.WATCHDOG_VENTED}
+    assert backend.cycle([P1], 0.01).conditions == frozenset()  # reported once
     (line,) = [x for x in twin.stderr().splitlines() if 'host silent' in x]
     silent = float(line.split('host silent for ')[1].split(' s')[0])
     assert 0.3 <= silent < 0.5
@@ -291,11 +303,15 @@ def test_twin_clamps_set_points_to_its_own_limit(twins, backends):
     backend = backends(twin.link)
     backend.open()
     assert backend.device is not None and backend.device.max_pressure == 50000
+    assert backend.limits().max_pressure == 50000.0
     # Let it settle well past the fill time, then the regulator holds the firmware limit.
     run_until(backend, [P1], lambda p: False, timeout=1.0)
     pressures = run_until(backend, [P1], lambda p: False, timeout=0.2)
     assert 35e3 < pressures[0] < 65e3
     assert backend.counters()['device_clamped'] > 10
+    reading = backend.cycle([P1], 0.01)
+    assert reading.conditions == {Condition.CLAMPED}
+    assert reading.segments[0].applied == (50000.0, 0.0, 0.0, 0.0)
 
 
 def test_killed_twin_raises_device_error_and_a_replugged_one_works(twins, backends):
@@ -466,15 +482,18 @@ def readings(seq: int, base: int) -> Readings:
     return Readings(seq, 0, Status.NONE, (SegmentSample(counts, (0, 0, 0, 0)),))
 
 
-def answer_pings(message: Message) -> bytes | None:
-    if isinstance(message, Ping):
-        return protocol.encode(Pong(message.seq, 1, 172369, 500))
-    return None
-
-
 @contextmanager
-def scripted(handler: Callable[[Message], bytes]) -> Iterator[ScriptedDevice]:
-    device = ScriptedDevice(lambda m: answer_pings(m) or handler(m))
+def scripted(
+    handler: Callable[[Message], bytes], max_pressure: int = 172369, host_timeout_ms: int = 500
+) -> Iterator[ScriptedDevice]:
+    """A scripted device that answers PING with a PONG of these limits, the rest by ``handler``."""
+
+    def answer(message: Message) -> bytes:
+        if isinstance(message, Ping):
+            return protocol.encode(Pong(message.seq, 1, max_pressure, host_timeout_ms))
+        return handler(message)
+
+    device = ScriptedDevice(answer)
     try:
         yield device
     finally:
@@ -549,3 +568,248 @@ def test_vent_sends_vent_all_without_waiting(backends):
         backend.vent()
         assert time.monotonic() - started < backend.reply_timeout
         assert device.wait_for(lambda r: any(isinstance(m, protocol.VentAll) for m in r), 5.0)
+
+
+# --------------------------------------------------------------------------------------------
+# What the backend tells the driver besides the readings: applied, conditions, limits
+
+
+def test_applied_is_what_the_device_was_sent_in_whole_pa(backends):
+    plant = FakePlant(segment_count=2)
+    with running_bridge(plant) as (path, bridge):
+        backend = backends(path, 2)
+        backend.open()
+        reading = backend.cycle([(1234.9, 0.5, 99999.999, 7), (0.0, 1.0, 2.5, 172368.9)], 0.01)
+        assert bridge.setpoints == [(1234, 0, 99999, 7), (0, 1, 2, 172368)]
+    first, second = reading.segments
+    assert first.applied == (1234.0, 0.0, 99999.0, 7.0)
+    assert second.applied == (0.0, 1.0, 2.0, 172368.0)
+    assert all(isinstance(v, float) for v in (*first.applied, *second.applied))
+    assert reading.conditions == frozenset()
+
+
+def test_a_clamped_set_point_is_applied_at_the_device_limit(backends):
+    plant = FakePlant()
+    with running_bridge(plant, Firmware(max_pressure=50000)) as (path, bridge):
+        backend = backends(path)
+        backend.open()
+        reading = backend.cycle([(100000.0, 20000.0, 50000.0, 0.0)], 0.01)
+        assert bridge.setpoints == [(50000, 20000, 50000, 0)]
+        assert reading.segments[0].applied == (50000.0, 20000.0, 50000.0, 0.0)
+        assert reading.conditions == {Condition.CLAMPED}
+        reading = backend.cycle([(40000.0, 0.0, 0.0, 0.0)], 0.01)
+        assert reading.segments[0].applied == (40000.0, 0.0, 0.0, 0.0)
+        assert reading.conditions == frozenset()
+    assert backend.counters()['device_clamped'] == 1
+
+
+@pytest.mark.parametrize(
+    ('pong_limit', 'host_timeout_ms', 'limits'),
+    [
+        (172369, 500, DeviceLimits(172369.0, 0.5)),
+        (50000, 250, DeviceLimits(50000.0, 0.25)),
+        # A firmware limit above what the regulators' sensors span does not raise the limit.
+        (300000, 65535, DeviceLimits(SENSOR_SPAN, 65.535)),
+        (0xFFFFFFFF, 20, DeviceLimits(SENSOR_SPAN, 0.02)),
+    ],
+)
+def test_limits_are_the_sensor_span_lowered_to_the_pong(
+    backends, pong_limit, host_timeout_ms, limits
+):
+    with scripted(lambda m: b'', pong_limit, host_timeout_ms) as device:
+        backend = backends(device.path)
+        assert backend.limits() == DeviceLimits(SENSOR_SPAN, None)
+        backend.open()
+        assert backend.limits() == limits
+        backend.close()
+        # Closed, the device may be swapped for another: only the static limit is known.
+        assert backend.limits() == DeviceLimits(SENSOR_SPAN, None)
+
+
+def test_a_device_that_can_actuate_nothing_is_refused(backends):
+    with scripted(lambda m: b'', max_pressure=0) as device:
+        backend = backends(device.path)
+        with pytest.raises(DeviceError, match='set-point limit of 0 Pa'):
+            backend.open()
+        assert backend.limits() == DeviceLimits(SENSOR_SPAN, None)
+        with pytest.raises(DeviceError, match='not open'):
+            backend.cycle([VENTED], 0.01)
+
+
+#: A pressure at the lower rail of the regulator's 10-bit ADC (a disconnected sensor), Pa.
+RAIL = math.floor(adc_to_pa(0.0))
+
+
+@pytest.mark.parametrize(
+    ('status', 'counts', 'pressures', 'conditions'),
+    [
+        (Status.NONE, (20000,) * 6, (0, 100000, -76, 206000), set()),
+        (Status.SENSOR_FAULT, (20000,) * 5 + (0xFFFF,), (0,) * 4, {Condition.SENSOR_FAULT}),
+        (Status.REGULATOR_FAULT, (20000,) * 6, (0,) * 4, {Condition.REGULATOR_FAULT}),
+        (Status.CLAMPED, (20000,) * 6, (0,) * 4, {Condition.CLAMPED}),
+        (Status.WATCHDOG_VENTED, (20000,) * 6, (0,) * 4, {Condition.WATCHDOG_VENTED}),
+        # What the values say counts as much as the flags (a firmware that forgot the flag).
+        (Status.NONE, (0xFFFF,) + (20000,) * 5, (0,) * 4, {Condition.SENSOR_FAULT}),
+        (Status.NONE, (20000,) * 6, (0, RAIL, 0, 0), {Condition.REGULATOR_FAULT}),
+        (Status.NONE, (20000,) * 6, (0, 0, 0, 2**31 - 1), {Condition.REGULATOR_FAULT}),
+        (
+            Status.SENSOR_FAULT | Status.REGULATOR_FAULT | Status.WATCHDOG_VENTED,
+            (0xFFFF,) * 6,
+            (0,) * 4,
+            {Condition.SENSOR_FAULT, Condition.REGULATOR_FAULT, Condition.WATCHDOG_VENTED},
+        ),
+    ],
+)
+def test_status_bits_and_values_become_conditions(backends, status, counts, pressures, conditions):
+    def reply(message: Message) -> bytes:
+        sample = SegmentSample(counts, pressures)
+        return protocol.encode(Readings(message.seq, 0, status, (sample,)))
+
+    with scripted(reply) as device:
+        backend = backends(device.path)
+        backend.open()
+        reading = backend.cycle([VENTED], 0.01)
+    assert reading.conditions == conditions
+    # The values themselves are passed on as reported: judging them is the driver's part.
+    assert reading.segments[0].pressures == tuple(map(float, pressures))
+    counters = backend.counters()
+    assert counters['device_watchdog_vents'] == (Condition.WATCHDOG_VENTED in conditions)
+    assert counters['device_clamped'] == (Condition.CLAMPED in conditions)
+
+
+def test_an_error_after_the_answer_in_the_same_read_is_a_device_error(backends):
+    def reply(message: Message) -> bytes:
+        assert isinstance(message, SetAndPoll)
+        # One write: the answer, then a fault the firmware found right after sampling.
+        fault = ErrorReport(0, ErrorCode.BUS_FAULT, 'I2C bus stuck low')
+        return protocol.encode(readings(message.seq, 1000)) + protocol.encode(fault)
+
+    with scripted(reply) as device:
+        backend = backends(device.path)
+        backend.open()
+        # Raised by the first cycle; at the latest (had the pty split the write) by the next one
+        # before it commands the faulted device again.
+        with pytest.raises(DeviceError, match='BUS_FAULT: I2C bus stuck low'):
+            backend.cycle([P1], 0.01)
+            backend.cycle([P1], 0.01)
+        requests = [m for m in device.received if isinstance(m, SetAndPoll)]
+    assert len(requests) == 1
+    assert backend.counters()['device_errors'] == 1
+
+
+def test_an_error_sent_between_cycles_is_raised_before_the_next_command(backends):
+    with scripted(lambda m: protocol.encode(readings(m.seq, 1000))) as device:
+        backend = backends(device.path)
+        backend.open()
+        backend.cycle([P1], 0.01)
+        # Unprompted, seq 0: the firmware found a fault on its own and vented.
+        device.pty.write(protocol.encode(ErrorReport(0, ErrorCode.INTERNAL, 'vented')))
+        # Waited on at the port itself: the ERROR is there to be read when the cycle starts.
+        assert backend._serial is not None
+        assert select.select([backend._serial.fileno()], [], [], 5.0)[0]
+        with pytest.raises(DeviceError, match='INTERNAL: vented'):
+            backend.cycle([P1], 0.01)
+        requests = [m for m in device.received if isinstance(m, SetAndPoll)]
+    # The faulted device was not commanded again.
+    assert len(requests) == 1
+    assert backend.counters()['device_errors'] == 1
+
+
+def test_frames_after_the_answer_are_kept_and_a_stale_watchdog_report_is_not_lost(backends):
+    requests: list[int] = []
+
+    def reply(message: Message) -> bytes:
+        assert isinstance(message, SetAndPoll)
+        requests.append(message.seq)
+        answer = protocol.encode(readings(message.seq, 1000 * len(requests)))
+        if len(requests) > 1:
+            return answer
+        # Behind the answer, in the same write, the late answer to a VENT_ALL the host did not
+        # wait for: it carries the watchdog vent, which the device reports only once.
+        vented = Readings(
+            (message.seq - 1) & 0xFFFF,
+            0,
+            Status.VENTED | Status.WATCHDOG_VENTED,
+            readings(0, 0).segments,
+        )
+        return answer + protocol.encode(vented)
+
+    with scripted(reply) as device:
+        backend = backends(device.path)
+        backend.open()
+        first = backend.cycle([VENTED], 0.01)
+        second = backend.cycle([VENTED], 0.01)
+    assert first.segments[0].counts[0] == 1000.0 and first.conditions == frozenset()
+    assert second.segments[0].counts[0] == 2000.0
+    assert second.conditions == {Condition.WATCHDOG_VENTED}
+    counters = backend.counters()
+    assert counters['stale_replies'] == 1 and counters['device_watchdog_vents'] == 1
+
+
+def test_the_answer_to_a_vent_all_carries_its_watchdog_report_to_the_next_reading(backends):
+    def reply(message: Message) -> bytes:
+        if isinstance(message, protocol.VentAll):
+            # The watchdog had fired before the host vented: its one report rides on this answer,
+            # which the host does not wait for.
+            status = Status.VENTED | Status.WATCHDOG_VENTED
+            return protocol.encode(Readings(message.seq, 0, status, readings(0, 0).segments))
+        return protocol.encode(readings(message.seq, 1000))
+
+    with scripted(reply) as device:
+        backend = backends(device.path)
+        backend.open()
+        backend.vent()
+        reading = backend.cycle([VENTED], 0.01)
+        assert backend.cycle([VENTED], 0.01).conditions == frozenset()
+    assert reading.conditions == {Condition.WATCHDOG_VENTED}
+    assert backend.counters()['device_watchdog_vents'] == 1
+    assert backend.counters()['stale_replies'] == 1
+
+
+@pytest.mark.parametrize(
+    ('text', 'shown'),
+    [
+        (b'ok\r\n[FATAL] [driver]: forged\x1b[2J', r'ok\x0d\x0a[FATAL] [driver]: forged\x1b[2J'),
+        (b'22.0 \xb5m', r'22.0 \xb5m'),  # not ASCII: still a fault, not a dropped frame
+        (b'x' * 120, 'x' * protocol.MAX_ERROR_TEXT),
+    ],
+)
+def test_an_error_text_reaches_the_message_escaped_and_bounded(backends, text, shown):
+    with scripted(lambda m: error_frame(text, code=ErrorCode.INTERNAL)) as device:
+        backend = backends(device.path)
+        backend.open()
+        with pytest.raises(DeviceError) as raised:
+            backend.cycle([VENTED], 0.01)
+    assert str(raised.value) == f'{device.path} reports INTERNAL: {shown}'
+    assert str(raised.value).isprintable()
+    assert backend.counters()['device_errors'] == 1
+
+
+@pytest.mark.parametrize('max_missed', [1, 3])
+def test_max_missed_counts_requests_in_total(backends, max_missed):
+    with scripted(lambda m: b'') as device:
+        backend = backends(device.path, reply_timeout=0.05, max_missed=max_missed)
+        backend.open()
+        with pytest.raises(DeviceError, match=f'no READINGS for {max_missed} requests in a row'):
+            backend.cycle([VENTED], 0.01)
+        requests = [m for m in device.received if isinstance(m, SetAndPoll)]
+    assert len(requests) == max_missed == backend.counters()['timeouts']
+
+
+def test_the_protocol_document_states_the_timing_parameters_as_the_code_uses_them():
+    section = (REPO / 'docs' / 'protocol.md').read_text().split('## 6. Timing')[1]
+    section = ' '.join(section.split('## 7.')[0].split())
+    defaults = inspect.signature(SerialBackend).parameters
+    timeout = re.search(r'`reply_timeout` \(a driver parameter, default ([0-9.]+) s\)', section)
+    assert timeout and float(timeout[1]) == defaults['reply_timeout'].default
+    missed = re.search(
+        r'`max_missed` \(a driver parameter, default ([0-9]+)\) counts requests in total', section
+    )
+    assert missed and int(missed[1]) == defaults['max_missed'].default
+    assert 'repeats up to' not in section
+
+
+@pytest.mark.parametrize('max_missed', [0, -1, 2.5, True, '3'])
+def test_max_missed_must_be_a_whole_number_of_requests(max_missed):
+    with pytest.raises(ValueError, match='max_missed'):
+        SerialBackend('/nonexistent', 1, max_missed=max_missed)
