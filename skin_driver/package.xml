@@ -12,7 +12,10 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>skin_interfaces</exec_depend>
   <exec_depend>skin_model</exec_depend>
+  <exec_depend>skin_ros</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>skin_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-serial</exec_depend>

@@ -22,8 +22,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'driver = skin_driver.driver:main',
-            'device = skin_driver.device:main',
+            'driver = skin_driver.executables:driver',
+            'device = skin_driver.executables:device',
         ],
     },
 )

@@ -22,8 +22,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'estimator = skin_estimation.estimator:main',
-            'learner = skin_estimation.learner:main',
+            'estimator = skin_estimation.executables:estimator',
+            'learner = skin_estimation.executables:learner',
         ],
     },
 )

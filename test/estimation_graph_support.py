@@ -138,10 +138,11 @@ class Stack:
     def command(self, psi: tuple[float, ...]) -> None:
         self.command_pub.publish(Float64MultiArray(data=[p * PSI for p in psi]))
 
-    def wait_learner_ready(self, diagnostics: list[DiagnosticArray], timeout: float = 20.0):
-        """Wait until the learner's diagnostics say a goal would be accepted now."""
+    def wait_learner_ready(self, diagnostics: list[DiagnosticArray], timeout: float = 20.0,
+                           since: int = 0):
+        """Wait until the learner's diagnostics (from index ``since`` on) say a goal would run."""
         def ready() -> bool:
-            status = self.status(diagnostics, 'learner')
+            status = self.status(diagnostics[since:], 'learner')
             return status is not None and status_values(status).get(READY_KEY) == 'true'
 
         if not self.probe.spin_until(ready, timeout):

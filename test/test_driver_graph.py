@@ -11,6 +11,8 @@ import pytest
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from skin_driver.i2c_backend import SETPOINT_UNIT
+
 PSI = 6894.757
 NS = '/skin/seg0'
 COMMANDER = """
@@ -73,8 +75,13 @@ def start_driver(graph, **params):
     return driver
 
 
-def assert_readings_and_actuation(streams, tolerance):
-    """Commands reach the plant and readings come back with the right values and units."""
+def assert_readings_and_actuation(streams, tolerance, resolution=0.0):
+    """
+    Commands reach the plant and readings come back with the right values and units.
+
+    ``pressure/applied`` is what the device took: the command, to within the set-point
+    ``resolution`` (Pa) of the backend.
+    """
     assert streams.probe.spin_until(lambda: len(streams.raw) > 5, 20.0), 'no sensors/raw'
     raw = streams.raw[-1]
     assert raw.layout.dim[0].label == 'sensor' and raw.layout.dim[0].size == 6
@@ -92,7 +99,8 @@ def assert_readings_and_actuation(streams, tolerance):
     assert measured.layout.dim[0].label == 'actuator' and len(measured.data) == 4
     assert all(abs(p) < tolerance for p in measured.data[:3])
     streams.command_for([0.0, 0.0, 0.0, target], 0.8)
-    assert list(streams.applied[-1].data) == [0.0, 0.0, 0.0, target]
+    applied = list(streams.applied[-1].data)
+    assert applied[:3] == [0.0, 0.0, 0.0] and abs(applied[3] - target) <= resolution, applied
     # Actuator 4 bends to +kappa_x (2019 Eq 7b), which stretches sensor 2 (2019 Eq 1a).
     assert streams.raw[-1].data[1] > rest_v2 + 50.0, (rest_v2, streams.raw[-1].data)
     return rest_v2
@@ -162,7 +170,7 @@ def test_i2c_backend_through_the_register_model(graph):
     start_driver(graph, backend='i2c', i2c_bus='sim')
     streams = Streams(graph.probe)
     # One 8-bit set point unit is 0.147 psi and the regulator holds within its 1.47 psi band.
-    assert_readings_and_actuation(streams, tolerance=1.8 * PSI)
+    assert_readings_and_actuation(streams, tolerance=1.8 * PSI, resolution=SETPOINT_UNIT / 2)
     status = streams.device_status()
     assert status is not None and status.hardware_id == 'i2c'
     assert int(values_of(status)['transfers']) > 0
@@ -192,7 +200,8 @@ def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_p
     first = start_device(graph, link, 'device_a')
     start_driver(graph, backend='serial', port=str(link), reconnect_max=0.5)
     streams = Streams(graph.probe)
-    assert_readings_and_actuation(streams, tolerance=1.6 * PSI)
+    # The serial line carries whole Pa, rounded down.
+    assert_readings_and_actuation(streams, tolerance=1.6 * PSI, resolution=1.0)
     status = streams.device_status()
     assert status is not None and status.hardware_id == 'serial'
     assert int(values_of(status)['frames_ok']) > 0

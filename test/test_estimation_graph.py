@@ -251,5 +251,6 @@ def test_learner_vents_and_releases_on_the_way_out(presets):
     assert stack.learner.stop() == 0
     print(f'learner SIGINT: vent command {1e3 * (vented - stopped):.0f} ms after the signal')
     # Leave the stack as the other tests expect it, whatever order they run in.
+    mark = len(graph.diagnostics)  # the stopped learner's last word was 'ready' too
     stack.learner = stack.start_learner(name='dragon_learner_restarted')
-    stack.wait_learner_ready(graph.diagnostics)
+    stack.wait_learner_ready(graph.diagnostics, since=mark)

@@ -44,6 +44,7 @@ from skin_driver.protocol import (
 )
 from skin_model import defaults
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
+from skin_ros.signals import STOP
 
 #: The firmware's default set-point limit: 25 psi in whole Pa (172369).
 DEFAULT_MAX_PRESSURE = round(defaults.MAX_PRESSURE)
@@ -380,9 +381,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     def request_stop(signum: int, frame: FrameType | None) -> None:
         os.write(stop_write, b'\x00')
 
-    # Installed first, so a signal during start-up also ends in a clean stop.
+    # Installed first, so a signal during start-up also ends in a clean stop; one that came
+    # while the entry point was still importing this module is in STOP.
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
+    if STOP.is_set():
+        return 0
     args = list(sys.argv[1:] if argv is None else argv)
     # Launch files append ROS arguments to every executable; this one is not a ROS node.
     if '--ros-args' in args:

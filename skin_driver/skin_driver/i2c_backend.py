@@ -159,7 +159,8 @@ def smbus_factory(bus: int | str) -> Callable[[], I2cBus]:
     def open_bus() -> I2cBus:
         import smbus2  # only hardware needs it; tests and sim run on SimulatedI2cBus
 
-        return smbus2.SMBus(bus)
+        opened: I2cBus = smbus2.SMBus(bus)
+        return opened
 
     return open_bus
 

@@ -25,7 +25,8 @@ import threading
 from skin_driver.backend import Reading, SegmentReading
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 
-#: Counts a sensor board can report, IC: a u16 whose top value means "did not answer".
+#: Counts a sensor board can report, IC: a u16 whose top value means "did not answer". A board
+#: that answers 0 is dead or disconnected, which the estimator names; that stays a reading.
 COUNT_RANGE = (0.0, 65535.0)
 #: How far outside [0, the device's limit] a measured pressure may read and still be a reading
 #: (sensor offset, overshoot), as a fraction of the limit; beyond it the regulator is faulty.
@@ -253,7 +254,7 @@ def check_reading(reading: Reading, max_measurable: float) -> tuple[Reading, lis
     problems = []
     for segment in reading.segments:
         counts = tuple(
-            c if math.isfinite(c) and COUNT_RANGE[0] < c < COUNT_RANGE[1] else math.nan
+            c if math.isfinite(c) and COUNT_RANGE[0] <= c < COUNT_RANGE[1] else math.nan
             for c in segment.counts
         )
         pressures = []

@@ -103,3 +103,22 @@ def test_no_sequence_of_commands_reaches_the_device_out_of_bounds(sequence):
                 assert math.isfinite(p) and 0.0 <= p <= ceiling
             if g.estopped:
                 assert pressures == VENTED
+
+
+def test_check_reading_turns_implausible_values_into_nan_and_names_them():
+    from skin_driver.backend import Reading, SegmentReading
+    from skin_driver.safety import check_reading
+
+    limit = 206843.0
+    good = SegmentReading((20000.0, 0.0, 21000.0, 21000.0, 25000.0, 25000.0),
+                          (1000.0, -2000.0, 0.0, limit))
+    bad = SegmentReading((65535.0, -1.0, math.inf, 21000.0, 25000.0, 25000.0),
+                         (-2147483648.0, 0.0, 1e6, math.nan))
+    reading, problems = check_reading(Reading(1.0, (good, bad)), limit)
+    assert reading.segments[0] == good and problems[0] == ''
+    counts = reading.segments[1].counts
+    assert all(math.isnan(c) for c in counts[:3]) and counts[3] == 21000.0
+    pressures = reading.segments[1].pressures
+    assert math.isnan(pressures[0]) and pressures[1] == 0.0 and math.isnan(pressures[2])
+    assert problems[1] == ('implausible measured pressure on a1: -2.14748e+09 Pa '
+                           '(plausible -20684 to 227527 Pa)')

@@ -5,9 +5,10 @@ rclpy's own SIGINT handler would shut the context down before ``finally`` runs, 
 must vent on the way out could no longer publish. Raising KeyboardInterrupt from a signal handler
 is no better: it lands wherever the main thread is, inside rclpy's message conversion or inside a
 shutdown that is joining a device thread, and a second Ctrl-C would then cut the vent short. So
-SIGINT and SIGTERM only set a flag, however often they arrive; the executor spins with a 0.1 s
-wait so the flag is seen promptly, and the node's ``shutdown`` (the vent hook) always runs while
-its context is still up.
+SIGINT and SIGTERM only set a flag (``skin_ros.signals``), however often they arrive, from the
+moment the executable's entry point starts; the executor spins with a 0.1 s wait so the flag is
+seen promptly, and the node's ``shutdown`` (the vent hook) always runs while its context is
+still up.
 
 Exit codes: 0 after SIGINT, SIGTERM or an external shutdown; 2 when the node refused its
 configuration or parameters (nothing was started, so nothing was actuated); 1 when it failed while
@@ -17,10 +18,8 @@ running (an exception out of a callback, or ``SkinNode.fail``), after the vent h
 from __future__ import annotations
 
 from collections.abc import Callable
-import signal
 import threading
 import traceback
-from types import FrameType
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -31,6 +30,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from skin_model.config import ConfigError
 from skin_ros.params import ParameterError
+from skin_ros.signals import catch_stop_signals
 
 #: Errors a node's constructor raises for a bad experiment file or parameter value.
 CONFIGURATION_ERRORS = (ConfigError, ParameterError, ParameterException, ValueError)
@@ -74,14 +74,10 @@ class SkinNode(Node):
 
 def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
     """Run the node ``factory`` builds as a ROS 2 executable; exits the process on failure."""
+    stop = catch_stop_signals()
+    if stop.is_set():
+        return  # stopped while the executable was still importing: nothing was started
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-
-    def request_stop(signum: int, frame: FrameType | None) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
     logger = rclpy.logging.get_logger(name)
     code = 0
     node: Node | None = None
