@@ -142,7 +142,8 @@ def callback_us() -> tuple[float, float]:
         msg = Float64MultiArray()
         msg.layout.dim.append(MultiArrayDimension(label='sensor', size=6, stride=6))
         msg.data = [c.counts(x) for c, x in zip(skin.sensors, (*vertical, lh, lh), strict=True)]
-        timer = timeit.Timer(lambda: node._on_raw(msg))
+        info = {'source_timestamp': 0, 'received_timestamp': 0}
+        timer = timeit.Timer(lambda: node._on_raw(msg, info))
         number = 5000
         times = [t / number * 1e6 for t in timer.repeat(repeat=5, number=number)]
         return min(times), statistics.median(times)

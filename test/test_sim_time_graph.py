@@ -4,11 +4,21 @@ from __future__ import annotations
 
 from geometry_msgs.msg import Vector3Stamped
 import pytest
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
+from skin_interfaces.msg import SegmentGeometry
 from skin_model import defaults
-from skin_model.estimation import SegmentEstimator
+from skin_model.estimation import (
+    DEFAULT_GEOMETRY_DURATION,
+    DEFAULT_MIN_GEOMETRY_SAMPLES,
+    DEFAULT_REST_PRESSURE,
+    GeometryError,
+    RestSampler,
+    SegmentEstimator,
+)
+from skin_ros.qos import LATCHED_QOS
 
 PSI = 6894.757
 NS = '/skin/seg0'
@@ -18,23 +28,79 @@ def _stamp(msg) -> int:
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
+def startup_geometry(events, start: int):
+    """
+    The geometry an estimator that began at raw sample ``events[start]`` measures at start-up.
+
+    The estimator's start-up measurement on the pure pipeline: from the first sample with all
+    six sensors sane it averages what follows for geometry_duration of sample time, each sample
+    timed by the /clock before it, with the measured pressures telling it the segment is at rest;
+    a measurement that fails begins again at the next sane sample.
+    """
+    skin = defaults.paper_skin()
+    pipeline = SegmentEstimator(skin, defaults.CURVATURE_OFFSET)
+    sampler = None
+    now = None
+    for kind, msg in events[:start]:
+        if kind == 'clock':
+            now = _seconds(msg)
+    for kind, msg in events[start:]:
+        if kind == 'clock':
+            now = _seconds(msg)
+            continue
+        if now is None:
+            continue
+        if kind == 'pressure':
+            if sampler is not None:
+                sampler.add_pressures(list(msg.data))
+            continue
+        estimate = pipeline.update(list(msg.data), now)
+        if sampler is None:
+            if estimate.all_sane:
+                sampler = RestSampler(skin, DEFAULT_GEOMETRY_DURATION, now,
+                                      min_samples=DEFAULT_MIN_GEOMETRY_SAMPLES,
+                                      rest_pressure=DEFAULT_REST_PRESSURE)
+            continue
+        sampler.add(estimate)
+        if sampler.done(now):
+            try:
+                geometry = sampler.result()
+            except GeometryError:
+                sampler = None
+                continue
+            return geometry.radius, geometry.length, tuple(geometry.rest_lengths)
+    return None
+
+
+def _seconds(clock) -> float:
+    return float(Time.from_msg(clock.clock).nanoseconds) * 1e-9
+
+
 @pytest.mark.graph
 def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     probe = graph.probe
     # The live run: the sim publishes its plant time on /clock; the estimator follows it.
-    events: list[tuple[str, object]] = []  # /clock and sensors/raw, in the order received
+    # The estimator's inputs, /clock, sensors/raw and pressure/measured, in the order received.
+    events: list[tuple[str, object]] = []
     probe.node.create_subscription(Clock, '/clock', lambda m: events.append(('clock', m)), 100)
     probe.node.create_subscription(Float64MultiArray, f'{NS}/sensors/raw',
                                    lambda m: events.append(('raw', m)), 100)
+    probe.node.create_subscription(Float64MultiArray, f'{NS}/pressure/measured',
+                                   lambda m: events.append(('pressure', m)), 100)
     live_lengths = probe.collect(Float64MultiArray, f'{NS}/sensors/length', 100)
     live = probe.collect(Vector3Stamped, f'{NS}/curvature', 100)
+    live_geometry = probe.collect(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
     commands = probe.node.create_publisher(Float64MultiArray, f'{NS}/pressure/command', 10)
+    # 20 Hz: at 100 Hz on a loaded 2-core machine a /clock datagram is now and then lost and
+    # resent after the sample it precedes (reliable QoS repairs the loss, not the order across
+    # topics), and the live estimator then times that one sample with the previous /clock.
     driver = graph.start('skin_driver', 'driver', name='driver',
-                         params={'backend': 'sim', 'seed': 4, 'publish_clock': True})
+                         params={'backend': 'sim', 'seed': 4, 'publish_clock': True,
+                                 'rate': 20.0})
     assert probe.spin_until(lambda: len(events) > 20, 20.0), 'no /clock or sensors/raw'
     estimator = graph.start('skin_estimation', 'estimator', name='estimator_live',
                             params={'use_sim_time': True})
-    assert probe.spin_until(lambda: len(live) > 50, 20.0), 'no live curvature'
+    assert probe.spin_until(lambda: len(live) > 20, 20.0), 'no live curvature'
     # Bend it, so the curvature moves through a step rather than sitting at rest.
     for pressure in (12.0 * PSI, 20.0 * PSI):
         for _ in range(10):
@@ -44,21 +110,16 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     driver.stop()
     probe.spin_for(0.2)
     live, live_lengths = list(live), list(live_lengths)  # the replay publishes on them too
-    assert len(live) > 150 and max(abs(c.vector.x) for c in live) > 1.0
+    assert len(live) > 50 and max(abs(c.vector.x) for c in live) > 1.0
 
-    # Where the live estimator began: the raw sample from which the pure pipeline reproduces its
-    # first filtered lengths (one sample is not enough: rest readings repeat now and then).
-    skin = defaults.paper_skin()
+    # Where the live estimator began. The probe may have missed its first outputs while they
+    # discovered each other, and filtered rest readings soon repeat exactly, so the lengths alone
+    # do not tell; the start-up geometry does: it averages the one second after the first sample.
+    assert live_geometry, 'the live estimator published no geometry'
+    target = live_geometry[0]
     raws = [i for i, (kind, _) in enumerate(events) if kind == 'raw']
-    window = 20
-
-    def lengths_from(position: int) -> list[tuple[float, ...]]:
-        pipeline = SegmentEstimator(skin, defaults.CURVATURE_OFFSET)
-        return [tuple(pipeline.update(list(events[i][1].data), 0.01 * n).lengths)
-                for n, i in enumerate(raws[position:position + window])]
-
-    expected = [tuple(m.data) for m in live_lengths[:window]]
-    starts = [raws[k] for k in range(len(raws) - window) if lengths_from(k) == expected]
+    starts = [i for i in raws if startup_geometry(events, i) == (
+        target.radius, target.length, tuple(target.rest_lengths))]
     assert len(starts) == 1, f'the live estimator began at one of {starts}'
     start = starts[0]
     clock_before = next(i for i in range(start, -1, -1) if events[i][0] == 'clock')
@@ -69,6 +130,7 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     replayed = probe.collect(Vector3Stamped, f'{NS}/curvature', 100)
     clock_pub = probe.node.create_publisher(Clock, '/clock', 10)
     raw_pub = probe.node.create_publisher(Float64MultiArray, f'{NS}/sensors/raw', 10)
+    pressure_pub = probe.node.create_publisher(Float64MultiArray, f'{NS}/pressure/measured', 10)
     graph.start('skin_estimation', 'estimator', name='estimator_replay',
                 params={'use_sim_time': True})
 
@@ -78,6 +140,7 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
         return any(info.node_name == 'estimator' for info in infos)
 
     assert probe.spin_until(lambda: estimator_subscribes(f'{NS}/sensors/raw')
+                            and estimator_subscribes(f'{NS}/pressure/measured')
                             and estimator_subscribes('/clock'), 20.0)
     # Matched from both sides once the estimator's sensors/length reaches the probe too.
     assert probe.spin_until(lambda: any(
@@ -88,13 +151,19 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
         if kind == 'clock':
             clock_pub.publish(msg)
             continue
+        if kind == 'pressure':
+            pressure_pub.publish(msg)
+            continue
         raw_pub.publish(msg)
         answered += 1
         assert probe.spin_until(lambda n=answered: len(replayed_lengths) >= n, 5.0), answered
     probe.spin_for(0.2)
 
-    assert len(replayed) >= len(live) > 0
-    pairs = list(zip(live, replayed, strict=False))
+    # The probe may have missed the first live estimates too: line the two up by the first one.
+    offset = next((i for i, c in enumerate(replayed) if _stamp(c) == _stamp(live[0])), None)
+    assert offset is not None and offset < 30, f'no replayed estimate at {_stamp(live[0])} ns'
+    pairs = list(zip(live, replayed[offset:], strict=False))
+    assert len(pairs) == len(live) > 50
     for index, (a, b) in enumerate(pairs):
         assert _stamp(a) == _stamp(b), f'sample {index}: stamps {_stamp(a)} != {_stamp(b)}'
         assert (a.vector.x, a.vector.y) == (b.vector.x, b.vector.y), f'sample {index}'

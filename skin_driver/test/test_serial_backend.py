@@ -43,7 +43,7 @@ from skin_driver.serial_backend import SerialBackend
 
 REPO = Path(__file__).resolve().parents[2]
 #: The twin runs from the sources under test, not from install/ (which may predate them).
-SOURCES = [REPO / 'skin_driver', REPO / 'skin_model', REPO / 'skin_sim']
+SOURCES = [REPO / 'skin_driver', REPO / 'skin_model', REPO / 'skin_ros', REPO / 'skin_sim']
 
 
 class TwinProcess:

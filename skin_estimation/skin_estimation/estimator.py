@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 import math
 
@@ -32,6 +33,7 @@ from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_na
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
+from skin_ros.sample_time import SampleTime
 from skin_ros.segment import segment_context, SegmentParameters
 
 #: Longest geometry window a learn_geometry request may ask for (s).
@@ -90,6 +92,7 @@ class Estimator(SkinNode):
             stale_timeout=params.stale_timeout,
         )
 
+        self.sample_time = SampleTime(self)
         topic = self.segment.topic
         self.length_pub = self.create_publisher(Float64MultiArray, topic('sensors/length'),
                                                 STREAM_QOS)
@@ -97,8 +100,9 @@ class Estimator(SkinNode):
                                                    STREAM_QOS)
         self.geometry_pub = self.create_publisher(SegmentGeometry, topic('geometry'),
                                                   LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, topic('sensors/raw'), self._on_raw,
-                                 STREAM_QOS)
+        # rclpy's annotation omits the (message, info) callback it supports.
+        self.create_subscription(Float64MultiArray, topic('sensors/raw'),
+                                 self._on_raw, STREAM_QOS)  # type: ignore[arg-type]
         self.create_subscription(Float64MultiArray, topic('pressure/measured'),
                                  self._on_pressure, STREAM_QOS)
         # The service is a coroutine that awaits samples: its group must not exclude the
@@ -112,6 +116,7 @@ class Estimator(SkinNode):
         self._bad_input = ''
         self._published = 0
         self._withheld = 0
+        self._waiting_for_clock = 0
         self._geometry_note = 'measuring at start-up once readings arrive'
         self.get_logger().info(
             f'segment {self.segment.label} ({self.segment.experiment.source}), '
@@ -120,7 +125,7 @@ class Estimator(SkinNode):
 
     def _now(self) -> float:
         """Return the node's ROS time, s: wall time, or the bag's or the sim's (use_sim_time)."""
-        return float(self.get_clock().now().nanoseconds) * 1e-9
+        return float(self.sample_time.now().nanoseconds) * 1e-9
 
     @property
     def geometry(self) -> RestGeometry | None:
@@ -135,8 +140,11 @@ class Estimator(SkinNode):
         self.pipeline.stale_timeout = params.stale_timeout
 
     # --- samples --------------------------------------------------------------------------
-    def _on_raw(self, msg: Float64MultiArray) -> None:
-        arrival = self.get_clock().now()
+    def _on_raw(self, msg: Float64MultiArray, info: Mapping[str, int]) -> None:
+        arrival = self.sample_time.of(info)
+        if arrival is None:
+            self._waiting_for_clock += 1  # use_sim_time and no /clock yet: the sample has no time
+            return
         now = float(arrival.nanoseconds) * 1e-9
         try:
             counts = array_values(msg, SENSOR_LABEL, len(SENSOR_NAMES), 'IC')
@@ -172,11 +180,11 @@ class Estimator(SkinNode):
         self._measurement.sampler.add_pressures(values)
 
     # --- geometry -------------------------------------------------------------------------
-    def _begin_measurement(self, duration: float, automatic: bool) -> _Measurement:
+    def _begin_measurement(self, duration: float, automatic: bool, now: float) -> _Measurement:
         sampler = RestSampler(
             self.pipeline.skin,
             duration,
-            self._now(),
+            now,
             min_samples=self.settings.values.min_geometry_samples,
             rest_pressure=self.settings.values.rest_pressure,
         )
@@ -187,7 +195,8 @@ class Estimator(SkinNode):
         if self._measurement is None:
             if self.geometry is None and estimate.all_sane:
                 # Start-up: measure as soon as sane readings arrive (2019 §V-A: at power-up).
-                self._begin_measurement(self.settings.values.geometry_duration, automatic=True)
+                self._begin_measurement(self.settings.values.geometry_duration, automatic=True,
+                                        now=now)
             return
         measurement = self._measurement
         measurement.sampler.add(estimate)
@@ -213,7 +222,7 @@ class Estimator(SkinNode):
         self.pipeline.geometry = geometry
         self._geometry_note = ''
         msg = SegmentGeometry()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = self.sample_time.now().to_msg()
         msg.header.frame_id = self.segment.frame_id
         _fill_geometry(msg, geometry, self.pipeline.curvature_offset)
         self.geometry_pub.publish(msg)
@@ -240,7 +249,7 @@ class Estimator(SkinNode):
         # caller's), then measure this caller's own window.
         while self._measurement is not None:
             await self._measurement.future
-        outcome = await self._begin_measurement(duration, automatic=False).future
+        outcome = await self._begin_measurement(duration, automatic=False, now=self._now()).future
         if isinstance(outcome, RestGeometry):
             response.success = True
             _fill_geometry(response, outcome, self.pipeline.curvature_offset)
@@ -275,10 +284,13 @@ class Estimator(SkinNode):
                           f'no curvature: {last.reason}')
         elif problems:
             status.report(Level.WARN, 'curvature from the sane sensors; ' + '; '.join(problems))
+        if not self.sample_time.now().nanoseconds:
+            status.report(Level.WARN, 'use_sim_time: waiting for /clock; sensors/raw not used')
         geometry = self.geometry
         status.set(
             curvature_published=self._published,
             curvature_withheld=self._withheld,
+            samples_before_clock=self._waiting_for_clock,
             methods=', '.join(last.methods) if last is not None and last.curvature else '',
             alpha=self.pipeline.alpha,
             offset_mode=self.pipeline.offset_mode,

@@ -2,6 +2,7 @@
 
 import math
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
@@ -231,3 +232,21 @@ def test_namespace_gives_relative_names_and_the_segment(ros, tmp_path):
     # Outside a namespace, absolute names of the configured robot and segment.
     other = ros.make(Estimator, {'config': str(config), 'segment': 'seg0'})
     assert other.segment.prefix == '/arm/seg0/'
+
+
+def test_on_sim_time_samples_wait_for_the_clock(ros):
+    from rosgraph_msgs.msg import Clock
+
+    from skin_ros.diagnostics import status_values
+
+    node = ros.make(Estimator, {**FAST, 'use_sim_time': True})
+    feed = Feed(ros)
+    feed.send(rest_lengths(), 0.5)
+    assert feed.lengths == [] and node._waiting_for_clock > 0  # no time: nothing estimated
+    assert ros.spin_until(lambda: (s := feed.estimator_status()) is not None
+                          and 'waiting for /clock' in s.message, 3.0)
+    assert int(status_values(feed.estimator_status())['samples_before_clock']) > 0
+    clock = ros.helper.create_publisher(Clock, '/clock', 10)
+    clock.publish(Clock(clock=Time(sec=100)))
+    assert feed.until(rest_lengths(), lambda: len(feed.lengths) > 5, 5.0)
+    assert node.sample_time.now().nanoseconds >= 100 * 10**9

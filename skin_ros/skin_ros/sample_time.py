@@ -1,0 +1,84 @@
+"""The time a sample belongs to: on use_sim_time, the /clock published just before it."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+
+#: Deep and reliable, unlike rclpy's own /clock subscription (best effort, depth 1).
+SAMPLE_CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE
+)
+#: /clock messages kept to place samples among them (a second of a 100 Hz simulator, and more).
+HISTORY = 256
+
+
+class SampleTime:
+    """
+    Time samples by the stream they came in, not by the moment they happen to be handled.
+
+    On ``use_sim_time`` rclpy's clock keeps only the newest /clock (best effort, depth 1), and an
+    executor takes one message per subscription per wait: a node that falls behind, or that
+    starts with messages queued, times queued samples with whatever /clock it has taken, and a
+    replay of the same stream gives other times than the live run. Here each sample is placed in
+    the stream by the source timestamps DDS gives every message: its time is that of the last
+    /clock published before it. The simulator and the bag player publish a cycle's /clock before
+    its data, from one process, so that /clock has arrived whenever the sample has; the queue is
+    drained before a sample is timed. Off ``use_sim_time`` a sample's time is the node's clock.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._sim = bool(node.get_parameter('use_sim_time').value)
+        self._clock_type = node.get_clock().clock_type
+        self._history: deque[tuple[int, Time]] = deque(maxlen=HISTORY)
+        # rclpy's annotation omits the (message, info) callback it supports.
+        self._subscription = (
+            node.create_subscription(Clock, '/clock', self._on_clock,  # type: ignore[arg-type]
+                                     SAMPLE_CLOCK_QOS)
+            if self._sim else None
+        )
+
+    def _on_clock(self, msg: Clock, info: Mapping[str, int]) -> None:
+        self._history.append(
+            (int(info['source_timestamp']), Time.from_msg(msg.clock, clock_type=self._clock_type))
+        )
+
+    def _drain(self) -> None:
+        subscription = self._subscription
+        if subscription is None:
+            return
+        while True:
+            # What the executor would hand _on_clock later, taken now: the same rclpy call.
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+            if taken is None:
+                return
+            self._on_clock(taken[0], taken[1])
+
+    def of(self, info: Mapping[str, int]) -> Time | None:
+        """
+        Return the time of a sample with message ``info``, or None when it has no time yet.
+
+        None on ``use_sim_time`` before the first /clock: such a sample must not be used.
+        """
+        if not self._sim:
+            return self._node.get_clock().now()
+        self._drain()
+        source = int(info['source_timestamp'])
+        for published, time in reversed(self._history):
+            if published <= source:
+                return time
+        return None
+
+    def now(self) -> Time:
+        """Return the time of the latest /clock (on use_sim_time) or the node's clock."""
+        if not self._sim:
+            return self._node.get_clock().now()
+        self._drain()
+        return self._history[-1][1] if self._history else Time(clock_type=self._clock_type)
