@@ -102,7 +102,8 @@ class Stack:
         self.ns = f'/{robot}/seg0'
         self.driver = self.start_driver()
         self.estimator = graph.start('skin_estimation', 'estimator', name=f'{robot}_estimator',
-                                     params={'config': str(config), **(estimator_params or {})})
+                                     params={'config': str(config), **(estimator_params or {})},
+                                     namespace=self.ns)
         self.learner = self.start_learner() if learner else None
         probe = graph.probe
         self.probe = probe
@@ -129,11 +130,12 @@ class Stack:
     def start_driver(self, name: str | None = None):
         return self.graph.start('skin_driver', 'driver', name=name or f'{self.robot}_driver',
                                 params={'config': str(self.config), 'backend': 'sim',
-                                        'time_scale': 1.0, 'seed': self.seed})
+                                        'time_scale': 1.0, 'seed': self.seed},
+                                namespace=f'/{self.robot}')
 
     def start_learner(self, name: str | None = None):
         return self.graph.start('skin_estimation', 'learner', name=name or f'{self.robot}_learner',
-                                params={'config': str(self.config)})
+                                params={'config': str(self.config)}, namespace=self.ns)
 
     def command(self, psi: tuple[float, ...]) -> None:
         self.command_pub.publish(Float64MultiArray(data=[p * PSI for p in psi]))

@@ -132,16 +132,23 @@ class Graph:
         self._probe: Any = None
 
     def start(self, package: str, executable: str, *args: str,
-              params: dict[str, Any] | None = None, name: str | None = None) -> NodeProcess:
-        """Start an installed executable with ``--ros-args -p k:=v`` for each parameter."""
+              params: dict[str, Any] | None = None, name: str | None = None,
+              namespace: str | None = None) -> NodeProcess:
+        """Start an installed executable with ``--ros-args -p k:=v`` for each parameter.
+
+        ``namespace`` pushes the node into it (``-r __ns:=...``): nodes of several robots in one
+        graph then have names of their own, as ROS requires.
+        """
         path = executable_path(package, executable)
         if not os.access(path, os.X_OK):
             raise AssertionError(f'{path} is not an installed executable: run make setup')
         command = [str(path), *args]
-        if params:
+        if params or namespace:
             command.append('--ros-args')
-            for key, value in params.items():
+            for key, value in (params or {}).items():
                 command += ['-p', f'{key}:={_param_text(value)}']
+            if namespace:
+                command += ['-r', f'__ns:={namespace}']
         process = NodeProcess(name or f'{executable}{len(self.processes)}', command, self.env,
                               self.log_dir)
         self.processes.append(process)

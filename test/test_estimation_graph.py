@@ -239,7 +239,7 @@ def test_learner_vents_and_releases_on_the_way_out(presets):
     _, handle = run_goal(graph, stack, LearnStiffness.Goal(), feedback)
     assert handle.accepted
     assert probe.spin_until(lambda: len(feedback) >= 1, 30.0)
-    assert probe.spin_until(lambda: owner and owner[-1].data == '/learner', 5.0), \
+    assert probe.spin_until(lambda: owner and owner[-1].data == f'{stack.ns}/learner', 5.0), \
         [m.data for m in owner]
     assert max(stack.commands[-1][1]) > 0.0
     stopped = time.monotonic()
