@@ -249,3 +249,25 @@ def test_a_second_signal_during_shutdown_still_vents(graph, tmp_path, signals):
     assert driver.stop(timeout=10.0) == 0
     assert 'Traceback' not in driver.stderr()
     device.wait_for_output('VENT_ALL', timeout=5.0)
+
+
+@pytest.mark.graph
+def test_a_bridge_with_a_lower_limit_lowers_max_pressure(graph, tmp_path):
+    link = tmp_path / 'strict_tty'
+    device = graph.start('skin_driver', 'device', '--link', str(link), '--max-pressure', '100000',
+                         name='device_strict')
+    device.wait_for_output('/dev/pts/')
+    start_driver(graph, backend='serial', port=str(link))
+    streams = Streams(graph.probe)
+    assert graph.probe.spin_until(
+        lambda: (s := streams.device_status()) is not None
+        and values_of(s).get('max_pressure_pa') == '100000', 15.0), 'PONG limit not adopted'
+    # Above the bridge's limit: refused by the driver, never sent for the bridge to clamp.
+    streams.command_for([0.0, 0.0, 0.0, 120e3], 0.5)
+    assert all(msg.data[3] == 0.0 for msg in streams.applied)
+    assert streams.command_until([0.0, 0.0, 0.0, 90e3],
+                                 lambda: streams.applied and streams.applied[-1].data[3] == 90e3,
+                                 5.0)
+    assert graph.probe.spin_until(
+        lambda: any(values_of(s).get('rejected_commands', '0') != '0'
+                    for a in streams.diagnostics[-1:] for s in a.status), 3.0)
