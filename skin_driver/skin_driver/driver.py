@@ -357,8 +357,9 @@ class Driver(SkinNode):
         reading, problems = check_reading(raw, self.device_max_pressure)
         if Condition.REGULATOR_FAULT in reading.conditions:
             problems = [p or 'the device reports a regulator fault' for p in problems]
-        for index, problem in enumerate(problems):
-            self.gate.inhibit(index, problem)
+        if problems != self.segment_problems:
+            for index, problem in enumerate(problems):
+                self.gate.inhibit(index, problem)
         with self._state_lock:
             self.conditions = reading.conditions
             for condition in reading.conditions:

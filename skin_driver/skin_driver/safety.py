@@ -250,17 +250,19 @@ def check_reading(reading: Reading, max_measurable: float) -> tuple[Reading, lis
     """
     low = -PRESSURE_MARGIN * max_measurable
     high = (1.0 + PRESSURE_MARGIN) * max_measurable
+    count_low, count_high = COUNT_RANGE
+    if all(all(count_low <= c < count_high for c in segment.counts)
+           and all(low <= p <= high for p in segment.pressures) for segment in reading.segments):
+        # The usual cycle: nothing to replace (NaN fails every comparison, so it goes below).
+        return reading, [''] * len(reading.segments)
     segments = []
     problems = []
     for segment in reading.segments:
-        counts = tuple(
-            c if math.isfinite(c) and COUNT_RANGE[0] <= c < COUNT_RANGE[1] else math.nan
-            for c in segment.counts
-        )
+        counts = tuple(c if count_low <= c < count_high else math.nan for c in segment.counts)
         pressures = []
         problem = ''
         for actuator, value in enumerate(segment.pressures):
-            if math.isfinite(value) and low <= value <= high:
+            if low <= value <= high:
                 pressures.append(value)
                 continue
             pressures.append(math.nan)
