@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from skin_model.actuator import ForceSurface
 from skin_model.defaults import MAX_PRESSURE
 from skin_model.kinematics import line_lengths
-from skin_model.pressures import clamp_pressures, Pressures
+from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_model.units import PSI
 from skin_model.validation import finite, non_negative, positive, vector
 
@@ -79,6 +79,10 @@ class IncrementalPD:
     """
     2019 Eq 8: each period the pulling actuator's pressure changes by kp e + kd de/dt.
 
+    The paper's gains are per 10 Hz period. At another rate the increment is scaled by
+    dt / ``period`` (``period`` = 0.1 s, the paper's), so the law integrates the same pressure per
+    second of error whatever the rate: at 10 Hz it is Eq 8 exactly.
+
     Eq 8 as printed divides the error itself by dt; the derivative term here uses the change of
     the error, (e - e_prev) / dt, which is what a PD law means (DESIGN §5). For kappa_d > 0 on an
     axis the actuator on its concave side (3 for y, 4 for x) integrates the increments and its
@@ -92,10 +96,12 @@ class IncrementalPD:
         kp: float = DEFAULT_KP,
         kd: float = DEFAULT_KD,
         max_pressure: float = MAX_PRESSURE,
+        period: float = 1.0 / DEFAULT_RATE,
     ) -> None:
         self.kp = non_negative('kp', kp, 'Pa per 1/m')
         self.kd = non_negative('kd', kd, 'Pa s per 1/m')
         self.max_pressure = positive('max_pressure', max_pressure, 'Pa')
+        self.period = positive('period', period, 's')
         self._accumulated = [0.0, 0.0, 0.0, 0.0]
         self._axes = {'x': _AxisState(), 'y': _AxisState()}
 
@@ -122,7 +128,7 @@ class IncrementalPD:
         error = desired - measured
         derivative = 0.0 if state.previous_error is None else (error - state.previous_error) / dt
         state.previous_error = error
-        increment = self.kp * error + self.kd * derivative
+        increment = (self.kp * error + self.kd * derivative) * (dt / self.period)
         acc = self._accumulated
         if desired > 0.0:
             acc[pull_negative] = -base[pull_negative]
@@ -160,4 +166,187 @@ class IncrementalPD:
         # The bounds above hold up to rounding; clamp so 0 and max are exact.
         return clamp_pressures(
             [b + a for b, a in zip(base_c, acc, strict=True)], self.max_pressure
+        )
+
+
+MODES = ('ff', 'fb', 'ff_fb')
+
+
+@dataclass(frozen=True)
+class ControlModel:
+    """What feedforward needs of a segment: its geometry, K_b and actuators (2019 Eqs 5-7)."""
+
+    radius: float  # m
+    length: float  # m
+    bending_stiffness: float  # N m^2
+    surfaces: tuple[ForceSurface, ...]
+
+    def __post_init__(self) -> None:
+        positive('radius', self.radius, 'm')
+        positive('length', self.length, 'm')
+        positive('bending_stiffness', self.bending_stiffness, 'N m^2')
+        if len(self.surfaces) != 4:
+            raise ValueError(f'surfaces must hold 4 actuator force surfaces, got '
+                             f'{len(self.surfaces)}')
+
+
+@dataclass(frozen=True)
+class ReachableSet:
+    """
+    The curvatures a segment can hold within max_pressure, per axis and sign, 1/m.
+
+    Each axis has its own pulling actuator per sign (2019 Eq 7), so the set is a rectangle:
+    kappa_x in [-x_negative, x_positive], kappa_y in [-y_negative, y_positive].
+    """
+
+    x_positive: float
+    x_negative: float
+    y_positive: float
+    y_negative: float
+
+    def clamp(self, kappa_x: float, kappa_y: float) -> tuple[float, float, bool]:
+        """Return the nearest reachable (kappa_x, kappa_y) and whether it had to move."""
+        kx = min(max(kappa_x, -self.x_negative), self.x_positive)
+        ky = min(max(kappa_y, -self.y_negative), self.y_positive)
+        return kx, ky, (kx, ky) != (kappa_x, kappa_y)
+
+
+def _reachable_magnitude(
+    surface: ForceSurface, model: ControlModel, max_pressure: float
+) -> float:
+    """
+    Largest |kappa| one actuator holds at max_pressure: F(p_max, l_a) = |kappa| K_b / r.
+
+    The pulling actuator shortens with the bend, l_a = l (1 - |kappa| r) (2019 Eq 6), and the
+    force it makes falls with it (2019 Eq 3), while the force the bend needs grows (Eq 7): the
+    balance is found by bisection, within the lengths the force surface was fitted over.
+    """
+    r, length, stiffness = model.radius, model.length, model.bending_stiffness
+    upper = (1.0 - surface.length_min / length) / r  # shortest fitted actuator length
+
+    def surplus(kappa: float) -> float:
+        return surface.force(max_pressure, length * (1.0 - kappa * r)) - kappa * stiffness / r
+
+    if upper <= 0.0 or surplus(0.0) <= 0.0:
+        return 0.0
+    if surplus(upper) >= 0.0:
+        return upper
+    low, high = 0.0, upper
+    for _ in range(60):  # far below the noise of any curvature estimate
+        middle = 0.5 * (low + high)
+        if surplus(middle) >= 0.0:
+            low = middle
+        else:
+            high = middle
+    return low
+
+
+def reachable_set(model: ControlModel, max_pressure: float) -> ReachableSet:
+    """Return the curvatures feedforward can command within ``max_pressure`` Pa (Eqs 3, 6, 7)."""
+    max_pressure = positive('max_pressure', max_pressure, 'Pa')
+    # Actuator 4 bends to +kappa_x, 2 to -kappa_x, 3 to +kappa_y, 1 to -kappa_y (Eq 7).
+    a1, a2, a3, a4 = (_reachable_magnitude(s, model, max_pressure) for s in model.surfaces)
+    return ReachableSet(x_positive=a4, x_negative=a2, y_positive=a3, y_negative=a1)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One period of the controller: what it commands and why."""
+
+    pressures: Pressures  # Pa, sent: feedforward + feedback, in [0, max_pressure]
+    feedforward: Pressures  # Pa, the model's part (zeros in fb mode)
+    feedback: Pressures  # Pa, pressures - feedforward (the PD part after bounding)
+    error: tuple[float, float]  # (kappa_x, kappa_y) reference - measured, 1/m
+    reference: tuple[float, float]  # 1/m, after clamping to the reachable set
+    clamped: bool  # the reference was outside the reachable set
+
+
+class CurvatureController:
+    """
+    Feedforward (2019 Eqs 5-7), incremental PD feedback (2019 Eq 8), or both, for one segment.
+
+    ``ff`` commands the model's pressures for the reference; ``fb`` integrates PD increments from
+    zero; ``ff_fb`` integrates them on top of the feedforward pressures. Every output lies in
+    [0, max_pressure] and the PD stops integrating while bounded (IncrementalPD). A reference
+    outside what the model can reach is clamped to the reachable set first (ff and ff_fb need a
+    model; fb uses it only for that clamp, when it has one). ``model`` may be replaced at any time;
+    the PD state carries over.
+    """
+
+    def __init__(
+        self,
+        mode: str,
+        max_pressure: float = MAX_PRESSURE,
+        kp: float = DEFAULT_KP,
+        kd: float = DEFAULT_KD,
+        model: ControlModel | None = None,
+        period: float = 1.0 / DEFAULT_RATE,
+    ) -> None:
+        if mode not in MODES:
+            raise ValueError(f'mode must be one of {", ".join(MODES)}, got {mode!r}')
+        self.mode = mode
+        self.max_pressure = positive('max_pressure', max_pressure, 'Pa')
+        self.pd = IncrementalPD(kp, kd, self.max_pressure, period)
+        self._model: ControlModel | None = None
+        self._reachable: ReachableSet | None = None
+        self.model = model
+
+    @property
+    def model(self) -> ControlModel | None:
+        return self._model
+
+    @model.setter
+    def model(self, model: ControlModel | None) -> None:
+        self._model = model
+        self._reachable = None if model is None else reachable_set(model, self.max_pressure)
+
+    @property
+    def reachable(self) -> ReachableSet | None:
+        return self._reachable
+
+    @property
+    def needs_model(self) -> bool:
+        return self.mode != 'fb'
+
+    def reset(self) -> None:
+        """Forget the PD state (on enable, after a stale spell): start from the feedforward."""
+        self.pd.reset()
+
+    def feedforward(self, kappa_x: float, kappa_y: float) -> Pressures:
+        """Return the model's pressures for a reachable reference, bounded to [0, max]."""
+        model = self._model
+        if model is None:
+            raise ValueError(f'mode {self.mode} needs a segment model (none yet)')
+        pressures = feedforward_pressures(kappa_x, kappa_y, model.bending_stiffness,
+                                          model.radius, model.length, model.surfaces)
+        return clamp_pressures(pressures, self.max_pressure)
+
+    def step(
+        self, reference: tuple[float, float], measured: tuple[float, float] | None, dt: float
+    ) -> ControlOutput:
+        """
+        One control period: reference and measured (kappa_x, kappa_y) in 1/m, ``dt`` in s.
+
+        ``measured`` may be None in ff mode only. Raises ValueError (naming the argument and its
+        unit) for a reference or measurement that is not finite, or a missing model; the PD state
+        is left as it was.
+        """
+        ref_x, ref_y = vector('reference', reference, 2, '1/m')
+        clamped = False
+        if self._reachable is not None:
+            ref_x, ref_y, clamped = self._reachable.clamp(ref_x, ref_y)
+        if measured is None and self.mode != 'ff':
+            raise ValueError(f'mode {self.mode} needs a measured curvature (1/m)')
+        meas = None if measured is None else vector('measured', measured, 2, '1/m')
+        base = self.feedforward(ref_x, ref_y) if self.needs_model else VENTED
+        if self.mode == 'ff':
+            pressures = base
+        else:
+            assert meas is not None
+            pressures = self.pd.step((ref_x, ref_y), (meas[0], meas[1]), dt, base=base)
+        error = (0.0, 0.0) if meas is None else (ref_x - meas[0], ref_y - meas[1])
+        feedback = tuple(p - b for p, b in zip(pressures, base, strict=True))
+        return ControlOutput(
+            pressures, base, (feedback[0], feedback[1], feedback[2], feedback[3]), error,
+            (ref_x, ref_y), clamped,
         )
