@@ -15,12 +15,15 @@ setup(
     maintainer='skin stack maintainers',
     maintainer_email='skin-stack@example.org',
     description=(
-        'Feedforward and PD curvature control of skin-driven segments (later phase).'
+        'Feedforward, PD and combined curvature control of skin-driven segments and stacks: '
+        'the controller and reference nodes.'
     ),
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'controller = skin_control.executables:controller',
+            'reference = skin_control.executables:reference',
         ],
     },
 )

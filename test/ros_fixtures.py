@@ -11,6 +11,10 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray, String
+
+from skin_interfaces.srv import ClaimActuation
+from skin_ros.qos import LATCHED_QOS
 
 
 class Ros:
@@ -72,3 +76,51 @@ def open_ros() -> Iterator[Ros]:
 def set_parameter(node, name, value):
     """Set one parameter; return the SetParametersResult."""
     return node.set_parameters([Parameter(name, value=value)])[0]
+
+
+class StandInDriver:
+    """
+    The driver's side of a segment's actuators, for tier-2 tests of nodes that command them.
+
+    It arbitrates as skin_driver does (``actuation/claim`` grants when nobody or the claimant
+    holds the segment, refuses naming the owner otherwise, releases only for the owner, answers
+    word for word as skin_driver.safety does), is the only writer of the latched
+    ``actuation/owner``, and records every ``pressure/command`` with its arrival time.
+    """
+
+    def __init__(self, ros: Ros, namespace: str = '/skin/seg0') -> None:
+        node = ros.helper
+        self.holder = ''
+        self.claims: list[tuple[str, bool]] = []
+        self.commands: list[tuple[float, list[float]]] = []  # (monotonic s, Pa)
+        self._owner_pub = node.create_publisher(String, f'{namespace}/actuation/owner',
+                                                LATCHED_QOS)
+        node.create_service(ClaimActuation, f'{namespace}/actuation/claim', self._on_claim)
+        node.create_subscription(
+            Float64MultiArray, f'{namespace}/pressure/command',
+            lambda m: self.commands.append((time.monotonic(), list(m.data))), 100)
+        self.give_to('')
+
+    def give_to(self, holder: str) -> None:
+        """Grant the actuators to ``holder`` ('' takes them back) and publish the owner."""
+        self.holder = holder
+        self._owner_pub.publish(String(data=holder))
+
+    def _on_claim(self, request, response):
+        self.claims.append((request.claimant, request.claim))
+        if request.claim and self.holder == request.claimant:
+            response.success, response.message = True, 'already held'
+        elif request.claim and not self.holder:
+            response.success, response.message = True, 'granted'
+            self.give_to(request.claimant)
+        elif request.claim:
+            response.success, response.message = False, f'held by {self.holder}'
+        elif self.holder == request.claimant:
+            response.success, response.message = True, 'released'
+            self.give_to('')
+        else:
+            response.success = False
+            response.message = (f'{request.claimant} does not hold it '
+                                f'(owner: {self.holder or "nobody"})')
+        response.owner = self.holder
+        return response

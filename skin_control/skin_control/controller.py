@@ -1,0 +1,324 @@
+"""The controller node: one segment's curvature by feedforward, PD feedback or both (2019 §V-B)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.time import Time
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from skin_interfaces.msg import SegmentModel
+from skin_model.control import (
+    ControlModel,
+    ControlOutput,
+    CurvatureController,
+    DEFAULT_KD,
+    DEFAULT_KP,
+    DEFAULT_RATE,
+    MODES,
+)
+from skin_model.defaults import GENERALIZED_STIFFNESS
+from skin_model.units import PSI
+from skin_ros.actuation import ActuationClient
+from skin_ros.arrays import ACTUATOR_LABEL, array_message
+from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
+from skin_ros.params import parameter, ParameterTable
+from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.runner import run, SkinNode
+from skin_ros.segment import segment_context, SegmentParameters
+
+STIFFNESS_SOURCES = ('learned', 'fixed')
+
+
+@dataclass(frozen=True)
+class ControllerParameters(SegmentParameters):
+    mode: str = parameter('ff_fb', 'control law: ff (2019 Eqs 5-7), fb (incremental PD, 2019 '
+                          'Eq 8) or ff_fb (both)', choices=MODES)
+    rate: float = parameter(DEFAULT_RATE, "control rate (the paper's 10 Hz)", unit='Hz',
+                            low=1.0, high=500.0)
+    kp: float = parameter(DEFAULT_KP, 'proportional gain of 2019 Eq 8 per 0.1 s period: the '
+                          "paper's 0.75 psi per 1/m is 5171 Pa per 1/m", unit='Pa per 1/m',
+                          low=0.0, high=1e6)
+    kd: float = parameter(DEFAULT_KD, 'derivative gain of 2019 Eq 8 per 0.1 s period: the '
+                          "paper's 0.005 psi s per 1/m is 34.5 Pa s per 1/m",
+                          unit='Pa s per 1/m', low=0.0, high=1e5)
+    stiffness_source: str = parameter(
+        'learned', 'K_b for feedforward: learned (from the latched model: the learned value, or '
+        'the configured one until learning) or fixed (bending_stiffness)',
+        choices=STIFFNESS_SOURCES)
+    bending_stiffness: float = parameter(
+        GENERALIZED_STIFFNESS, 'K_b used with stiffness_source fixed; default the generalized '
+        '60 kN mm^2 of 2019 §V-B', unit='N m^2', low=1e-4, high=10.0)
+    stale_after: float = parameter(
+        0.3, 'a curvature older than this (ROS time) stops the controller: it vents and waits',
+        unit='s', low=0.02, high=5.0)
+
+
+class Controller(SkinNode):
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__('controller', **kwargs)
+        self.settings = ParameterTable(self, ControllerParameters, self._apply)
+        params = self.settings.values
+        self.segment = segment_context(self, params)
+        self.law = self._make_law(params)
+        group = ReentrantCallbackGroup()
+        # Enabling awaits the driver's answer to the claim: the other callbacks run meanwhile.
+        self.actuation = ActuationClient(self, self.segment, on_lost=self._on_lost,
+                                         callback_group=group)
+        topic = self.segment.topic
+        self.create_subscription(Vector3Stamped, topic('curvature'), self._on_curvature,
+                                 STREAM_QOS)
+        self.create_subscription(Vector3Stamped, topic('curvature/reference'),
+                                 self._on_reference, COMMAND_QOS)
+        self.create_subscription(SegmentModel, topic('model'), self._on_model, LATCHED_QOS)
+        # Outputs for bags and plots under the node's own name: with the default name,
+        # /<robot>/<segment>/controller/{error,feedforward,feedback,reference} and .../enable.
+        own = self.get_name()
+        self.error_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/error'), STREAM_QOS)
+        self.feedforward_pub = self.create_publisher(
+            Float64MultiArray, topic(f'{own}/feedforward'), STREAM_QOS)
+        self.feedback_pub = self.create_publisher(Float64MultiArray, topic(f'{own}/feedback'),
+                                                  STREAM_QOS)
+        self.reference_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/reference'),
+                                                   STREAM_QOS)
+        self.enable_service = self.resolve_service_name(topic(f'{own}/enable'))
+        self.create_service(SetBool, topic(f'{own}/enable'), self._enable, callback_group=group)
+        self._timer = self.create_timer(1.0 / params.rate, self._tick)
+        self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
+
+        self.enabled = False
+        self.model_msg: SegmentModel | None = None
+        self.curvature: tuple[float, float] | None = None
+        self.curvature_at: Time | None = None  # ROS time of arrival
+        self.reference: tuple[float, float] | None = None
+        self.stale = False
+        self.last_output: ControlOutput | None = None
+        self._last_tick: Time | None = None
+        self._rejected = 0
+        self._last_rejection = ''
+        self._clamped = 0
+        self._note = ''
+        self.get_logger().info(
+            f'{params.mode} control of {self.segment.label} at {params.rate:g} Hz; enable at '
+            f'{self.enable_service}')
+
+    # --- parameters and model -----------------------------------------------------------------
+    def _make_law(self, params: ControllerParameters) -> CurvatureController:
+        return CurvatureController(params.mode, self.segment.max_pressure, params.kp, params.kd,
+                                   period=1.0 / DEFAULT_RATE)
+
+    def _apply(self, params: ControllerParameters) -> None:
+        model = self.law.model
+        self.law = self._make_law(params)
+        self.law.model = self._control_model(params) if self.model_msg is not None else model
+        self._timer.timer_period_ns = round(1e9 / params.rate)
+
+    def _control_model(self, params: ControllerParameters) -> ControlModel | None:
+        msg = self.model_msg
+        if msg is None:
+            return None
+        stiffness = (params.bending_stiffness if params.stiffness_source == 'fixed'
+                     else msg.bending_stiffness)
+        return ControlModel(msg.radius, msg.length, stiffness, self.segment.spec.skin.actuators)
+
+    def _on_model(self, msg: SegmentModel) -> None:
+        values = (msg.radius, msg.length, msg.bending_stiffness)
+        if not all(math.isfinite(v) and v > 0.0 for v in values):
+            self._reject(f'model refused: radius ({msg.radius} m), length ({msg.length} m) and '
+                         f'bending_stiffness ({msg.bending_stiffness} N m^2) must be finite, > 0')
+            return
+        previous = self.model_msg
+        self.model_msg = msg
+        try:
+            self.law.model = self._control_model(self.settings.values)
+        except ValueError as error:
+            self.model_msg = previous
+            self._reject(f'model refused: {error}')
+            return
+        used = self.law.model
+        stiffness = used.bending_stiffness if used is not None else math.nan
+        self.get_logger().info(
+            f'model: K_b {stiffness * 1e3:.1f} kN mm^2 ({self.settings.values.stiffness_source}),'
+            f' r {msg.radius * 1e3:.2f} mm, l {msg.length * 1e3:.1f} mm')
+
+    # --- inputs -------------------------------------------------------------------------------
+    def _reject(self, reason: str) -> None:
+        self._rejected += 1
+        self._last_rejection = reason
+        self.get_logger().warning(reason, throttle_duration_sec=1.0)
+
+    def _on_curvature(self, msg: Vector3Stamped) -> None:
+        kx, ky = msg.vector.x, msg.vector.y
+        if not (math.isfinite(kx) and math.isfinite(ky)):
+            self._reject(f'curvature refused: ({kx}, {ky}) is not finite (1/m)')
+            return
+        self.curvature = (kx, ky)
+        self.curvature_at = self.get_clock().now()
+
+    def _on_reference(self, msg: Vector3Stamped) -> None:
+        kx, ky = msg.vector.x, msg.vector.y
+        limit = 1.0 / self.segment.spec.radius
+        if not (math.isfinite(kx) and math.isfinite(ky)):
+            self._reject(f'curvature/reference refused: ({kx}, {ky}) is not finite (1/m); the '
+                         'last good reference stays')
+            return
+        if max(abs(kx), abs(ky)) > limit:
+            self._reject(f'curvature/reference refused: ({kx:g}, {ky:g}) 1/m bends tighter than '
+                         f'the segment is thick (|kappa| <= 1/r = {limit:.1f} 1/m); the last '
+                         'good reference stays')
+            return
+        self.reference = (kx, ky)
+
+    # --- enable, disable ------------------------------------------------------------------------
+    def _not_ready(self) -> str:
+        if self.law.needs_model and self.law.model is None:
+            return f'no model on {self.resolve_topic_name(self.segment.topic("model"))} yet'
+        if self.curvature is None:
+            return 'no curvature from the estimator yet'
+        if self._curvature_age() > self.settings.values.stale_after:
+            return f'curvature is stale ({self._curvature_age():.2f} s old)'
+        if self.reference is None:
+            return 'no curvature/reference yet'
+        if self.actuation.held_by_other():
+            return f'the actuators are held by {self.actuation.owner}'
+        return ''
+
+    def _curvature_age(self) -> float:
+        if self.curvature_at is None:
+            return math.inf
+        return float((self.get_clock().now() - self.curvature_at).nanoseconds) * 1e-9
+
+    async def _enable(
+        self, request: SetBool.Request, response: SetBool.Response
+    ) -> SetBool.Response:
+        if not request.data:
+            was = self.enabled
+            self._disable()
+            response.success = True
+            response.message = 'disabled: vented and released' if was else 'already disabled'
+            return response
+        if self.enabled:
+            response.success, response.message = True, 'already enabled'
+            return response
+        not_ready = self._not_ready()
+        if not_ready:
+            response.success = False
+            response.message = f'not enabled: {not_ready}'
+            return response
+        claim = await self.actuation.claim()
+        if not claim.granted:
+            response.success = False
+            response.message = (f'not enabled: the driver did not grant the actuators: '
+                                f'{claim.message}')
+            return response
+        self.law.reset()
+        self.stale = False
+        self._last_tick = None
+        self.enabled = True
+        self._note = ''
+        response.success = True
+        response.message = f'enabled: {self.settings.values.mode} control of {self.segment.label}'
+        self.get_logger().info(response.message)
+        return response
+
+    def _disable(self) -> None:
+        self.enabled = False
+        self.actuation.release()
+
+    def _on_lost(self, reason: str) -> None:
+        self.enabled = False
+        self._note = f'disabled: {reason}'
+        self.get_logger().warning(self._note)
+
+    # --- the control period -------------------------------------------------------------------
+    def _tick(self) -> None:
+        if not self.enabled:
+            return
+        now = self.get_clock().now()
+        params = self.settings.values
+        if self._curvature_age() > params.stale_after:
+            if not self.stale:
+                self.stale = True
+                self.get_logger().warning(
+                    f'curvature stale ({self._curvature_age():.2f} s > stale_after '
+                    f'{params.stale_after:g} s): vented until it is fresh again')
+            # Vent at once; no PD state carries over the gap, so nothing spikes when it ends.
+            self.actuation.vent()
+            self.law.reset()
+            self._last_tick = None
+            return
+        self.stale = False
+        dt = (1.0 / params.rate if self._last_tick is None
+              else float((now - self._last_tick).nanoseconds) * 1e-9)
+        self._last_tick = now
+        if dt <= 0.0:
+            return  # the ROS clock did not move (a paused bag): nothing new to do
+        assert self.reference is not None  # checked on enable, and never cleared
+        out = self.law.step(self.reference, self.curvature, dt)
+        if out.clamped:
+            self._clamped += 1
+        self.actuation.command(out.pressures)
+        self.last_output = out
+        self._publish(out, now)
+
+    def _publish(self, out: ControlOutput, now: Time) -> None:
+        stamp = now.to_msg()
+        frame = self.segment.frame_id
+        for publisher, values in ((self.error_pub, out.error),
+                                  (self.reference_pub, out.reference)):
+            msg = Vector3Stamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = frame
+            msg.vector.x, msg.vector.y = values
+            publisher.publish(msg)
+        self.feedforward_pub.publish(array_message(out.feedforward, ACTUATOR_LABEL))
+        self.feedback_pub.publish(array_message(out.feedback, ACTUATOR_LABEL))
+
+    # --- diagnostics and shutdown ----------------------------------------------------------------
+    def _diagnose(self) -> list[Status]:
+        params = self.settings.values
+        status = Status(subject_name(self, self.segment.label), self.segment.label)
+        not_ready = self._not_ready()
+        if self.enabled:
+            status.message = f'{params.mode} control enabled'
+            if self.stale:
+                status.report(Level.ERROR, 'curvature stale: vented')
+        else:
+            status.message = self._note or 'disabled'
+        status.readiness(Readiness.now() if not not_ready or self.enabled
+                         else Readiness.blocked(not_ready))
+        if self._last_rejection:
+            status.report(Level.WARN, f'last input refused: {self._last_rejection}')
+        model = self.law.model
+        reachable = self.law.reachable
+        out = self.last_output
+        status.set(
+            enabled=self.enabled, mode=params.mode, stale=self.stale,
+            bending_stiffness=model.bending_stiffness if model else None,
+            stiffness_source=params.stiffness_source,
+            reachable_x=(f'[{-reachable.x_negative:.2f}, {reachable.x_positive:.2f}]'
+                         if reachable else ''),
+            reachable_y=(f'[{-reachable.y_negative:.2f}, {reachable.y_positive:.2f}]'
+                         if reachable else ''),
+            references_clamped=self._clamped, inputs_refused=self._rejected,
+            error_per_m=math.hypot(*out.error) if out else None,
+            pressures_psi=' '.join(f'{p / PSI:.2f}' for p in out.pressures) if out else '',
+            owner=self.actuation.owner,
+        )
+        return [status]
+
+    def shutdown(self) -> None:
+        self.enabled = False
+        self.actuation.shutdown()
+
+
+def main() -> None:
+    run(Controller, 'controller')
+
+
+if __name__ == '__main__':
+    main()

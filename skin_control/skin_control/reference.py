@@ -1,0 +1,220 @@
+"""The reference node: curvature references for a robot's segments from a named profile."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+import math
+
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.time import Time
+from std_srvs.srv import Trigger
+
+from skin_interfaces.msg import SegmentModel
+from skin_model import reference as profiles
+from skin_model.config import load_experiment
+from skin_model.control import ControlModel, reachable_set, ReachableSet
+from skin_model.reference import Profile
+from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.params import parameter, ParameterTable
+from skin_ros.qos import COMMAND_QOS, LATCHED_QOS
+from skin_ros.runner import run, SkinNode
+from skin_ros.segment import ExperimentParameters
+
+
+@dataclass(frozen=True)
+class ReferenceParameters(ExperimentParameters):
+    profile: str = parameter('staircase', 'reference profile: staircase (2019 Fig 5), steps, '
+                             'sine or csv', choices=profiles.PROFILES, read_only=True)
+    segments: tuple[str, ...] = parameter(
+        ('',), "segments to drive, as named in the experiment; [''] = every segment",
+        read_only=True)
+    scales: tuple[float, ...] = parameter(
+        (1.0,), 'factor on the profile per segment (one value: all segments)', read_only=True)
+    step: float = parameter(profiles.STAIRCASE_STEP, 'staircase: size of one step', unit='1/m',
+                            low=0.01, high=20.0, read_only=True)
+    levels: int = parameter(profiles.STAIRCASE_LEVELS, 'staircase: steps up (and down) from 0',
+                            low=1, high=20, read_only=True)
+    dwell: float = parameter(profiles.STAIRCASE_DWELL, 'staircase: time each level is held',
+                             unit='s', low=0.1, high=600.0, read_only=True)
+    axes: tuple[str, ...] = parameter(('x', 'y'), "staircase: the axes stepped in turn, 'x' "
+                                      "and/or 'y'", read_only=True)
+    points: tuple[float, ...] = parameter(
+        (0.0, 0.0, 0.0), 'steps: flat list of (t s, kappa_x 1/m, kappa_y 1/m) triples, t from 0',
+        read_only=True)
+    amplitude_x: float = parameter(1.0, 'sine: amplitude of kappa_x', unit='1/m', low=0.0,
+                                   high=20.0, read_only=True)
+    amplitude_y: float = parameter(1.0, 'sine: amplitude of kappa_y', unit='1/m', low=0.0,
+                                   high=20.0, read_only=True)
+    period: float = parameter(10.0, 'sine: period', unit='s', low=0.1, high=3600.0,
+                              read_only=True)
+    duration: float = parameter(30.0, 'sine: length of the profile', unit='s', low=0.1,
+                                high=86400.0, read_only=True)
+    csv: str = parameter('', 'csv: file of rows t (s), kappa_x (1/m), kappa_y (1/m)',
+                         read_only=True)
+    interpolate: bool = parameter(False, 'csv: interpolate between rows instead of holding',
+                                  read_only=True)
+    rate: float = parameter(20.0, 'publish rate of curvature/reference', unit='Hz', low=1.0,
+                            high=500.0, read_only=True)
+    loop: bool = parameter(False, 'start the profile again when it ends', read_only=True)
+    autostart: bool = parameter(False, 'start publishing at once (else on the start service)',
+                                read_only=True)
+
+
+def build_profile(params: ReferenceParameters) -> Profile:
+    """Build the profile the parameters name; a ValueError names the parameter and its unit."""
+    if params.profile == 'staircase':
+        return profiles.staircase(params.step, params.levels, params.dwell, params.axes)
+    if params.profile == 'steps':
+        values = params.points
+        if len(values) % 3:
+            raise ValueError(f'points: expected (t, kappa_x, kappa_y) triples, got {len(values)} '
+                             'values')
+        return profiles.steps([values[i:i + 3] for i in range(0, len(values), 3)])
+    if params.profile == 'sine':
+        return profiles.SineProfile(params.amplitude_x, params.amplitude_y, params.period,
+                                    params.duration)
+    if not params.csv:
+        raise ValueError('csv: profile csv needs the csv parameter (a file path)')
+    return profiles.read_csv(params.csv, params.interpolate)
+
+
+class Reference(SkinNode):
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__('reference', **kwargs)
+        self.settings = ParameterTable(self, ReferenceParameters)
+        params = self.settings.values
+        self.experiment = load_experiment(params.config)
+        names = [s.name for s in self.experiment.segments]
+        chosen = names if params.segments in ((), ('',)) else list(params.segments)
+        for name in chosen:
+            self.experiment.segment(name)  # ValueError naming the segment and the known ones
+        if len(params.scales) not in (1, len(chosen)):
+            raise ValueError(f'parameter scales: expected 1 or {len(chosen)} factors (one per '
+                             f'segment of {chosen}), got {len(params.scales)}')
+        scales = params.scales * len(chosen) if len(params.scales) == 1 else params.scales
+        base = build_profile(params)
+        self.profiles: dict[str, Profile] = {
+            name: base if scale == 1.0 else profiles.Scaled(base, scale)
+            for name, scale in zip(chosen, scales, strict=True)
+        }
+        robot = self.experiment.robot
+        self.reference_pubs = {name: self.create_publisher(
+            Vector3Stamped, f'/{robot}/{name}/curvature/reference', COMMAND_QOS)
+            for name in chosen}
+        self.reachable: dict[str, ReachableSet] = {}
+        for name in chosen:
+            self.create_subscription(SegmentModel, f'/{robot}/{name}/model',
+                                     self._model_callback(name), LATCHED_QOS)
+        self.create_service(Trigger, f'/{robot}/reference/start', self._start)
+        self.create_service(Trigger, f'/{robot}/reference/stop', self._stop)
+        self.create_timer(1.0 / params.rate, self._tick)
+        self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
+        self.started_at: Time | None = None
+        self.finished = False
+        self.clamped: dict[str, str] = {}
+        self.last: dict[str, tuple[float, float]] = {}
+        if params.autostart:
+            self._begin()
+        self.get_logger().info(
+            f'{params.profile} profile of {base.duration:.1f} s for {", ".join(chosen)}; start at '
+            f'/{robot}/reference/start')
+
+    @property
+    def duration(self) -> float:
+        return max(p.duration for p in self.profiles.values())
+
+    def _model_callback(self, name: str) -> Callable[[SegmentModel], None]:
+        return lambda msg: self._on_model(name, msg)
+
+    def _on_model(self, name: str, msg: SegmentModel) -> None:
+        spec = self.experiment.segment(name)
+        try:
+            model = ControlModel(msg.radius, msg.length, msg.bending_stiffness,
+                                 spec.skin.actuators)
+            self.reachable[name] = reachable_set(model, self.experiment.max_pressure)
+        except ValueError as error:
+            self.get_logger().warning(f'{name}: model refused: {error}')
+
+    def _begin(self) -> None:
+        self.started_at = self.get_clock().now()
+        self.finished = False
+
+    def _start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._begin()
+        response.success = True
+        response.message = f'started: {self.duration:.1f} s of references'
+        return response
+
+    def _stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        was = self.started_at is not None
+        self.started_at = None
+        response.success = True
+        response.message = 'stopped; the controllers keep the last reference' if was else \
+            'not running'
+        return response
+
+    def elapsed(self) -> float:
+        if self.started_at is None:
+            return 0.0
+        return float((self.get_clock().now() - self.started_at).nanoseconds) * 1e-9
+
+    def _tick(self) -> None:
+        if self.started_at is None:
+            return
+        t = self.elapsed()
+        if t > self.duration:
+            if self.settings.values.loop:
+                self._begin()
+                t = 0.0
+            elif not self.finished:
+                self.finished = True
+                self.get_logger().info('profile finished: holding its last value')
+        stamp = self.get_clock().now().to_msg()
+        for name, profile in self.profiles.items():
+            kx, ky = profile.at(t)
+            reachable = self.reachable.get(name)
+            if reachable is not None:
+                cx, cy, clamped = reachable.clamp(kx, ky)
+                if clamped:
+                    note = (f'({kx:.2f}, {ky:.2f}) 1/m clamped to ({cx:.2f}, {cy:.2f}): beyond '
+                            f'what the model reaches at max_pressure')
+                    if self.clamped.get(name) != note:
+                        self.get_logger().warning(f'{name}: reference {note}',
+                                                  throttle_duration_sec=1.0)
+                    self.clamped[name] = note
+                    kx, ky = cx, cy
+            msg = Vector3Stamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = f'{self.experiment.robot}/{name}/base'
+            msg.vector.x, msg.vector.y = kx, ky
+            self.reference_pubs[name].publish(msg)
+            self.last[name] = (kx, ky)
+
+    def _diagnose(self) -> list[Status]:
+        status = Status(subject_name(self, f'{self.experiment.robot}/reference'),
+                        self.experiment.robot)
+        running = self.started_at is not None
+        elapsed = self.elapsed()
+        status.message = ('finished: holding the last value' if self.finished
+                          else 'running' if running else 'stopped')
+        for name, note in self.clamped.items():
+            status.report(Level.WARN, f'{name}: {note}')
+        status.set(running=running, finished=self.finished, elapsed_s=elapsed,
+                   duration_s=self.duration,
+                   remaining_s=max(self.duration - elapsed, 0.0) if running else None,
+                   **{f'{name}_reference': f'({v[0]:.3f}, {v[1]:.3f})'
+                      for name, v in self.last.items()},
+                   **{f'{name}_reachable_x': (f'[{-r.x_negative:.2f}, {r.x_positive:.2f}]')
+                      for name, r in self.reachable.items()})
+        if not all(math.isfinite(v) for pair in self.last.values() for v in pair):
+            status.report(Level.ERROR, 'a reference is not finite')
+        return [status]
+
+
+def main() -> None:
+    run(Reference, 'reference')
+
+
+if __name__ == '__main__':
+    main()

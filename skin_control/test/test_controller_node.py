@@ -1,0 +1,227 @@
+"""Tier 2: the controller node in this process against stand-ins for driver, estimator, learner."""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped
+import pytest
+from ros_fixtures import open_ros, set_parameter, StandInDriver
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from skin_control.controller import Controller
+from skin_interfaces.msg import SegmentModel
+from skin_model import defaults
+from skin_model.control import feedforward_pressures
+from skin_ros.diagnostics import Level, level_of, status_values
+from skin_ros.params import ParameterError
+from skin_ros.qos import LATCHED_QOS
+
+ros = pytest.fixture(open_ros, name='ros')
+NS = '/skin/seg0'
+R, L = 0.0175, 0.100
+SURFACES = defaults.paper_skin().actuators
+MAX = defaults.MAX_PRESSURE
+
+
+class Segment:
+    """Estimator and learner stand-ins: curvature, references and the latched model."""
+
+    def __init__(self, ros):
+        node = ros.helper
+        self.ros = ros
+        self.driver = StandInDriver(ros)
+        self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
+        self.reference_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature/reference',
+                                                   10)
+        self.model_pub = node.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS)
+        self.errors = []
+        self.feedforward = []
+        self.diagnostics = []
+        node.create_subscription(Vector3Stamped, f'{NS}/controller/error', self.errors.append,
+                                 10)
+        node.create_subscription(Float64MultiArray, f'{NS}/controller/feedforward',
+                                 lambda m: self.feedforward.append(list(m.data)), 10)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
+        self.enable_client = node.create_client(SetBool, f'{NS}/controller/enable')
+        self.curvature = (0.0, 0.0)
+        self.feeding = True
+        node.create_timer(0.01, self._feed)
+
+    def _feed(self):
+        if self.feeding:
+            self.curvature_pub.publish(vector(*self.curvature))
+
+    def model(self, stiffness=0.065, radius=R, length=L):
+        self.model_pub.publish(SegmentModel(radius=radius, length=length,
+                                            rest_lengths=[length] * 4,
+                                            bending_stiffness=stiffness))
+
+    def reference(self, kx, ky):
+        self.reference_pub.publish(vector(kx, ky))
+
+    def enable(self, on=True):
+        assert self.ros.spin_until(self.enable_client.service_is_ready, 5.0)
+        future = self.enable_client.call_async(SetBool.Request(data=on))
+        assert self.ros.spin_until(future.done, 5.0)
+        return future.result()
+
+    def status(self):
+        for array in reversed(self.diagnostics):
+            for status in array.status:
+                if status.name == 'controller: skin/seg0':
+                    return status
+        return None
+
+    def commands_after(self, mark):
+        return [c for _, c in self.driver.commands[mark:]]
+
+
+def vector(kx, ky):
+    msg = Vector3Stamped()
+    msg.vector.x, msg.vector.y = float(kx), float(ky)
+    return msg
+
+
+def start(ros, **params):
+    segment = Segment(ros)
+    controller = ros.make(Controller, params, namespace=NS)
+    return segment, controller
+
+
+def ready(ros, segment, controller, reference=(1.0, 0.0)):
+    segment.model()
+    segment.reference(*reference)
+    assert ros.spin_until(lambda: controller.law.model is not None
+                          and controller.reference is not None
+                          and controller.curvature is not None, 5.0)
+
+
+def test_enable_is_refused_with_a_reason_until_everything_is_there(ros):
+    segment, controller = start(ros, mode='ff_fb')
+    ros.spin_for(0.2)
+    response = segment.enable()
+    assert not response.success and 'no model on /skin/seg0/model yet' in response.message
+    segment.model()
+    assert ros.spin_until(lambda: controller.law.model is not None, 5.0)
+    response = segment.enable()
+    assert not response.success and 'no curvature/reference yet' in response.message
+    segment.reference(1.0, 0.0)
+    segment.driver.give_to('/skin/seg0/learner')
+    assert ros.spin_until(lambda: controller.actuation.owner == '/skin/seg0/learner', 5.0)
+    response = segment.enable()
+    assert not response.success and 'held by /skin/seg0/learner' in response.message
+    assert segment.driver.claims == []  # refused before asking: the owner topic said so
+    segment.driver.give_to('')
+    assert ros.spin_until(lambda: controller.actuation.owner == '', 5.0)
+    response = segment.enable()
+    assert response.success, response.message
+    assert segment.driver.claims == [('/skin/seg0/controller', True)]
+
+
+def test_feedforward_commands_the_model_and_outputs_are_published(ros):
+    segment, controller = start(ros, mode='ff')
+    ready(ros, segment, controller, reference=(1.2, -0.4))
+    assert segment.enable().success
+    mark = len(segment.driver.commands)
+    assert ros.spin_until(lambda: len(segment.commands_after(mark)) > 3, 3.0)
+    expected = feedforward_pressures(1.2, -0.4, 0.065, R, L, SURFACES)
+    assert segment.commands_after(mark)[-1] == pytest.approx(expected)
+    assert ros.spin_until(lambda: segment.errors and segment.feedforward, 2.0)
+    assert segment.feedforward[-1] == pytest.approx(expected)
+    # A new model is taken without restarting.
+    segment.model(stiffness=0.105)
+    stiffer = feedforward_pressures(1.2, -0.4, 0.105, R, L, SURFACES)
+    assert ros.spin_until(lambda: segment.driver.commands[-1][1] == pytest.approx(stiffer), 3.0)
+
+
+def test_fixed_stiffness_uses_the_generalized_60_by_default(ros):
+    segment, controller = start(ros, mode='ff', stiffness_source='fixed')
+    ready(ros, segment, controller)
+    assert controller.law.model.bending_stiffness == pytest.approx(0.060)
+
+
+@pytest.mark.parametrize('bad', [(math.nan, 0.0), (0.0, math.inf), (1e300, 0.0), (-80.0, 0.0)])
+def test_bad_references_are_refused_and_the_last_good_one_kept(ros, bad):
+    segment, controller = start(ros, mode='ff')
+    ready(ros, segment, controller, reference=(0.8, 0.0))
+    assert segment.enable().success
+    segment.reference(*bad)
+    assert ros.spin_until(lambda: controller._rejected > 0, 3.0)
+    assert controller.reference == (0.8, 0.0)
+    assert 'curvature/reference refused' in controller._last_rejection
+    assert '1/m' in controller._last_rejection
+    expected = feedforward_pressures(0.8, 0.0, 0.065, R, L, SURFACES)
+    mark = len(segment.driver.commands)
+    assert ros.spin_until(lambda: len(segment.commands_after(mark)) > 2, 2.0)
+    assert all(c == pytest.approx(expected) for c in segment.commands_after(mark))
+
+
+def test_references_flipping_sign_every_cycle_stay_in_bounds(ros):
+    segment, controller = start(ros, mode='ff_fb', rate=50.0)
+    ready(ros, segment, controller)
+    assert segment.enable().success
+    for index in range(100):
+        sign = 1.0 if index % 2 else -1.0
+        segment.reference(sign * 5.0, -sign * 5.0)  # beyond reach: clamped, then bounded
+        segment.curvature = (-sign * 2.0, sign * 2.0)
+        ros.spin_for(0.02)
+    values = [p for _, c in segment.driver.commands for p in c]
+    assert len(values) > 100 and all(0.0 <= p <= MAX for p in values)
+    assert controller._clamped > 0
+
+
+def test_stale_curvature_vents_and_control_resumes(ros):
+    increment = 0.75 * 6894.757  # one period of Eq 8 at a 1 1/m error
+    segment, controller = start(ros, mode='fb', stale_after=0.2)
+    ready(ros, segment, controller)
+    assert segment.enable().success
+    # The PD integrates the 1 1/m error: several increments, well above one.
+    assert ros.spin_until(lambda: segment.driver.commands
+                          and max(segment.driver.commands[-1][1]) > 5 * increment, 5.0)
+    segment.feeding = False
+    assert ros.spin_until(lambda: controller.stale, 2.0)
+    assert ros.spin_until(lambda: segment.driver.commands[-1][1] == [0.0] * 4, 1.0)
+    assert ros.spin_until(lambda: (s := segment.status()) is not None
+                          and level_of(s) is Level.ERROR and 'stale' in s.message, 3.0)
+    mark = len(segment.driver.commands)
+    segment.feeding = True
+    assert ros.spin_until(lambda: not controller.stale, 2.0)
+    assert ros.spin_until(lambda: any(max(c) > 0.0 for c in segment.commands_after(mark)), 2.0)
+    # No PD state crossed the gap: control starts again from one increment, no spike. (1.5:
+    # the first period after the gap may run late on a busy machine.)
+    first = next(c for c in segment.commands_after(mark) if max(c) > 0.0)
+    assert max(first) <= 1.5 * increment
+
+
+def test_disable_releases_and_a_taken_claim_disables(ros):
+    segment, controller = start(ros, mode='ff')
+    ready(ros, segment, controller)
+    assert segment.enable().success
+    assert ros.spin_until(lambda: controller.actuation.owner == controller.actuation.me, 3.0)
+    response = segment.enable(False)
+    assert response.success and 'released' in response.message
+    assert ros.spin_until(lambda: segment.driver.claims[-1] == ('/skin/seg0/controller', False),
+                          2.0)
+    assert segment.driver.commands[-1][1] == [0.0] * 4
+    assert segment.enable().success
+    assert ros.spin_until(lambda: controller.actuation.owner == controller.actuation.me, 3.0)
+    segment.driver.give_to('/skin/seg0/learner')  # e.g. the driver restarted and granted anew
+    assert ros.spin_until(lambda: not controller.enabled, 3.0)
+    assert ros.spin_until(lambda: (s := segment.status()) is not None
+                          and s.message.startswith('disabled: the driver gave'), 3.0)
+    assert status_values(segment.status())['enabled'] == 'false'
+
+
+def test_parameters_are_checked_and_mode_changes_at_run_time(ros):
+    with pytest.raises(ParameterError, match='mode: expected one of ff, fb, ff_fb'):
+        ros.make(Controller, {'mode': 'pid'})
+    with pytest.raises(ParameterError, match=r'kp: must lie in \[0, 1e\+06\] Pa per 1/m'):
+        ros.make(Controller, {'kp': -1.0})
+    segment, controller = start(ros, mode='ff')
+    assert set_parameter(controller, 'mode', 'fb').successful
+    assert controller.law.mode == 'fb'
+    result = set_parameter(controller, 'rate', 0.0)
+    assert not result.successful and 'rate' in result.reason
