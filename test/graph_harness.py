@@ -184,11 +184,14 @@ class Graph:
         return problems
 
 
-def _param_text(value: Any) -> str:
+def _param_text(value: Any, quote: bool = False) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, list | tuple):
-        return '[' + ','.join(_param_text(v) for v in value) + ']'
+        # Inside a list a bare y, n or on would be read as a YAML boolean.
+        return '[' + ','.join(_param_text(v, quote=True) for v in value) + ']'
+    if quote and isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"
     return str(value)
 
 

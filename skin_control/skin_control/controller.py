@@ -53,6 +53,10 @@ class ControllerParameters(SegmentParameters):
     bending_stiffness: float = parameter(
         GENERALIZED_STIFFNESS, 'K_b used with stiffness_source fixed; default the generalized '
         '60 kN mm^2 of 2019 §V-B', unit='N m^2', low=1e-4, high=10.0)
+    feedback_hold: float = parameter(
+        0.4, 'ff_fb: after a reference step the feedback waits this long, from zero, before it '
+        "corrects what the model got wrong (the plant's own settling: 2019 Table II, 0.4 s for "
+        'feedforward); 0 = 2019 Eq 8 from the first period', unit='s', low=0.0, high=10.0)
     stale_after: float = parameter(
         0.3, 'a curvature older than this (ROS time) stops the controller: it vents and waits',
         unit='s', low=0.02, high=5.0)
@@ -109,7 +113,7 @@ class Controller(SkinNode):
     # --- parameters and model -----------------------------------------------------------------
     def _make_law(self, params: ControllerParameters) -> CurvatureController:
         return CurvatureController(params.mode, self.segment.max_pressure, params.kp, params.kd,
-                                   period=1.0 / DEFAULT_RATE)
+                                   period=1.0 / DEFAULT_RATE, hold=params.feedback_hold)
 
     def _apply(self, params: ControllerParameters) -> None:
         model = self.law.model
@@ -183,8 +187,6 @@ class Controller(SkinNode):
             return f'curvature is stale ({self._curvature_age():.2f} s old)'
         if self.reference is None:
             return 'no curvature/reference yet'
-        if self.actuation.held_by_other():
-            return f'the actuators are held by {self.actuation.owner}'
         return ''
 
     def _curvature_age(self) -> float:
@@ -289,6 +291,9 @@ class Controller(SkinNode):
                 status.report(Level.ERROR, 'curvature stale: vented')
         else:
             status.message = self._note or 'disabled'
+        if not not_ready and not self.enabled and self.actuation.held_by_other():
+            # The driver decides on enable; its owner topic says what it would answer now.
+            not_ready = f'the actuators are held by {self.actuation.owner}'
         status.readiness(Readiness.now() if not not_ready or self.enabled
                          else Readiness.blocked(not_ready))
         if self._last_rejection:

@@ -155,12 +155,15 @@ class Reference(SkinNode):
         return response
 
     def elapsed(self) -> float:
+        """Seconds (ROS time) since the start; 0 before it: the profile's first value holds."""
         if self.started_at is None:
             return 0.0
         return float((self.get_clock().now() - self.started_at).nanoseconds) * 1e-9
 
     def _tick(self) -> None:
-        if self.started_at is None:
+        if self.started_at is None and self.last:
+            # Stopped after a run: the last references hold (the controllers keep them anyway).
+            self._publish(self.last)
             return
         t = self.elapsed()
         if t > self.duration:
@@ -170,7 +173,7 @@ class Reference(SkinNode):
             elif not self.finished:
                 self.finished = True
                 self.get_logger().info('profile finished: holding its last value')
-        stamp = self.get_clock().now().to_msg()
+        references = {}
         for name, profile in self.profiles.items():
             kx, ky = profile.at(t)
             reachable = self.reachable.get(name)
@@ -184,12 +187,19 @@ class Reference(SkinNode):
                                                   throttle_duration_sec=1.0)
                     self.clamped[name] = note
                     kx, ky = cx, cy
+            references[name] = (kx, ky)
+        self._publish(references)
+        if self.started_at is not None:
+            self.last = references
+
+    def _publish(self, references: dict[str, tuple[float, float]]) -> None:
+        stamp = self.get_clock().now().to_msg()
+        for name, (kx, ky) in references.items():
             msg = Vector3Stamped()
             msg.header.stamp = stamp
             msg.header.frame_id = f'{self.experiment.robot}/{name}/base'
             msg.vector.x, msg.vector.y = kx, ky
             self.reference_pubs[name].publish(msg)
-            self.last[name] = (kx, ky)
 
     def _diagnose(self) -> list[Status]:
         status = Status(subject_name(self, f'{self.experiment.robot}/reference'),

@@ -113,12 +113,13 @@ def test_enable_is_refused_with_a_reason_until_everything_is_there(ros):
     assert ros.spin_until(lambda: controller.actuation.owner == '/skin/seg0/learner', 5.0)
     response = segment.enable()
     assert not response.success and 'held by /skin/seg0/learner' in response.message
-    assert segment.driver.claims == []  # refused before asking: the owner topic said so
+    assert 'the driver did not grant the actuators' in response.message
+    assert segment.driver.claims == [('/skin/seg0/controller', True)]
     segment.driver.give_to('')
     assert ros.spin_until(lambda: controller.actuation.owner == '', 5.0)
     response = segment.enable()
     assert response.success, response.message
-    assert segment.driver.claims == [('/skin/seg0/controller', True)]
+    assert segment.driver.claims == [('/skin/seg0/controller', True)] * 2
 
 
 def test_feedforward_commands_the_model_and_outputs_are_published(ros):

@@ -401,6 +401,9 @@ class Learner(SkinNode):
             if self._closing:
                 # shutdown() has aborted the goal, vented and released already.
                 return _result_message(finished.result)
+            # Released before the result is out: a client that enables a controller on it finds
+            # the segment free at the driver.
+            await self.actuation.release_confirmed()
             if finished.outcome is Outcome.SUCCEEDED and finished.result.statistics is not None:
                 stats = finished.result.statistics
                 self.learned = (stats.mean, stats.std, stats.count)

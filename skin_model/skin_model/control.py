@@ -271,6 +271,12 @@ class CurvatureController:
     outside what the model can reach is clamped to the reachable set first (ff and ff_fb need a
     model; fb uses it only for that clamp, when it has one). ``model`` may be replaced at any time;
     the PD state carries over.
+
+    ``hold`` (ff_fb only, s): after the reference changes, the feedback waits this long, starting
+    from zero, before it corrects. The feedforward alone brings the segment to the model's
+    equilibrium in the plant's own settling time; a PD that integrates the error of that transient
+    (2019 Eq 8 as printed, ``hold`` = 0) only adds overshoot, and what is left for it is the
+    model's error, which shows once the segment has settled.
     """
 
     def __init__(
@@ -281,12 +287,16 @@ class CurvatureController:
         kd: float = DEFAULT_KD,
         model: ControlModel | None = None,
         period: float = 1.0 / DEFAULT_RATE,
+        hold: float = 0.0,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f'mode must be one of {", ".join(MODES)}, got {mode!r}')
         self.mode = mode
         self.max_pressure = positive('max_pressure', max_pressure, 'Pa')
         self.pd = IncrementalPD(kp, kd, self.max_pressure, period)
+        self.hold = non_negative('hold', hold, 's')
+        self._held_reference: tuple[float, float] | None = None
+        self._since_change = 0.0
         self._model: ControlModel | None = None
         self._reachable: ReachableSet | None = None
         self.model = model
@@ -311,6 +321,7 @@ class CurvatureController:
     def reset(self) -> None:
         """Forget the PD state (on enable, after a stale spell): start from the feedforward."""
         self.pd.reset()
+        self._held_reference = None
 
     def feedforward(self, kappa_x: float, kappa_y: float) -> Pressures:
         """Return the model's pressures for a reachable reference, bounded to [0, max]."""
@@ -339,7 +350,15 @@ class CurvatureController:
             raise ValueError(f'mode {self.mode} needs a measured curvature (1/m)')
         meas = None if measured is None else vector('measured', measured, 2, '1/m')
         base = self.feedforward(ref_x, ref_y) if self.needs_model else VENTED
-        if self.mode == 'ff':
+        dt = positive('dt', dt, 's')
+        if self.mode == 'ff_fb' and self.hold > 0.0:
+            if self._held_reference != (ref_x, ref_y):
+                self._held_reference = (ref_x, ref_y)
+                self._since_change = 0.0
+                self.pd.reset()
+            else:
+                self._since_change += dt
+        if self.mode == 'ff' or (self.mode == 'ff_fb' and self._since_change < self.hold):
             pressures = base
         else:
             assert meas is not None

@@ -115,3 +115,18 @@ def test_no_reference_ever_commands_outside_the_bounds(mode, sequence, flip):
         assert all(0.0 <= p <= MAX for p in out.pressures)
         assert all(math.isfinite(v) for v in (*out.feedforward, *out.feedback, *out.error))
     assert last_good is None or len(last_good.pressures) == 4
+
+
+def test_ff_fb_hold_waits_out_the_transient_then_corrects():
+    controller = CurvatureController('ff_fb', MAX, model=model(), hold=0.3)
+    ff = controller.step((1.0, 0.0), (0.0, 0.0), 0.1).pressures
+    assert ff == pytest.approx(controller.feedforward(1.0, 0.0))  # the step: feedforward only
+    assert controller.step((1.0, 0.0), (0.5, 0.0), 0.1).pressures == ff
+    assert controller.step((1.0, 0.0), (0.9, 0.0), 0.1).pressures == ff
+    corrected = controller.step((1.0, 0.0), (0.9, 0.0), 0.1).pressures  # 0.3 s after the step
+    assert corrected[3] == pytest.approx(ff[3] + 0.75 * 6894.757 * 0.1)
+    # A new reference starts over: feedforward again, the correction forgotten.
+    assert controller.step((1.2, 0.0), (0.9, 0.0), 0.1).pressures == pytest.approx(
+        controller.feedforward(1.2, 0.0))
+    paper = CurvatureController('ff_fb', MAX, model=model())  # hold 0: 2019 Eq 8 at once
+    assert paper.step((1.0, 0.0), (0.0, 0.0), 0.1).pressures[3] > ff[3]

@@ -141,10 +141,32 @@ class ActuationClient:
         self._command = None
         self._send_release()
 
-    def _send_release(self) -> None:
-        if self._claim_client.service_is_ready():
-            # Fire and forget: the driver also takes the claim back when this node leaves.
-            self._claim_client.call_async(ClaimActuation.Request(claimant=self.me, claim=False))
+    async def release_confirmed(self, timeout: float = DEFAULT_CLAIM_TIMEOUT) -> bool:
+        """
+        Vent, give the actuators back and wait until the driver says so (True) or ``timeout``.
+
+        For a node that hands the segment on (the learner at the end of a goal): whoever it tells
+        next can claim at once, instead of racing the release to the driver.
+        """
+        if not self._holding:
+            return True
+        self._publish(VENTED)
+        self._holding = False
+        self._confirmed = False
+        self._command = None
+        future = self._send_release()
+        if future is None:
+            return False
+        response = await self._bounded(future, timeout)
+        return response is not None and bool(response.success)
+
+    def _send_release(self) -> Future | None:
+        if not self._claim_client.service_is_ready():
+            return None
+        # Not awaited here: the lease lapses anyway when this node stops commanding.
+        future: Future = self._claim_client.call_async(
+            ClaimActuation.Request(claimant=self.me, claim=False))
+        return future
 
     async def _bounded(self, future: Future, timeout: float) -> ClaimActuation.Response | None:
         def expire() -> None:

@@ -77,8 +77,14 @@ def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -
     stop = catch_stop_signals()
     if stop.is_set():
         return  # stopped while the executable was still importing: nothing was started
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     logger = rclpy.logging.get_logger(name)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as error:
+        # rcl's own error (RCLError) on malformed --ros-args, e.g. a parameter override it cannot
+        # parse: nothing was started.
+        logger.fatal(f'not started: {error}')
+        raise SystemExit(EXIT_CONFIGURATION) from None
     code = 0
     node: Node | None = None
     try:

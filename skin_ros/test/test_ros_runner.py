@@ -58,3 +58,13 @@ def test_a_configuration_error_exits_two_without_a_traceback(graph):
     assert 'not started: parameter rate: must lie in [1, 1000] Hz, got 0' in stderr
     assert 'Traceback' not in stderr and 'vented' not in process.stdout()
     graph.processes.remove(process)
+
+
+def test_malformed_ros_arguments_exit_two_without_a_traceback(graph):
+    process = graph.start_python('subject_bad_args', SUBJECT, 'idle', '--ros-args', '-p',
+                                 'axes:=[x,y]')
+    assert process.popen.wait(20) == 2
+    stderr = process.stderr()
+    assert "not started: failed to initialize rcl: Couldn't parse parameter override" in stderr
+    assert 'Traceback' not in stderr
+    graph.processes.remove(process)

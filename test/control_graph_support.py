@@ -1,0 +1,179 @@
+"""
+Shared pieces of the control graph tests: a segment stack with controllers, runs and metrics.
+
+A ``ControlStack`` is one robot on the sim backend: driver, one estimator and learner per
+segment, one controller per segment and mode (each under its own name, so one can be enabled at a
+time), and the reference node; the probe records references, estimated and true curvatures and
+applied pressures, so that a run of one controller can be judged with skin_model.metrics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from estimation_graph_support import latched_qos
+from geometry_msgs.msg import Vector3Stamped
+import numpy as np
+from rclpy.action import ActionClient
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+import yaml
+
+from skin_interfaces.action import LearnStiffness
+from skin_interfaces.msg import SegmentModel
+from skin_model import metrics
+from skin_ros.diagnostics import READY_KEY, status_values
+
+#: Controllers per segment: (node name, parameters). ``ff_generalized`` is 2019 §V-B's
+#: generalized model (60 kN mm^2), ``ff`` the learned one.
+CONTROLLERS = {
+    'ff_generalized': {'mode': 'ff', 'stiffness_source': 'fixed'},
+    'ff': {'mode': 'ff'},
+    'fb': {'mode': 'fb'},
+    'ff_fb': {'mode': 'ff_fb'},
+}
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def write_stack(directory: Path, robot: str, segments: list[dict[str, Any]],
+                sim: dict[str, Any] | None = None) -> Path:
+    """An experiment file: ``segments`` as the experiment names them, the sim's truth beside."""
+    entries = [{'skin': 'paper_2019', **segment} for segment in segments]
+    truth = [{'material': s['material']} for s in segments]
+    data = {'robot': robot, 'segments': entries, 'sim': {'segments': truth, **(sim or {})}}
+    path = directory / f'{robot}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@dataclass
+class Record:
+    """What one segment did during one run, on the probe's side."""
+
+    reference: list[Any]
+    curvature: list[Any]
+    truth: list[Any]
+    applied: list[Any]
+
+
+class ControlStack:
+    def __init__(self, graph, config: Path, robot: str, segments: list[str], *,
+                 reference: dict[str, Any], controllers: dict[str, dict[str, Any]] = CONTROLLERS,
+                 seed: int = 7) -> None:
+        self.graph = graph
+        self.robot = robot
+        self.segments = segments
+        probe = graph.probe
+        self.probe = probe
+        first = len(graph.processes)
+        self.driver = graph.start('skin_driver', 'driver', name=f'{robot}_driver',
+                                  params={'config': str(config), 'backend': 'sim', 'seed': seed},
+                                  namespace=f'/{robot}')
+        self.controllers = list(controllers)
+        for segment in segments:
+            ns = f'/{robot}/{segment}'
+            graph.start('skin_estimation', 'estimator', name=f'{robot}_{segment}_estimator',
+                        params={'config': str(config)}, namespace=ns)
+            graph.start('skin_estimation', 'learner', name=f'{robot}_{segment}_learner',
+                        params={'config': str(config)}, namespace=ns)
+            for name, params in controllers.items():
+                graph.start('skin_control', 'controller', '--ros-args', '-r', f'__node:={name}',
+                            name=f'{robot}_{segment}_{name}',
+                            params={'config': str(config), **params}, namespace=ns)
+        graph.start('skin_control', 'reference', name=f'{robot}_reference',
+                    params={'config': str(config), **reference})
+        self.processes = graph.processes[first:]
+        self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+        self.records = {s: Record([], [], [], []) for s in segments}
+        self.models = {}
+        for segment in segments:
+            ns = f'/{robot}/{segment}'
+            record = self.records[segment]
+            probe.node.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
+                                           record.reference.append, 100)
+            probe.node.create_subscription(Vector3Stamped, f'{ns}/curvature',
+                                           record.curvature.append, 100)
+            probe.node.create_subscription(Vector3Stamped, f'{ns}/ground_truth/curvature',
+                                           record.truth.append, 100)
+            probe.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
+                                           lambda m, r=record: r.applied.append(
+                                               (time.monotonic(), list(m.data))), 100)
+            self.models[segment] = probe.collect(SegmentModel, f'{ns}/model', latched_qos())
+        self.start_client = probe.node.create_client(Trigger, f'/{robot}/reference/start')
+        self.stop_client = probe.node.create_client(Trigger, f'/{robot}/reference/stop')
+
+    def stop(self) -> None:
+        """Stop every process of this stack (SIGINT; each must exit 0)."""
+        for process in reversed(self.processes):
+            code = process.stop()
+            assert code == 0, f'{process.name} exited with {code}: {process.stderr()}'
+
+    # --- learning -------------------------------------------------------------------------
+    def status(self, node: str, segment: str):
+        for array in reversed(self.diagnostics):
+            for status in array.status:
+                if status.name == f'{node}: {self.robot}/{segment}':
+                    return status
+        return None
+
+    def begin_learning(self, segment: str):
+        """Send the default learn_stiffness goal to ``segment``; return the result future."""
+        probe = self.probe
+
+        def ready() -> bool:
+            status = self.status('learner', segment)
+            return status is not None and status_values(status).get(READY_KEY) == 'true'
+
+        assert probe.spin_until(ready, 40.0), f'{self.robot}/{segment} learner never ready'
+        client = ActionClient(probe.node, LearnStiffness,
+                              f'/{self.robot}/{segment}/learn_stiffness')
+        assert probe.spin_until(client.server_is_ready, 15.0)
+        goal = client.send_goal_async(LearnStiffness.Goal())
+        assert probe.spin_until(goal.done, 10.0) and goal.result().accepted
+        return goal.result().get_result_async()
+
+    def learn(self, segment: str, timeout: float = 90.0):
+        """Run the default learn_stiffness goal on ``segment``; return the result."""
+        result = self.begin_learning(segment)
+        assert self.probe.spin_until(result.done, timeout), f'{self.robot}/{segment}: no result'
+        return result.result().result
+
+    # --- runs -----------------------------------------------------------------------------
+    def call(self, client, request, timeout: float = 10.0):
+        assert self.probe.spin_until(client.service_is_ready, 15.0), client.srv_name
+        future = client.call_async(request)
+        assert self.probe.spin_until(future.done, timeout), client.srv_name
+        return future.result()
+
+    def enable(self, controller: str, segment: str, on: bool = True):
+        client = self.probe.node.create_client(
+            SetBool, f'/{self.robot}/{segment}/{controller}/enable')
+        return self.call(client, SetBool.Request(data=on))
+
+    def start_reference(self):
+        response = self.call(self.start_client, Trigger.Request())
+        assert response.success, response.message
+        return time.time()
+
+    def stop_reference(self):
+        return self.call(self.stop_client, Trigger.Request())
+
+
+def judge(record: Record, start: float, end: float, truth: bool = False) -> metrics.ControlMetrics:
+    """Metrics of one segment between wall times ``start`` and ``end`` (stamps are wall time)."""
+    stream = record.truth if truth else record.curvature
+    measured = [m for m in stream if start <= _stamp(m) <= end]
+    references = sorted((m for m in record.reference if _stamp(m) <= end), key=_stamp)
+    t = np.array([_stamp(m) for m in measured])
+    rows = np.array([(m.vector.x, m.vector.y) for m in measured])
+    ref_t = np.array([_stamp(m) for m in references])
+    ref_rows = np.array([(m.vector.x, m.vector.y) for m in references])
+    reference = metrics.hold(ref_t, ref_rows, t)
+    return metrics.control_metrics(t - t[0], reference, rows)
