@@ -206,8 +206,8 @@ class Reference(SkinNode):
                         self.experiment.robot)
         running = self.started_at is not None
         elapsed = self.elapsed()
-        status.message = ('finished: holding the last value' if self.finished
-                          else 'running' if running else 'stopped')
+        status.message = ('stopped' if not running else
+                          'finished: holding the last value' if self.finished else 'running')
         for name, note in self.clamped.items():
             status.report(Level.WARN, f'{name}: {note}')
         status.set(running=running, finished=self.finished, elapsed_s=elapsed,
