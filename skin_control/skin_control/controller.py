@@ -7,6 +7,7 @@ import math
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.duration import Duration
 from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
@@ -98,10 +99,12 @@ class Controller(SkinNode):
         self.model_msg: SegmentModel | None = None
         self.curvature: tuple[float, float] | None = None
         self.curvature_at: Time | None = None  # ROS time of arrival
+        self.curvature_stamp: object = None  # header stamp of that curvature
         self.reference: tuple[float, float] | None = None
         self.stale = False
         self.last_output: ControlOutput | None = None
         self._last_tick: Time | None = None
+        self._next_due: Time | None = None
         self._rejected = 0
         self._last_rejection = ''
         self._clamped = 0
@@ -161,7 +164,11 @@ class Controller(SkinNode):
             self._reject(f'curvature refused: ({kx}, {ky}) is not finite (1/m)')
             return
         self.curvature = (kx, ky)
-        self.curvature_at = self.get_clock().now()
+        self.curvature_stamp = msg.header.stamp
+        now = self.get_clock().now()
+        self.curvature_at = now
+        if self.enabled and self._due(now, 0.02 / self.settings.values.rate):
+            self._step(now)
 
     def _on_reference(self, msg: Vector3Stamped) -> None:
         kx, ky = msg.vector.x, msg.vector.y
@@ -220,6 +227,7 @@ class Controller(SkinNode):
         self.law.reset()
         self.stale = False
         self._last_tick = None
+        self._next_due = None
         self.enabled = True
         self._note = ''
         response.success = True
@@ -237,10 +245,17 @@ class Controller(SkinNode):
         self.get_logger().warning(self._note)
 
     # --- the control period -------------------------------------------------------------------
+    # A period runs on the curvature sample that makes it due, so a command follows its sample
+    # within the processing time, not a timer's phase; the timer at ``rate`` vents on stale
+    # curvature and runs a period itself when samples come slower than the rate.
+    def _due(self, now: Time, slack: float) -> bool:
+        if self._next_due is None:
+            return True
+        return float((now - self._next_due).nanoseconds) * 1e-9 >= -slack
+
     def _tick(self) -> None:
         if not self.enabled:
             return
-        now = self.get_clock().now()
         params = self.settings.values
         if self._curvature_age() > params.stale_after:
             if not self.stale:
@@ -252,13 +267,25 @@ class Controller(SkinNode):
             self.actuation.vent()
             self.law.reset()
             self._last_tick = None
+            self._next_due = None
             return
+        now = self.get_clock().now()
+        if self._due(now, -0.5 / params.rate):  # half a period late: samples are too slow
+            self._step(now)
+
+    def _step(self, now: Time) -> None:
+        params = self.settings.values
         self.stale = False
-        dt = (1.0 / params.rate if self._last_tick is None
+        period = 1.0 / params.rate
+        dt = (period if self._last_tick is None
               else float((now - self._last_tick).nanoseconds) * 1e-9)
-        self._last_tick = now
         if dt <= 0.0:
             return  # the ROS clock did not move (a paused bag): nothing new to do
+        self._last_tick = now
+        due = self._next_due
+        if due is None or float((now - due).nanoseconds) * 1e-9 > period:
+            due = now  # (re)start the schedule rather than catch up in a burst
+        self._next_due = due + Duration(seconds=period)
         assert self.reference is not None  # checked on enable, and never cleared
         out = self.law.step(self.reference, self.curvature, dt)
         if out.clamped:
@@ -268,10 +295,11 @@ class Controller(SkinNode):
         self._publish(out, now)
 
     def _publish(self, out: ControlOutput, now: Time) -> None:
-        stamp = now.to_msg()
         frame = self.segment.frame_id
-        for publisher, values in ((self.error_pub, out.error),
-                                  (self.reference_pub, out.reference)):
+        # The error is about the curvature it was computed from: it carries that sample's stamp
+        # (so sample-to-command latency can be read off it); the reference is the one used now.
+        for publisher, values, stamp in ((self.error_pub, out.error, self.curvature_stamp),
+                                         (self.reference_pub, out.reference, now.to_msg())):
             msg = Vector3Stamped()
             msg.header.stamp = stamp
             msg.header.frame_id = frame

@@ -1,0 +1,266 @@
+"""
+Control benchmarks (issue 9): the 2019 comparison beside Table II, cost per cycle, latency.
+
+1. Each controller (generalized ff, learned ff, fb, ff_fb, and ff_fb with 2019 Eq 8 as printed)
+   tracks the same staircase on Dragon Skin and Smooth-Sil after learning; error/s and settling
+   time print beside the paper's Table II, and beside the open-loop plant's own settling measured
+   in the same run: the learned feedforward pressures commanded as steps, straight to the driver
+   (the physical floor; goal for ff_fb: at most 1.25x it).
+2. The controller's cost per cycle: the law alone, and the node's whole control period.
+3. At 100 Hz, the latency from a sensors/raw sample to the command it causes (the controller's
+   error message, published right after the command, carries the stamp of the curvature it used,
+   stamped on the sample's arrival at the estimator), p50 and p99, beside a bare rclpy relay
+   chain of the same hops and processes (bench/relay_chain.py) in the same run; target at most
+   1.15x. Driver, estimator and fb controller (no model needed) against source, relay, relay.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+import tempfile
+import time
+import timeit
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / 'test'))
+
+from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack  # noqa: E402
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from graph_harness import Graph  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import SetBool  # noqa: E402
+
+from skin_model import defaults, metrics  # noqa: E402
+from skin_model.control import feedforward_pressures  # noqa: E402
+from skin_model.reference import staircase  # noqa: E402
+
+PRESETS = {'dragon': 'dragon_skin_10_slow', 'smooth': 'smooth_sil_935'}
+STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 4.0, 'axes': ['x', 'y']}
+DURATION = 10 * STAIRCASE['dwell']
+#: 2019 Table II settling times, s (mean +/- std over trials).
+TABLE_II = {'ff': '0.4 +/- 0.5 (Dragon) 0.4 +/- 0.6 (Smooth)',
+            'fb': '1.9 +/- 0.6 (Dragon) 2.1 +/- 1.1 (Smooth)',
+            'ff_fb': '1.0 +/- 1.5 (Dragon) 1.0 +/- 1.8 (Smooth)'}
+BENCH_CONTROLLERS = {**CONTROLLERS, 'ff_fb_paper': {'mode': 'ff_fb', 'feedback_hold': 0.0}}
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def comparison() -> int:
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        try:
+            stacks = [ControlStack(graph, write_stack(Path(tmp), robot, [
+                {'name': 'seg0', 'material': material}]), robot, ['seg0'], reference=STAIRCASE,
+                controllers=BENCH_CONTROLLERS) for robot, material in PRESETS.items()]
+            futures = [stack.begin_learning('seg0') for stack in stacks]
+            assert graph.probe.spin_until(lambda: all(f.done() for f in futures), 90.0)
+            learned = {s.robot: f.result().result.bending_stiffness for s, f in
+                       zip(stacks, futures, strict=True)}
+            rows = {}
+            for controller in BENCH_CONTROLLERS:
+                for stack in stacks:
+                    assert stack.enable(controller, 'seg0').success
+                started = {stack.robot: stack.start_reference() for stack in stacks}
+                graph.probe.spin_for(DURATION + 0.5)
+                for stack in stacks:
+                    stack.stop_reference()
+                    assert stack.enable(controller, 'seg0', on=False).success
+                    t0 = started[stack.robot]
+                    rows[(stack.robot, controller)] = judge(stack.records['seg0'], t0,
+                                                            t0 + DURATION)
+            floors = {stack.robot: open_loop(graph, stack, learned[stack.robot])
+                      for stack in stacks}
+        finally:
+            problems = graph.close()
+            if problems:
+                print('\n'.join(problems))
+    print('settling: the time after a step from which the estimated curvature stays within 10 %'
+          ' of the step (>= 0.05 1/m) of where it settles; error/s: time average of |error|')
+    for robot, stiffness in learned.items():
+        floor = floors[robot]
+        print(f'control.{robot}: learned K_b {stiffness * 1e3:.1f} kN mm^2; open-loop plant '
+              f'(learned ff pressures as steps): settling {floor.settling_time:.2f} s, error/s '
+              f'{floor.error_per_second:.3f} 1/m')
+        for controller in BENCH_CONTROLLERS:
+            row = rows[(robot, controller)]
+            paper = TABLE_II.get(controller.split('_generalized')[0].replace('_paper', ''), '')
+            print(f'control.{robot}.{controller:15s} error/s {row.error_per_second:.3f} 1/m  '
+                  f'settling {row.settling_time:.2f} +/- {row.settling_time_std:.2f} s '
+                  f'({row.settling_time / floor.settling_time:.2f}x the plant)  '
+                  f'overshoot {row.overshoot:.2f}  (2019 Table II: {paper} s)')
+    worst = max(rows[(robot, 'ff_fb')].settling_time / floors[robot].settling_time
+                for robot in PRESETS)
+    verdict = 'ok' if worst <= 1.25 else 'MISSED'
+    print(f'control.ff_fb_settling_vs_plant {worst:.2f}x (goal <= 1.25x) {verdict}')
+    return 0 if worst <= 1.25 else 1
+
+
+def open_loop(graph, stack, stiffness) -> metrics.ControlMetrics:
+    """The learned feedforward pressures as steps, commanded straight, at 100 Hz: the floor."""
+    probe = graph.probe
+    profile = staircase(STAIRCASE['step'], STAIRCASE['levels'], STAIRCASE['dwell'],
+                        STAIRCASE['axes'])
+    surfaces = defaults.paper_skin().actuators
+    publisher = probe.node.create_publisher(Float64MultiArray,
+                                            f'/{stack.robot}/seg0/pressure/command', 10)
+    record = stack.records['seg0']
+    references = []
+    started = time.time()
+    while (elapsed := time.time() - started) < DURATION:
+        kx, ky = profile.at(elapsed)
+        references.append((time.time(), kx, ky))
+        publisher.publish(Float64MultiArray(
+            data=list(feedforward_pressures(kx, ky, stiffness, 0.0175, 0.1, surfaces))))
+        probe.spin_for(0.01)  # the command period
+    measured = [m for m in record.curvature if started <= _stamp(m) <= started + DURATION]
+    t = np.array([_stamp(m) for m in measured])
+    rows = np.array([(m.vector.x, m.vector.y) for m in measured])
+    ref = np.array(references)
+    held = metrics.hold(ref[:, 0], ref[:, 1:], t)
+    return metrics.control_metrics(t - t[0], held, rows)
+
+
+def cost_per_cycle() -> None:
+    from ros_fixtures import Ros, StandInDriver
+
+    from skin_control.controller import Controller
+    from skin_interfaces.msg import SegmentModel
+    from skin_model.control import ControlModel, CurvatureController
+    from skin_ros.qos import LATCHED_QOS
+
+    law = CurvatureController('ff_fb', model=ControlModel(0.0175, 0.1, 0.065,
+                                                          defaults.paper_skin().actuators))
+    number = 5000
+    best = min(timeit.repeat(lambda: law.step((1.0, -0.5), (0.9, -0.45), 0.1), number=number,
+                             repeat=5)) / number * 1e6
+    print(f'control.law_step (ff_fb, skin_model.control.CurvatureController.step): {best:.1f} us')
+    ros = Ros()
+    try:
+        StandInDriver(ros)
+        node = ros.make(Controller, {'mode': 'ff_fb'}, namespace='/skin/seg0')
+        ros.helper.create_publisher(SegmentModel, '/skin/seg0/model', LATCHED_QOS).publish(
+            SegmentModel(radius=0.0175, length=0.1, rest_lengths=[0.1] * 4,
+                         bending_stiffness=0.065))
+        reference = ros.helper.create_publisher(Vector3Stamped, '/skin/seg0/curvature/reference',
+                                                10)
+        curvature = ros.helper.create_publisher(Vector3Stamped, '/skin/seg0/curvature', 10)
+
+        def feed() -> bool:
+            msg = Vector3Stamped()
+            msg.vector.x = 1.0
+            reference.publish(msg)
+            curvature.publish(msg)
+            return node.law.model is not None and node.reference and node.curvature
+
+        assert ros.spin_until(feed, 5.0)
+        task = ros.executor.create_task(node.actuation.claim())
+        assert ros.spin_until(task.done, 5.0) and task.result().granted
+        node.enabled = True
+        number = 2000
+        best = min(timeit.repeat(node._tick, number=number, repeat=5)) / number * 1e6
+        print(f'control.node_period (Controller._tick: law, command through the actuation '
+              f'client, four outputs published): {best:.1f} us')
+    finally:
+        ros.close()
+
+
+def latency(seconds: float = 10.0) -> int:
+    def percentiles(values):
+        values = np.array(values) * 1e3
+        return float(np.percentile(values, 50)), float(np.percentile(values, 99))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        try:
+            probe = graph.probe
+            graph.start('skin_driver', 'driver', name='driver', params={'backend': 'sim'})
+            graph.start('skin_estimation', 'estimator', name='estimator',
+                        namespace='/skin/seg0')
+            graph.start('skin_control', 'controller', name='controller',
+                        params={'mode': 'fb', 'rate': 100.0}, namespace='/skin/seg0')
+            reference = probe.node.create_publisher(Vector3Stamped,
+                                                    '/skin/seg0/curvature/reference', 10)
+            # The command has no stamp; the error that follows it in the same period does. Each
+            # sample's latency is that of the last command received before its error.
+            commands: list[float] = []
+            arrivals: dict[float, float] = {}
+
+            def on_error(msg):
+                if commands:
+                    arrivals.setdefault(_stamp(msg), commands[-1])
+
+            probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
+                                           lambda _: commands.append(time.time()), 100)
+            probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
+                                           on_error, 100)
+            client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
+
+            def enabled() -> bool:
+                msg = Vector3Stamped()
+                msg.vector.x = 0.5
+                reference.publish(msg)
+                if not client.service_is_ready():
+                    return False
+                future = client.call_async(SetBool.Request(data=True))
+                probe.spin_until(future.done, 2.0)
+                return future.done() and future.result().success
+
+            deadline = time.monotonic() + 60.0
+            while not enabled():
+                assert time.monotonic() < deadline, 'the controller never enabled'
+                probe.spin_for(0.5)
+            arrivals.clear()
+            probe.spin_for(seconds)
+            ours = [arrival - stamp for stamp, arrival in arrivals.items()]
+        finally:
+            problems = graph.close()
+            if problems:
+                print('\n'.join(problems))
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        try:
+            probe = graph.probe
+            for role in ('command', 'relay', 'source'):
+                graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100')
+            arrivals = {}
+            probe.node.create_subscription(Vector3Stamped, '/relay/command',
+                                           lambda m: arrivals.setdefault(_stamp(m), time.time()),
+                                           100)
+            assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
+            arrivals.clear()
+            probe.spin_for(seconds)
+            baseline = [arrival - stamp for stamp, arrival in arrivals.items()]
+        finally:
+            problems = graph.close()
+            if problems:
+                print('\n'.join(problems))
+    ours_p = percentiles(ours)
+    base_p = percentiles(baseline)
+    ratio = max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
+    verdict = 'ok' if ratio <= 1.15 else 'MISSED'
+    print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '
+          f'ms over {len(ours)} samples; relay chain p50 {base_p[0]:.2f} ms p99 {base_p[1]:.2f} '
+          f'ms over {len(baseline)}; ratio {ratio:.2f}x (target <= 1.15x) {verdict}')
+    return 0 if ratio <= 1.15 else 1
+
+
+def main() -> int:
+    parts = sys.argv[1:] or ['cost', 'latency', 'comparison']
+    status = 0
+    if 'cost' in parts:
+        cost_per_cycle()
+    if 'latency' in parts:
+        status |= latency()
+    if 'comparison' in parts:
+        status |= comparison()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""The latency baseline: bare rclpy nodes relaying along the controller's hops, one per process.
+
+``source``: 100 Hz of sensors/raw-sized arrays, as the driver publishes; ``relay``: each one
+republished at once as a stamped vector (stamp = its arrival), as the estimator does; ``command``:
+each vector republished at once, as the controller runs a period on the sample that makes it due.
+Nothing else.
+"""
+
+import sys
+
+from geometry_msgs.msg import Vector3Stamped
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import Float64MultiArray
+
+
+def main():
+    role = sys.argv[1]
+    rate = float(sys.argv[2]) if len(sys.argv) > 2 else 100.0
+    rclpy.init()
+    node = rclpy.create_node(f'relay_{role}')
+    if role == 'source':
+        publisher = node.create_publisher(Float64MultiArray, '/relay/raw', 10)
+        data = [22925.0, 24025.0, 22921.0, 23373.0, 22926.0, 22930.0]
+        node.create_timer(1.0 / rate, lambda: publisher.publish(Float64MultiArray(data=data)))
+    elif role == 'relay':
+        publisher = node.create_publisher(Vector3Stamped, '/relay/curvature', 10)
+
+        def relay(msg):
+            out = Vector3Stamped()
+            out.header.stamp = node.get_clock().now().to_msg()
+            out.vector.x = msg.data[0]
+            publisher.publish(out)
+
+        node.create_subscription(Float64MultiArray, '/relay/raw', relay, 10)
+    else:
+        # As the controller: a period runs on the sample that makes it due (every sample at
+        # the source's rate), the result published at once.
+        publisher = node.create_publisher(Vector3Stamped, '/relay/command', 10)
+        node.create_subscription(Vector3Stamped, '/relay/curvature', publisher.publish, 10)
+    print('relaying', flush=True)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
