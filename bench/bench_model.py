@@ -42,7 +42,7 @@ def curvature_from_counts_path() -> Callable[[], object]:
     sensors = skin.sensors
     rest = (segment.length,) * 4
     sensor_radius = segment.radius + skin.sensor_standoff
-    offset = segment.curvature_offset
+    offset = segment.offset_at(segment.radius, segment.length)
     # A bend of (2, -1) 1/m on the default segment, and its horizontal sensors at rest.
     vertical = kinematics.line_lengths(2.0, -1.0, segment.length, sensor_radius)
     horizontal = (0.0825, 0.0825)

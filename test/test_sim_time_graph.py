@@ -38,7 +38,7 @@ def startup_geometry(events, start: int):
     a measurement that fails begins again at the next sane sample.
     """
     skin = defaults.paper_skin()
-    pipeline = SegmentEstimator(skin, defaults.CURVATURE_OFFSET)
+    pipeline = SegmentEstimator(skin)
     sampler = None
     now = None
     for kind, msg in events[:start]:

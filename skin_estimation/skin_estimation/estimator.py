@@ -224,13 +224,25 @@ class Estimator(SkinNode):
         msg = SegmentGeometry()
         msg.header.stamp = self.sample_time.now().to_msg()
         msg.header.frame_id = self.segment.frame_id
-        _fill_geometry(msg, geometry, self.pipeline.curvature_offset)
+        _fill_geometry(msg, geometry, self._offset())
         self.geometry_pub.publish(msg)
         rest = ', '.join(f'{x * 1e3:.2f}' for x in geometry.rest_lengths)
         self.get_logger().info(
             f'geometry: r = {geometry.radius * 1e3:.2f} mm, '
-            f'l_seg = {geometry.length * 1e3:.2f} mm (rest lengths {rest} mm)'
+            f'l_seg = {geometry.length * 1e3:.2f} mm (rest lengths {rest} mm), curvature offset '
+            f'{self._offset():.3f} 1/m ({self._offset_origin()})'
         )
+
+    def _offset(self) -> float:
+        """Return the offset in use once a geometry is set (DESIGN §5)."""
+        offset = self.pipeline.curvature_offset
+        assert offset is not None  # configured, or derived when the geometry was set
+        return offset
+
+    def _offset_origin(self) -> str:
+        if self.pipeline.offset_source == 'configured':
+            return f'configured in {self.segment.experiment.source}'
+        return f"the skin's {self.pipeline.skin.slack * 1e3:.2f} mm slack over l r"
 
     async def _learn_geometry(
         self, request: LearnGeometry.Request, response: LearnGeometry.Response
@@ -252,7 +264,7 @@ class Estimator(SkinNode):
         outcome = await self._begin_measurement(duration, automatic=False, now=self._now()).future
         if isinstance(outcome, RestGeometry):
             response.success = True
-            _fill_geometry(response, outcome, self.pipeline.curvature_offset)
+            _fill_geometry(response, outcome, self._offset())
             response.message = (
                 f'measured over {duration:g} s: r = {outcome.radius * 1e3:.2f} mm, '
                 f'l_seg = {outcome.length * 1e3:.2f} mm'
@@ -295,6 +307,8 @@ class Estimator(SkinNode):
             alpha=self.pipeline.alpha,
             offset_mode=self.pipeline.offset_mode,
             curvature_offset_per_m=self.pipeline.curvature_offset,
+            offset_source=self.pipeline.offset_source,
+            smallest_bend_per_m=self.pipeline.smallest_bend,
             radius_m=geometry.radius if geometry else None,
             length_m=geometry.length if geometry else None,
             geometry_note=self._geometry_note,

@@ -126,15 +126,18 @@ def test_geometry_curvature_and_insane_readings(ros):
     assert geometry.radius == pytest.approx(R, abs=1e-6)
     assert geometry.length == pytest.approx(L, abs=1e-6)
     assert list(geometry.rest_lengths) == pytest.approx([L] * 4, abs=1e-6)
-    assert geometry.curvature_offset == defaults.CURVATURE_OFFSET
+    # No offset configured: the skin's slack over l r of the measured geometry (DESIGN §5).
+    offset = SKIN.slack / (geometry.length * geometry.radius)
+    assert geometry.curvature_offset == pytest.approx(offset, rel=1e-12)
+    assert offset == pytest.approx(0.4, abs=1e-3)
     assert geometry.header.frame_id == 'skin/seg0/base'
 
-    # A bend about y stretches sensor 1: kappa_y = strain / r, plus the configured offset.
+    # A bend about y stretches sensor 1: kappa_y = strain / r, plus the offset.
     feed.curvature.clear()
     feed.send(rest_lengths(ky=3.0), 0.3)
     assert feed.curvature, 'no curvature'
     last = feed.curvature[-1]
-    assert last.vector.y == pytest.approx(3.0 + defaults.CURVATURE_OFFSET, abs=1e-6)
+    assert last.vector.y == pytest.approx(3.0 + offset, abs=1e-6)
     assert last.vector.x == 0.0 and last.vector.z == 0.0
     assert last.header.frame_id == 'skin/seg0/base'
     assert list(feed.lengths[-1].data)[:4] == pytest.approx(rest_lengths(ky=3.0)[:4], abs=1e-9)

@@ -263,6 +263,7 @@ def parse_skin(data: Mapping[str, Any], source: str, path: str = '') -> SkinSpec
         stretch=stretch,
         sensor_standoff=section.number('sensor_standoff', 'm', 0.0, low=0.0, high=0.02),
         i2c=i2c,
+        slack=section.number('slack', 'm', 0.0, low=0.0, high=0.02),
     )
     section.finish()
     return skin
@@ -274,6 +275,7 @@ def skin_to_dict(skin: SkinSpec) -> dict[str, Any]:
         'name': skin.name,
         'tab_length': skin.tab_length,
         'sensor_standoff': skin.sensor_standoff,
+        'slack': skin.slack,
         'stretch': {
             'ratio': skin.stretch.ratio,
             'reference_circumference': skin.stretch.reference_circumference,
@@ -416,8 +418,10 @@ def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> Experi
                     low=0.0,
                     strict_low=True,
                 ),
-                curvature_offset=segment_section.number(
-                    'curvature_offset', '1/m', defaults.CURVATURE_OFFSET, low=0.0, high=20.0
+                # Absent: derived from the skin's slack and the learned geometry (DESIGN §5).
+                curvature_offset=(
+                    segment_section.number('curvature_offset', '1/m', low=0.0, high=20.0)
+                    if segment_section.has('curvature_offset') else None
                 ),
             )
         )

@@ -29,14 +29,14 @@ HORIZONTAL_GAUGE_LENGTH = 2.0 * math.pi * 0.0175 - TAB_LENGTH - HORIZONTAL_PREST
 
 RADIUS = 0.0175  # m (2019 §III)
 LENGTH = 0.100  # m
-#: The offset the paper's hardware needed (2019 §V-A).
+#: The offset the paper's hardware needed (2019 §V-A): set it as an experiment's curvature_offset.
 PAPER_CURVATURE_OFFSET = 1.5  # 1/m
-#: The packaged default skin's offset. A constant offset of 1.5 1/m cannot be a dead band on the
-#: paper's own Table I states (they bend 1.4-2.5 1/m, and the paper bounds their error by
-#: 0.7 1/m): such a dead band would hide them. Our simulated skin's fabric slack of 0.7 mm under-
-#: reads by 0.4 1/m on the 100 mm x 17.5 mm segment; set 1.5 in an experiment file for the paper's
-#: hardware.
-CURVATURE_OFFSET = 0.4  # 1/m
+#: The default skin's fabric slack, m: the dead band an elongating vertical sensor takes up before
+#: it stretches. Ours derives the offset from it and the learned geometry, e = slack / (l r)
+#: (DESIGN §5): 0.4 1/m on the 100 mm x 17.5 mm segment. A constant 1.5 1/m cannot be a dead band
+#: on the paper's own Table I states (they bend 1.4-2.5 1/m, and the paper bounds their error by
+#: 0.7 1/m): such a dead band would hide them.
+SKIN_SLACK = 0.0007  # m
 GENERALIZED_STIFFNESS = kn_mm2_to_n_m2(60.0)  # N m^2 (2019 §V-B)
 MAX_PRESSURE = 25.0 * PSI  # Pa
 COMMAND_TIMEOUT = 0.5  # s
@@ -94,6 +94,7 @@ def paper_skin() -> SkinSpec:
         tab_length=TAB_LENGTH,
         stretch=SkinStretch(),
         sensor_standoff=0.0,
+        slack=SKIN_SLACK,
         i2c=I2cAddresses(
             sensors=(0x10, 0x11, 0x12, 0x13, 0x14, 0x15), regulators=(0x20, 0x21, 0x22, 0x23)
         ),
@@ -112,5 +113,4 @@ def default_segment(name: str = 'seg0') -> SegmentSpec:
         radius=RADIUS,
         length=LENGTH,
         bending_stiffness=GENERALIZED_STIFFNESS,
-        curvature_offset=CURVATURE_OFFSET,
     )

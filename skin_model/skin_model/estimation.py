@@ -17,7 +17,8 @@ Pipeline per sample (2019 §III-B, §V-A; 2018 §II-A, §IV-C):
    sensor line (learned radius + skin standoff), by the equation the sane sensors allow (2019 Eq 1,
    2018 Eqs 1-2; skin_model.kinematics.estimate_curvature);
 5. the constant correction e (2018 Eq 5, 1.5 1/m in 2019 §V-A) on axes measured by one stretched
-   sensor.
+   sensor: the skin's slack over l r of the learned geometry (DESIGN §5), unless the experiment
+   sets it explicitly.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from skin_model.kinematics import (
     apply_curvature_offset,
     CurvatureUnobservableError,
     estimate_curvature,
+    slack_curvature_offset,
+    smallest_bend,
     STRETCH_THRESHOLD,
 )
 from skin_model.skin import SENSOR_NAMES, SkinSpec
@@ -125,25 +128,33 @@ class SegmentEstimator:
     ``geometry`` must be set (from a RestSampler) before any curvature is estimated. A gap of more
     than ``stale_timeout`` between samples restarts every filter: readings from before a driver
     restart are never blended into new ones.
+
+    ``curvature_offset`` (1/m) is an explicit offset e (the experiment's, e.g. 1.5 for the paper's
+    hardware); None derives it from the skin's slack and each geometry set, slack / (l r) with r
+    the sensor line's radius (skin_model.kinematics.slack_curvature_offset, DESIGN §5).
     """
 
     def __init__(
         self,
         skin: SkinSpec,
-        curvature_offset: float,
+        curvature_offset: float | None = None,
         alpha: float = DEFAULT_ALPHA,
         offset_mode: str = 'per_axis',
         stretch_threshold: float = STRETCH_THRESHOLD,
         stale_timeout: float = DEFAULT_STALE_TIMEOUT,
     ) -> None:
         self.skin = skin
-        self.curvature_offset = finite('curvature_offset', curvature_offset, '1/m')
+        self.configured_offset = (
+            None if curvature_offset is None
+            else finite('curvature_offset', curvature_offset, '1/m')
+        )
         self._filters = [ExponentialFilter(alpha) for _ in SENSOR_NAMES]
         self._alpha = self._filters[0].alpha
         self.offset_mode = offset_mode
         self.stretch_threshold = stretch_threshold
         self.stale_timeout = stale_timeout
-        self.geometry: RestGeometry | None = None
+        self._geometry: RestGeometry | None = None
+        self._offset: float | None = self.configured_offset
         self.last_stamp: float | None = None
 
     # --- settings, each validated with its unit ------------------------------------------------
@@ -187,11 +198,56 @@ class SegmentEstimator:
         self._stale_timeout = positive('stale_timeout', value, 's')
 
     @property
+    def geometry(self) -> RestGeometry | None:
+        """The learned geometry curvature is estimated against (None until one is set)."""
+        return self._geometry
+
+    @geometry.setter
+    def geometry(self, geometry: RestGeometry | None) -> None:
+        self._geometry = geometry
+        if self.configured_offset is not None:
+            self._offset = self.configured_offset
+        elif geometry is None:
+            self._offset = None
+        else:
+            self._offset = slack_curvature_offset(
+                self.skin.slack, geometry.length, geometry.radius + self.skin.sensor_standoff
+            )
+
+    @property
+    def curvature_offset(self) -> float | None:
+        """
+        Return the offset e (1/m) in use: the configured one, or slack / (l r) of the geometry.
+
+        None while no geometry is learned and none is configured.
+        """
+        return self._offset
+
+    @property
+    def offset_source(self) -> str:
+        """Where the offset comes from: 'configured' or 'slack'."""
+        return 'configured' if self.configured_offset is not None else 'slack'
+
+    @property
     def sensor_radius(self) -> float | None:
         """Radius (m) of the vertical sensors' line: learned radius plus the skin's standoff."""
         if self.geometry is None:
             return None
         return self.geometry.radius + self.skin.sensor_standoff
+
+    @property
+    def smallest_bend(self) -> float | None:
+        """
+        Return the smallest bend (1/m) an axis shows: offset + stretch_threshold / r.
+
+        A smaller bend stretches no sensor of its pair past the threshold once the fabric's slack
+        is taken up, so it reads as no bend (skin_model.kinematics.smallest_bend). None without
+        a geometry.
+        """
+        radius = self.sensor_radius
+        if radius is None or self._offset is None:
+            return None
+        return smallest_bend(max(0.0, self._offset), self._stretch_threshold, radius)
 
     # --- per sample ------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -273,7 +329,9 @@ class SegmentEstimator:
         """
         single_x = method_x.startswith('sensor')
         single_y = method_y.startswith('sensor')
-        offset = self.curvature_offset
+        offset = self._offset
+        if offset is None:
+            raise ValueError('no curvature offset before a geometry is learned (1/m)')
         if self._offset_mode == 'magnitude':
             if single_x or single_y:
                 return apply_curvature_offset(kappa_x, kappa_y, offset, per_axis=False)

@@ -186,6 +186,39 @@ def apply_curvature_offset(
     return kappa_x / magnitude * grown, kappa_y / magnitude * grown
 
 
+def slack_curvature_offset(slack: float, length: float, sensor_radius: float) -> float:
+    """
+    Return the curvature offset e (1/m) a skin's fabric slack causes: slack / (l r) (DESIGN §5).
+
+    2019 §V-A and 2018 Eq 5 correct the estimate by a constant e; on our skins its origin is the
+    dead band ``slack`` (m) an elongating vertical sensor takes up before it stretches. A sensor on
+    a line at ``sensor_radius`` r (m) of a segment ``length`` l (m) bent by kappa is stretched by
+    kappa r l - slack, so its strain over its rest length l reads kappa - slack / (l r): the
+    estimate is short by slack / (l r) on every axis a single stretched sensor measures. r is the
+    radius of the sensor line (segment radius plus the skin's standoff), the radius the strain is
+    divided by (2019 Eq 1), not the actuators' radius. The offset therefore grows on shorter and
+    thinner segments, and is derived from the learned geometry rather than fixed.
+    """
+    slack = non_negative('slack', slack, 'm')
+    length = positive('length', length, 'm')
+    sensor_radius = positive('sensor_radius', sensor_radius, 'm')
+    return slack / (length * sensor_radius)
+
+
+def smallest_bend(offset: float, threshold: float, sensor_radius: float) -> float:
+    """
+    Return the smallest bend (1/m) about an axis that stretches a sensor past ``threshold``.
+
+    A sensor counts as stretched when its strain exceeds ``threshold`` (estimate_curvature); the
+    strain a bend kappa gives, read through the dead band, is (kappa - offset) r, so any bend below
+    offset + threshold / r reads as no bend on that axis: a limit of the skin, not a fault.
+    """
+    offset = non_negative('offset', offset, '1/m')
+    threshold = non_negative('threshold', threshold, '(strain)')
+    sensor_radius = positive('sensor_radius', sensor_radius, 'm')
+    return offset + threshold / sensor_radius
+
+
 def segment_transform(kappa_x: float, kappa_y: float, length: float) -> FloatArray:
     """
     4x4 pose of a constant-curvature segment's tip in its base frame.

@@ -8,6 +8,7 @@ import math
 from skin_model.actuator import ForceSurface
 from skin_model.calibration import SensorCalibration
 from skin_model.geometry import SkinStretch
+from skin_model.kinematics import slack_curvature_offset
 from skin_model.stiffness import second_moment_hollow, second_moment_solid
 from skin_model.validation import non_negative, positive
 
@@ -45,6 +46,9 @@ class SkinSpec:
     #: Radial distance of the vertical sensors' neutral line outside the segment surface, m.
     sensor_standoff: float = 0.0
     i2c: I2cAddresses | None = None
+    #: Fabric dead band an elongating vertical sensor takes up before it stretches, m; the origin
+    #: of the curvature offset, slack / (l r) on a segment of length l (DESIGN §5). 0: none.
+    slack: float = 0.0
 
     def __post_init__(self) -> None:
         if len(self.sensors) != 6:
@@ -53,6 +57,7 @@ class SkinSpec:
             raise ValueError(f'a skin has 4 actuators, got {len(self.actuators)}')
         non_negative('tab_length', self.tab_length, 'm')
         non_negative('sensor_standoff', self.sensor_standoff, 'm')
+        non_negative('slack', self.slack, 'm')
 
     @property
     def vertical(self) -> tuple[SensorCalibration, ...]:
@@ -94,11 +99,26 @@ class SegmentSpec:
     radius: float  # m, nominal; the estimator learns the real one
     length: float  # m, nominal
     bending_stiffness: float  # N m^2, configured K_b (skin and segment)
-    curvature_offset: float = 1.5  # 1/m (2019 §V-A)
+    #: An explicit curvature offset e (1/m), e.g. 1.5 for the paper's hardware (2019 §V-A); None:
+    #: derived from the skin's slack and the learned geometry (``offset_at``).
+    curvature_offset: float | None = None
 
     def __post_init__(self) -> None:
         positive('radius', self.radius, 'm')
         positive('length', self.length, 'm')
         positive('bending_stiffness', self.bending_stiffness, 'N m^2')
-        if not math.isfinite(self.curvature_offset):
+        if self.curvature_offset is not None and not math.isfinite(self.curvature_offset):
             raise ValueError('curvature_offset must be finite (1/m)')
+
+    def offset_at(self, radius: float, length: float) -> float:
+        """
+        Return the curvature offset e (1/m) at a learned ``radius`` and ``length`` (m).
+
+        The configured one when the experiment sets it, otherwise the skin's slack over l r, r
+        the sensor line's radius (learned radius plus the skin's standoff; DESIGN §5).
+        """
+        if self.curvature_offset is not None:
+            return self.curvature_offset
+        return slack_curvature_offset(
+            self.skin.slack, length, radius + self.skin.sensor_standoff
+        )

@@ -62,6 +62,34 @@ def test_skin_round_trips_through_yaml():
     assert parse_skin(data, 'skin.yaml') == defaults.paper_skin()
 
 
+def test_the_offset_is_derived_unless_the_experiment_sets_one(tmp_path):
+    # Absent: derived from the skin's slack and the learned geometry (DESIGN §5); present: the
+    # explicit override in 1/m, e.g. the paper's hardware (2019 §V-A).
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175)
+    derived = load_experiment(write(tmp_path, 'derived.yaml', text)).segments[0]
+    assert derived.curvature_offset is None
+    assert derived.offset_at(0.015, 0.080) == pytest.approx(0.0007 / (0.015 * 0.080))
+    paper = load_experiment(write(tmp_path, 'paper.yaml', text + '    curvature_offset: 1.5\n'))
+    assert paper.segments[0].offset_at(0.015, 0.080) == 1.5
+
+
+def test_the_skin_slack_is_read_in_m(tmp_path):
+    def slack(value):
+        def edit(data):
+            data['slack'] = value
+        return edit
+
+    skin = load_experiment(write(tmp_path, 'exp.yaml', SEGMENT.format(
+        skin=skin_file(tmp_path, slack(0.0012)), radius=0.0175))).segments[0].skin
+    assert skin.slack == 0.0012
+    for bad in (-0.001, 'loose', 0.5):
+        path = write(tmp_path, 'bad.yaml', SEGMENT.format(
+            skin=skin_file(tmp_path, slack(bad), name='bad_skin.yaml'), radius=0.0175))
+        with pytest.raises(ConfigError, match=r'bad_skin\.yaml: slack: expected .*m') as error:
+            load_experiment(path)
+        assert error.value.field == 'slack'
+
+
 def test_exponent_notation_is_a_number(tmp_path):
     # SI values are small: 6e-2 N m^2 is the generalized stiffness. YAML 1.1 would read it as text.
     text = SEGMENT.format(skin='paper_2019', radius='1.75e-2') + '    bending_stiffness: 6e-2\n'

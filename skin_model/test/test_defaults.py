@@ -14,9 +14,12 @@ def test_default_segment_is_design_section_3():
     assert segment.radius == pytest.approx(0.0175)
     assert segment.length == pytest.approx(0.100)
     assert segment.material.name == 'dragon_skin_10_slow'
-    # The default skin's offset: 0.7 mm of fabric slack over 100 mm x 17.5 mm. The paper's
-    # hardware needed 1.5 1/m (2019 §V-A), kept for reference.
-    assert segment.curvature_offset == pytest.approx(0.0007 / (0.100 * 0.0175))
+    # No offset is configured: it comes from the default skin's 0.7 mm of fabric slack and the
+    # geometry, 0.4 1/m on 100 mm x 17.5 mm (DESIGN §5). The paper's hardware needed 1.5 1/m
+    # (2019 §V-A), kept for an experiment file to set.
+    assert segment.curvature_offset is None
+    assert segment.skin.slack == 0.0007
+    assert segment.offset_at(0.0175, 0.100) == pytest.approx(0.0007 / (0.100 * 0.0175))
     assert defaults.PAPER_CURVATURE_OFFSET == 1.5
     assert segment.skin is defaults.paper_skin()
 

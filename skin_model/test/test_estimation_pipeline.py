@@ -207,6 +207,41 @@ def test_check_reading_names_sensor_and_unit():
     assert check_reading(cal, 'v4', math.nan)[1] == 'v4: no reading (nan IC)'
 
 
+def test_the_offset_is_derived_from_the_slack_and_the_learned_geometry():
+    # No offset configured: each geometry set gives slack / (l r) of that geometry (DESIGN §5),
+    # so a bend read through the skin's slack comes out right on any segment.
+    est = SegmentEstimator(SKIN)
+    assert est.curvature_offset is None and est.offset_source == 'slack'
+    for radius, length in ((0.0175, 0.100), (0.016, 0.095), (0.0225, 0.115)):
+        rest = (length,) * 4
+        est.geometry = RestGeometry(radius=radius, length=length, rest_lengths=rest)
+        assert est.curvature_offset == pytest.approx(SKIN.slack / (length * radius), rel=1e-12)
+        lengths = bent_lengths(2.0, 0.0, rest=rest, radius=radius, slack=SKIN.slack)
+        est.reset()  # another segment: no filtered length of the last one blended in
+        out = est.update(counts_for([*lengths, *horizontals(radius)]), 0.0)
+        assert out.methods[0] == 'sensor 2'
+        assert out.curvature[0] == pytest.approx(2.0, abs=1e-9)
+    est.geometry = None
+    assert est.curvature_offset is None and est.smallest_bend is None
+
+
+def test_a_configured_offset_overrides_the_slack():
+    est = SegmentEstimator(SKIN, curvature_offset=1.5)
+    assert est.curvature_offset == 1.5 and est.offset_source == 'configured'
+    est.geometry = RestGeometry(radius=0.015, length=0.08, rest_lengths=(0.08,) * 4)
+    assert est.curvature_offset == 1.5
+    # The smallest bend an axis shows: the offset plus the stretch threshold over r.
+    assert est.smallest_bend == pytest.approx(1.5 + est.stretch_threshold / 0.015)
+
+
+def test_the_offset_follows_the_sensor_radius():
+    # The strain is divided by the sensor line's radius, so the slack is too.
+    skin = dataclasses.replace(SKIN, sensor_standoff=0.002)
+    est = SegmentEstimator(skin)
+    est.geometry = RestGeometry(radius=R, length=L, rest_lengths=(L,) * 4)
+    assert est.curvature_offset == pytest.approx(skin.slack / (L * (R + 0.002)), rel=1e-12)
+
+
 def test_estimator_rejects_bad_settings_and_input():
     with pytest.raises(ValueError, match=r'alpha.*unitless'):
         SegmentEstimator(SKIN, 1.5, alpha=0.0)

@@ -13,7 +13,10 @@ from skin_model.kinematics import (
     estimate_curvature,
     line_lengths,
     segment_transform,
+    slack_curvature_offset,
+    smallest_bend,
     stack_transforms,
+    STRETCH_THRESHOLD,
     to_2018_numbering,
 )
 
@@ -188,6 +191,38 @@ def test_offset_per_axis_mode():
     assert apply_curvature_offset(0.0, 0.0, 1.5) == (0.0, 0.0)
     with pytest.raises(ValueError, match='offset'):
         apply_curvature_offset(1.0, 1.0, math.nan)
+
+
+def test_slack_offset_is_slack_over_l_r():
+    # DESIGN §5: offset = slack / (l r); 0.7 mm on the 100 mm x 17.5 mm segment is 0.4 1/m, and
+    # it grows as the segment gets shorter and thinner.
+    assert slack_curvature_offset(0.0007, 0.100, 0.0175) == pytest.approx(0.4, rel=1e-12)
+    assert slack_curvature_offset(0.0007, 0.080, 0.015) == pytest.approx(0.0007 / 0.0012)
+    assert slack_curvature_offset(0.0, 0.1, 0.0175) == 0.0
+    # By construction: a single stretched sensor, read against its rest length through the slack,
+    # under-reads the bend by exactly the offset (2019 Eq 1).
+    kappa, length, radius, slack = 2.5, 0.09, 0.02, 0.0006
+    line = length * (1.0 + kappa * radius)
+    read = (line - slack) / length - 1.0
+    assert kappa - read / radius == pytest.approx(
+        slack_curvature_offset(slack, length, radius), rel=1e-9)
+    for bad, match in (((-1e-4, 0.1, 0.0175), 'slack'), ((1e-4, 0.0, 0.0175), 'length'),
+                       ((1e-4, 0.1, math.nan), 'sensor_radius')):
+        with pytest.raises(ValueError, match=match):
+            slack_curvature_offset(*bad)
+
+
+def test_smallest_bend_is_offset_plus_threshold_over_r():
+    # The default skin on the default segment: 0.4 + 0.0015 / 0.0175 = 0.486 1/m.
+    assert smallest_bend(0.4, STRETCH_THRESHOLD, 0.0175) == pytest.approx(0.4857, abs=1e-4)
+    # A bend just above it stretches its sensor past the threshold through the slack; just below,
+    # neither.
+    slack, length, radius = 0.0007, 0.1, 0.0175
+    edge = smallest_bend(slack_curvature_offset(slack, length, radius), STRETCH_THRESHOLD, radius)
+    for kappa, seen in ((edge * 1.01, True), (edge * 0.99, False)):
+        lengths = [length, length + max(0.0, length * kappa * radius - slack), length, length]
+        estimate = estimate_curvature(lengths, (length,) * 4, radius)
+        assert (estimate.method_x == 'sensor 2') is seen
 
 
 def twist_pose(kx, ky, length):

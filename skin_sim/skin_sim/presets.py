@@ -18,7 +18,6 @@ MATERIAL_DIR = PRESET_DIR / 'materials'
 SKIN_DIR = PRESET_DIR / 'skins'
 
 #: Defaults of a skin's simulator-only fields (the ``sim`` mapping of a skin file).
-DEFAULT_SENSOR_SLACK = 0.0007  # m: 0.4 1/m of offset on 100 mm x 17.5 mm (2018 Eq 5)
 DEFAULT_BUCKLE_RATIO = 0.05
 DEFAULT_NOISE_STD = 3.0  # IC
 DEFAULT_SKIN_MASS = 0.040  # kg
@@ -59,10 +58,9 @@ class MaterialPreset:
 class SkinPreset:
     """A true skin: its real calibrations and force surfaces and the simulator-only physics."""
 
+    #: The skin as it really is; its ``slack`` is the fabric dead band a vertical sensor takes up
+    #: before it stretches (skin_sim.sensors.fabric_length), the origin of the curvature offset.
     spec: SkinSpec
-    #: Fabric dead band a vertical sensor takes up before it stretches, m. The constant curvature
-    #: offset (2018 Eq 5; 0.4 1/m for this skin) is this slack over l_seg * r.
-    sensor_slack: float = DEFAULT_SENSOR_SLACK
     #: A compressed (buckled) sensor reads its installed length less this fraction of the
     #: compression.
     buckle_ratio: float = DEFAULT_BUCKLE_RATIO
@@ -71,7 +69,6 @@ class SkinPreset:
     source: str = '<code>'
 
     def __post_init__(self) -> None:
-        non_negative('sensor_slack', self.sensor_slack, 'm')
         non_negative('buckle_ratio', self.buckle_ratio, '(m/m)')
         if self.buckle_ratio >= 1.0:
             raise ValueError(f'buckle_ratio must be < 1 (m/m), got {self.buckle_ratio}')
@@ -128,7 +125,11 @@ def parse_skin_preset(data: Mapping[str, Any], source: str, path: str = '') -> S
     """Build a SkinPreset: a skin_model skin mapping plus an optional ``sim`` mapping."""
     spec = parse_skin({k: v for k, v in data.items() if k != SKIN_SIM_KEY}, source, path)
     sim = Section(data, source, path).section(SKIN_SIM_KEY, {})
-    slack = sim.number('sensor_slack', 'm', DEFAULT_SENSOR_SLACK, low=0.0, high=0.02)
+    if sim.has('sensor_slack'):
+        # The slack is the skin's, not only the simulator's: the estimator derives the offset
+        # from it (DESIGN §5).
+        raise sim.error('sensor_slack', "moved: the fabric slack is the skin's top-level "
+                                        '`slack` field now (m), read by the estimator too')
     buckle = sim.number('buckle_ratio', '(m/m)', DEFAULT_BUCKLE_RATIO, low=0.0, high=0.99)
     noise = sim.number('noise_std', 'IC', DEFAULT_NOISE_STD, low=0.0, high=1e4)
     mass = sim.number('mass', 'kg', DEFAULT_SKIN_MASS, low=0.0, high=10.0)
@@ -136,7 +137,6 @@ def parse_skin_preset(data: Mapping[str, Any], source: str, path: str = '') -> S
     try:
         return SkinPreset(
             spec=spec,
-            sensor_slack=slack,
             buckle_ratio=buckle,
             noise_std=noise,
             mass=mass,

@@ -14,7 +14,8 @@ def fabric_length(kinematic: float, installed: float, slack: float, buckle_ratio
     Elongating, the fabric first takes up its dead band ``slack`` before it pulls the sensor:
     measured = installed + max(0, elongation - slack). That is a constant curvature offset (2018 Eq
     5): on the papers' 100 mm x 17.5 mm segment the default 0.7 mm slack under-reads every bend by
-    0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m, and bends below it are not seen at all.
+    0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m, and bends below it are not seen at all; the estimator
+    derives the same slack / (l r) from the skin file and the learned geometry (DESIGN §5).
     Compressed, the sensor goes slack or buckles (2018 §II-A): it keeps about its installed
     length, shortened only by ``buckle_ratio`` of the compression, and says nothing reliable
     about the bend.
@@ -38,7 +39,7 @@ def vertical_lengths(
     lines = line_lengths(kappa_x, kappa_y, length, radius + skin.spec.sensor_standoff)
     out = [
         min(
-            fabric_length(line, length, skin.sensor_slack, skin.buckle_ratio),
+            fabric_length(line, length, skin.spec.slack, skin.buckle_ratio),
             calibration.linear_max,
         )
         for line, calibration in zip(lines, skin.spec.vertical, strict=True)
@@ -89,7 +90,7 @@ class SkinReader:
     def lengths(self, kappa_x: float, kappa_y: float) -> list[float]:
         """Return the six sensor lengths [v1..v4, h1, h2] in m, noise-free (as sensor_lengths)."""
         installed = self.length
-        slack = self.skin.sensor_slack
+        slack = self.skin.spec.slack
         buckle = self.skin.buckle_ratio
         out = []
         for rest, ax, ay, linear_max in self._lines:

@@ -83,9 +83,9 @@ def test_true_skin_deviates_slightly_from_the_nominal_one():
 
 def test_skin_simulator_fields():
     skin = load_skin_preset('paper_2019')
-    assert skin.sensor_slack == 0.0007
-    # The default experiment's constant offset, from the slack: 0.7 mm / (100 mm * 17.5 mm).
-    assert skin.sensor_slack / (0.100 * 0.0175) == pytest.approx(defaults.CURVATURE_OFFSET)
+    # The true skin's slack is the nominal default skin's: the estimator's derived offset,
+    # 0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m, is the dead band the simulated sensors have.
+    assert skin.spec.slack == defaults.paper_skin().slack == 0.0007
     assert skin.noise_std > 0.0
     assert skin.spec.i2c is not None
 
@@ -153,3 +153,13 @@ def test_a_new_skin_is_a_new_file(tmp_path):
     path.write_text(text.replace('noise_std: 3.0', 'noise_std: 7.5'))
     skin = load_skin_preset('mine.yaml', base=tmp_path)
     assert (skin.name, skin.noise_std) == ('mine', 7.5)
+
+
+def test_the_slack_of_the_old_sim_section_is_refused_with_where_it_went(tmp_path):
+    # The slack is the skin's own field now (the estimator derives the offset from it).
+    text = (SKIN_DIR / 'paper_2019.yaml').read_text().replace(
+        'sim:\n', 'sim:\n  sensor_slack: 0.0007\n')
+    path = tmp_path / 'old.yaml'
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=r'old\.yaml: sim\.sensor_slack: moved: .*`slack`.*m'):
+        load_skin_preset(path)

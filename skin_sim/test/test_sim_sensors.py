@@ -7,7 +7,11 @@ import pytest
 
 from skin_model import defaults
 from skin_model.geometry import horizontal_length, radius_from_horizontal, SkinStretch
-from skin_model.kinematics import apply_curvature_offset, estimate_curvature
+from skin_model.kinematics import (
+    apply_curvature_offset,
+    estimate_curvature,
+    slack_curvature_offset,
+)
 from skin_model.units import PSI
 from skin_sim.sensors import fabric_length, sensor_lengths, SkinReader, vertical_lengths
 from skin_sim.testing import plant as build
@@ -78,9 +82,12 @@ def test_slack_is_the_skins_curvature_offset():
     lengths = nominal_lengths(mean_reading(plant))
     estimate = estimate_curvature(lengths[:4], [0.1] * 4, 0.0175)
     assert estimate.method_x == 'sensor 2'  # only the stretched sensor is used
-    # The raw estimate under-reads by slack / (l r) = 0.4 1/m; the offset corrects it.
-    assert kappa_x - estimate.kappa_x == pytest.approx(0.4, abs=0.1)
-    corrected = apply_curvature_offset(estimate.kappa_x, estimate.kappa_y, 0.4)
+    # The raw estimate under-reads by slack / (l r) = 0.4 1/m, the offset the estimator derives
+    # from the skin's slack; adding it corrects the estimate.
+    offset = slack_curvature_offset(plant.config.segments[0].skin.spec.slack, 0.1, 0.0175)
+    assert offset == pytest.approx(0.4)
+    assert kappa_x - estimate.kappa_x == pytest.approx(offset, abs=0.1)
+    corrected = apply_curvature_offset(estimate.kappa_x, estimate.kappa_y, offset)
     assert corrected[0] == pytest.approx(kappa_x, abs=0.1)
     assert kappa_y == pytest.approx(0.0, abs=1e-12)
 
@@ -97,7 +104,7 @@ def test_vertical_sensors_under_a_bend():
     skin = truth().skin
     lengths = vertical_lengths(4.0, 0.0, 0.1, 0.0175, skin)
     stretch = 4.0 * 0.0175 * 0.1
-    assert lengths[1] == pytest.approx(0.1 + stretch - skin.sensor_slack)  # sensor 2 stretched
+    assert lengths[1] == pytest.approx(0.1 + stretch - skin.spec.slack)  # sensor 2 stretched
     assert lengths[3] == pytest.approx(0.1 - 0.05 * stretch)  # sensor 4 buckled
     assert lengths[0] == lengths[2] == pytest.approx(0.1)  # on the neutral axis
 
@@ -116,7 +123,7 @@ def test_standoff_moves_the_sensor_line_out():
         base.skin, spec=dataclasses.replace(base.skin.spec, sensor_standoff=0.002)
     )
     lengths = vertical_lengths(4.0, 0.0, 0.1, 0.0175, skin)
-    assert lengths[1] == pytest.approx(0.1 + 4.0 * 0.0195 * 0.1 - skin.sensor_slack)
+    assert lengths[1] == pytest.approx(0.1 + 4.0 * 0.0195 * 0.1 - skin.spec.slack)
 
 
 def test_reader_equals_the_reference_model():

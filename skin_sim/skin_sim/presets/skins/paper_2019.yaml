@@ -13,6 +13,12 @@
 name: paper_2019
 tab_length: 0.0275          # m, c in 2019 Eq 4
 sensor_standoff: 0.0        # m, vertical sensor line outside the segment surface
+# Fabric dead band an elongating vertical sensor takes up before it stretches: the physical origin
+# of the curvature offset (2018 Eq 5), which the estimator derives as slack / (l r) from the
+# learned geometry (DESIGN §5): 0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m on the default segment.
+# Not the paper's 1.5 1/m: a dead band that wide would hide most 2019 Table I bends (1.4-2.5 1/m),
+# which the paper measured to 0.7 1/m (skin_model.defaults.SKIN_SLACK).
+slack: 0.0007               # m
 stretch:                    # Delta_skin spring, 2019 §V-A
   ratio: 0.5092958178940651
   reference_circumference: 0.10995574287564278
@@ -63,11 +69,6 @@ i2c:
   regulators: [0x20, 0x21, 0x22, 0x23]
 # What only the simulator knows about this skin.
 sim:
-  # Fabric dead band an elongating vertical sensor takes up before it stretches: the physical
-  # origin of a constant curvature offset (2018 Eq 5), 0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m.
-  # Not the paper's 1.5 1/m: a dead band that wide would hide most 2019 Table I bends (1.4-2.5
-  # 1/m), which the paper measured to 0.7 1/m (skin_model.defaults.CURVATURE_OFFSET).
-  sensor_slack: 0.0007      # m
   # A compressed sensor buckles: it reads its installed length less this fraction of the
   # compression, not the kinematic length (2018 §II-A, §IV-C).
   buckle_ratio: 0.05
