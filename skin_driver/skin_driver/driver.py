@@ -50,8 +50,9 @@ class DriverParameters(ExperimentParameters):
     command_timeout: float = parameter(
         0.0, 'vent a segment whose pressure/command stops for this long; 0 = the experiment '
         "file's (default 0.5 s)", unit='s', low=0.0, high=10.0)
-    seed: int = parameter(0, 'random seed of the simulated plant (sim backend, i2c_bus sim)',
-                          low=0, high=2**31 - 1, read_only=True)
+    seed: int = parameter(-1, "random seed of the simulated plant (sim backend, i2c_bus sim); "
+                          "-1 = the experiment's sim.seed (default 0)",
+                          low=-1, high=2**31 - 1, read_only=True)
     time_scale: float = parameter(
         1.0, 'simulated seconds per second of cycle period (sim): 1 = in step with wall time',
         low=0.01, high=100.0, read_only=True)
@@ -73,6 +74,11 @@ class DriverParameters(ExperimentParameters):
     reconnect_max: float = parameter(2.0, 'longest wait between reconnection attempts (the '
                                      'back-off doubles up to it)', unit='s', low=0.05, high=60.0)
 
+    @property
+    def plant_seed(self) -> int | None:
+        """Return the simulated plant's seed: the parameter's, or None for the experiment's."""
+        return None if self.seed < 0 else self.seed
+
     def __post_init__(self) -> None:
         if self.publish_clock and self.backend != 'sim':
             raise ValueError(
@@ -88,7 +94,7 @@ def make_backend(params: DriverParameters, experiment: ExperimentConfig) -> Back
         from skin_driver.sim_backend import SimBackend
         from skin_sim.plant import Plant
 
-        return SimBackend(Plant.from_experiment(experiment, seed=params.seed),
+        return SimBackend(Plant.from_experiment(experiment, seed=params.plant_seed),
                           time_scale=params.time_scale)
     if params.backend == 'serial':
         from skin_driver.serial_backend import SerialBackend
@@ -109,7 +115,7 @@ def make_backend(params: DriverParameters, experiment: ExperimentConfig) -> Back
         from skin_sim.i2c_devices import SimulatedI2cBus
         from skin_sim.plant import Plant
 
-        plant = Plant.from_experiment(experiment, seed=params.seed)
+        plant = Plant.from_experiment(experiment, seed=params.plant_seed)
         backend = I2cBackend(experiment, lambda: SimulatedI2cBus.for_experiment(plant, experiment),
                              experiment.max_pressure)
         return PlantClock(backend, plant, params.time_scale)

@@ -58,3 +58,36 @@ def test_shutdown_vents_the_plant(driver):
     plant.set_setpoints(0, [0.0, 0.0, 0.0, 100e3])
     driver.shutdown()
     assert all(plant.regulator(0, i).setpoint == 0.0 for i in range(4))
+
+
+def test_the_experiments_sim_seed_is_used_unless_the_seed_parameter_is_given(tmp_path):
+    import numpy as np
+
+    from skin_driver.driver import DriverParameters, make_backend
+    from skin_model.config import load_experiment
+    from skin_sim.plant import Plant
+
+    path = tmp_path / 'seeded.yaml'
+    path.write_text('segments:\n  - name: seg0\n    skin: paper_2019\n'
+                    '    material: dragon_skin_10_slow\nsim:\n  seed: 7\n')
+    experiment = load_experiment(path)
+
+    def readings(plant):
+        return np.array([plant.sensor_counts(0) for _ in range(20)])
+
+    from_file = readings(Plant.from_experiment(experiment))
+    assert not np.array_equal(from_file, readings(Plant.from_experiment(experiment, seed=0)))
+    # The parameter's default (-1) means the experiment's sim.seed ...
+    default = DriverParameters(config=str(path))
+    assert default.seed == -1
+    assert np.array_equal(readings(make_backend(default, experiment).plant), from_file)
+    # ... and a seed given explicitly overrides it.
+    given = DriverParameters(config=str(path), seed=3)
+    assert np.array_equal(readings(make_backend(given, experiment).plant),
+                          readings(Plant.from_experiment(experiment, seed=3)))
+
+
+def test_the_seed_parameter_says_what_its_default_means(driver):
+    assert driver.get_parameter('seed').value == -1
+    description = driver.describe_parameter('seed').description
+    assert "-1 = the experiment's sim.seed" in description
