@@ -219,9 +219,20 @@ def _addresses(section: Section, key: str, count: int) -> tuple[int, ...]:
     return tuple(values)
 
 
+#: The key of a skin file (and of an experiment) that holds what only the simulator reads.
+SIM_KEY = 'sim'
+
+
 def parse_skin(data: Mapping[str, Any], source: str, path: str = '') -> SkinSpec:
-    """Build a SkinSpec from a skin mapping (a skin file, or a skin inlined in an experiment)."""
+    """
+    Build a SkinSpec from a skin mapping (a skin file, or a skin inlined in an experiment).
+
+    One format serves the stack and the simulator: a ``sim`` mapping, if present, is the
+    simulator's (skin_sim.presets) and passed over here, so any skin file, the simulator's
+    packaged ones too, can be named as a configured skin.
+    """
     section = Section(data, source, path)
+    section.section(SIM_KEY, {})  # checked to be a mapping; its fields are the simulator's
     name = section.string('name')
     sensors_section = section.section('sensors')
     sensors = tuple(_calibration(sensors_section.section(n)) for n in SENSOR_NAMES)
@@ -429,9 +440,7 @@ def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> Experi
     names = [s.name for s in segments]
     if len(set(names)) != len(names):
         raise section.error('segments', f'segment names must be unique, got {names}')
-    sim = section.raw('sim', {})
-    if not isinstance(sim, Mapping):
-        raise section.error('sim', 'expected a mapping')
+    sim = section.section(SIM_KEY, {}).data
     section.finish()
     return ExperimentConfig(
         robot=robot,

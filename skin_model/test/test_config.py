@@ -253,3 +253,18 @@ def test_bad_names_and_duplicates(tmp_path):
         load_experiment(write(tmp_path, 'b.yaml', two))
     with pytest.raises(ConfigError, match='segments: expected a non-empty list'):
         load_experiment(write(tmp_path, 'c.yaml', 'segments: []\n'))
+
+
+def test_a_skin_files_sim_mapping_is_the_simulators(tmp_path):
+    # A skin file may carry what only the simulator reads under `sim`: the stack passes over it.
+    def with_sim(value):
+        def edit(data):
+            data['sim'] = value
+        return edit
+
+    text = SEGMENT.format(skin=skin_file(tmp_path, with_sim({'noise_std': 3.0})), radius=0.0175)
+    skin = load_experiment(write(tmp_path, 'exp.yaml', text)).segments[0].skin
+    assert skin == defaults.paper_skin()
+    bad = SEGMENT.format(skin=skin_file(tmp_path, with_sim(3.0), name='bad.yaml'), radius=0.0175)
+    with pytest.raises(ConfigError, match=r'bad\.yaml: sim: expected a mapping'):
+        load_experiment(write(tmp_path, 'exp.yaml', bad))

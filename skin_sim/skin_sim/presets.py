@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from skin_model import defaults
-from skin_model.config import ConfigError, load_yaml, parse_skin, Section
+from skin_model.config import ConfigError, load_yaml, parse_skin, Section, SIM_KEY
 from skin_model.skin import SkinSpec
 from skin_model.validation import non_negative, positive
 
@@ -117,14 +117,10 @@ def parse_material_preset(data: Mapping[str, Any], source: str, path: str = '') 
         raise ConfigError(source, path, str(error)) from None
 
 
-#: The key of a skin file that holds what only the simulator reads.
-SKIN_SIM_KEY = 'sim'
-
-
 def parse_skin_preset(data: Mapping[str, Any], source: str, path: str = '') -> SkinPreset:
-    """Build a SkinPreset: a skin_model skin mapping plus an optional ``sim`` mapping."""
-    spec = parse_skin({k: v for k, v in data.items() if k != SKIN_SIM_KEY}, source, path)
-    sim = Section(data, source, path).section(SKIN_SIM_KEY, {})
+    """Build a SkinPreset: a skin_model skin mapping plus its optional ``sim`` mapping."""
+    spec = parse_skin(data, source, path)
+    sim = Section(data, source, path).section(SIM_KEY, {})
     if sim.has('sensor_slack'):
         # The slack is the skin's, not only the simulator's: the estimator derives the offset
         # from it (DESIGN §5).

@@ -163,3 +163,16 @@ def test_the_slack_of_the_old_sim_section_is_refused_with_where_it_went(tmp_path
     path.write_text(text)
     with pytest.raises(ConfigError, match=r'old\.yaml: sim\.sensor_slack: moved: .*`slack`.*m'):
         load_skin_preset(path)
+
+
+def test_the_packaged_skin_file_can_be_named_as_the_configured_skin(tmp_path):
+    # One skin file format: the stack reads a skin file's calibrations, actuators and slack and
+    # passes over its `sim` mapping, which only the simulator reads.
+    from skin_model.config import load_experiment
+
+    path = tmp_path / 'exp.yaml'
+    path.write_text('segments:\n  - name: seg0\n    material: dragon_skin_10_slow\n'
+                    f'    skin: {SKIN_DIR / "paper_2019.yaml"}\n')
+    configured = load_experiment(path).segments[0].skin
+    assert configured == load_skin_preset('paper_2019').spec
+    assert configured.name == 'paper_2019' and configured.slack == 0.0007
