@@ -81,7 +81,7 @@ def write_experiment(directory: Path, robot: str, *, material: str = 'dragon_ski
                      faults: list[dict[str, Any]] | None = None, **segment: Any) -> Path:
     """One-segment experiment ``robot``/seg0; ``truth`` is the sim's segment entry."""
     entry = {'name': 'seg0', 'skin': skin, 'material': material, **segment}
-    sim: dict[str, Any] = {'segments': [{'material': material, **(truth or {})}]}
+    sim: dict[str, Any] = {'segments': [{'true_material': material, **(truth or {})}]}
     if faults:
         sim['faults'] = faults
     data = {'robot': robot, 'segments': [entry], 'sim': sim}

@@ -13,7 +13,7 @@ Schema (every field optional; errors name the file, the field and its unit)::
         fill_time: 0.20           # s, first-order fill towards the supply
         vent_time: 0.10           # s, first-order vent to atmosphere
       segments:                   # base first, one per configured segment
-        - material: dragon_skin_10_slow   # true material preset name or YAML path
+        - true_material: dragon_skin_10_slow  # true material preset name or YAML path
           skin: paper_2019                # true skin preset name or YAML path
           radius: 0.0175                  # m, overrides the material preset
           length: 0.100                   # m
@@ -27,6 +27,11 @@ Schema (every field optional; errors name the file, the field and its unit)::
 
 Without ``segments`` every configured segment gets the true material preset named like its
 configured material, the configured radius and length, and the true skin ``paper_2019``.
+
+``true_material`` is the simulator's material, of its own format (skin_sim.presets: K_b of skin
+and segment, geometry, damping, creep), not the configured ``segments[i].material`` of the stack
+(skin_model: E, density, bore); the two once shared the key ``material``, which is refused here
+with that explanation. A skin file has one format for both (skin_model.config.parse_skin).
 """
 
 from __future__ import annotations
@@ -227,7 +232,8 @@ def _default_segment(experiment: ExperimentConfig, index: int, base: Path) -> Se
             experiment.source,
             field,
             f'the simulator has no true material {spec.material.name!r} (presets: '
-            f'{", ".join(material_preset_names())}); name one in sim.segments',
+            f'{", ".join(material_preset_names())}); name one in '
+            f'sim.segments[{index}].true_material',
         )
     material = load_material_preset(spec.material.name, base, field, experiment.source)
     skin = load_skin_preset(DEFAULT_SKIN, base, f'segments[{index}].skin', experiment.source)
@@ -238,9 +244,17 @@ def _default_segment(experiment: ExperimentConfig, index: int, base: Path) -> Se
 
 
 def _segment(section: Section, configured_material: str, base: Path) -> SegmentTruth:
-    material_name = section.string('material', configured_material)
+    if section.has('material'):
+        raise section.error(
+            'material',
+            "renamed true_material: the simulator's true material (a skin_sim preset name or "
+            'file: bending_stiffness in N m^2, radius and length in m, damping and creep), while '
+            f'{section.path.removeprefix("sim.")}.material is the configured material of the '
+            'stack (elastic_modulus in Pa, density in kg/m^3)',
+        )
+    material_name = section.string('true_material', configured_material)
     material = load_material_preset(
-        material_name, base, f'{section.path}.material', section.source
+        material_name, base, f'{section.path}.true_material', section.source
     )
     skin_name = section.string('skin', DEFAULT_SKIN)
     skin = load_skin_preset(skin_name, base, f'{section.path}.skin', section.source)

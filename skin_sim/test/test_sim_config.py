@@ -65,7 +65,7 @@ def test_full_sim_section(tmp_path):
           gravity: 0.0
           regulator: {fill_time: 0.1, vent_time: 0.05}
           segments:
-            - material: materials/stiff.yaml
+            - true_material: materials/stiff.yaml
               tip_mass: 0.01
             - skin: paper_2019
               radius: 0.018
@@ -91,12 +91,12 @@ def test_full_sim_section(tmp_path):
     [
         ('sim: {segments: [{bending_stiffness: -0.1}, {}]}',
          r'sim\.segments\[0\]\.bending_stiffness: expected > 0 N m\^2, got -0\.1'),
-        ('sim: {segments: [{material: unobtainium}, {}]}',
-         r'sim\.segments\[0\]\.material: unknown material preset .unobtainium.'),
+        ('sim: {segments: [{true_material: unobtainium}, {}]}',
+         r'sim\.segments\[0\]\.true_material: unknown material preset .unobtainium.'),
         ('sim: {segments: [{}, {skin: nothing}]}',
          r'sim\.segments\[1\]\.skin: unknown skin preset'),
-        ('sim: {segments: [{material: gone.yaml}, {}]}',
-         r'sim\.segments\[0\]\.material: no such material file'),
+        ('sim: {segments: [{true_material: gone.yaml}, {}]}',
+         r'sim\.segments\[0\]\.true_material: no such material file'),
         ('sim: {segments: [{}]}', r'sim\.segments: expected 2 entries'),
         ('sim: {segments: [{}, {radius: 0.0}]}', r'sim\.segments\[1\]\.radius: expected > 0 m'),
         ('sim: {base_orientation: sideways}', r'sim\.base_orientation: expected one of'),
@@ -116,7 +116,7 @@ def test_bad_sim_sections_name_the_field(tmp_path, sim, message):
 
 def test_malformed_material_file_names_that_file(tmp_path):
     (tmp_path / 'bad.yaml').write_text('name: bad\n  density: : 3\n')
-    experiment = write(tmp_path, 'sim: {segments: [{material: bad.yaml}, {}]}\n')
+    experiment = write(tmp_path, 'sim: {segments: [{true_material: bad.yaml}, {}]}\n')
     with pytest.raises(ConfigError, match=r'bad\.yaml: malformed YAML'):
         sim_config(experiment)
 
@@ -136,3 +136,16 @@ def test_seed_argument_overrides_the_file(tmp_path):
     c = Plant.from_experiment(experiment, seed=4).sensor_counts(0)
     assert (a == b).all()
     assert not (a == c).all()
+
+
+def test_the_true_material_has_a_key_of_its_own(tmp_path):
+    # segments[i].material is the configured material (skin_model: E, density, bore); the sim's
+    # true one is a skin_sim preset of another format (K_b, geometry, damping, creep), so it has
+    # its own key, and the old shared key is refused saying so.
+    experiment = write(tmp_path, 'sim: {segments: [{true_material: polyethylene_foam}, {}]}\n')
+    assert sim_config(experiment).segments[0].material.name == 'polyethylene_foam'
+    old = write(tmp_path, 'sim: {segments: [{material: polyethylene_foam}, {}]}\n', 'old.yaml')
+    with pytest.raises(ConfigError, match=r'old\.yaml: sim\.segments\[0\]\.material: renamed '
+                                          r'true_material') as error:
+        sim_config(old)
+    assert 'segments[0].material is the configured material' in str(error.value)
