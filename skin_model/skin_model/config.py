@@ -95,11 +95,12 @@ class Section:
     def has(self, key: str) -> bool:
         return key in self.data
 
-    def _raw(self, key: str, default: Any, expected: str = '') -> Any:
+    def _raw(self, key: str, default: Any, expected: str) -> Any:
+        """Return the value at ``key``; a required one that is absent says the form expected."""
         self._read.add(key)
         if key not in self.data:
             if default is _MISSING:
-                raise self.error(key, f'missing, expected {expected}' if expected else 'missing')
+                raise self.error(key, f'missing, expected {expected}')
             return default
         return self.data[key]
 
@@ -127,34 +128,50 @@ class Section:
         return number
 
     def integer(
-        self, key: str, default: int = _MISSING, low: int | None = None, high: int | None = None
+        self,
+        key: str,
+        default: int = _MISSING,
+        low: int | None = None,
+        high: int | None = None,
+        unit: str = '',
     ) -> int:
-        value = self._raw(key, default, 'an integer')
+        """Read an integer, optionally bounded; ``unit`` says what it counts, for the errors."""
+        bounds = f' in [{low}, {high}]' if low is not None or high is not None else ''
+        what = f'an integer{bounds}{f" {unit}" if unit else ""}'
+        value = self._raw(key, default, what)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f'expected an integer, got {value!r}')
+            raise self.error(key, f'expected {what}, got {value!r}')
         if (low is not None and value < low) or (high is not None and value > high):
-            raise self.error(key, f'expected an integer in [{low}, {high}], got {value}')
+            raise self.error(key, f'expected {what}, got {value}')
         return value
 
-    def string(self, key: str, default: str = _MISSING) -> str:
-        value = self._raw(key, default, 'a non-empty string')
+    def string(
+        self, key: str, default: str = _MISSING, expected: str = 'a non-empty string'
+    ) -> str:
+        """Read a non-empty string; ``expected`` describes it when it is missing."""
+        value = self._raw(key, default, expected)
         if not isinstance(value, str) or not value:
-            raise self.error(key, f'expected a non-empty string, got {value!r}')
+            raise self.error(key, f'expected {expected}, got {value!r}')
         return value
 
-    def section(self, key: str, default: Mapping[str, Any] | None = _MISSING) -> Section:
-        value = self._raw(key, default, 'a mapping')
+    def section(
+        self, key: str, default: Mapping[str, Any] | None = _MISSING, expected: str = 'a mapping'
+    ) -> Section:
+        """Read a nested mapping; ``expected`` describes it (e.g. its keys) when it is missing."""
+        value = self._raw(key, default, expected)
         if not isinstance(value, Mapping):
-            raise self.error(key, f'expected a mapping, got {type(value).__name__}')
+            raise self.error(key, f'expected {expected}, got {type(value).__name__}')
         return Section(value, self.source, self._where(key))
 
-    def raw(self, key: str, default: Any = _MISSING) -> Any:
-        return self._raw(key, default)
+    def raw(self, key: str, expected: str, default: Any = _MISSING) -> Any:
+        """Read a value of any form; ``expected`` says which form, for a missing one."""
+        return self._raw(key, default, expected)
 
-    def sections(self, key: str) -> list[Section]:
-        value = self._raw(key, _MISSING)
+    def sections(self, key: str, expected: str = 'a non-empty list of mappings') -> list[Section]:
+        """Read a non-empty list of mappings; ``expected`` describes it when it is missing."""
+        value = self._raw(key, _MISSING, expected)
         if not isinstance(value, list) or not value:
-            raise self.error(key, 'expected a non-empty list of mappings')
+            raise self.error(key, f'expected {expected}')
         out = []
         for index, item in enumerate(value):
             if not isinstance(item, Mapping):
@@ -209,7 +226,7 @@ def _surface(section: Section) -> ForceSurface:
 
 
 def _addresses(section: Section, key: str, count: int) -> tuple[int, ...]:
-    values = section.raw(key)
+    values = section.raw(key, f'a list of {count} integer I2C addresses (7-bit, 0x08-0x77)')
     if (
         not isinstance(values, list)
         or len(values) != count
@@ -234,11 +251,17 @@ def parse_skin(data: Mapping[str, Any], source: str, path: str = '') -> SkinSpec
     section = Section(data, source, path)
     section.section(SIM_KEY, {})  # checked to be a mapping; its fields are the simulator's
     name = section.string('name')
-    sensors_section = section.section('sensors')
-    sensors = tuple(_calibration(sensors_section.section(n)) for n in SENSOR_NAMES)
+    sensors_section = section.section('sensors', expected=f'a mapping of {", ".join(SENSOR_NAMES)}'
+                                      ' to calibrations')
+    calibration = 'a mapping of a0, a1, gauge_length, linear_min, linear_max (IC/m, IC, m, m, m)'
+    sensors = tuple(_calibration(sensors_section.section(n, expected=calibration))
+                    for n in SENSOR_NAMES)
     sensors_section.finish()
-    actuators_section = section.section('actuators')
-    actuators = tuple(_surface(actuators_section.section(n)) for n in ACTUATOR_NAMES)
+    actuators_section = section.section(
+        'actuators', expected=f'a mapping of {", ".join(ACTUATOR_NAMES)} to force surfaces')
+    surface = 'a mapping of b0..b4 (2019 Eq 3: N, N/Pa, N/m, N/(Pa m), N/m^2)'
+    actuators = tuple(_surface(actuators_section.section(n, expected=surface))
+                      for n in ACTUATOR_NAMES)
     actuators_section.finish()
     stretch_section = section.section('stretch', {})
     stretch = stretch_section.build(
@@ -341,7 +364,9 @@ def _resolve(
     base: Path,
 ) -> T:
     """Resolve a preset name, a YAML file path (relative to ``base``) or an inline mapping."""
-    value = section.raw(key)
+    value = section.raw(
+        key, f'a {key} preset name ({", ".join(sorted(presets))}), a {key} YAML file path or a '
+        'mapping')
     if isinstance(value, Mapping):
         return parse(value, section.source, section._where(key))
     if not isinstance(value, str) or not value:
@@ -403,8 +428,10 @@ def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> Experi
         'command_timeout', 's', defaults.COMMAND_TIMEOUT, low=0.0, strict_low=True, high=10.0
     )
     segments = []
-    for segment_section in section.sections('segments'):
-        name = segment_section.string('name')
+    for segment_section in section.sections(
+        'segments', 'a non-empty list of mappings, one per segment, base first'
+    ):
+        name = segment_section.string('name', expected='a lower-case ROS name (seg0)')
         if not _is_name(name):
             raise segment_section.error('name', f'expected a lower-case ROS name, got {name!r}')
         segments.append(

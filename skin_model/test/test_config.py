@@ -268,3 +268,35 @@ def test_a_skin_files_sim_mapping_is_the_simulators(tmp_path):
     bad = SEGMENT.format(skin=skin_file(tmp_path, with_sim(3.0), name='bad.yaml'), radius=0.0175)
     with pytest.raises(ConfigError, match=r'bad\.yaml: sim: expected a mapping'):
         load_experiment(write(tmp_path, 'exp.yaml', bad))
+
+
+def _without(data, dotted):
+    *parents, key = dotted.split('.')
+    for parent in parents:
+        data = data[int(parent)] if isinstance(data, list) else data[parent]
+    del data[key]
+
+
+@pytest.mark.parametrize('field, expected', [
+    ('segments', 'a non-empty list of mappings'),
+    ('segments.0.name', 'a lower-case ROS name'),
+    ('segments.0.skin', 'a skin preset name (paper_2019), a skin YAML file path or a mapping'),
+    ('segments.0.material', 'a material preset name (dragon_skin_10_slow'),
+    ('segments.0.skin.name', 'a non-empty string'),
+    ('segments.0.skin.sensors', 'a mapping of v1, v2, v3, v4, h1, h2'),
+    ('segments.0.skin.sensors.v2', 'a mapping of a0, a1, gauge_length, linear_min, linear_max'),
+    ('segments.0.skin.sensors.v2.a0', 'a number in IC/m'),
+    ('segments.0.skin.actuators.a3.b3', 'a number in N/(Pa m)'),
+    ('segments.0.skin.i2c.regulators', 'a list of 4 integer I2C addresses'),
+    ('segments.0.material.density', 'a number in kg/m^3'),
+])
+def test_every_missing_field_names_its_expected_form_and_unit(tmp_path, field, expected):
+    material = {'name': 'clay', 'density': 1800.0}
+    data = {'segments': [{'name': 'seg0', 'skin': skin_to_dict(defaults.paper_skin()),
+                          'material': material}]}
+    _without(data, field)
+    path = write(tmp_path, 'exp.yaml', yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as error:
+        load_experiment(path)
+    where = re.sub(r'\.(\d+)', r'[\1]', field)
+    assert f'{where}: missing, expected {expected}' in str(error.value)

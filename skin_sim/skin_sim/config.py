@@ -170,7 +170,7 @@ def sim_config(experiment: ExperimentConfig) -> SimConfig:
     source = experiment.source
     base = _base_directory(source)
     section = Section(experiment.sim, source, 'sim')
-    seed = section.integer('seed', 0, low=0, high=2**63 - 1)
+    seed = section.integer('seed', 0, low=0, high=2**63 - 1, unit='(random seed)')
     physics_rate = section.number('physics_rate', 'Hz', PHYSICS_RATE, low=100.0, high=100e3)
     orientation = section.string('base_orientation', HANGING)
     if orientation not in ORIENTATIONS:
@@ -278,25 +278,30 @@ def _segment(section: Section, configured_material: str, base: Path) -> SegmentT
         raise ConfigError(section.source, section.path, str(error)) from None
 
 
+FAULT_KINDS = ('sensor_dead', 'sensor_nan', 'sensor_stuck', 'sensor_dropout', 'regulator_leak',
+               'regulator_stuck', 'device_silent')
+
+
 def _fault(section: Section, segment_count: int) -> ScheduledFault:
     """One ``sim.faults`` entry: a skin_sim.faults fault and when it strikes."""
-    kind = section.string('kind')
+    kind = section.string('kind', expected=f'a fault kind ({", ".join(FAULT_KINDS)})')
     at = section.number('at', 's', 0.0, low=0.0)
     fault: Fault
     if kind == 'device_silent':
         fault = DeviceSilent()
     else:
-        segment = section.integer('segment', 0, low=0, high=segment_count - 1)
+        segment = section.integer('segment', 0, low=0, high=segment_count - 1,
+                                  unit='(segment index, base 0)')
         if kind.startswith('sensor_'):
-            sensor = section.integer('sensor', low=0, high=5)
+            sensor = section.integer('sensor', low=0, high=5, unit='(index in sensors/raw)')
         else:
-            actuator = section.integer('actuator', low=0, high=3)
+            actuator = section.integer('actuator', low=0, high=3, unit='(actuator index, 0-3)')
         if kind == 'sensor_dead':
             fault = SensorDead(segment, sensor)
         elif kind == 'sensor_nan':
             fault = SensorNaN(segment, sensor)
         elif kind == 'sensor_stuck':
-            counts = section.raw('counts', None)
+            counts = section.raw('counts', 'a count in IC', None)
             fault = SensorStuck(segment, sensor, None if counts is None else section.number(
                 'counts', 'IC'))
         elif kind == 'sensor_dropout':

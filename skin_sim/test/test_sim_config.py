@@ -106,6 +106,13 @@ def test_full_sim_section(tmp_path):
         ('sim: {sead: 1}', r'sim\.sead: unknown field'),
         ('sim: {segments: [{colour: red}, {}]}', r'sim\.segments\[0\]\.colour: unknown field'),
         ('sim: {regulator: {fill_time: 0}}', r'sim\.regulator\.fill_time: expected > 0 s'),
+        # A missing field names the form it expects, and its unit.
+        ('sim: {faults: [{kind: sensor_dead}]}', r'sim\.faults\[0\]\.sensor: missing, expected an '
+         r'integer in \[0, 5\] \(index in sensors/raw\)'),
+        ('sim: {faults: [{at: 1.0}]}', r'sim\.faults\[0\]\.kind: missing, expected a fault kind '
+         r'\(sensor_dead, .*device_silent\)'),
+        ('sim: {faults: [{kind: regulator_leak, actuator: 1}]}',
+         r'sim\.faults\[0\]\.rate: missing, expected a number in Pa/s'),
     ],
 )
 def test_bad_sim_sections_name_the_field(tmp_path, sim, message):
