@@ -155,6 +155,12 @@ def test_geometry_curvature_and_insane_readings(ros):
     assert status.level == b'\x02'
     assert 'kappa_y unobservable' in status.message and 'v1: no reading' in status.message
     assert math.isnan(feed.lengths[-1].data[0])
+    # The offset in use and where it comes from, and the smallest bend an axis shows with it.
+    from skin_ros.diagnostics import status_values
+    values = status_values(status)
+    assert float(values['curvature_offset_per_m']) == pytest.approx(offset, rel=1e-6)
+    assert values['offset_source'] == 'slack'
+    assert float(values['smallest_bend_per_m']) == pytest.approx(offset + 0.0015 / R, rel=1e-6)
 
     # A malformed sample is refused whole; a good one brings curvature back.
     feed.curvature.clear()
