@@ -71,12 +71,25 @@ class LearnerParameters(SegmentParameters):
         unit='s', low=0.1, high=MAX_SETTLE_TIMEOUT,
     )
     settle_window: float = parameter(
-        _SETTLE.window, 'window over which a settled step must stay steady',
+        _SETTLE.window, 'window of the fit that judges whether a step has converged',
         unit='s', low=0.05, high=5.0,
     )
-    curvature_rate: float = parameter(
-        _SETTLE.curvature_rate, 'settled: |d kappa / dt| over the window below this',
-        unit='1/m/s', low=0.01, high=10.0,
+    creep_time: float = parameter(
+        _SETTLE.creep_time, "time constant of the first-order creep by which a held bend's "
+        "final value is extrapolated from the window's fit, kappa_final = kappa + creep_time "
+        'd kappa/dt', unit='s', low=0.01, high=60.0,
+    )
+    settle_tolerance: float = parameter(
+        _SETTLE.tolerance, 'settled: the bend within this fraction of its extrapolated final '
+        'value', unit='unitless', low=0.001, high=0.5,
+    )
+    settle_floor: float = parameter(
+        _SETTLE.floor, 'settled: the bend within this of its extrapolated final value whatever '
+        'the bend (a segment at rest)', unit='1/m', low=0.001, high=1.0,
+    )
+    settle_band: float = parameter(
+        _SETTLE.band, "settled: every curvature sample within this of the window's fitted line",
+        unit='1/m', low=0.005, high=5.0,
     )
     pressure_tolerance: float = parameter(
         _SETTLE.pressure_tolerance,
@@ -112,7 +125,10 @@ class LearnerParameters(SegmentParameters):
     def settings(self) -> SequenceSettings:
         criteria = SettleCriteria(
             window=self.settle_window,
-            curvature_rate=self.curvature_rate,
+            creep_time=self.creep_time,
+            tolerance=self.settle_tolerance,
+            floor=self.settle_floor,
+            band=self.settle_band,
             pressure_tolerance=self.pressure_tolerance,
             pressure_rate=self.pressure_rate,
         )

@@ -190,7 +190,9 @@ def equilibrium(actuator, pressure):
     return optimize.brentq(balance, 1e-9, 20.0, xtol=1e-12)
 
 
-FAST = {'settle_window': 0.2}
+#: The stand-in does not creep: the only motion left once its regulators have filled is their
+#: first-order 45 ms approach (0.2 of the error per 10 ms), which the learner extrapolates.
+FAST = {'settle_window': 0.2, 'creep_time': 0.045}
 CONTROLLER = '/skin/seg0/controller'
 VENTED = [0.0] * 4
 
@@ -199,7 +201,10 @@ def test_parameters_are_validated_on_set(ros):
     node = ros.make(Learner)
     for name, value, reason in [
         ('settle_window', 0.0, 'settle_window'),
-        ('curvature_rate', -1.0, 'curvature_rate'),
+        ('creep_time', 0.0, 'creep_time'),
+        ('settle_tolerance', 0.9, 'settle_tolerance'),
+        ('settle_floor', -1.0, 'settle_floor'),
+        ('settle_band', 0.0, 'settle_band'),
         ('check_rate', 2.0, 'check_rate'),
         ('vent_pressure', 1e6, 'vent_pressure'),
         ('settle_timeout', math.nan, 'settle_timeout'),
@@ -279,6 +284,7 @@ def test_a_goal_is_refused_without_a_driver_to_grant_the_actuators(ros):
 
 def test_a_short_sequence_learns_and_publishes_the_model(ros):
     node = ros.make(Learner, FAST)
+    assert node.params.values.settings.criteria.creep_time == 0.045
     segment = StaticSegment(ros)
     me = node.get_fully_qualified_name()
     assert ros.spin_until(lambda: segment.models, 3.0)
@@ -301,7 +307,7 @@ def test_a_short_sequence_learns_and_publishes_the_model(ros):
     assert [f.actuator for f in segment.feedback] == [4, 4, 1, 1]
     assert all(f.total_steps == 4 and f.accepted for f in segment.feedback)
     # The stand-in bends exactly by 2019 Eq 2, so every sample is the true K_b (the measured
-    # pressure is within the regulator's settle, the window mean matches the equilibrium).
+    # pressure is within the regulator's settle, the extrapolated bend is the equilibrium).
     assert result.bending_stiffness == pytest.approx(TRUE_KB, rel=0.01)
     assert len(result.samples) == 4
     assert result.ci95 > 0.0

@@ -119,15 +119,37 @@ def settle_timeout(requested: float, default: float = DEFAULT_SETTLE_TIMEOUT) ->
 @dataclass(frozen=True)
 class SettleCriteria:
     """
-    When a step has settled (a rate threshold with a timeout, not a fixed wait).
+    When a held state has converged: a window's fit, its band and the distance still to go.
 
-    Over the last ``window`` s the curvature changes slower than
-    ``curvature_rate`` and every measured pressure stays within ``pressure_tolerance`` of its
-    command, changing slower than ``pressure_rate``.
+    A convergence judgement, not a quiet spell. Over the last ``window`` s each curvature axis
+    is fitted by a least-squares line, which gives its slope s and the band, the largest distance
+    (1/m) of a sample from the line. A held bend creeps towards its final value first-order (the
+    standard-linear-solid creep of soft elastomers), with time constant ``creep_time``; then
+    kappa(t) + creep_time kappa'(t) is the final value at any t, so kappa_final = kappa_mean +
+    creep_time s (the line at the window's centre, where its slope is the curve's), and the bend
+    is still |kappa_final - kappa_last| from it, kappa_last the line at the last sample. Settled
+    when
+
+    - every measured pressure stays within ``pressure_tolerance`` of its command and changes
+      slower than ``pressure_rate``;
+    - the band is within ``band`` (no transient, oscillation or jump left in the window; the 3 IC
+      reading noise of the default skin gives up to 0.046 1/m on a 15 mm segment);
+    - the remaining distance is within ``tolerance`` of |kappa_final|, or within ``floor`` 1/m
+      (a segment at rest, or barely bent).
+
+    The settled curvature is kappa_final: the creep still to come is extrapolated, not waited for
+    (2 s creep would cost seconds per step). The tolerance bounds what is extrapolated, so with
+    creep_time wrong by a factor of 2 the value is off by at most half of it; while the faster
+    part of the response (damping, the regulator's fill) still moves, the slope and the remaining
+    distance are larger and the step waits. The extrapolation's own noise is creep_time times the
+    slope's standard error, which a longer window lowers.
     """
 
     window: float = 0.3  # s
-    curvature_rate: float = 0.3  # 1/m per s
+    creep_time: float = 2.0  # s, first-order creep time constant of the bend
+    tolerance: float = 0.03  # of |kappa_final|, largest remaining distance accepted
+    floor: float = 0.02  # 1/m, a remaining distance below this is accepted at any bend
+    band: float = 0.1  # 1/m, largest distance of a sample from the window's line
     #: The regulator's bang-bang holds within its half band, 1.47 psi at power-up (DESIGN §5).
     pressure_tolerance: float = 2.0 * PSI  # Pa
     pressure_rate: float = 2.0 * PSI  # Pa per s
@@ -135,31 +157,98 @@ class SettleCriteria:
 
     def __post_init__(self) -> None:
         positive('window', self.window, 's')
-        positive('curvature_rate', self.curvature_rate, '1/m/s')
+        positive('creep_time', self.creep_time, 's')
+        positive('tolerance', self.tolerance, '(of the final curvature)')
+        positive('floor', self.floor, '1/m')
+        positive('band', self.band, '1/m')
         positive('pressure_tolerance', self.pressure_tolerance, 'Pa')
         positive('pressure_rate', self.pressure_rate, 'Pa/s')
         if self.min_samples < 2:
             raise ValueError(f'min_samples must be >= 2 (samples), got {self.min_samples}')
 
 
-def _slope(samples: Sequence[tuple[float, float]]) -> float:
-    """Least-squares rate of change of (t, value) samples: robust to per-sample noise."""
-    t = np.array([s[0] for s in samples])
-    v = np.array([s[1] for s in samples])
+@dataclass(frozen=True)
+class LineFit:
+    """Least-squares line through (t, value) samples."""
+
+    mean_time: float  # s
+    mean: float  # the value at mean_time
+    slope: float  # per s
+    band: float  # largest |value - line| of a sample
+
+    def at(self, t: float) -> float:
+        return self.mean + self.slope * (t - self.mean_time)
+
+
+def fit_line(times: Sequence[float], values: Sequence[float]) -> LineFit:
+    """Fit a least-squares line: robust to per-sample noise, the band is the worst residual."""
+    t = np.asarray(times, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    if t.size == 0 or t.shape != v.shape:
+        raise ValueError('times and values must be equally long and not empty (s, value)')
     dt = t - t.mean()
     denominator = float(np.dot(dt, dt))
-    if denominator <= 0.0:
-        return 0.0
-    return float(np.dot(dt, v - v.mean()) / denominator)
+    slope = float(np.dot(dt, v - v.mean()) / denominator) if denominator > 0.0 else 0.0
+    residual = v - v.mean() - slope * dt
+    return LineFit(float(t.mean()), float(v.mean()), slope, float(np.max(np.abs(residual))))
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """What the window's fit says of a held bend: where it is, where it goes, how steadily."""
+
+    last: tuple[float, float]  # 1/m, (kappa_x, kappa_y) of the fitted lines at the last sample
+    final: tuple[float, float]  # 1/m, the first-order creep extrapolation
+    slope: tuple[float, float]  # 1/m per s
+    band: float  # 1/m, largest distance of a sample from the fitted lines
+
+    @property
+    def remaining(self) -> float:
+        """How far (1/m) the bend still is from its extrapolated final value."""
+        return math.hypot(self.final[0] - self.last[0], self.final[1] - self.last[1])
+
+    @property
+    def magnitude(self) -> float:
+        """|kappa_final|, 1/m (2019 Eq 2)."""
+        return math.hypot(*self.final)
+
+
+def creep_convergence(
+    samples: Sequence[tuple[float, float, float]], creep_time: float
+) -> Convergence:
+    """
+    Fit (t, kappa_x, kappa_y) samples by a line per axis and extrapolate first-order creep.
+
+    For kappa(t) = kappa_final - A exp(-t / creep_time), kappa_final = kappa(t) + creep_time
+    kappa'(t) at any t; a least-squares line's slope is the curve's at the window's mean time,
+    where the line is the curve's mean, so the extrapolation starts there.
+    """
+    creep_time = positive('creep_time', creep_time, 's')
+    times = [s[0] for s in samples]
+    fit_x = fit_line(times, [s[1] for s in samples])
+    fit_y = fit_line(times, [s[2] for s in samples])
+    last = times[-1]
+    # The band is the residual vector's largest length, sample by sample.
+    band = max(
+        math.hypot(kx - fit_x.at(t), ky - fit_y.at(t)) for t, kx, ky in samples
+    )
+    return Convergence(
+        last=(fit_x.at(last), fit_y.at(last)),
+        final=(fit_x.mean + creep_time * fit_x.slope, fit_y.mean + creep_time * fit_y.slope),
+        slope=(fit_x.slope, fit_y.slope),
+        band=band,
+    )
 
 
 @dataclass(frozen=True)
 class Settled:
-    """Window means at the moment a step settled."""
+    """A held state once settled: the curvature it converges to and the measured pressures."""
 
-    kappa_x: float  # 1/m
+    kappa_x: float  # 1/m, final (creep extrapolated)
     kappa_y: float  # 1/m
-    pressures: Pressures  # Pa, measured
+    pressures: Pressures  # Pa, measured, window means
+    #: 1/m: how far the bend still was from kappa when it was judged settled (extrapolated).
+    remaining: float = 0.0
 
 
 class SettleDetector:
@@ -167,8 +256,9 @@ class SettleDetector:
     Decide when a commanded state has settled, from curvature and measured pressure streams.
 
     Feed every curvature (1/m) and measured pressure (Pa) sample with its arrival time; ``settled``
-    holds once the last ``window`` s meet the criteria. The window only ever holds samples taken
-    after the detector started, so the state before the new command cannot pass for settled.
+    holds once the last ``window`` s meet SettleCriteria (band, remaining distance, pressures).
+    The window only ever holds samples taken after the detector started, so the state before the
+    new command cannot pass for settled.
     """
 
     def __init__(
@@ -209,13 +299,15 @@ class SettleDetector:
             return False
         return samples[-1][0] - samples[0][0] >= 0.8 * self.criteria.window
 
-    def curvature_rate(self) -> float:
-        """|d kappa / dt| over the window, 1/m per s (inf until the window is covered)."""
+    def convergence(self) -> Convergence | None:
+        """Return the window's fit and creep extrapolation (None until the window is covered)."""
         if not self._covered(self._kappa):
-            return math.inf
-        rate_x = _slope([(t, kx) for t, kx, _ in self._kappa])
-        rate_y = _slope([(t, ky) for t, _, ky in self._kappa])
-        return math.hypot(rate_x, rate_y)
+            return None
+        return creep_convergence(self._kappa, self.criteria.creep_time)
+
+    def allowed_remaining(self, convergence: Convergence) -> float:
+        """Return the largest remaining distance (1/m) accepted for this bend."""
+        return max(self.criteria.tolerance * convergence.magnitude, self.criteria.floor)
 
     def pressure_problem(self) -> str:
         """Why the measured pressures are not steady at their commands ('' when they are)."""
@@ -230,7 +322,7 @@ class SettleDetector:
                     f'actuator {index + 1} measured {worst / PSI:.2f} psi, not within '
                     f'{self.criteria.pressure_tolerance / PSI:.2f} psi of {target / PSI:.2f} psi'
                 )
-            rate = abs(_slope([(t, p[index]) for t, p in self._pressure]))
+            rate = abs(fit_line([t for t, _ in self._pressure], values).slope)
             if rate > self.criteria.pressure_rate:
                 return (
                     f'actuator {index + 1} pressure still changing at {rate / PSI:.2f} psi/s '
@@ -245,13 +337,21 @@ class SettleDetector:
             return pressure
         if not self._kappa:
             return 'no curvature received'
-        rate = self.curvature_rate()
-        if rate > self.criteria.curvature_rate:
-            if math.isinf(rate):
-                return 'curvature not yet observed over the whole window'
+        convergence = self.convergence()
+        if convergence is None:
+            return 'curvature not yet observed over the whole window'
+        if convergence.band > self.criteria.band:
             return (
-                f'curvature still changing at {rate:.2f} 1/m/s '
-                f'(threshold {self.criteria.curvature_rate:g} 1/m/s)'
+                f"curvature not steady: a sample {convergence.band:.3f} 1/m off the window's "
+                f'line (band {self.criteria.band:g} 1/m)'
+            )
+        allowed = self.allowed_remaining(convergence)
+        if convergence.remaining > allowed:
+            return (
+                f'curvature still converging: {convergence.remaining:.3f} 1/m from its '
+                f'extrapolated final {convergence.magnitude:.3f} 1/m, more than {allowed:.3f} 1/m '
+                f'(creep_time {self.criteria.creep_time:g} s, tolerance '
+                f'{self.criteria.tolerance:.1%})'
             )
         return ''
 
@@ -260,11 +360,22 @@ class SettleDetector:
         return self.problem() == ''
 
     def state(self) -> Settled | None:
-        """Window means of curvature and measured pressures (None before any curvature)."""
+        """
+        Return the curvature the state converges to, and the window's mean pressures.
+
+        Once the window is covered the curvature is the creep extrapolation (Convergence.final);
+        before, the mean of what there is. None before any curvature.
+        """
         if not self._kappa:
             return None
-        kx = float(np.mean([k[1] for k in self._kappa]))
-        ky = float(np.mean([k[2] for k in self._kappa]))
+        convergence = self.convergence()
+        if convergence is not None:
+            kx, ky = convergence.final
+            remaining = convergence.remaining
+        else:
+            kx = float(np.mean([k[1] for k in self._kappa]))
+            ky = float(np.mean([k[2] for k in self._kappa]))
+            remaining = math.nan
         if self._pressure:
             means = np.mean([p for _, p in self._pressure], axis=0)
             pressures: Pressures = (
@@ -275,7 +386,7 @@ class SettleDetector:
             )
         else:
             pressures = (math.nan, math.nan, math.nan, math.nan)
-        return Settled(kx, ky, pressures)
+        return Settled(kx, ky, pressures, remaining)
 
 
 @dataclass(frozen=True)

@@ -51,28 +51,41 @@ def equilibrium(actuator, pressure, stiffness=TRUE_KB):
 
 class Plant:
     """
-    A static segment: each regulator fills first-order (0.2 of the error per 10 ms sample) and the
-    bend is the 2019 Eq 2 equilibrium of the measured pressures.
+    A segment that creeps: each regulator fills first-order (0.2 of the error per 10 ms sample)
+    and the bend approaches the 2019 Eq 2 equilibrium of the measured pressures at once up to a
+    standard-linear-solid creep, the simulator's Dragon Skin one (``creep_ratio`` 4 % over
+    ``creep_time`` 2 s: the bend starts 3.8 % short and creeps there over about 2.1 s).
 
-    ``floor``: pressure (Pa) an actuator's valve never vents below; ``creep``: 1/m per s a
+    ``floor``: pressure (Pa) an actuator's valve never vents below; ``drift``: 1/m per s a
     vented segment keeps drifting by; ``flip``: the curvature comes out rotated by 180 degrees
     (actuator or sensor numbering wrong).
     """
 
-    def __init__(self, floor=0.0, creep=0.0, flip=False):
+    def __init__(self, floor=0.0, drift=0.0, flip=False, creep_ratio=0.04, creep_time=2.0):
         self.measured = [0.0] * 4
         self.floor = floor
-        self.creep = creep
+        self.drift_rate = drift
         self.flip = flip
         self.drift = 0.0
+        self.creep_ratio = creep_ratio
+        self.creep_time = creep_time
+        self.creep = [0.0, 0.0]  # the creep dashpot's curvature, 1/m per axis
+        self.bend = (0.0, 0.0)
 
     def advance(self, command):
         self.measured = [m + (c - m) * 0.2 for m, c in zip(self.measured, command, strict=True)]
         if self.floor:
             self.measured[0] = max(self.measured[0], self.floor)
-        self.drift = self.drift + self.creep / RATE if max(command) == 0.0 else 0.0
+        self.drift = self.drift + self.drift_rate / RATE if max(command) == 0.0 else 0.0
+        equilibrium_bend = self.equilibrium()
+        # Quasi-static standard linear solid: (1 + c) kappa - c z = kappa_eq, z' = (kappa - z) / T.
+        c = self.creep_ratio
+        self.bend = tuple((k + c * z) / (1.0 + c)
+                          for k, z in zip(equilibrium_bend, self.creep, strict=True))
+        self.creep = [z + (k - z) / (self.creep_time * RATE)
+                      for k, z in zip(self.bend, self.creep, strict=True)]
 
-    def kappa(self):
+    def equilibrium(self):
         kx = ky = 0.0
         for index, p in enumerate(self.measured):
             if p > 100.0:
@@ -80,8 +93,11 @@ class Plant:
                 x, y = bend_direction(index + 1)
                 kx += kappa * x
                 ky += kappa * y
+        return kx, ky
+
+    def kappa(self):
         sign = -1.0 if self.flip else 1.0
-        return sign * kx + self.drift, sign * ky
+        return sign * self.bend[0] + self.drift, sign * self.bend[1]
 
 
 class Run:
@@ -165,6 +181,32 @@ def test_default_sequence_learns_the_stiffness():
     assert [f.sample.step.index for f in feedback] == list(range(1, 13))
     assert finished.samples == tuple(f.sample for f in feedback)
     assert seq.done and seq.command == VENTED and seq.samples == finished.samples
+
+
+def test_a_creeping_bend_is_taken_at_its_final_value_not_on_its_way():
+    # Each step is accepted once the fast response is over and the creep still to come is within
+    # the tolerance; the creep extrapolation then gives the final bend, where a quiet spell took
+    # the bend 3-4 % short of it.
+    run = drive(sequence(), Plant())
+    for finished in run.of(StepFinished):
+        sample = finished.sample
+        final = equilibrium(sample.step.actuator, round(sample.pressure, 1))
+        assert sample.accepted
+        assert sample.curvature == pytest.approx(final, rel=0.01), sample
+    # And with the creep it assumes (2 s) off by a factor 1.5, the tolerance still bounds it.
+    run = drive(sequence(), Plant(creep_time=3.0))
+    assert run.finished.result.statistics.mean == pytest.approx(TRUE_KB, rel=0.015)
+
+
+def test_without_creep_the_extrapolation_overshoots_by_at_most_the_tolerance():
+    # The extrapolation takes the motion still left for creep: on a segment that does not creep,
+    # the tail of the regulator's fill is extrapolated as if it were, by about the tolerance
+    # (3 % of the final value, measured from the window's last sample) and never more.
+    run = drive(sequence(), Plant(creep_ratio=0.0))
+    for finished in run.of(StepFinished):
+        sample = finished.sample
+        final = equilibrium(sample.step.actuator, round(sample.pressure, 1))
+        assert final <= sample.curvature <= final * 1.035, sample
 
 
 def test_the_command_holds_each_step_alone_and_vents_between_actuators_and_at_the_end():
@@ -330,12 +372,12 @@ def test_a_segment_that_does_not_vent_aborts_at_the_rest_timeout():
 def test_a_vented_segment_still_creeping_at_the_rest_timeout_goes_on_with_a_warning():
     settings = SequenceSettings(rest_timeout=1.0)
     seq = sequence(actuators=[1, 2], pressures=[20.0 * PSI], settings=settings)
-    run = drive(seq, Plant(creep=1.0))
+    run = drive(seq, Plant(drift=1.0))
     (rest,) = run.of(Resting)
     (warning,) = run.of(RestIncomplete)
     assert_at_the_tick_after(rest.at + 1.0, warning.at)
     assert warning.message.startswith('not fully at rest between actuators: curvature still '
-                                      'changing at 1.00 1/m/s')
+                                      'converging: ')
     second = run.of(StepStarted)[1]
     assert second.at == warning.at and second.step.actuator == 2
     assert run.finished.outcome is Outcome.SUCCEEDED

@@ -8,6 +8,7 @@ from skin_model import defaults
 from skin_model.learning import (
     bend_direction,
     DEFAULT_SETTLE_TIMEOUT,
+    fit_line,
     GoalError,
     plan_steps,
     same_segment,
@@ -72,41 +73,74 @@ def test_settle_timeout_defaults_and_bounds():
 # --- settle detection -------------------------------------------------------------------------
 
 
-def feed(detector, t0, t1, kappa, pressure, rate=100.0, rng=None):
-    """Stream curvature and pressures to ``detector``; return the first time it settled."""
+def feed(detector, t0, t1, kappa, pressure, rate=100.0, rng=None, noise=0.02, stop=False):
+    """Stream curvature and pressures to ``detector``; return the first time it settled.
+
+    ``stop``: stop streaming there, so the detector's state is the one it settled with.
+    """
     settled_at = None
     for t in np.arange(t0, t1, 1.0 / rate):
         kx, ky = kappa(t)
         p = pressure(t)
         if rng is not None:
-            kx += rng.normal(0.0, 0.02)
+            kx += rng.normal(0.0, noise)
             p = [v + rng.normal(0.0, 0.05 * PSI) for v in p]
         detector.add_pressures(t, p)
         detector.add_curvature(t, kx, ky)
         if settled_at is None and detector.settled:
             settled_at = t
+            if stop:
+                break
     return settled_at
 
 
-def test_settles_once_pressure_and_curvature_have_stopped_moving():
-    target = 18.5 * PSI
-    det = SettleDetector((0.0, target, 0.0, 0.0), SettleCriteria(), started_at=0.0)
+TARGET = 18.5 * PSI
 
-    # The regulator fills in 0.3 s; the segment follows with a 0.1 s lag.
-    def pressure(t):
-        return [0.0, target * min(1.0, max(0.0, (t - 0.05) / 0.3)), 0.0, 0.0]
 
-    def kappa(t):
-        return (-2.0 * (1.0 - math.exp(-max(0.0, t - 0.1) / 0.1)), 0.0)
+def filling(t):
+    """The regulator fills in 0.3 s from 0.05 s on (18.5 psi on actuator 2)."""
+    return [0.0, TARGET * min(1.0, max(0.0, (t - 0.05) / 0.3)), 0.0, 0.0]
 
-    rng = np.random.default_rng(3)
-    settled_at = feed(det, 0.0, 3.0, kappa, pressure, rng=rng)
+
+def creeping(t, final=-2.0, creep=0.04, creep_time=2.1, lag=0.1):
+    """The segment follows with a 0.1 s lag, then creeps the last ``creep`` of the way."""
+    t = max(0.0, t - 0.1)
+    return (final * (1.0 - (1.0 - creep) * math.exp(-t / lag) - creep * math.exp(-t / creep_time)),
+            0.0)
+
+
+def test_settles_at_the_extrapolated_final_bend_once_the_fast_response_is_over():
+    det = SettleDetector((0.0, TARGET, 0.0, 0.0), SettleCriteria(), started_at=0.0)
+    settled_at = feed(det, 0.0, 3.0, creeping, filling, stop=True)
     assert settled_at is not None
-    # Not before the pressure is in band for a full window, and not long after.
-    assert 0.6 < settled_at < 1.2
+    # Not before the pressure is in band for a full window and the lag's response is over (its
+    # slope, extrapolated as creep, would overshoot), and not waiting for the 2 s creep: the
+    # bend is still 2-3 % short, where a quiet spell took it as settled.
+    assert 0.6 < settled_at < 1.3
+    assert -1.96 < creeping(settled_at)[0] < -1.94
+    # The final bend to within 1 % (0.5 % here: what is left of the lag's slope is extrapolated
+    # as if it were creep).
     state = det.state()
-    assert state.kappa_x == pytest.approx(-2.0, abs=0.02)
-    assert state.pressures[1] == pytest.approx(target, abs=0.05 * PSI)
+    assert state.kappa_x == pytest.approx(-2.0, rel=0.01)
+    assert state.remaining == pytest.approx(creeping(settled_at)[0] - state.kappa_x, abs=0.002)
+    assert state.pressures[1] == pytest.approx(TARGET, abs=1e-6)
+
+
+def test_the_extrapolation_is_unbiased_under_noise():
+    # 3 IC of sensor noise is about 0.01 1/m of curvature (skin_sim). The extrapolation alone
+    # would carry creep_time times the slope's standard error over the 0.3 s window (0.04 1/m),
+    # but a step settles at the first window whose slope puts the bend within the tolerance of
+    # where it goes, which bounds what is extrapolated: over 40 runs the settled bend is right on
+    # average and each within 2.5 % of it.
+    errors = []
+    for seed in range(40):
+        det = SettleDetector((0.0, TARGET, 0.0, 0.0), SettleCriteria(), started_at=0.0)
+        assert feed(det, 0.0, 3.0, creeping, filling, rng=np.random.default_rng(seed),
+                    noise=0.01, stop=True) is not None
+        errors.append(det.state().kappa_x + 2.0)
+    assert abs(np.mean(errors)) < 0.01
+    assert np.std(errors) < 0.02
+    assert max(abs(e) for e in errors) < 0.05
 
 
 def test_the_state_before_the_command_does_not_pass_for_settled():
@@ -120,12 +154,39 @@ def test_the_state_before_the_command_does_not_pass_for_settled():
     assert 'actuator 1 measured 0.00 psi, not within 2.00 psi of 15.00 psi' in det.problem()
 
 
-def test_a_creeping_bend_is_not_settled():
-    det = SettleDetector((0.0, 0.0, 20.0 * PSI, 0.0), SettleCriteria(curvature_rate=0.3), 0.0)
+def test_a_bend_still_on_its_way_is_not_settled():
+    # A steady 0.5 1/m/s: the first-order extrapolation puts it 2 s x 0.5 1/m/s further on.
+    det = SettleDetector((0.0, 0.0, 20.0 * PSI, 0.0), SettleCriteria(), 0.0)
     feed(det, 0.0, 2.0, lambda t: (0.0, 1.0 + 0.5 * t), lambda t: [0.0, 0.0, 20.0 * PSI, 0.0])
     assert not det.settled
-    assert det.curvature_rate() == pytest.approx(0.5, rel=1e-6)
-    assert 'curvature still changing at 0.50 1/m/s' in det.problem()
+    convergence = det.convergence()
+    assert convergence.slope == pytest.approx((0.0, 0.5), abs=1e-9)
+    assert convergence.band == pytest.approx(0.0, abs=1e-9)
+    # From the window's centre (t = 1.84 s) 2 s of the slope on: 1.92 + 1.0 1/m; the last sample
+    # (1.995 1/m) is 0.925 1/m short of it.
+    assert convergence.final == pytest.approx((0.0, 2.92), abs=0.003)
+    assert convergence.remaining == pytest.approx(0.925, abs=0.003)
+    problem = det.problem()
+    assert problem.startswith('curvature still converging: 0.92')
+    assert 'more than 0.088 1/m (creep_time 2 s, tolerance 3.0%)' in problem
+
+
+def test_an_oscillating_bend_is_not_settled():
+    # No net slope over the window, but the samples leave the band around its line.
+    det = SettleDetector((0.0, 0.0, 20.0 * PSI, 0.0), SettleCriteria(), 0.0)
+    feed(det, 0.0, 2.0, lambda t: (0.0, 2.0 + 0.2 * math.sin(2 * math.pi * 10.0 * t)),
+         lambda t: [0.0, 0.0, 20.0 * PSI, 0.0])
+    assert not det.settled
+    assert 'curvature not steady: a sample 0.' in det.problem()
+    assert "off the window's line (band 0.1 1/m)" in det.problem()
+
+
+def test_a_bend_at_rest_settles_on_the_floor():
+    # Nothing to be a fraction of: a remaining distance below the floor counts as arrived.
+    det = SettleDetector((0.0,) * 4, SettleCriteria(), 0.0)
+    feed(det, 0.0, 1.0, lambda t: (0.0, 0.004 * t), lambda t: [0.0] * 4)
+    assert det.settled
+    assert det.allowed_remaining(det.convergence()) == SettleCriteria().floor
 
 
 def test_a_drifting_pressure_is_not_settled():
@@ -142,11 +203,27 @@ def test_without_curvature_nothing_settles():
     assert det.problem() == 'no curvature received'
 
 
+def test_a_line_fit_by_hand():
+    fit = fit_line([0.0, 1.0, 2.0, 3.0], [1.0, 3.0, 5.0, 8.0])
+    assert fit.slope == pytest.approx(2.3)
+    assert fit.mean_time == 1.5 and fit.mean == 4.25
+    assert fit.band == pytest.approx(0.4)
+    assert fit.at(0.0) == pytest.approx(0.8)
+    with pytest.raises(ValueError, match='equally long'):
+        fit_line([0.0], [1.0, 2.0])
+
+
 def test_settle_criteria_are_validated():
     with pytest.raises(ValueError, match=r'window must be > 0 s'):
         SettleCriteria(window=0.0)
-    with pytest.raises(ValueError, match=r'curvature_rate must be > 0 1/m/s'):
-        SettleCriteria(curvature_rate=-1.0)
+    with pytest.raises(ValueError, match=r'creep_time must be > 0 s'):
+        SettleCriteria(creep_time=-1.0)
+    with pytest.raises(ValueError, match=r'tolerance must be > 0 \(of the final curvature\)'):
+        SettleCriteria(tolerance=0.0)
+    with pytest.raises(ValueError, match=r'floor must be > 0 1/m'):
+        SettleCriteria(floor=0.0)
+    with pytest.raises(ValueError, match=r'band must be > 0 1/m'):
+        SettleCriteria(band=-0.1)
     with pytest.raises(ValueError, match=r'target must have 4 pressures in Pa'):
         SettleDetector((0.0,), SettleCriteria(), 0.0)
 
