@@ -24,8 +24,9 @@ import yaml
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model import defaults
 from skin_model.config import load_yaml, skin_to_dict
+from skin_model.geometry import horizontal_length
 from skin_ros.diagnostics import READY_KEY, status_values
-from skin_sim.presets import SKIN_DIR
+from skin_sim.presets import load_material_preset, SKIN_DIR
 
 PSI = 6894.757
 #: 2019 Table I actuation states, psi (p1, p2, p3, p4).
@@ -36,6 +37,11 @@ TABLE_I_BOUND = 0.7
 #: would sit unstretched on an 80 mm segment, below its calibrated range (10 % strain, 2018
 #: §IV-C). 64 mm carries the paper's 25 % pre-strain (80 mm gauge on 100 mm) to an 80 mm segment.
 SHORT_GAUGE = 0.064
+#: The paper's pre-strain of an installed sensor: 80 mm vertical gauges on the 100 mm segment and
+#: 65.96 mm horizontal ones on its 82.46 mm circumference less tabs (2019 §III-B), both 1.25.
+PRESTRAIN = 1.25
+#: The length (m) the default skin's actuators are cut for: the 100 mm segment (2019 §III).
+ACTUATOR_LENGTH = defaults.LENGTH
 
 
 def latched_qos():
@@ -45,9 +51,9 @@ def latched_qos():
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def _regauge(sensors: dict[str, Any], gauge: float) -> None:
-    """Give the vertical sensors a new gauge with the same IC-per-percent-strain response."""
-    for name in ('v1', 'v2', 'v3', 'v4'):
+def _regauge(sensors: dict[str, Any], names: tuple[str, ...], gauge: float) -> None:
+    """Give sensors a new gauge with the same IC-per-percent-strain response."""
+    for name in names:
         cal = sensors[name]
         scale = cal['gauge_length'] / gauge
         # IC = A strain% + B at either gauge: a0 scales by the gauge ratio, a1 stays.
@@ -57,23 +63,82 @@ def _regauge(sensors: dict[str, Any], gauge: float) -> None:
         cal['gauge_length'] = gauge
 
 
-def write_short_skins(directory: Path, gauge: float = SHORT_GAUGE) -> tuple[Path, Path]:
-    """A nominal skin and the sim's matching true skin with ``gauge`` (m) vertical sensors.
+def _cut_actuators(actuators: dict[str, Any], scale: float) -> None:
+    """Actuators of the same braid ``scale`` times as long: the same force at the same strain.
 
-    The nominal one is the default skin (2018 Table I fits) regauged; the true one is the sim's
-    paper_2019 preset (its per-sensor deviations and its ``sim`` physics) regauged the same way.
+    A McKibben actuator's force depends on its contraction ratio, so F'(p, l) = F(p, l / scale):
+    in 2019 Eq 3 b2 and b3 divide by the scale, b4 by its square, and the fitted range stretches.
     """
-    nominal = skin_to_dict(defaults.paper_skin())
-    nominal['name'] = f'short_{gauge * 1e3:.0f}mm'
-    _regauge(nominal['sensors'], gauge)
-    true = copy.deepcopy(load_yaml(SKIN_DIR / 'paper_2019.yaml'))
-    true['name'] = f'short_{gauge * 1e3:.0f}mm_true'
-    _regauge(true['sensors'], gauge)
-    nominal_path = directory / 'skin_short.yaml'
-    true_path = directory / 'skin_short_true.yaml'
-    nominal_path.write_text(yaml.safe_dump(nominal))
-    true_path.write_text(yaml.safe_dump(true))
-    return nominal_path, true_path
+    for surface in actuators.values():
+        surface['b2'] /= scale
+        surface['b3'] /= scale
+        surface['b4'] /= scale**2
+        surface['length_min'] = surface.get('length_min', 0.080) * scale
+        surface['length_max'] = surface.get('length_max', 0.120) * scale
+
+
+def write_skin_pair(directory: Path, name: str, *, vertical_gauge: float | None = None,
+                    horizontal_gauge: float | None = None,
+                    actuator_scale: float = 1.0) -> tuple[Path, Path]:
+    """A nominal skin and the sim's matching true skin, regauged and with actuators cut alike.
+
+    The nominal one is the default skin (2018 Table I fits, Table II surfaces); the true one is the
+    sim's paper_2019 preset (its per-part deviations, its slack and its ``sim`` physics) changed
+    the same way. Files ``skin_<name>.yaml`` and ``skin_<name>_true.yaml`` in ``directory``.
+    """
+    paths = []
+    for suffix, data in (('', skin_to_dict(defaults.paper_skin())),
+                         ('_true', copy.deepcopy(load_yaml(SKIN_DIR / 'paper_2019.yaml')))):
+        data['name'] = f'{name}{suffix}'
+        if vertical_gauge is not None:
+            _regauge(data['sensors'], ('v1', 'v2', 'v3', 'v4'), vertical_gauge)
+        if horizontal_gauge is not None:
+            _regauge(data['sensors'], ('h1', 'h2'), horizontal_gauge)
+        if actuator_scale != 1.0:
+            _cut_actuators(data['actuators'], actuator_scale)
+        path = directory / f'skin_{name}{suffix}.yaml'
+        path.write_text(yaml.safe_dump(data))
+        paths.append(path)
+    return paths[0], paths[1]
+
+
+def write_short_skins(directory: Path, gauge: float = SHORT_GAUGE) -> tuple[Path, Path]:
+    """The default skin and the sim's true one with ``gauge`` (m) vertical sensors."""
+    return write_skin_pair(directory, 'short', vertical_gauge=gauge)
+
+
+def write_segment_skins(directory: Path, radius: float, length: float) -> tuple[Path, Path]:
+    """A skin made for a segment of ``radius`` and ``length`` (m), nominal and true.
+
+    As the paper's skin is made for its 17.5 mm x 100 mm segment: every sensor gauge carries the
+    paper's 25 % pre-strain once installed (on a 15 mm segment the default horizontal gauges would
+    be slack, on a 25 mm one saturated; on 80 mm the vertical ones slack), and the actuators are
+    cut to the segment's length (on 80 mm the default ones would be at the end of their Table II
+    stroke, with no force left; on 120 mm at its start, pulling 25-38 N).
+    """
+    skin = defaults.paper_skin()
+    horizontal = horizontal_length(radius, skin.tab_length, skin.stretch)
+    return write_skin_pair(
+        directory, f'r{radius * 1e3:.0f}l{length * 1e3:.0f}',
+        vertical_gauge=length / PRESTRAIN, horizontal_gauge=horizontal / PRESTRAIN,
+        actuator_scale=length / ACTUATOR_LENGTH)
+
+
+def segment_stiffness(material: str, radius: float) -> float:
+    """True K_b (N m^2) of a sim ``material`` segment with its skin at ``radius`` (m).
+
+    The sim's preset K_b is skin and segment together (2019 §V-B) at the preset's radius
+    (skin_sim/README.md). Its bare elastomer's share is E I (E from skin_model.defaults.MATERIALS,
+    I of the section), which scales as r^4; the rest is the skin's, a shell of fabric and
+    actuators of the same thickness around the segment, whose I = pi r^3 t scales as r^3. K_b does
+    not depend on the length.
+    """
+    preset = load_material_preset(material)
+    bare = defaults.MATERIALS[material]
+    bare_share = bare.elastic_modulus * bare.second_moment(preset.radius)
+    skin_share = preset.bending_stiffness - bare_share
+    return (bare.elastic_modulus * bare.second_moment(radius)
+            + skin_share * (radius / preset.radius) ** 3)
 
 
 def write_experiment(directory: Path, robot: str, *, material: str = 'dragon_skin_10_slow',
