@@ -3,8 +3,10 @@ Estimation costs (issue 5, Performance): learning sequence wall time, estimator 
 
 1. The full default learn_stiffness sequence (12 steps, 2019 §V-B) on the sim backend in real time
    (time_scale 1), driver, estimator and learner as processes on a private loopback domain;
-   target under 12 s, set by the plant's settling (each step ends when the curvature and the
-   measured pressures have stopped moving), not by fixed waits.
+   target under 12 s, set by the plant's settling, not by fixed waits: each step ends when the
+   measured pressures are steady and the bend has converged to within 3 % of the final value
+   its creep extrapolates to (skin_model.learning.SettleCriteria). The learned K_b is compared
+   with the sim's truth.
 2. The estimator's cost per raw sample: the pure pipeline (skin_model.estimation) and the node's
    whole sensors/raw callback (message to array, pipeline, two messages built and published),
    called in this process.
@@ -80,12 +82,22 @@ def learning_time() -> tuple[float, str]:
                              + (f'K_b {step.sample * 1e3:.1f} kN mm^2' if step.accepted
                                 else f'excluded ({step.note})'))
                 previous = stamp
-            lines.append(f'    {outcome.message}')
+            truth = _true_stiffness()
+            lines.append(f"    {outcome.message}; the sim's truth {truth * 1e3:.1f} kN mm^2 "
+                         f'({outcome.bending_stiffness / truth - 1.0:+.1%})')
             return elapsed, '\n'.join(lines)
         finally:
             problems = graph.close()
             if problems:
                 print('\n'.join(problems), file=sys.stderr)
+
+
+def _true_stiffness() -> float:
+    """K_b (N m^2) of the simulated segment the packaged default experiment runs on."""
+    from skin_model.config import ExperimentConfig
+    from skin_sim.config import sim_config
+
+    return sim_config(ExperimentConfig()).segments[0].bending_stiffness
 
 
 def pipeline_us() -> tuple[float, float]:
