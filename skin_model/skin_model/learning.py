@@ -2,9 +2,10 @@
 The stiffness learning sequence: plan, settle detection, per-step K_b and the result (2019 §V-B).
 
 2019 §V-B: each actuator in turn is pressurised to 15.0, 18.5 and 22.0 psi; at each condition the
-settled curvature gives one K_b = r F / kappa (2019 Eq 2), F from the actuator's force surface
-(2019 Eq 3) at the length 2019 Eq 6 gives it at the measured curvature; the 12 samples are
-averaged. E = K_b / I (2018 Eq 4) when the section's second moment is known.
+settled curvature (the bend the held state converges to, SettleCriteria) gives one K_b = r F /
+kappa (2019 Eq 2), F from the actuator's force surface (2019 Eq 3) at the length 2019 Eq 6 gives
+it at the measured curvature; the 12 samples are averaged. E = K_b / I (2018 Eq 4) when the
+section's second moment is known.
 
 ``LearningSequence`` is the whole sequence as a state machine (streams and ticks in, the command
 to hold and events out), so the learner node and an offline replay of a bag run the same code.
