@@ -126,15 +126,18 @@ def test_geometry_curvature_and_insane_readings(ros):
     assert geometry.radius == pytest.approx(R, abs=1e-6)
     assert geometry.length == pytest.approx(L, abs=1e-6)
     assert list(geometry.rest_lengths) == pytest.approx([L] * 4, abs=1e-6)
-    assert geometry.curvature_offset == defaults.CURVATURE_OFFSET
+    # No offset configured: the skin's slack over l r of the measured geometry (DESIGN §5).
+    offset = SKIN.slack / (geometry.length * geometry.radius)
+    assert geometry.curvature_offset == pytest.approx(offset, rel=1e-12)
+    assert offset == pytest.approx(0.4, abs=1e-3)
     assert geometry.header.frame_id == 'skin/seg0/base'
 
-    # A bend about y stretches sensor 1: kappa_y = strain / r, plus the configured offset.
+    # A bend about y stretches sensor 1: kappa_y = strain / r, plus the offset.
     feed.curvature.clear()
     feed.send(rest_lengths(ky=3.0), 0.3)
     assert feed.curvature, 'no curvature'
     last = feed.curvature[-1]
-    assert last.vector.y == pytest.approx(3.0 + defaults.CURVATURE_OFFSET, abs=1e-6)
+    assert last.vector.y == pytest.approx(3.0 + offset, abs=1e-6)
     assert last.vector.x == 0.0 and last.vector.z == 0.0
     assert last.header.frame_id == 'skin/seg0/base'
     assert list(feed.lengths[-1].data)[:4] == pytest.approx(rest_lengths(ky=3.0)[:4], abs=1e-9)
@@ -152,6 +155,12 @@ def test_geometry_curvature_and_insane_readings(ros):
     assert status.level == b'\x02'
     assert 'kappa_y unobservable' in status.message and 'v1: no reading' in status.message
     assert math.isnan(feed.lengths[-1].data[0])
+    # The offset in use and where it comes from, and the smallest bend an axis shows with it.
+    from skin_ros.diagnostics import status_values
+    values = status_values(status)
+    assert float(values['curvature_offset_per_m']) == pytest.approx(offset, rel=1e-6)
+    assert values['offset_source'] == 'slack'
+    assert float(values['smallest_bend_per_m']) == pytest.approx(offset + 0.0015 / R, rel=1e-6)
 
     # A malformed sample is refused whole; a good one brings curvature back.
     feed.curvature.clear()

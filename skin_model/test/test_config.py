@@ -62,6 +62,34 @@ def test_skin_round_trips_through_yaml():
     assert parse_skin(data, 'skin.yaml') == defaults.paper_skin()
 
 
+def test_the_offset_is_derived_unless_the_experiment_sets_one(tmp_path):
+    # Absent: derived from the skin's slack and the learned geometry (DESIGN §5); present: the
+    # explicit override in 1/m, e.g. the paper's hardware (2019 §V-A).
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175)
+    derived = load_experiment(write(tmp_path, 'derived.yaml', text)).segments[0]
+    assert derived.curvature_offset is None
+    assert derived.offset_at(0.015, 0.080) == pytest.approx(0.0007 / (0.015 * 0.080))
+    paper = load_experiment(write(tmp_path, 'paper.yaml', text + '    curvature_offset: 1.5\n'))
+    assert paper.segments[0].offset_at(0.015, 0.080) == 1.5
+
+
+def test_the_skin_slack_is_read_in_m(tmp_path):
+    def slack(value):
+        def edit(data):
+            data['slack'] = value
+        return edit
+
+    skin = load_experiment(write(tmp_path, 'exp.yaml', SEGMENT.format(
+        skin=skin_file(tmp_path, slack(0.0012)), radius=0.0175))).segments[0].skin
+    assert skin.slack == 0.0012
+    for bad in (-0.001, 'loose', 0.5):
+        path = write(tmp_path, 'bad.yaml', SEGMENT.format(
+            skin=skin_file(tmp_path, slack(bad), name='bad_skin.yaml'), radius=0.0175))
+        with pytest.raises(ConfigError, match=r'bad_skin\.yaml: slack: expected .*m') as error:
+            load_experiment(path)
+        assert error.value.field == 'slack'
+
+
 def test_exponent_notation_is_a_number(tmp_path):
     # SI values are small: 6e-2 N m^2 is the generalized stiffness. YAML 1.1 would read it as text.
     text = SEGMENT.format(skin='paper_2019', radius='1.75e-2') + '    bending_stiffness: 6e-2\n'
@@ -225,3 +253,50 @@ def test_bad_names_and_duplicates(tmp_path):
         load_experiment(write(tmp_path, 'b.yaml', two))
     with pytest.raises(ConfigError, match='segments: expected a non-empty list'):
         load_experiment(write(tmp_path, 'c.yaml', 'segments: []\n'))
+
+
+def test_a_skin_files_sim_mapping_is_the_simulators(tmp_path):
+    # A skin file may carry what only the simulator reads under `sim`: the stack passes over it.
+    def with_sim(value):
+        def edit(data):
+            data['sim'] = value
+        return edit
+
+    text = SEGMENT.format(skin=skin_file(tmp_path, with_sim({'noise_std': 3.0})), radius=0.0175)
+    skin = load_experiment(write(tmp_path, 'exp.yaml', text)).segments[0].skin
+    assert skin == defaults.paper_skin()
+    bad = SEGMENT.format(skin=skin_file(tmp_path, with_sim(3.0), name='bad.yaml'), radius=0.0175)
+    with pytest.raises(ConfigError, match=r'bad\.yaml: sim: expected a mapping'):
+        load_experiment(write(tmp_path, 'exp.yaml', bad))
+
+
+def _without(data, dotted):
+    *parents, key = dotted.split('.')
+    for parent in parents:
+        data = data[int(parent)] if isinstance(data, list) else data[parent]
+    del data[key]
+
+
+@pytest.mark.parametrize('field, expected', [
+    ('segments', 'a non-empty list of mappings'),
+    ('segments.0.name', 'a lower-case ROS name'),
+    ('segments.0.skin', 'a skin preset name (paper_2019), a skin YAML file path or a mapping'),
+    ('segments.0.material', 'a material preset name (dragon_skin_10_slow'),
+    ('segments.0.skin.name', 'a non-empty string'),
+    ('segments.0.skin.sensors', 'a mapping of v1, v2, v3, v4, h1, h2'),
+    ('segments.0.skin.sensors.v2', 'a mapping of a0, a1, gauge_length, linear_min, linear_max'),
+    ('segments.0.skin.sensors.v2.a0', 'a number in IC/m'),
+    ('segments.0.skin.actuators.a3.b3', 'a number in N/(Pa m)'),
+    ('segments.0.skin.i2c.regulators', 'a list of 4 integer I2C addresses'),
+    ('segments.0.material.density', 'a number in kg/m^3'),
+])
+def test_every_missing_field_names_its_expected_form_and_unit(tmp_path, field, expected):
+    material = {'name': 'clay', 'density': 1800.0}
+    data = {'segments': [{'name': 'seg0', 'skin': skin_to_dict(defaults.paper_skin()),
+                          'material': material}]}
+    _without(data, field)
+    path = write(tmp_path, 'exp.yaml', yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as error:
+        load_experiment(path)
+    where = re.sub(r'\.(\d+)', r'[\1]', field)
+    assert f'{where}: missing, expected {expected}' in str(error.value)

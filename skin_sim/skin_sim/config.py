@@ -13,7 +13,7 @@ Schema (every field optional; errors name the file, the field and its unit)::
         fill_time: 0.20           # s, first-order fill towards the supply
         vent_time: 0.10           # s, first-order vent to atmosphere
       segments:                   # base first, one per configured segment
-        - material: dragon_skin_10_slow   # true material preset name or YAML path
+        - true_material: dragon_skin_10_slow  # true material preset name or YAML path
           skin: paper_2019                # true skin preset name or YAML path
           radius: 0.0175                  # m, overrides the material preset
           length: 0.100                   # m
@@ -27,6 +27,11 @@ Schema (every field optional; errors name the file, the field and its unit)::
 
 Without ``segments`` every configured segment gets the true material preset named like its
 configured material, the configured radius and length, and the true skin ``paper_2019``.
+
+``true_material`` is the simulator's material, of its own format (skin_sim.presets: K_b of skin
+and segment, geometry, damping, creep), not the configured ``segments[i].material`` of the stack
+(skin_model: E, density, bore); the two once shared the key ``material``, which is refused here
+with that explanation. A skin file has one format for both (skin_model.config.parse_skin).
 """
 
 from __future__ import annotations
@@ -165,7 +170,7 @@ def sim_config(experiment: ExperimentConfig) -> SimConfig:
     source = experiment.source
     base = _base_directory(source)
     section = Section(experiment.sim, source, 'sim')
-    seed = section.integer('seed', 0, low=0, high=2**63 - 1)
+    seed = section.integer('seed', 0, low=0, high=2**63 - 1, unit='(random seed)')
     physics_rate = section.number('physics_rate', 'Hz', PHYSICS_RATE, low=100.0, high=100e3)
     orientation = section.string('base_orientation', HANGING)
     if orientation not in ORIENTATIONS:
@@ -227,7 +232,8 @@ def _default_segment(experiment: ExperimentConfig, index: int, base: Path) -> Se
             experiment.source,
             field,
             f'the simulator has no true material {spec.material.name!r} (presets: '
-            f'{", ".join(material_preset_names())}); name one in sim.segments',
+            f'{", ".join(material_preset_names())}); name one in '
+            f'sim.segments[{index}].true_material',
         )
     material = load_material_preset(spec.material.name, base, field, experiment.source)
     skin = load_skin_preset(DEFAULT_SKIN, base, f'segments[{index}].skin', experiment.source)
@@ -238,9 +244,17 @@ def _default_segment(experiment: ExperimentConfig, index: int, base: Path) -> Se
 
 
 def _segment(section: Section, configured_material: str, base: Path) -> SegmentTruth:
-    material_name = section.string('material', configured_material)
+    if section.has('material'):
+        raise section.error(
+            'material',
+            "renamed true_material: the simulator's true material (a skin_sim preset name or "
+            'file: bending_stiffness in N m^2, radius and length in m, damping and creep), while '
+            f'{section.path.removeprefix("sim.")}.material is the configured material of the '
+            'stack (elastic_modulus in Pa, density in kg/m^3)',
+        )
+    material_name = section.string('true_material', configured_material)
     material = load_material_preset(
-        material_name, base, f'{section.path}.material', section.source
+        material_name, base, f'{section.path}.true_material', section.source
     )
     skin_name = section.string('skin', DEFAULT_SKIN)
     skin = load_skin_preset(skin_name, base, f'{section.path}.skin', section.source)
@@ -264,25 +278,30 @@ def _segment(section: Section, configured_material: str, base: Path) -> SegmentT
         raise ConfigError(section.source, section.path, str(error)) from None
 
 
+FAULT_KINDS = ('sensor_dead', 'sensor_nan', 'sensor_stuck', 'sensor_dropout', 'regulator_leak',
+               'regulator_stuck', 'device_silent')
+
+
 def _fault(section: Section, segment_count: int) -> ScheduledFault:
     """One ``sim.faults`` entry: a skin_sim.faults fault and when it strikes."""
-    kind = section.string('kind')
+    kind = section.string('kind', expected=f'a fault kind ({", ".join(FAULT_KINDS)})')
     at = section.number('at', 's', 0.0, low=0.0)
     fault: Fault
     if kind == 'device_silent':
         fault = DeviceSilent()
     else:
-        segment = section.integer('segment', 0, low=0, high=segment_count - 1)
+        segment = section.integer('segment', 0, low=0, high=segment_count - 1,
+                                  unit='(segment index, base 0)')
         if kind.startswith('sensor_'):
-            sensor = section.integer('sensor', low=0, high=5)
+            sensor = section.integer('sensor', low=0, high=5, unit='(index in sensors/raw)')
         else:
-            actuator = section.integer('actuator', low=0, high=3)
+            actuator = section.integer('actuator', low=0, high=3, unit='(actuator index, 0-3)')
         if kind == 'sensor_dead':
             fault = SensorDead(segment, sensor)
         elif kind == 'sensor_nan':
             fault = SensorNaN(segment, sensor)
         elif kind == 'sensor_stuck':
-            counts = section.raw('counts', None)
+            counts = section.raw('counts', 'a count in IC', None)
             fault = SensorStuck(segment, sensor, None if counts is None else section.number(
                 'counts', 'IC'))
         elif kind == 'sensor_dropout':
