@@ -91,8 +91,9 @@ def comparison() -> int:
             row = rows[(robot, controller)]
             paper = TABLE_II.get(controller.split('_generalized')[0].replace('_paper', ''), '')
             print(f'control.{robot}.{controller:15s} error/s {row.error_per_second:.3f} 1/m  '
-                  f'settling {row.settling_time:.2f} +/- {row.settling_time_std:.2f} s '
-                  f'({row.settling_time / floor.settling_time:.2f}x the plant)  '
+                  f'settling {row.settling_time:.2f} +/- {row.settling_time_std:.2f} s (median '
+                  f'{row.settling_time_median:.2f}, {row.settling_time / floor.settling_time:.2f}x'
+                  f' the plant)  '
                   f'overshoot {row.overshoot:.2f}  (2019 Table II: {paper} s)')
     worst = max(rows[(robot, 'ff_fb')].settling_time / floors[robot].settling_time
                 for robot in PRESETS)
@@ -197,6 +198,10 @@ def latency(seconds: float = 10.0) -> int:
 
             probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
                                            lambda _: commands.append(time.time()), 100)
+            estimated: dict[float, float] = {}
+            probe.node.create_subscription(
+                Vector3Stamped, '/skin/seg0/curvature',
+                lambda m: estimated.setdefault(_stamp(m), time.time()), 100)
             probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
                                            on_error, 100)
             client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
@@ -218,6 +223,7 @@ def latency(seconds: float = 10.0) -> int:
             arrivals.clear()
             probe.spin_for(seconds)
             ours = [arrival - stamp for stamp, arrival in arrivals.items()]
+            hop = [estimated[stamp] - stamp for stamp in arrivals if stamp in estimated]
         finally:
             problems = graph.close()
             if problems:
@@ -232,16 +238,23 @@ def latency(seconds: float = 10.0) -> int:
             probe.node.create_subscription(Vector3Stamped, '/relay/command',
                                            lambda m: arrivals.setdefault(_stamp(m), time.time()),
                                            100)
+            relayed: dict[float, float] = {}
+            probe.node.create_subscription(
+                Vector3Stamped, '/relay/curvature',
+                lambda m: relayed.setdefault(_stamp(m), time.time()), 100)
             assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
             arrivals.clear()
             probe.spin_for(seconds)
             baseline = [arrival - stamp for stamp, arrival in arrivals.items()]
+            base_hop = [relayed[stamp] - stamp for stamp in arrivals if stamp in relayed]
         finally:
             problems = graph.close()
             if problems:
                 print('\n'.join(problems))
     ours_p = percentiles(ours)
     base_p = percentiles(baseline)
+    print(f'control.latency_100Hz first hop (estimator vs relay, to the probe): p50 '
+          f'{percentiles(hop)[0]:.2f} vs {percentiles(base_hop)[0]:.2f} ms')
     ratio = max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
     verdict = 'ok' if ratio <= 1.15 else 'MISSED'
     print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '

@@ -46,7 +46,7 @@ def write_stack(directory: Path, robot: str, segments: list[dict[str, Any]],
                 sim: dict[str, Any] | None = None) -> Path:
     """An experiment file: ``segments`` as the experiment names them, the sim's truth beside."""
     entries = [{'skin': 'paper_2019', **segment} for segment in segments]
-    truth = [{'material': s['material']} for s in segments]
+    truth = [{'true_material': s['material']} for s in segments]
     data = {'robot': robot, 'segments': entries, 'sim': {'segments': truth, **(sim or {})}}
     path = directory / f'{robot}.yaml'
     path.write_text(yaml.safe_dump(data))

@@ -33,6 +33,13 @@ from skin_ros.runner import run, SkinNode
 from skin_ros.segment import segment_context, SegmentParameters
 
 STIFFNESS_SOURCES = ('learned', 'fixed')
+#: Periods run on curvature samples; the timer only vents on stale curvature and covers samples
+#: slower than the rate, so above 20 Hz it need not wake the node (and delay a sample) as often.
+MAX_TIMER_RATE = 20.0  # Hz
+
+
+def _timer_period(rate: float) -> float:
+    return 1.0 / min(rate, MAX_TIMER_RATE)
 
 
 @dataclass(frozen=True)
@@ -92,7 +99,7 @@ class Controller(SkinNode):
                                                    STREAM_QOS)
         self.enable_service = self.resolve_service_name(topic(f'{own}/enable'))
         self.create_service(SetBool, topic(f'{own}/enable'), self._enable, callback_group=group)
-        self._timer = self.create_timer(1.0 / params.rate, self._tick)
+        self._timer = self.create_timer(_timer_period(params.rate), self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
 
         self.enabled = False
@@ -122,7 +129,7 @@ class Controller(SkinNode):
         model = self.law.model
         self.law = self._make_law(params)
         self.law.model = self._control_model(params) if self.model_msg is not None else model
-        self._timer.timer_period_ns = round(1e9 / params.rate)
+        self._timer.timer_period_ns = round(1e9 * _timer_period(params.rate))
 
     def _control_model(self, params: ControllerParameters) -> ControlModel | None:
         msg = self.model_msg
@@ -167,7 +174,8 @@ class Controller(SkinNode):
         self.curvature_stamp = msg.header.stamp
         now = self.get_clock().now()
         self.curvature_at = now
-        if self.enabled and self._due(now, 0.02 / self.settings.values.rate):
+        # Half a period early is on time: samples jitter, and the schedule below keeps the rate.
+        if self.enabled and self._due(now, 0.5 / self.settings.values.rate):
             self._step(now)
 
     def _on_reference(self, msg: Vector3Stamped) -> None:

@@ -156,7 +156,7 @@ class Estimator(SkinNode):
         self._bad_input = ''
         estimate = self.pipeline.update(counts, now)
         self._last = estimate
-        self.length_pub.publish(array_message(estimate.lengths, SENSOR_LABEL))
+        # Curvature first: a controller waits on it; the lengths are for the record.
         if estimate.curvature is not None:
             msg_out = Vector3Stamped()
             msg_out.header.stamp = arrival.to_msg()
@@ -166,6 +166,7 @@ class Estimator(SkinNode):
             self._published += 1
         else:
             self._withheld += 1
+        self.length_pub.publish(array_message(estimate.lengths, SENSOR_LABEL))
         self._feed_measurement(estimate, now)
 
     def _on_pressure(self, msg: Float64MultiArray) -> None:

@@ -177,6 +177,11 @@ class ControlMetrics:
         return float(np.mean(times)) if times else math.nan
 
     @property
+    def settling_time_median(self) -> float:
+        times = [s.settling_time for s in self.settled]
+        return float(np.median(times)) if times else math.nan
+
+    @property
     def settling_time_std(self) -> float:
         times = [s.settling_time for s in self.settled]
         return float(np.std(times, ddof=1)) if len(times) > 1 else math.nan
