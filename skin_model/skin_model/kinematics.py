@@ -219,35 +219,41 @@ def smallest_bend(offset: float, threshold: float, sensor_radius: float) -> floa
     return offset + threshold / sensor_radius
 
 
-def segment_transform(kappa_x: float, kappa_y: float, length: float) -> FloatArray:
+def segment_rotation_translation(
+    kappa_x: float, kappa_y: float, length: float
+) -> tuple[tuple[float, ...], tuple[float, float, float]]:
     """
-    4x4 pose of a constant-curvature segment's tip in its base frame.
+    Rotation (row-major 3x3) and translation of a constant-curvature segment's tip, as floats.
 
     The tangent turns at the rate (kappa_x, kappa_y, 0): a rotation by theta = |kappa| l about the
-    bending axis n, and the tip at (sin theta / kappa) z + ((1 - cos theta) / kappa) (n x z).
+    bending axis n, and the tip at (sin theta / kappa) z + ((1 - cos theta) / kappa) (n x z). Plain
+    floats and no argument checks: the hot path of the inverse kinematics (skin_model.stack);
+    segment_transform checks and gives the 4x4 pose.
     """
-    kappa_x = finite('kappa_x', kappa_x, '1/m')
-    kappa_y = finite('kappa_y', kappa_y, '1/m')
-    length = positive('length', length, 'm')
     kappa = math.hypot(kappa_x, kappa_y)
-    transform = np.eye(4)
     theta = kappa * length
     if theta < 1e-9:
-        transform[2, 3] = length
-        return transform
+        return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, length)
     nx, ny = kappa_x / kappa, kappa_y / kappa
     c, s = math.cos(theta), math.sin(theta)
     # 1 - cos theta as 2 sin^2(theta / 2): no cancellation on nearly straight segments.
     v = 2.0 * math.sin(0.5 * theta) ** 2
     # Rodrigues' formula for a unit axis (nx, ny, 0).
-    transform[:3, :3] = np.array(
-        [
-            [c + nx * nx * v, nx * ny * v, ny * s],
-            [nx * ny * v, c + ny * ny * v, -nx * s],
-            [-ny * s, nx * s, c],
-        ]
-    )
-    transform[:3, 3] = [ny * v / kappa, -nx * v / kappa, s / kappa]
+    rotation = (c + nx * nx * v, nx * ny * v, ny * s,
+                nx * ny * v, c + ny * ny * v, -nx * s,
+                -ny * s, nx * s, c)
+    return rotation, (ny * v / kappa, -nx * v / kappa, s / kappa)
+
+
+def segment_transform(kappa_x: float, kappa_y: float, length: float) -> FloatArray:
+    """Return the 4x4 pose of a constant-curvature segment's tip in its base frame."""
+    kappa_x = finite('kappa_x', kappa_x, '1/m')
+    kappa_y = finite('kappa_y', kappa_y, '1/m')
+    length = positive('length', length, 'm')
+    rotation, translation = segment_rotation_translation(kappa_x, kappa_y, length)
+    transform = np.eye(4)
+    transform[:3, :3] = np.reshape(rotation, (3, 3))
+    transform[:3, 3] = translation
     return transform
 
 
