@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'controller = skin_control.executables:controller',
             'reference = skin_control.executables:reference',
+            'tip = skin_control.executables:tip',
         ],
     },
 )

@@ -65,8 +65,8 @@ class Record:
 
 class ControlStack:
     def __init__(self, graph, config: Path, robot: str, segments: list[str], *,
-                 reference: dict[str, Any], controllers: dict[str, dict[str, Any]] = CONTROLLERS,
-                 seed: int = 7) -> None:
+                 reference: dict[str, Any] | None,
+                 controllers: dict[str, dict[str, Any]] = CONTROLLERS, seed: int = 7) -> None:
         self.graph = graph
         self.robot = robot
         self.segments = segments
@@ -87,8 +87,9 @@ class ControlStack:
                 graph.start('skin_control', 'controller', '--ros-args', '-r', f'__node:={name}',
                             name=f'{robot}_{segment}_{name}',
                             params={'config': str(config), **params}, namespace=ns)
-        graph.start('skin_control', 'reference', name=f'{robot}_reference',
-                    params={'config': str(config), **reference})
+        if reference is not None:  # None: another node (the tip node) gives the references
+            graph.start('skin_control', 'reference', name=f'{robot}_reference',
+                        params={'config': str(config), **reference})
         self.processes = graph.processes[first:]
         self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
         self.records = {s: Record([], [], [], []) for s in segments}

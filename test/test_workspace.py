@@ -35,7 +35,9 @@ def test_console_script_is_where_ros2_run_looks(package, script):
 def test_phase_one_executables_are_declared():
     declared = set(DECLARED)
     for expected in [('skin_driver', 'driver'), ('skin_driver', 'device'),
-                     ('skin_estimation', 'estimator'), ('skin_estimation', 'learner')]:
+                     ('skin_estimation', 'estimator'), ('skin_estimation', 'learner'),
+                     ('skin_control', 'controller'), ('skin_control', 'reference'),
+                     ('skin_control', 'tip')]:
         assert expected in declared
 
 

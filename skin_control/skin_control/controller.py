@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 from geometry_msgs.msg import Vector3Stamped
@@ -13,6 +13,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from skin_interfaces.msg import SegmentModel
+from skin_model.adaptive import AdaptiveSettings, AdaptiveStiffness
 from skin_model.control import (
     ControlModel,
     ControlOutput,
@@ -25,7 +26,7 @@ from skin_model.control import (
 from skin_model.defaults import GENERALIZED_STIFFNESS
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_message
+from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
@@ -68,6 +69,19 @@ class ControllerParameters(SegmentParameters):
     stale_after: float = parameter(
         0.3, 'a curvature older than this (ROS time) stops the controller: it vents and waits',
         unit='s', low=0.02, high=5.0)
+    adapt: bool = parameter(
+        False, 'ff, ff_fb: update K_b online from settled pairs of force and bend (2019 Eq 2) '
+        'and publish it on model (stiffness_source ADAPTED)')
+    adapt_forgetting: float = parameter(
+        AdaptiveSettings.forgetting, 'adapt: weight left to the past per accepted sample',
+        unit='unitless', low=0.5, high=1.0)
+    adapt_max_step: float = parameter(
+        AdaptiveSettings.max_step, 'adapt: largest change of K_b one update may make, as a '
+        'fraction of K_b', unit='unitless', low=0.001, high=0.5)
+
+    def __post_init__(self) -> None:
+        if self.adapt and self.mode == 'fb':
+            raise ValueError('adapt: needs a feedforward to adapt (mode ff or ff_fb), not fb')
 
 
 class Controller(SkinNode):
@@ -87,6 +101,10 @@ class Controller(SkinNode):
         self.create_subscription(Vector3Stamped, topic('curvature/reference'),
                                  self._on_reference, COMMAND_QOS)
         self.create_subscription(SegmentModel, topic('model'), self._on_model, LATCHED_QOS)
+        # The adapted model goes out on the same latched topic: readers take the newest stamp.
+        self.model_pub = self.create_publisher(SegmentModel, topic('model'), LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, topic('pressure/measured'),
+                                 self._on_pressure, STREAM_QOS)
         # Outputs for bags and plots under the node's own name: with the default name,
         # /<robot>/<segment>/controller/{error,feedforward,feedback,reference} and .../enable.
         own = self.get_name()
@@ -104,6 +122,8 @@ class Controller(SkinNode):
 
         self.enabled = False
         self.model_msg: SegmentModel | None = None
+        self.adaptive: AdaptiveStiffness | None = None
+        self.pressures: list[float] | None = None  # measured, Pa
         self.curvature: tuple[float, float] | None = None
         self.curvature_at: Time | None = None  # ROS time of arrival
         self.curvature_stamp: object = None  # header stamp of that curvature
@@ -115,6 +135,7 @@ class Controller(SkinNode):
         self._rejected = 0
         self._last_rejection = ''
         self._clamped = 0
+        self._adapted_reference: tuple[float, float] | None = None
         self._note = ''
         self.get_logger().info(
             f'{params.mode} control of {self.segment.label} at {params.rate:g} Hz; enable at '
@@ -129,6 +150,7 @@ class Controller(SkinNode):
         model = self.law.model
         self.law = self._make_law(params)
         self.law.model = self._control_model(params) if self.model_msg is not None else model
+        self._restart_adaptation()
         self._timer.timer_period_ns = round(1e9 * _timer_period(params.rate))
 
     def _control_model(self, params: ControllerParameters) -> ControlModel | None:
@@ -139,7 +161,24 @@ class Controller(SkinNode):
                      else msg.bending_stiffness)
         return ControlModel(msg.radius, msg.length, stiffness, self.segment.spec.skin.actuators)
 
+    def _restart_adaptation(self) -> None:
+        """Adapt from the model in use now (a new learned model, or new settings)."""
+        params = self.settings.values
+        model = self.law.model
+        self.adaptive = None if not params.adapt or model is None else AdaptiveStiffness(
+            model.bending_stiffness, model.radius, model.length, model.surfaces,
+            self.segment.max_pressure,
+            AdaptiveSettings(forgetting=params.adapt_forgetting, max_step=params.adapt_max_step))
+
+    def _on_pressure(self, msg: Float64MultiArray) -> None:
+        try:
+            self.pressures = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
+        except ValueError as error:
+            self._reject(f'pressure/measured refused: {error}')
+
     def _on_model(self, msg: SegmentModel) -> None:
+        if msg.stiffness_source == SegmentModel.ADAPTED:
+            return  # a controller's estimate (this one's own, too): the learner's is the base
         values = (msg.radius, msg.length, msg.bending_stiffness)
         if not all(math.isfinite(v) and v > 0.0 for v in values):
             self._reject(f'model refused: radius ({msg.radius} m), length ({msg.length} m) and '
@@ -153,6 +192,7 @@ class Controller(SkinNode):
             self.model_msg = previous
             self._reject(f'model refused: {error}')
             return
+        self._restart_adaptation()
         used = self.law.model
         stiffness = used.bending_stiffness if used is not None else math.nan
         self.get_logger().info(
@@ -301,6 +341,32 @@ class Controller(SkinNode):
         self.actuation.command(out.pressures)
         self.last_output = out
         self._publish(out, now)
+        self._adapt(now, out)
+
+    def _adapt(self, now: Time, out: ControlOutput) -> None:
+        adaptive, model = self.adaptive, self.law.model
+        if adaptive is None or model is None or self.curvature is None or self.pressures is None:
+            return
+        if out.reference != self._adapted_reference:
+            adaptive.reset_window()  # a new reference: the state it settles to is a new one
+            self._adapted_reference = out.reference
+        update = adaptive.add(float(now.nanoseconds) * 1e-9, self.curvature, self.pressures)
+        if update is None or not update.accepted:
+            return
+        self.law.model = replace(model, bending_stiffness=adaptive.stiffness)
+        base = self.model_msg
+        assert base is not None  # a law model comes from a model message
+        msg = SegmentModel()
+        msg.header.stamp = now.to_msg()
+        msg.header.frame_id = self.segment.frame_id
+        msg.radius, msg.length = base.radius, base.length
+        msg.rest_lengths = list(base.rest_lengths)
+        msg.curvature_offset = base.curvature_offset
+        msg.bending_stiffness = adaptive.stiffness
+        msg.bending_stiffness_std = 0.0
+        msg.stiffness_samples = adaptive.samples
+        msg.stiffness_source = SegmentModel.ADAPTED
+        self.model_pub.publish(msg)
 
     def _publish(self, out: ControlOutput, now: Time) -> None:
         frame = self.segment.frame_id
@@ -349,6 +415,11 @@ class Controller(SkinNode):
             error_per_m=math.hypot(*out.error) if out else None,
             pressures_psi=' '.join(f'{p / PSI:.2f}' for p in out.pressures) if out else '',
             owner=self.actuation.owner,
+            adapt=params.adapt,
+            adapted_samples=self.adaptive.samples if self.adaptive else None,
+            adapted_refused=self.adaptive.refused if self.adaptive else None,
+            adapt_last=(self.adaptive.last.note or 'accepted') if self.adaptive
+            and self.adaptive.last else '',
         )
         return [status]
 

@@ -17,3 +17,10 @@ def reference() -> None:
     from skin_control.reference import main
 
     main()
+
+
+def tip() -> None:
+    catch_stop_signals()
+    from skin_control.tip import main
+
+    main()

@@ -1,0 +1,194 @@
+"""The tip node: a target for the stack's tip becomes every segment's curvature reference."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+import math
+
+from geometry_msgs.msg import PointStamped, Vector3Stamped
+from std_msgs.msg import Float64
+
+from skin_interfaces.msg import SegmentModel
+from skin_model.config import load_experiment
+from skin_model.control import ControlModel, reachable_set
+from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
+from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.params import parameter, ParameterTable
+from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.runner import run, SkinNode
+from skin_ros.segment import ExperimentParameters
+
+
+@dataclass(frozen=True)
+class TipParameters(ExperimentParameters):
+    rate: float = parameter(10.0, 'publish rate of the references, the tip position and its '
+                            'distance to the target', unit='Hz', low=1.0, high=200.0)
+
+
+@dataclass
+class _Segment:
+    name: str
+    length: float  # m: the configured one until a model gives the learned one
+    bounds: Bounds | None = None
+    model_stamp: float = -math.inf
+    curvature: tuple[float, float] | None = None
+
+
+class Tip(SkinNode):
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__('tip', **kwargs)
+        self.settings = ParameterTable(self, TipParameters)
+        params = self.settings.values
+        self.experiment = load_experiment(params.config)
+        robot = self.experiment.robot
+        self.frame = f'{robot}/base'
+        self.segments = [_Segment(s.name, s.length) for s in self.experiment.segments]
+        self.reference_pubs = []
+        for index, segment in enumerate(self.segments):
+            ns = f'/{robot}/{segment.name}'
+            self.create_subscription(SegmentModel, f'{ns}/model', self._model_callback(index),
+                                     LATCHED_QOS)
+            self.create_subscription(Vector3Stamped, f'{ns}/curvature',
+                                     self._curvature_callback(index), STREAM_QOS)
+            self.reference_pubs.append(self.create_publisher(
+                Vector3Stamped, f'{ns}/curvature/reference', COMMAND_QOS))
+        self.create_subscription(PointStamped, f'/{robot}/tip/target', self._on_target,
+                                 COMMAND_QOS)
+        self.position_pub = self.create_publisher(PointStamped, f'/{robot}/tip/position',
+                                                  STREAM_QOS)
+        self.distance_pub = self.create_publisher(Float64, f'/{robot}/tip/distance', STREAM_QOS)
+        self.create_timer(1.0 / params.rate, self._tick)
+        self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
+        self.target: tuple[float, float, float] | None = None
+        self.solution: TipSolution | None = None
+        self.position: tuple[float, float, float] | None = None
+        self._refused = ''
+        self.get_logger().info(
+            f'tip of {robot} ({len(self.segments)} segments): targets on /{robot}/tip/target '
+            f'in frame {self.frame}')
+
+    # --- inputs -------------------------------------------------------------------------------
+    def _model_callback(self, index: int) -> Callable[[SegmentModel], None]:
+        return lambda msg: self._on_model(index, msg)
+
+    def _curvature_callback(self, index: int) -> Callable[[Vector3Stamped], None]:
+        return lambda msg: self._on_curvature(index, msg)
+
+    def _on_model(self, index: int, msg: SegmentModel) -> None:
+        segment = self.segments[index]
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if stamp < segment.model_stamp:
+            return  # an older model (two latched writers: learner and an adapting controller)
+        spec = self.experiment.segments[index]
+        try:
+            reach = reachable_set(ControlModel(msg.radius, msg.length, msg.bending_stiffness,
+                                               spec.skin.actuators), self.experiment.max_pressure)
+        except ValueError as error:
+            self.get_logger().warning(f'{segment.name}: model refused: {error}')
+            return
+        segment.model_stamp = stamp
+        segment.length = msg.length
+        segment.bounds = Bounds(-reach.x_negative, reach.x_positive,
+                                -reach.y_negative, reach.y_positive)
+        if self.target is not None:
+            self._solve()
+
+    def _on_curvature(self, index: int, msg: Vector3Stamped) -> None:
+        kx, ky = msg.vector.x, msg.vector.y
+        if math.isfinite(kx) and math.isfinite(ky):
+            self.segments[index].curvature = (kx, ky)
+
+    def _on_target(self, msg: PointStamped) -> None:
+        point = (msg.point.x, msg.point.y, msg.point.z)
+        reach = sum(s.length for s in self.segments)
+        if msg.header.frame_id not in ('', self.frame):
+            self._refuse(f'tip/target refused: frame {msg.header.frame_id!r} is not '
+                         f'{self.frame!r} (no tf here: give targets in the base frame)')
+        elif not all(math.isfinite(v) for v in point):
+            self._refuse(f'tip/target refused: {point} is not finite (m)')
+        elif math.dist(point, (0.0, 0.0, 0.0)) > 2.0 * reach:
+            self._refuse(f'tip/target refused: {math.dist(point, (0.0, 0.0, 0.0)):.3g} m from '
+                         f'the base, more than twice the stack ({reach:.3f} m)')
+        else:
+            self._refused = ''
+            self.target = point
+            self._solve()
+
+    def _refuse(self, reason: str) -> None:
+        self._refused = reason
+        self.get_logger().warning(reason, throttle_duration_sec=1.0)
+
+    # --- the inverse, the outputs ---------------------------------------------------------------
+    def _solve(self) -> None:
+        target = self.target
+        if target is None:
+            return
+        if any(s.bounds is None for s in self.segments):
+            self.solution = None  # no model for some segment yet: what it reaches is unknown
+            return
+        current = [s.curvature or (0.0, 0.0) for s in self.segments]
+        solution = solve_tip(target, [s.length for s in self.segments],
+                             [s.bounds for s in self.segments if s.bounds is not None], current)
+        self.solution = solution
+        if not solution.reachable:
+            self.get_logger().warning(
+                f'target ({target[0]:.4f}, {target[1]:.4f}, {target[2]:.4f}) m is out of reach: '
+                f'going to the nearest reachable point, {solution.distance * 1e3:.1f} mm away')
+
+    def _tick(self) -> None:
+        stamp = self.get_clock().now().to_msg()
+        solution = self.solution
+        if solution is not None:
+            for publisher, (kx, ky), segment in zip(self.reference_pubs, solution.curvatures,
+                                                    self.segments, strict=True):
+                msg = Vector3Stamped()
+                msg.header.stamp = stamp
+                msg.header.frame_id = f'{self.experiment.robot}/{segment.name}/base'
+                msg.vector.x, msg.vector.y = kx, ky
+                publisher.publish(msg)
+        curvatures = [s.curvature for s in self.segments]
+        if any(c is None for c in curvatures):
+            return
+        tip = tip_position([c for c in curvatures if c is not None],
+                           [s.length for s in self.segments])
+        self.position = (float(tip[0]), float(tip[1]), float(tip[2]))
+        point = PointStamped()
+        point.header.stamp = stamp
+        point.header.frame_id = self.frame
+        point.point.x, point.point.y, point.point.z = self.position
+        self.position_pub.publish(point)
+        if self.target is not None:
+            self.distance_pub.publish(Float64(data=math.dist(self.position, self.target)))
+
+    def _diagnose(self) -> list[Status]:
+        status = Status(subject_name(self, f'{self.experiment.robot}/tip'), self.experiment.robot)
+        solution = self.solution
+        if self.target is None:
+            status.message = 'no target yet'
+        elif solution is None:
+            status.report(Level.WARN, 'no model for every segment yet: target waits')
+        elif not solution.reachable:
+            status.report(Level.WARN, f'target out of reach: the nearest reachable point is '
+                                      f'{solution.distance * 1e3:.1f} mm from it')
+        else:
+            status.message = 'target reachable'
+        if self._refused:
+            status.report(Level.WARN, self._refused)
+        status.set(
+            target=' '.join(f'{v:.4f}' for v in self.target) if self.target else '',
+            position=' '.join(f'{v:.4f}' for v in self.position) if self.position else '',
+            distance_m=(math.dist(self.position, self.target)
+                        if self.position and self.target else None),
+            reachable=solution.reachable if solution else None,
+            unreached_m=solution.distance if solution else None,
+        )
+        return [status]
+
+
+def main() -> None:
+    run(Tip, 'tip')
+
+
+if __name__ == '__main__':
+    main()
