@@ -238,6 +238,10 @@ def _addresses(section: Section, key: str, count: int) -> tuple[int, ...]:
 
 #: The key of a skin file (and of an experiment) that holds what only the simulator reads.
 SIM_KEY = 'sim'
+#: The key of an experiment that holds what the session command runs (skin_bringup.session_config).
+SESSION_KEY = 'session'
+#: The experiment file format this stack reads; a file may say so with ``format: 1``.
+FORMAT_VERSION = 1
 
 
 def parse_skin(data: Mapping[str, Any], source: str, path: str = '') -> SkinSpec:
@@ -393,6 +397,8 @@ class ExperimentConfig:
     command_timeout: float = defaults.COMMAND_TIMEOUT  # s
     #: The simulator's section, untouched: only the sim backend reads the plant's truth.
     sim: Mapping[str, Any] = field(default_factory=dict)
+    #: What the session command runs (skin_bringup.session_config), untouched by the nodes.
+    session: Mapping[str, Any] = field(default_factory=dict)
     source: str = '<default>'
 
     def segment(self, name: str) -> SegmentSpec:
@@ -418,6 +424,10 @@ def _is_name(value: str) -> bool:
 
 def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> ExperimentConfig:
     section = Section(data, source)
+    version = section.integer('format', FORMAT_VERSION)
+    if version != FORMAT_VERSION:
+        raise section.error('format', f'this stack reads experiment files of format '
+                                      f'{FORMAT_VERSION}, got {version}')
     robot = section.string('robot', 'skin')
     if not _is_name(robot):
         raise section.error('robot', f'expected a lower-case ROS name, got {robot!r}')
@@ -468,6 +478,7 @@ def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> Experi
     if len(set(names)) != len(names):
         raise section.error('segments', f'segment names must be unique, got {names}')
     sim = section.section(SIM_KEY, {}).data
+    session = section.section(SESSION_KEY, {}).data
     section.finish()
     return ExperimentConfig(
         robot=robot,
@@ -475,6 +486,7 @@ def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> Experi
         max_pressure=max_pressure,
         command_timeout=command_timeout,
         sim=sim,
+        session=session,
         source=source,
     )
 

@@ -300,3 +300,23 @@ def test_every_missing_field_names_its_expected_form_and_unit(tmp_path, field, e
         load_experiment(path)
     where = re.sub(r'\.(\d+)', r'[\1]', field)
     assert f'{where}: missing, expected {expected}' in str(error.value)
+
+
+def test_format_version_is_checked(tmp_path):
+    good = load_experiment(write(tmp_path, 'v1.yaml', 'format: 1\n' + SEGMENT.format(
+        skin='paper_2019', radius=0.0175)))
+    assert good.robot == 'skin'
+    path = write(tmp_path, 'v2.yaml', 'format: 2\n' + SEGMENT.format(skin='paper_2019',
+                                                                      radius=0.0175))
+    with pytest.raises(ConfigError, match='format 1, got 2') as error:
+        load_experiment(path)
+    assert_names(error, str(path), 'format')
+
+
+def test_session_section_is_passed_over_untouched(tmp_path):
+    text = SEGMENT.format(skin='paper_2019', radius=0.0175) + 'session:\n  seed: 3\n  odd: [1]\n'
+    experiment = load_experiment(write(tmp_path, 'exp.yaml', text))
+    assert experiment.session == {'seed': 3, 'odd': [1]}
+    with pytest.raises(ConfigError, match='session: expected a mapping'):
+        load_experiment(write(tmp_path, 'bad.yaml', SEGMENT.format(
+            skin='paper_2019', radius=0.0175) + 'session: 3\n'))
