@@ -5,15 +5,23 @@ SHELL := /bin/bash
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
-PACKAGES := skin_interfaces skin_model skin_ros skin_sim skin_driver skin_estimation skin_control skin_bag skin_bringup
+PACKAGES := skin_interfaces skin_model skin_ros skin_sim skin_driver skin_estimation skin_control skin_viz skin_bag skin_bringup
 # Rebuild the install space whenever a package file changes (added, edited or removed).
 PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit bench clean requirements
+.PHONY: setup test lint typecheck unit bench clean requirements chromium
 
-setup: $(VENV)/.stamp install/.stamp
+setup: $(VENV)/.stamp install/.stamp chromium
+
+# Chromium for skin_viz's browser test, from Debian's packages where this machine can install them
+# (root and apt). Set-up never fails for it: without /usr/bin/chromium that test skips, saying why.
+chromium:
+	@test -x /usr/bin/chromium || { command -v apt-get > /dev/null && [ "$$(id -u)" = 0 ] && \
+	    timeout 900 apt-get update -qq && DEBIAN_FRONTEND=noninteractive timeout 900 \
+	    apt-get install -y -qq chromium; } || \
+	    echo 'chromium not installed (needs root and apt): the browser test will skip'
 
 $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py
 	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)

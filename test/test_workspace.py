@@ -5,7 +5,7 @@ from graph_harness import bound_addresses, executable_path, REPO
 import pytest
 
 PYTHON_PACKAGES = ['skin_model', 'skin_ros', 'skin_sim', 'skin_driver', 'skin_estimation',
-                   'skin_control', 'skin_bag', 'skin_bringup']
+                   'skin_control', 'skin_viz', 'skin_bag', 'skin_bringup']
 ALL_PACKAGES = ['skin_interfaces', *PYTHON_PACKAGES]
 
 

@@ -80,7 +80,7 @@ def backbone(kappa_x: float, kappa_y: float, length: float, samples: int) -> Flo
 
 def surface_line(frames: FloatArray, direction: tuple[float, float], radius: float) -> FloatArray:
     """
-    The line on the segment's surface at ``direction`` around the axis, through ``frames``.
+    Return the line on the surface at ``direction`` around the axis, through ``frames``.
 
     ``direction`` is a unit (x, y) position in the cross-section (kinematics.SENSOR_DIRECTIONS for
     the sensors and actuators); the line stays at ``radius`` (m) from the backbone in each frame's
@@ -149,7 +149,7 @@ def stack_shape(
 
 def quaternion(rotation: FloatArray) -> tuple[float, float, float, float]:
     """
-    Unit quaternion (x, y, z, w) of a 3x3 rotation matrix, w >= 0 (Shepperd's method).
+    Return the unit quaternion (x, y, z, w), w >= 0, of a 3x3 rotation (Shepperd's method).
 
     The largest of the four squared components is found first and the others divided by it, so no
     rotation angle loses precision.

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from skin_model.kinematics import SENSOR_DIRECTIONS, segment_transform, stack_transforms
+from skin_model.kinematics import segment_transform, SENSOR_DIRECTIONS, stack_transforms
 from skin_model.shape import (
     arc_frames,
     backbone,
@@ -75,13 +75,13 @@ def test_stack_shape_chains_the_forward_kinematics():
 
 
 @pytest.mark.parametrize('bad, match', [
-    (dict(kappa_x=math.nan), 'kappa_x.*1/m'),
-    (dict(length=0.0), 'length must be > 0 m'),
-    (dict(samples=1), 'samples must be >= 2'),
-    (dict(samples=2.5), 'samples must be an integer'),
+    ({'kappa_x': math.nan}, 'kappa_x.*1/m'),
+    ({'length': 0.0}, 'length must be > 0 m'),
+    ({'samples': 1}, 'samples must be >= 2'),
+    ({'samples': 2.5}, 'samples must be an integer'),
 ])
 def test_bad_arguments_are_refused_naming_them(bad, match):
-    args = dict(kappa_x=1.0, kappa_y=0.0, length=L, samples=5) | bad
+    args = {'kappa_x': 1.0, 'kappa_y': 0.0, 'length': L, 'samples': 5} | bad
     with pytest.raises(ValueError, match=match):
         arc_frames(**args)
 

@@ -1,0 +1,215 @@
+"""The viz node: the stack's shape as MarkerArray and tip poses, optionally a Rerun web view."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, TYPE_CHECKING
+
+from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
+from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
+
+from skin_interfaces.msg import SegmentGeometry, SegmentModel
+from skin_model.config import load_experiment
+from skin_ros.arrays import ACTUATOR_LABEL, array_values
+from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.params import parameter, ParameterTable
+from skin_ros.qos import LATCHED_QOS, STREAM_QOS
+from skin_ros.runner import run, SkinNode
+from skin_ros.segment import ExperimentParameters
+from skin_viz.markers import base_frame, MarkerBuilder, tip_pose
+from skin_viz.scene import ESTIMATED, Scene, TRUE
+
+if TYPE_CHECKING:
+    from skin_viz.rerun_view import RerunView, WebViewer
+
+#: Topics of the viz node's tip poses, relative to ``/<robot>/<segment>``.
+TIP_POSE_TOPIC = 'tip/pose'
+TRUE_TIP_POSE_TOPIC = 'ground_truth/tip/pose'
+
+
+@dataclass(frozen=True)
+class VizParameters(ExperimentParameters):
+    rate: float = parameter(10.0, 'update rate of the markers, tip poses and web view', unit='Hz',
+                            low=0.5, high=60.0, read_only=True)
+    samples: int = parameter(16, "points along each segment's arc", unit='points', low=2,
+                             high=200, read_only=True)
+    stale_after: float = parameter(
+        0.5, 'a segment whose curvature is older than this is taken away (its markers deleted, '
+        'and those of the segments above it)', unit='s', low=0.05, high=60.0, read_only=True)
+    truth: bool = parameter(True, "draw the simulator's ground truth when it is published",
+                            read_only=True)
+    web: bool = parameter(False, 'serve the Rerun web viewer on 127.0.0.1 and stream to it',
+                          read_only=True)
+    web_port: int = parameter(9090, 'HTTP port of the web viewer on 127.0.0.1 (0 = any free)',
+                              unit='port', low=0, high=65535, read_only=True)
+    grpc_port: int = parameter(9876, 'gRPC port of the Rerun server on 127.0.0.1 (0 = any free)',
+                               unit='port', low=0, high=65535, read_only=True)
+
+
+class Viz(SkinNode):
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__('viz', **kwargs)
+        self.settings = ParameterTable(self, VizParameters)
+        params = self.settings.values
+        self.experiment = load_experiment(params.config)
+        robot = self.experiment.robot
+        names = [s.name for s in self.experiment.segments]
+        self.scene = Scene(robot, [(s.name, s.radius, s.length) for s in self.experiment.segments],
+                           params.samples, params.stale_after)
+        self.markers = MarkerBuilder(robot, self.experiment.max_pressure)
+        self.frame = base_frame(robot)
+        self.refused: dict[str, str] = {}
+        self.updates = 0
+        self.marker_pub = self.create_publisher(MarkerArray, f'/{robot}/markers', STREAM_QOS)
+        self.pose_pubs = {kind: {name: self.create_publisher(
+            PoseStamped, f'/{robot}/{name}/{topic}', STREAM_QOS) for name in names}
+            for kind, topic in ((ESTIMATED, TIP_POSE_TOPIC), (TRUE, TRUE_TIP_POSE_TOPIC))}
+        for name in names:
+            ns = f'/{robot}/{name}'
+            self.create_subscription(Vector3Stamped, f'{ns}/curvature',
+                                     self._curvature(name, ESTIMATED), STREAM_QOS)
+            if params.truth:
+                self.create_subscription(Vector3Stamped, f'{ns}/ground_truth/curvature',
+                                         self._curvature(name, TRUE), STREAM_QOS)
+            self.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
+                                     self._reference(name), STREAM_QOS)
+            self.create_subscription(Float64MultiArray, f'{ns}/pressure/measured',
+                                     self._pressures(name), STREAM_QOS)
+            self.create_subscription(SegmentGeometry, f'{ns}/geometry',
+                                     self._geometry(name, 'geometry'), LATCHED_QOS)
+            self.create_subscription(SegmentModel, f'{ns}/model',
+                                     self._geometry(name, 'model'), LATCHED_QOS)
+        self.create_subscription(PointStamped, f'/{robot}/tip/target', self._on_target,
+                                 STREAM_QOS)
+        self.web: WebViewer | None = None
+        self.view: RerunView | None = None
+        if params.web:
+            self._start_web(params, robot, names)
+        self.create_timer(1.0 / params.rate, self._tick)
+        self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
+        self.get_logger().info(
+            f'{robot}: {", ".join(names)} as /{robot}/markers (frame {self.frame}) at '
+            f'{params.rate:g} Hz' + (f'; web view at {self.web.url}' if self.web else ''))
+
+    def _start_web(self, params: VizParameters, robot: str, names: list[str]) -> None:
+        # Imported here: without web:=true the node neither loads nor pays for the SDK.
+        import rerun as rr
+
+        from skin_viz.rerun_view import RerunView, WebViewer
+
+        web = WebViewer(params.grpc_port, params.web_port)
+        self.web = web
+        recording = rr.RecordingStream(f'skin_viz {robot}')
+        recording.connect_grpc(web.grpc_url)
+        self.view = RerunView(recording, robot, names)
+
+    # --- input ---------------------------------------------------------------------------------
+    def _now(self) -> float:
+        return float(self.get_clock().now().nanoseconds) * 1e-9
+
+    def _refuse(self, topic: str, error: ValueError) -> None:
+        self.refused[topic] = str(error)
+        self.get_logger().warning(f'{topic} refused: {error}', throttle_duration_sec=5.0)
+
+    def _curvature(self, name: str, kind: str) -> Callable[[Vector3Stamped], None]:
+        def on_curvature(msg: Vector3Stamped) -> None:
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            try:
+                self.scene.set_curvature(name, kind, msg.vector.x, msg.vector.y, stamp,
+                                         self._now())
+            except ValueError as error:
+                self._refuse(f'{name} {kind} curvature', error)
+        return on_curvature
+
+    def _reference(self, name: str) -> Callable[[Vector3Stamped], None]:
+        def on_reference(msg: Vector3Stamped) -> None:
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            try:
+                self.scene.set_reference(name, msg.vector.x, msg.vector.y, stamp, self._now())
+            except ValueError as error:
+                self._refuse(f'{name} curvature/reference', error)
+        return on_reference
+
+    def _pressures(self, name: str) -> Callable[[Float64MultiArray], None]:
+        def on_pressures(msg: Float64MultiArray) -> None:
+            try:
+                values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
+                self.scene.set_pressures(name, values, self._now())
+            except ValueError as error:
+                self._refuse(f'{name} pressure/measured', error)
+        return on_pressures
+
+    def _geometry(self, name: str, source: str) -> Callable[[Any], None]:
+        def on_geometry(msg: SegmentGeometry | SegmentModel) -> None:
+            try:
+                self.scene.set_geometry(name, msg.radius, msg.length, source)
+            except ValueError as error:
+                self._refuse(f'{name} {source}', error)
+        return on_geometry
+
+    def _on_target(self, msg: PointStamped) -> None:
+        if msg.header.frame_id not in ('', self.frame):
+            self._refuse('tip/target', ValueError(
+                f'frame_id must be {self.frame!r}, got {msg.header.frame_id[:60]!r}'))
+            return
+        try:
+            self.scene.set_target(msg.point.x, msg.point.y, msg.point.z, self._now())
+        except ValueError as error:
+            self._refuse('tip/target', error)
+
+    # --- output --------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        now = self._now()
+        truth = self.settings.values.truth
+        self.marker_pub.publish(self.markers.update(self.scene, now, truth))
+        for kind in (ESTIMATED, TRUE) if truth else (ESTIMATED,):
+            for shown in self.scene.shown(kind, now):
+                self.pose_pubs[kind][shown.state.name].publish(
+                    tip_pose(self.frame, shown.shape.tip, shown.sample.stamp))
+        if self.view is not None:
+            self._log_view(now, truth)
+        self.updates += 1
+
+    def _log_view(self, now: float, truth: bool) -> None:
+        view = self.view
+        assert view is not None
+        view.at(now)
+        for state in self.scene.segments:
+            for series, sample in ((ESTIMATED, state.estimated), ('reference', state.reference),
+                                   (TRUE, state.true if truth else None)):
+                if sample is not None and self.scene.fresh(sample.received, now):
+                    view.curvature(state.name, series, sample.x, sample.y)
+            if state.pressures is not None and self.scene.fresh(state.pressures_received, now):
+                view.pressures(state.name, state.pressures)
+        view.stack(self.scene, now, truth)
+
+    def _diagnose(self) -> list[Status]:
+        status = Status(subject_name(self, f'{self.experiment.robot}/stack'),
+                        self.experiment.robot)
+        now = self._now()
+        shown = {s.state.name for s in self.scene.shown(ESTIMATED, now)}
+        missing = [s.name for s in self.scene.segments if s.name not in shown]
+        if missing:
+            status.report(Level.WARN, f'no fresh curvature of {", ".join(missing)}: not drawn')
+        for topic, reason in self.refused.items():
+            status.report(Level.WARN, f'{topic} refused: {reason}')
+        self.refused.clear()
+        status.set(updates=self.updates, drawn=','.join(sorted(shown)),
+                   web_url=self.web.url if self.web else '',
+                   **{f'{s.name}_geometry': f'{s.geometry_source} r={s.radius:.4g} m '
+                      f'l={s.length:.4g} m' for s in self.scene.segments})
+        return [status]
+
+    def shutdown(self) -> None:
+        if self.view is not None:
+            self.view.recording.flush()
+            self.view.recording.disconnect()
+        if self.web is not None:
+            self.web.close()
+
+
+def main(args: list[str] | None = None) -> None:
+    run(Viz, 'viz', args)
+
