@@ -56,7 +56,12 @@ def tip_frame(robot: str, segment: str) -> str:
 
 def stamp(seconds: float) -> Time:
     """Return ``seconds`` (>= 0) as a builtin_interfaces/Time."""
-    nanoseconds = max(0, round(seconds * 1e9))
+    return stamp_ns(round(seconds * 1e9))
+
+
+def stamp_ns(nanoseconds: int) -> Time:
+    """Return ``nanoseconds`` (>= 0) as a builtin_interfaces/Time, exactly."""
+    nanoseconds = max(0, nanoseconds)
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
@@ -131,7 +136,7 @@ class MarkerBuilder:
 
     def _tube(self, ns: str, shown: ShownSegment, colour: tuple[float, ...]) -> Marker:
         # Stamped with the curvature sample it was drawn from, so a reader can tell which.
-        return _strip(ns, shown.index, self.frame, stamp(shown.sample.stamp),
+        return _strip(ns, shown.index, self.frame, stamp_ns(shown.sample.stamp),
                       shown.shape.backbone, 2.0 * shown.state.radius, colour)
 
     def _actuators(self, shown: ShownSegment, scene: Scene, now: float,
@@ -148,11 +153,11 @@ class MarkerBuilder:
                          pressure_colour(pressures[k], self.max_pressure))
 
 
-def tip_pose(frame: str, pose: FloatArray, when: float) -> PoseStamped:
-    """Return a 4x4 ``pose`` as a PoseStamped in ``frame``, stamped ``when`` (s)."""
+def tip_pose(frame: str, pose: FloatArray, when: int) -> PoseStamped:
+    """Return a 4x4 ``pose`` as a PoseStamped in ``frame``, stamped ``when`` (ns)."""
     msg = PoseStamped()
     msg.header.frame_id = frame
-    msg.header.stamp = stamp(when)
+    msg.header.stamp = stamp_ns(when)
     x, y, z = (float(v) for v in np.asarray(pose)[:3, 3])
     msg.pose.position = Point(x=x, y=y, z=z)
     qx, qy, qz, qw = quaternion(pose[:3, :3])

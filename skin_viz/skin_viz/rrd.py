@@ -78,8 +78,8 @@ def _register_bag_types(reader: Any) -> None:
         reader.typestore.register(missing)
 
 
-def _stamp(msg: Any) -> float:
-    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
+def _stamp(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
 def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RATE,

@@ -26,11 +26,11 @@ KINDS = (ESTIMATED, TRUE)
 
 @dataclass(frozen=True)
 class Sample:
-    """A curvature (kappa_x, kappa_y, 1/m) with its header stamp and when it arrived (s)."""
+    """A curvature (kappa_x, kappa_y, 1/m) with its header stamp (ns) and when it arrived (s)."""
 
     x: float
     y: float
-    stamp: float
+    stamp: int  # ns, exactly as the message had it: a reader finds the sample by it
     received: float
 
 
@@ -60,9 +60,11 @@ class ShownSegment:
     shape: SegmentShape
 
 
-def _curvature(kind: str, x: float, y: float, stamp: float, now: float) -> Sample:
+def _curvature(kind: str, x: float, y: float, stamp: int, now: float) -> Sample:
+    if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
+        raise ValueError(f'{kind} stamp must be a whole number of ns >= 0, got {stamp!r}')
     return Sample(finite(f'{kind} kappa_x', x, '1/m'), finite(f'{kind} kappa_y', y, '1/m'),
-                  finite(f'{kind} stamp', stamp, 's'), finite('receipt time', now, 's'))
+                  stamp, finite('receipt time', now, 's'))
 
 
 class Scene:
@@ -93,7 +95,7 @@ class Scene:
                              f'{[s.name for s in self.segments]}') from None
 
     # --- input: each refuses what is not finite, naming the field and unit -------------------
-    def set_curvature(self, name: str, kind: str, x: float, y: float, stamp: float,
+    def set_curvature(self, name: str, kind: str, x: float, y: float, stamp: int,
                       now: float) -> None:
         segment = self.segment(name)
         sample = _curvature(kind, x, y, stamp, now)
@@ -104,7 +106,7 @@ class Scene:
         else:
             raise ValueError(f'kind must be one of {KINDS}, got {kind!r}')
 
-    def set_reference(self, name: str, x: float, y: float, stamp: float, now: float) -> None:
+    def set_reference(self, name: str, x: float, y: float, stamp: int, now: float) -> None:
         self.segment(name).reference = _curvature('reference', x, y, stamp, now)
 
     def set_pressures(self, name: str, values: Sequence[float], now: float) -> None:

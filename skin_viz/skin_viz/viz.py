@@ -115,7 +115,7 @@ class Viz(SkinNode):
 
     def _curvature(self, name: str, kind: str) -> Callable[[Vector3Stamped], None]:
         def on_curvature(msg: Vector3Stamped) -> None:
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             try:
                 self.scene.set_curvature(name, kind, msg.vector.x, msg.vector.y, stamp,
                                          self._now())
@@ -125,7 +125,7 @@ class Viz(SkinNode):
 
     def _reference(self, name: str) -> Callable[[Vector3Stamped], None]:
         def on_reference(msg: Vector3Stamped) -> None:
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             try:
                 self.scene.set_reference(name, msg.vector.x, msg.vector.y, stamp, self._now())
             except ValueError as error:

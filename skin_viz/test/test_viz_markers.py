@@ -35,9 +35,9 @@ def by_key(array):
 
 def feed(scene, now, curvatures, truths=None, pressures=None):
     for (name, _, _), (kx, ky) in zip(SEGMENTS, curvatures, strict=False):
-        scene.set_curvature(name, ESTIMATED, kx, ky, now - 0.01, now)
+        scene.set_curvature(name, ESTIMATED, kx, ky, round((now - 0.01) * 1e9), now)
     for (name, _, _), (kx, ky) in zip(SEGMENTS, truths or [], strict=False):
-        scene.set_curvature(name, TRUE, kx, ky, now - 0.02, now)
+        scene.set_curvature(name, TRUE, kx, ky, round((now - 0.02) * 1e9), now)
     for (name, _, _), values in zip(SEGMENTS, pressures or [], strict=False):
         scene.set_pressures(name, values, now)
 
@@ -89,7 +89,7 @@ def test_markers_are_valid(scene):
     assert markers[(ESTIMATED_NS, 1)].scale.x == pytest.approx(2 * 0.015)
     # The tube is stamped with the curvature sample it shows.
     assert markers[(ESTIMATED_NS, 0)].header.stamp.sec == 4
-    assert markers[(ESTIMATED_NS, 0)].header.stamp.nanosec == pytest.approx(990_000_000, abs=2)
+    assert markers[(ESTIMATED_NS, 0)].header.stamp.nanosec == 990_000_000
     assert (markers[(TARGET_NS, 0)].pose.position.z) == pytest.approx(0.17)
 
 
@@ -112,8 +112,8 @@ def test_markers_are_deleted_when_a_segment_disappears(scene):
     feed(scene, 1.0, [(1.0, 0.0), (0.0, 1.0)], truths=[(1.0, 0.0), (0.0, 1.0)])
     builder.update(scene, 1.0)
     # Only seg0 goes on: seg1's curvature turns stale.
-    scene.set_curvature('seg0', ESTIMATED, 1.0, 0.0, 1.6, 1.6)
-    scene.set_curvature('seg0', TRUE, 1.0, 0.0, 1.6, 1.6)
+    scene.set_curvature('seg0', ESTIMATED, 1.0, 0.0, 1600000000, 1.6)
+    scene.set_curvature('seg0', TRUE, 1.0, 0.0, 1600000000, 1.6)
     array = builder.update(scene, 1.6)
     deleted = {(m.ns, m.id) for m in array.markers if m.action == Marker.DELETE}
     added = {(m.ns, m.id) for m in array.markers if m.action == Marker.ADD}
@@ -121,8 +121,8 @@ def test_markers_are_deleted_when_a_segment_disappears(scene):
     assert added == {(ESTIMATED_NS, 0), (TRUE_NS, 0), *((ACTUATORS_NS, k) for k in range(4))}
     assert all(m.header.frame_id == 'skin/base' for m in array.markers)
     # Deleted once: the next update neither deletes nor draws them again.
-    scene.set_curvature('seg0', ESTIMATED, 1.0, 0.0, 1.7, 1.7)
-    scene.set_curvature('seg0', TRUE, 1.0, 0.0, 1.7, 1.7)
+    scene.set_curvature('seg0', ESTIMATED, 1.0, 0.0, 1700000000, 1.7)
+    scene.set_curvature('seg0', TRUE, 1.0, 0.0, 1700000000, 1.7)
     again = builder.update(scene, 1.7)
     assert {(m.ns, m.id) for m in again.markers} == added
     # It comes back under the same ids.
@@ -135,7 +135,7 @@ def test_a_missing_base_segment_takes_the_whole_stack_away(scene):
     builder = MarkerBuilder('skin', MAX_PRESSURE)
     feed(scene, 1.0, [(1.0, 0.0), (0.0, 1.0)])
     builder.update(scene, 1.0)
-    scene.set_curvature('seg1', ESTIMATED, 0.0, 1.0, 2.0, 2.0)  # seg1 fresh, seg0 stale
+    scene.set_curvature('seg1', ESTIMATED, 0.0, 1.0, 2000000000, 2.0)  # seg1 fresh, seg0 stale
     array = builder.update(scene, 2.0)
     assert all(m.action == Marker.DELETE for m in array.markers)
     assert len(array.markers) == 2 + 8
@@ -184,7 +184,7 @@ def test_geometry_changes_the_tube(scene):
 
 def test_tip_pose_is_the_transform():
     tip = stack_transforms([(3.0, 1.0), (-2.0, 2.0)], [0.1, 0.08])[1]
-    msg = tip_pose('skin/base', tip, 12.25)
+    msg = tip_pose('skin/base', tip, 12_250_000_000)
     assert msg.header.frame_id == 'skin/base'
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 250_000_000)
     position = (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z)
@@ -195,9 +195,10 @@ def test_tip_pose_is_the_transform():
 
 
 @pytest.mark.parametrize('call, match', [
-    (lambda s: s.set_curvature('seg0', ESTIMATED, math.nan, 0.0, 1.0, 1.0), 'kappa_x.*1/m'),
-    (lambda s: s.set_curvature('seg0', TRUE, 0.0, math.inf, 1.0, 1.0), 'true kappa_y.*1/m'),
-    (lambda s: s.set_curvature('seg9', ESTIMATED, 0.0, 0.0, 1.0, 1.0), "unknown segment 'seg9'"),
+    (lambda s: s.set_curvature('seg0', ESTIMATED, math.nan, 0.0, 1, 1.0), 'kappa_x.*1/m'),
+    (lambda s: s.set_curvature('seg0', TRUE, 0.0, math.inf, 1, 1.0), 'true kappa_y.*1/m'),
+    (lambda s: s.set_curvature('seg9', ESTIMATED, 0.0, 0.0, 1, 1.0), "unknown segment 'seg9'"),
+    (lambda s: s.set_curvature('seg0', ESTIMATED, 0.0, 0.0, 1.5, 1.0), 'stamp must be a whole'),
     (lambda s: s.set_pressures('seg0', [1.0, 2.0], 1.0), 'expected 4 values in Pa'),
     (lambda s: s.set_geometry('seg0', 0.0, 0.1, 'geometry'), 'radius must be > 0 m'),
     (lambda s: s.set_target(0.0, math.nan, 0.0, 1.0), 'target y.*m'),

@@ -1,0 +1,246 @@
+"""Graph tests of skin_viz: the viz node on the sim stack, its markers, poses and browser view."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import shutil
+import tempfile
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from estimation_graph_support import latched_qos
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from graph_harness import REPO
+import numpy as np
+import pytest
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
+
+from skin_interfaces.msg import SegmentGeometry
+from skin_model.kinematics import stack_transforms
+from skin_model.units import PSI
+from skin_ros.diagnostics import status_values
+
+STACK = REPO / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
+SEGMENTS = ('seg0', 'seg1')
+CHROMIUM = Path('/usr/bin/chromium')
+#: Chromium as this machine runs it headless: no GPU (WebGL by SwiftShader), nothing in the
+#: background that would reach for the network.
+CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+                 '--disable-background-networking', '--disable-component-update',
+                 '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader']
+#: Where the browser test also writes its screenshot when asked (the README's docs/viz.png).
+SCREENSHOT_ENV = 'SKIN_VIZ_SCREENSHOT'
+
+
+def _key(stamp) -> tuple[int, int]:
+    return (stamp.sec, stamp.nanosec)
+
+
+def _points(marker) -> np.ndarray:
+    return np.array([(p.x, p.y, p.z) for p in marker.points])
+
+
+def _command(values) -> Float64MultiArray:
+    msg = Float64MultiArray()
+    msg.layout.dim.append(MultiArrayDimension(label='actuator', size=4, stride=4))
+    msg.data = [float(v) for v in values]
+    return msg
+
+
+def start_stack(graph, config: Path, segments, **viz_params):
+    graph.start('skin_driver', 'driver', name='driver',
+                params={'config': str(config), 'backend': 'sim', 'seed': 3})
+    estimators = {s: graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
+                                 params={'config': str(config)}, namespace=f'/skin/{s}')
+                  for s in segments}
+    viz = graph.start('skin_viz', 'viz', name='viz',
+                      params={'config': str(config), **viz_params})
+    return estimators, viz
+
+
+@pytest.mark.graph
+def test_markers_and_tip_poses_follow_the_forward_kinematics_of_the_estimates(graph):
+    estimators, viz = start_stack(graph, STACK, SEGMENTS, rate=10.0, stale_after=0.5)
+    probe = graph.probe
+    curvatures = {s: {} for s in SEGMENTS}
+    for s in SEGMENTS:
+        probe.node.create_subscription(
+            Vector3Stamped, f'/skin/{s}/curvature',
+            lambda m, s=s: curvatures[s].__setitem__(_key(m.header.stamp), m), 200)
+    geometries = {s: probe.collect(SegmentGeometry, f'/skin/{s}/geometry', latched_qos())
+                  for s in SEGMENTS}
+    poses = {s: probe.collect(PoseStamped, f'/skin/{s}/tip/pose', 50) for s in SEGMENTS}
+    arrays = probe.collect(MarkerArray, '/skin/markers', 50)
+    # The estimators measure the geometry at rest first.
+    assert probe.spin_until(lambda: all(geometries.values()), 30.0), 'no geometry measured'
+    # Then bend the base about x and the top segment about y, each by one actuator (20, 15 psi: the
+    # driver takes commands from anyone while nobody holds a segment; 10 Hz feeds its watchdog).
+    commands = {s: probe.node.create_publisher(Float64MultiArray, f'/skin/{s}/pressure/command',
+                                               10) for s in SEGMENTS}
+    probe.node.create_timer(0.1, lambda: (
+        commands['seg0'].publish(_command([0.0, 20.0 * PSI, 0.0, 0.0])),
+        commands['seg1'].publish(_command([15.0 * PSI, 0.0, 0.0, 0.0]))))
+    radius = {s: geometries[s][-1].radius for s in SEGMENTS}
+    length = {s: geometries[s][-1].length for s in SEGMENTS}
+
+    def drawn_bent():
+        # The newest array drawn with the learned geometry and both segments clearly bent.
+        for array in reversed(arrays[-3:]):
+            tubes = {m.id: m for m in array.markers if m.ns == 'estimated'}
+            if set(tubes) != {0, 1}:
+                continue
+            if any(abs(tubes[i].scale.x - 2.0 * radius[s]) > 1e-12
+                   for i, s in enumerate(SEGMENTS)):
+                continue
+            samples = [curvatures[s].get(_key(tubes[i].header.stamp))
+                        for i, s in enumerate(SEGMENTS)]
+            if all(samples) and abs(samples[0].vector.x) > 1.0 and abs(samples[1].vector.y) > 1.0:
+                return array, tubes, samples
+        return None
+
+    assert probe.spin_until(lambda: drawn_bent() is not None, 30.0), (
+        f'no marker array of the bent stack: {len(arrays)} arrays, last '
+        f'{[(m.ns, m.id, m.scale.x, _key(m.header.stamp)) for m in arrays[-1].markers][:6]}, '
+        f'radii {radius}, curvatures {[list(curvatures[s].items())[-1] for s in SEGMENTS]}')
+    array, tubes, samples = drawn_bent()
+    expected = stack_transforms([(m.vector.x, m.vector.y) for m in samples],
+                                [length[s] for s in SEGMENTS])
+    for index, segment in enumerate(SEGMENTS):
+        tube = _points(tubes[index])
+        assert tube.shape == (16, 3)
+        np.testing.assert_allclose(tube[-1], expected[index][:3, 3], atol=1e-12)
+        np.testing.assert_allclose(tube[0], (np.eye(4) if index == 0 else expected[0])[:3, 3],
+                                   atol=1e-12)
+        assert tubes[index].header.frame_id == 'skin/base'
+        # The tip pose published for the same sample is the same transform.
+        stamp = _key(tubes[index].header.stamp)
+        assert probe.spin_until(
+            lambda s=segment, k=stamp: any(_key(p.header.stamp) == k for p in poses[s]), 5.0)
+        pose = next(p for p in poses[segment] if _key(p.header.stamp) == stamp)
+        assert pose.header.frame_id == 'skin/base'
+        position = [pose.pose.position.x, pose.pose.position.y, pose.pose.position.z]
+        np.testing.assert_allclose(position, expected[index][:3, 3], atol=1e-12)
+    # The sim's ground truth is drawn too, in its own colour, close to the estimate.
+    true_tubes = {m.id: m for m in array.markers if m.ns == 'true'}
+    assert set(true_tubes) == {0, 1}
+    assert (true_tubes[0].color.r, true_tubes[0].color.b) != (tubes[0].color.r, tubes[0].color.b)
+    gap = np.linalg.norm(_points(true_tubes[1])[-1] - _points(tubes[1])[-1])
+    assert gap < 0.02, f'estimated and true tips {gap * 1e3:.1f} mm apart'
+    # The pressures show on the skin: the commanded actuators are the reddest strips.
+    strips = {m.id: m for m in array.markers if m.ns == 'actuators'}
+    assert set(strips) == set(range(8))
+    assert strips[1].color.g < strips[0].color.g - 0.2  # seg0 actuator 2 inflated
+    assert strips[4].color.g < strips[5].color.g - 0.2  # seg1 actuator 1 inflated
+
+    # The top segment's estimator stops: its markers are deleted once, the base stays drawn.
+    estimators['seg1'].stop()
+    before = len(arrays)
+
+    def deleted_at():
+        return next((i for i in range(before, len(arrays)) for m in arrays[i].markers
+                     if (m.ns, m.id, m.action) == ('estimated', 1, Marker.DELETE)), None)
+
+    assert probe.spin_until(lambda: deleted_at() is not None, 5.0), (
+        'seg1 was not deleted when its curvature stopped')
+    at = deleted_at()
+    assert probe.spin_until(lambda: len(arrays) > at + 2, 5.0)
+    # Deleted once; the base stays drawn.
+    for later in arrays[at + 1:]:
+        keys = {(m.ns, m.id): m.action for m in later.markers}
+        assert ('estimated', 1) not in keys
+        assert keys.get(('estimated', 0)) == Marker.ADD
+
+
+def _chromium_skip_reason() -> str | None:
+    if not CHROMIUM.exists():
+        return f"{CHROMIUM} is absent (make setup installs Debian's chromium as root with apt)"
+    return None
+
+
+def _colour_pixels(png: bytes, rgb: tuple[int, int, int], tolerance: int = 24) -> int:
+    from io import BytesIO
+
+    from PIL import Image
+
+    image = np.asarray(Image.open(BytesIO(png)).convert('RGB')).astype(int)
+    return int(np.sum(np.all(np.abs(image - np.array(rgb)) <= tolerance, axis=2)))
+
+
+def _distinct_from_background(png: bytes) -> float:
+    from io import BytesIO
+
+    from PIL import Image
+
+    image = np.asarray(Image.open(BytesIO(png)).convert('RGB')).astype(int)
+    colours, counts = np.unique(image.reshape(-1, 3), axis=0, return_counts=True)
+    background = colours[np.argmax(counts)]
+    return float(np.mean(np.any(np.abs(image - background) > 16, axis=2)))
+
+
+@pytest.mark.graph
+@pytest.mark.skipif(_chromium_skip_reason() is not None, reason=str(_chromium_skip_reason()))
+def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    from skin_viz.markers import ESTIMATED_COLOUR
+    from skin_viz.rerun_view import free_port
+
+    config = REPO / 'skin_bringup' / 'config' / 'default.yaml'
+    _, viz = start_stack(graph, config, ('seg0',), rate=10.0, web=True, web_port=free_port(),
+                         grpc_port=free_port())
+    probe = graph.probe
+    diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+
+    def url():
+        for array in reversed(diagnostics):
+            for status in array.status:
+                if status.name == 'viz: skin/stack':
+                    value = status_values(status).get('web_url')
+                    if value:
+                        return value
+        return None
+
+    assert probe.spin_until(lambda: url() is not None, 30.0), (
+        f'viz did not report its web view:\n{viz.stderr()}')
+    page_url = url()
+    assert page_url.startswith('http://127.0.0.1:')
+    blue = tuple(round(255 * c) for c in ESTIMATED_COLOUR[:3])
+    blocked: list[str] = []
+    screenshot = tmp_path / 'viz.png'
+
+    def allow_loopback(route):
+        host = route.request.url.split('/')[2] if '://' in route.request.url else ''
+        if host.startswith(('127.0.0.1', 'localhost')) or not host:
+            route.continue_()
+        else:
+            blocked.append(route.request.url)
+            route.abort()
+
+    with tempfile.TemporaryDirectory() as profile, sync_playwright() as playwright:
+        browser = playwright.chromium.launch_persistent_context(
+            profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
+            viewport={'width': 1280, 'height': 800})
+        try:
+            page = browser.new_page()
+            page.route('**/*', allow_loopback)
+            page.goto(page_url)
+            deadline = time.monotonic() + 60.0
+            png = b''
+            # The viewer is a canvas: the stack has arrived when its colour is on the screen.
+            while time.monotonic() < deadline:
+                png = page.screenshot()
+                if _colour_pixels(png, blue) > 400:
+                    break
+                probe.spin_for(0.5)  # keeps the probe's DDS side served while the page loads
+            screenshot.write_bytes(png)
+        finally:
+            browser.close()
+    if os.environ.get(SCREENSHOT_ENV):
+        shutil.copyfile(screenshot, os.environ[SCREENSHOT_ENV])
+    drawn = _colour_pixels(png, blue)
+    assert drawn > 400, f'no estimated stack on the screen ({drawn} px); see {screenshot}'
+    assert _distinct_from_background(png) > 0.05, f'a nearly blank page; see {screenshot}'
+    # Nothing but the page's web font link reached for the internet, and it was refused.
+    assert all('fonts.googleapis.com' in u or 'fonts.gstatic.com' in u for u in blocked), blocked
