@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-import shutil
 import tempfile
 import time
 
@@ -15,6 +14,7 @@ from graph_harness import REPO
 import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from test_driver_graph import COMMANDER
 from visualization_msgs.msg import Marker, MarkerArray
 
 from skin_interfaces.msg import SegmentGeometry
@@ -29,7 +29,9 @@ CHROMIUM = Path('/usr/bin/chromium')
 #: background that would reach for the network.
 CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
                  '--disable-background-networking', '--disable-component-update',
-                 '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader']
+                 '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+                 # Any host but this one is unknown, so nothing the page asks for leaves it.
+                 '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1, EXCLUDE localhost']
 #: Where the browser test also writes its screenshot when asked (the README's docs/viz.png).
 SCREENSHOT_ENV = 'SKIN_VIZ_SCREENSHOT'
 
@@ -188,7 +190,7 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     from skin_viz.rerun_view import free_port
 
     config = REPO / 'skin_bringup' / 'config' / 'default.yaml'
-    _, viz = start_stack(graph, config, ('seg0',), rate=10.0, web=True, web_port=free_port(),
+    _, viz = start_stack(graph, config, ('seg0',), rate=5.0, web=True, web_port=free_port(),
                          grpc_port=free_port())
     probe = graph.probe
     diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
@@ -206,39 +208,44 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
         f'viz did not report its web view:\n{viz.stderr()}')
     page_url = url()
     assert page_url.startswith('http://127.0.0.1:')
+    # Bent by actuator 2 once the geometry is measured at rest, so the view has a bend to show.
+    geometry = probe.collect(SegmentGeometry, '/skin/seg0/geometry', latched_qos())
+    assert probe.spin_until(lambda: bool(geometry), 30.0), 'no geometry measured'
+    commander = graph.start_python('commander', '-c', COMMANDER, '0', str(20.0 * PSI), '0', '0')
+    commander.wait_for_output('commanding')
     blue = tuple(round(255 * c) for c in ESTIMATED_COLOUR[:3])
-    blocked: list[str] = []
+    requested: list[str] = []
     screenshot = tmp_path / 'viz.png'
 
-    def allow_loopback(route):
-        host = route.request.url.split('/')[2] if '://' in route.request.url else ''
-        if host.startswith(('127.0.0.1', 'localhost')) or not host:
-            route.continue_()
-        else:
-            blocked.append(route.request.url)
-            route.abort()
+    def loopback(url: str) -> bool:
+        host = url.split('/')[2] if '://' in url else ''
+        return not host or host.split(':')[0] in ('127.0.0.1', 'localhost')
 
     with tempfile.TemporaryDirectory() as profile, sync_playwright() as playwright:
         browser = playwright.chromium.launch_persistent_context(
             profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
-            viewport={'width': 1280, 'height': 800})
+            viewport={'width': 960, 'height': 600})
         try:
             page = browser.new_page()
-            page.route('**/*', allow_loopback)
+            page.on('request', lambda request: requested.append(request.url))
             page.goto(page_url)
-            deadline = time.monotonic() + 60.0
+            deadline = time.monotonic() + 120.0
             png = b''
             # The viewer is a canvas: the stack has arrived when its colour is on the screen.
             while time.monotonic() < deadline:
-                png = page.screenshot()
+                probe.spin_for(2.0)  # the page loads and renders meanwhile
+                png = page.screenshot(timeout=90_000)
                 if _colour_pixels(png, blue) > 400:
                     break
-                probe.spin_for(0.5)  # keeps the probe's DDS side served while the page loads
             screenshot.write_bytes(png)
+            if os.environ.get(SCREENSHOT_ENV):
+                # For the README: let the series fill in before the picture is taken.
+                probe.spin_for(10.0)
+                page.screenshot(path=os.environ[SCREENSHOT_ENV], timeout=90_000)
         finally:
             browser.close()
-    if os.environ.get(SCREENSHOT_ENV):
-        shutil.copyfile(screenshot, os.environ[SCREENSHOT_ENV])
+    commander.kill()
+    blocked = [u for u in requested if not loopback(u)]
     drawn = _colour_pixels(png, blue)
     assert drawn > 400, f'no estimated stack on the screen ({drawn} px); see {screenshot}'
     assert _distinct_from_background(png) > 0.05, f'a nearly blank page; see {screenshot}'

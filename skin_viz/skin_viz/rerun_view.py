@@ -36,14 +36,20 @@ TIMELINE = 'time'
 _RGB = {ESTIMATED: ESTIMATED_COLOUR, 'reference': TARGET_COLOUR, TRUE: TRUE_COLOUR}
 _PRESSURE_COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189)]
 LOOPBACK = '127.0.0.1'
+#: Radius of the true backbone's line as a share of the segment radius.
+TRUE_LINE = 0.3
 
 
 def _rgb(colour: tuple[float, ...]) -> list[int]:
     return [round(255 * c) for c in colour[:3]]
 
 
-def blueprint(robot: str, segments: list[str]) -> rrb.Blueprint:
-    """Lay out the 3D stack left, curvature per segment and axis and pressures right."""
+def blueprint(robot: str, segments: list[str], height: float) -> rrb.Blueprint:
+    """
+    Lay out the 3D stack left, curvature per segment and axis and pressures right.
+
+    ``height`` (m), the unbent stack's length, places the camera to see all of it.
+    """
     rows = []
     for name in segments:
         rows.append(rrb.Horizontal(
@@ -55,7 +61,10 @@ def blueprint(robot: str, segments: list[str]) -> rrb.Blueprint:
         ))
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin=f'{robot}/stack', name=f'{robot} stack (m)'),
+            rrb.Spatial3DView(origin=f'{robot}/stack', name=f'{robot} stack (m)',
+                              eye_controls=rrb.EyeControls3D(
+                                  position=(1.1 * height, -1.1 * height, 0.9 * height),
+                                  look_target=(0.0, 0.0, 0.45 * height), eye_up=(0.0, 0.0, 1.0))),
             rrb.Vertical(*rows),
             column_shares=[2, 3],
         ),
@@ -66,12 +75,13 @@ def blueprint(robot: str, segments: list[str]) -> rrb.Blueprint:
 class RerunView:
     """Logs a scene to a Rerun recording: the 3D stack at a time, and the series as they come."""
 
-    def __init__(self, recording: rr.RecordingStream, robot: str, segments: list[str]) -> None:
+    def __init__(self, recording: rr.RecordingStream, scene: Scene) -> None:
         self.recording = recording
-        self.robot = robot
-        self.segments = segments
+        self.robot = robot = scene.robot
+        self.segments = segments = [s.name for s in scene.segments]
         self._drawn: dict[str, set[str]] = {kind: set() for kind in KINDS}
-        recording.send_blueprint(blueprint(robot, segments))
+        height = sum(s.length for s in scene.segments)
+        recording.send_blueprint(blueprint(robot, segments, height))
         root = f'{robot}/stack'
         # The base frame's z is the unbent segment axis (REP 103 right-handed).
         recording.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -105,11 +115,14 @@ class RerunView:
         for kind in KINDS:
             shown = scene.shown(kind, now) if kind == ESTIMATED or truth else []
             colour = _rgb(ESTIMATED_COLOUR if kind == ESTIMATED else TRUE_COLOUR)
+            # The estimate as a tube of the segment's radius, the truth as a thin line inside
+            # it: where the estimate is wrong, the truth leaves the tube.
+            share = 1.0 if kind == ESTIMATED else TRUE_LINE
             names = set()
             for item in shown:
                 names.add(item.state.name)
                 self.recording.log(f'{root}/{kind}/{item.state.name}', rr.LineStrips3D(
-                    [item.shape.backbone], radii=[item.state.radius], colors=[colour]))
+                    [item.shape.backbone], radii=[share * item.state.radius], colors=[colour]))
             for name in self._drawn[kind] - names:
                 self.recording.log(f'{root}/{kind}/{name}', rr.Clear(recursive=False))
             self._drawn[kind] = names

@@ -129,7 +129,7 @@ def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RAT
                       DEFAULT_STALE_AFTER)
         recording = rr.RecordingStream(f'skin_viz {robot}')
         recording.save(str(output))
-        view = RerunView(recording, robot, order)
+        view = RerunView(recording, scene)
         connections = [c for c in reader.connections if c.topic in feeds]
         period = 1.0 / rate
         count = frames = 0

@@ -86,14 +86,14 @@ class Viz(SkinNode):
         self.web: WebViewer | None = None
         self.view: RerunView | None = None
         if params.web:
-            self._start_web(params, robot, names)
+            self._start_web(params, robot)
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
         self.get_logger().info(
             f'{robot}: {", ".join(names)} as /{robot}/markers (frame {self.frame}) at '
             f'{params.rate:g} Hz' + (f'; web view at {self.web.url}' if self.web else ''))
 
-    def _start_web(self, params: VizParameters, robot: str, names: list[str]) -> None:
+    def _start_web(self, params: VizParameters, robot: str) -> None:
         # Imported here: without web:=true the node neither loads nor pays for the SDK.
         import rerun as rr
 
@@ -103,7 +103,7 @@ class Viz(SkinNode):
         self.web = web
         recording = rr.RecordingStream(f'skin_viz {robot}')
         recording.connect_grpc(web.grpc_url)
-        self.view = RerunView(recording, robot, names)
+        self.view = RerunView(recording, self.scene)
 
     # --- input ---------------------------------------------------------------------------------
     def _now(self) -> float:
