@@ -99,12 +99,12 @@ def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RAT
     experiment = load_experiment(config or None)
     nominal = {s.name: (s.radius, s.length) for s in experiment.segments}
     fallback = (experiment.segments[0].radius, experiment.segments[0].length)
+    reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
     try:
-        reader_context = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
-        reader_context.open()
+        reader.open()
     except Exception as error:  # rosbags raises its own error types for every kind of bad bag
         raise BagError(f'{bag}: not a readable bag: {error}') from None
-    with reader_context as reader:
+    try:
         _register_bag_types(reader)
         feeds: dict[str, tuple[str, str, str]] = {}
         robots: set[str] = set()
@@ -160,6 +160,8 @@ def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RAT
         frames += 1
         recording.flush()
         recording.disconnect()
+    finally:
+        reader.close()
     return Conversion(output, robot, tuple(order), count, start, end, frames,
                       time.perf_counter() - started)
 

@@ -1,0 +1,164 @@
+import math
+from pathlib import Path
+import subprocess
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+
+from skin_model.kinematics import stack_transforms
+from skin_viz.rrd import BagError, convert
+
+REPO = Path(__file__).resolve().parents[2]
+INTERFACES = REPO / 'skin_interfaces' / 'msg'
+SEGMENTS = ('seg0', 'seg1')
+START_NS = 1_700_000_000_000_000_000
+DURATION = 4.0  # s
+RADIUS, LENGTH = 0.016, 0.095  # the geometry the bag's estimator "measured"
+
+
+def bend(segment: str, t: float) -> tuple[float, float]:
+    if segment == 'seg0':
+        return (2.0 * math.sin(t), 0.5)
+    return (-1.0, 3.0 * math.cos(t))
+
+
+def write_bag(path: Path) -> dict[str, int]:
+    """A rosbag2 MCAP bag of a two-segment session, written the way rosbag2 writes one."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    for name in ('SegmentGeometry', 'SegmentModel'):
+        typestore.register(get_types_from_msg((INTERFACES / f'{name}.msg').read_text(),
+                                              f'skin_interfaces/msg/{name}'))
+    types = typestore.types
+    header = types['std_msgs/msg/Header']
+    stamp = types['builtin_interfaces/msg/Time']
+    vector = types['geometry_msgs/msg/Vector3']
+    vector_stamped = types['geometry_msgs/msg/Vector3Stamped']
+    array = types['std_msgs/msg/Float64MultiArray']
+    layout = types['std_msgs/msg/MultiArrayLayout']
+    dimension = types['std_msgs/msg/MultiArrayDimension']
+    geometry = types['skin_interfaces/msg/SegmentGeometry']
+    counts: dict[str, int] = {}
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        def connection(topic, msgtype):
+            return writer.add_connection(topic, msgtype, typestore=typestore)
+
+        rows = []
+        for s in SEGMENTS:
+            ns = f'/skin/{s}'
+            conns = {what: connection(f'{ns}/{what}', kind) for what, kind in (
+                ('curvature', 'geometry_msgs/msg/Vector3Stamped'),
+                ('ground_truth/curvature', 'geometry_msgs/msg/Vector3Stamped'),
+                ('curvature/reference', 'geometry_msgs/msg/Vector3Stamped'),
+                ('pressure/measured', 'std_msgs/msg/Float64MultiArray'),
+                ('geometry', 'skin_interfaces/msg/SegmentGeometry'))}
+            head = header(stamp=stamp(sec=START_NS // 10**9, nanosec=0), frame_id=f'skin/{s}/base')
+            rows.append((START_NS, conns['geometry'], geometry(
+                header=head, radius=RADIUS, length=LENGTH, rest_lengths=np.full(4, LENGTH),
+                curvature_offset=0.4)))
+            for k in range(int(DURATION * 100) + 1):
+                t_ns = START_NS + 5_000_000 + k * 10_000_000
+                t = (t_ns - START_NS) * 1e-9
+                head = header(stamp=stamp(sec=t_ns // 10**9, nanosec=t_ns % 10**9),
+                              frame_id=f'skin/{s}/base')
+                kx, ky = bend(s, t)
+                rows.append((t_ns, conns['curvature'], vector_stamped(
+                    header=head, vector=vector(x=kx, y=ky, z=0.0))))
+                rows.append((t_ns + 1000, conns['ground_truth/curvature'], vector_stamped(
+                    header=head, vector=vector(x=kx * 1.05, y=ky * 1.05, z=0.0))))
+                rows.append((t_ns + 2000, conns['pressure/measured'], array(
+                    layout=layout(dim=[dimension(label='actuator', size=4, stride=4)],
+                                  data_offset=0),
+                    data=np.array([0.0, 1e5 * t / DURATION, 0.0, 2e4]))))
+                if k % 5 == 0:
+                    rows.append((t_ns + 3000, conns['curvature/reference'], vector_stamped(
+                        header=head, vector=vector(x=1.0, y=0.0, z=0.0))))
+        for t_ns, conn, msg in sorted(rows, key=lambda row: row[0]):
+            writer.write(conn, t_ns, typestore.serialize_cdr(msg, conn.msgtype))
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    return counts
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('bags') / 'session'
+    counts = write_bag(path)
+    return path, counts
+
+
+def read_rrd(path: Path):
+    """Entities, the 'time' range (s) and the last line strips per entity, by Rerun's reader."""
+    from rerun.chunk import RrdReader
+
+    entities: set[str] = set()
+    times: list[float] = []
+    strips: dict[str, tuple[float, np.ndarray]] = {}
+    for chunk in RrdReader(path).stream():
+        entities.add(chunk.entity_path)
+        if chunk.is_static or 'time' not in chunk.timeline_names:
+            continue
+        batch = chunk.to_record_batch()
+        column = batch.column('time').to_numpy().astype('datetime64[ns]').astype(np.int64)
+        times.extend(column * 1e-9)
+        names = [n for n in batch.schema.names if n.endswith('LineStrips3D:strips')]
+        if names:
+            values = batch.column(names[0]).to_pylist()
+            last = int(np.argmax(column))
+            if values[last]:
+                strips[chunk.entity_path] = (column[last] * 1e-9, np.array(values[last][0]))
+    return entities, (min(times), max(times)), strips
+
+
+def test_a_bag_converts_to_an_rrd_with_the_stack_series_and_time_range(bag, tmp_path):
+    path, counts = bag
+    output = tmp_path / 'session.rrd'
+    result = convert(path, output)
+    assert result.robot == 'skin' and result.segments == SEGMENTS
+    assert result.messages == sum(counts.values())
+    entities, (first, last), strips = read_rrd(output)
+    expected = {f'/skin/stack/{kind}/{s}' for kind in ('estimated', 'true') for s in SEGMENTS}
+    expected |= {'/skin/stack/tips/estimated', '/skin/stack/tips/true'}
+    expected |= {f'/skin/curvature/{s}/{axis}/{series}' for s in SEGMENTS for axis in 'xy'
+                 for series in ('estimated', 'reference', 'true')}
+    expected |= {f'/skin/pressure/{s}/p{k}' for s in SEGMENTS for k in range(1, 5)}
+    assert expected <= entities, sorted(expected - entities)
+    # The recording spans the bag: its first message (the geometry) to its last.
+    assert first == pytest.approx(START_NS * 1e-9, abs=1e-6)
+    assert last == pytest.approx(START_NS * 1e-9 + 0.005 + DURATION + 3e-6, abs=1e-5)
+    # The last 3D frame is the forward kinematics of the last curvatures on the bag's geometry.
+    t = DURATION + 0.005
+    tips = stack_transforms([bend(s, t) for s in SEGMENTS], [LENGTH, LENGTH])
+    for index, s in enumerate(SEGMENTS):
+        _, points = strips[f'/skin/stack/estimated/{s}']
+        np.testing.assert_allclose(points[-1], tips[index][:3, 3], atol=1e-6)
+    assert result.speed > 1.0
+
+
+def test_the_installed_rrd_executable_converts_and_refuses_a_non_bag(bag, tmp_path):
+    from graph_harness import executable_path
+
+    path, _ = bag
+    rrd = executable_path('skin_viz', 'rrd')
+    output = tmp_path / 'out.rrd'
+    done = subprocess.run([str(rrd), str(path), '-o', str(output)], capture_output=True,
+                          text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    assert 'skin seg0, seg1' in done.stdout and 'x real time' in done.stdout
+    assert output.stat().st_size > 0
+    missing = subprocess.run([str(rrd), str(tmp_path / 'nothing')], capture_output=True,
+                             text=True, timeout=60, check=False)
+    assert missing.returncode == 2
+    assert 'no such bag' in missing.stderr
+    assert 'Traceback' not in missing.stderr
+
+
+def test_a_bag_without_stack_topics_is_refused(tmp_path):
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    path = tmp_path / 'other'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=typestore)
+        msg = typestore.types['std_msgs/msg/String'](data='hello')
+        writer.write(conn, 1, typestore.serialize_cdr(msg, conn.msgtype))
+    with pytest.raises(BagError, match='no stack topics'):
+        convert(path, tmp_path / 'other.rrd')
