@@ -61,6 +61,8 @@ class Viz(SkinNode):
         self.markers = MarkerBuilder(robot, self.experiment.max_pressure)
         self.frame = base_frame(robot)
         self.refused: dict[str, str] = {}
+        #: The newest message of each topic since the last update, with what takes it in.
+        self._inbox: dict[str, tuple[Callable[[Any, float], None], Any]] = {}
         self.updates = 0
         self.marker_pub = self.create_publisher(MarkerArray, f'/{robot}/markers', STREAM_QOS)
         self.pose_pubs = {kind: {name: self.create_publisher(
@@ -68,21 +70,21 @@ class Viz(SkinNode):
             for kind, topic in ((ESTIMATED, TIP_POSE_TOPIC), (TRUE, TRUE_TIP_POSE_TOPIC))}
         for name in names:
             ns = f'/{robot}/{name}'
-            self.create_subscription(Vector3Stamped, f'{ns}/curvature',
-                                     self._curvature(name, ESTIMATED), STREAM_QOS)
+            inputs: list[tuple[Any, str, Callable[[Any, float], None], Any]] = [
+                (Vector3Stamped, 'curvature', self._curvature(name, ESTIMATED), STREAM_QOS),
+                (Vector3Stamped, 'curvature/reference', self._reference(name), STREAM_QOS),
+                (Float64MultiArray, 'pressure/measured', self._pressures(name), STREAM_QOS),
+                (SegmentGeometry, 'geometry', self._geometry(name, 'geometry'), LATCHED_QOS),
+                (SegmentModel, 'model', self._geometry(name, 'model'), LATCHED_QOS),
+            ]
             if params.truth:
-                self.create_subscription(Vector3Stamped, f'{ns}/ground_truth/curvature',
-                                         self._curvature(name, TRUE), STREAM_QOS)
-            self.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
-                                     self._reference(name), STREAM_QOS)
-            self.create_subscription(Float64MultiArray, f'{ns}/pressure/measured',
-                                     self._pressures(name), STREAM_QOS)
-            self.create_subscription(SegmentGeometry, f'{ns}/geometry',
-                                     self._geometry(name, 'geometry'), LATCHED_QOS)
-            self.create_subscription(SegmentModel, f'{ns}/model',
-                                     self._geometry(name, 'model'), LATCHED_QOS)
-        self.create_subscription(PointStamped, f'/{robot}/tip/target', self._on_target,
-                                 STREAM_QOS)
+                inputs.append((Vector3Stamped, 'ground_truth/curvature',
+                               self._curvature(name, TRUE), STREAM_QOS))
+            for kind, topic, take, qos in inputs:
+                self.create_subscription(kind, f'{ns}/{topic}',
+                                         self._deliver(f'{ns}/{topic}', take), qos)
+        self.create_subscription(PointStamped, f'/{robot}/tip/target',
+                                 self._deliver('tip/target', self._on_target), STREAM_QOS)
         self.web: WebViewer | None = None
         self.view: RerunView | None = None
         if params.web:
@@ -109,59 +111,69 @@ class Viz(SkinNode):
     def _now(self) -> float:
         return float(self.get_clock().now().nanoseconds) * 1e-9
 
+    def _deliver(self, topic: str,
+                 take: Callable[[Any, float], None]) -> Callable[[Any], None]:
+        # A subscription only keeps the newest message: the update takes each in once, at its
+        # own time, so 100 Hz streams cost no more than an idle node's callbacks.
+        def post(msg: Any) -> None:
+            self._inbox[topic] = (take, msg)
+        return post
+
     def _refuse(self, topic: str, error: ValueError) -> None:
         self.refused[topic] = str(error)
         self.get_logger().warning(f'{topic} refused: {error}', throttle_duration_sec=5.0)
 
-    def _curvature(self, name: str, kind: str) -> Callable[[Vector3Stamped], None]:
-        def on_curvature(msg: Vector3Stamped) -> None:
+    def _curvature(self, name: str, kind: str) -> Callable[[Vector3Stamped, float], None]:
+        def on_curvature(msg: Vector3Stamped, now: float) -> None:
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             try:
-                self.scene.set_curvature(name, kind, msg.vector.x, msg.vector.y, stamp,
-                                         self._now())
+                self.scene.set_curvature(name, kind, msg.vector.x, msg.vector.y, stamp, now)
             except ValueError as error:
                 self._refuse(f'{name} {kind} curvature', error)
         return on_curvature
 
-    def _reference(self, name: str) -> Callable[[Vector3Stamped], None]:
-        def on_reference(msg: Vector3Stamped) -> None:
+    def _reference(self, name: str) -> Callable[[Vector3Stamped, float], None]:
+        def on_reference(msg: Vector3Stamped, now: float) -> None:
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             try:
-                self.scene.set_reference(name, msg.vector.x, msg.vector.y, stamp, self._now())
+                self.scene.set_reference(name, msg.vector.x, msg.vector.y, stamp, now)
             except ValueError as error:
                 self._refuse(f'{name} curvature/reference', error)
         return on_reference
 
-    def _pressures(self, name: str) -> Callable[[Float64MultiArray], None]:
-        def on_pressures(msg: Float64MultiArray) -> None:
+    def _pressures(self, name: str) -> Callable[[Float64MultiArray, float], None]:
+        def on_pressures(msg: Float64MultiArray, now: float) -> None:
             try:
                 values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
-                self.scene.set_pressures(name, values, self._now())
+                self.scene.set_pressures(name, values, now)
             except ValueError as error:
                 self._refuse(f'{name} pressure/measured', error)
         return on_pressures
 
-    def _geometry(self, name: str, source: str) -> Callable[[Any], None]:
-        def on_geometry(msg: SegmentGeometry | SegmentModel) -> None:
+    def _geometry(self, name: str, source: str) -> Callable[[Any, float], None]:
+        def on_geometry(msg: SegmentGeometry | SegmentModel, now: float) -> None:
             try:
                 self.scene.set_geometry(name, msg.radius, msg.length, source)
             except ValueError as error:
                 self._refuse(f'{name} {source}', error)
         return on_geometry
 
-    def _on_target(self, msg: PointStamped) -> None:
+    def _on_target(self, msg: PointStamped, now: float) -> None:
         if msg.header.frame_id not in ('', self.frame):
             self._refuse('tip/target', ValueError(
                 f'frame_id must be {self.frame!r}, got {msg.header.frame_id[:60]!r}'))
             return
         try:
-            self.scene.set_target(msg.point.x, msg.point.y, msg.point.z, self._now())
+            self.scene.set_target(msg.point.x, msg.point.y, msg.point.z, now)
         except ValueError as error:
             self._refuse('tip/target', error)
 
     # --- output --------------------------------------------------------------------------------
     def _tick(self) -> None:
         now = self._now()
+        inbox, self._inbox = self._inbox, {}
+        for take, msg in inbox.values():
+            take(msg, now)
         truth = self.settings.values.truth
         self.marker_pub.publish(self.markers.update(self.scene, now, truth))
         for kind in (ESTIMATED, TRUE) if truth else (ESTIMATED,):

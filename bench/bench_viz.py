@@ -1,0 +1,95 @@
+"""Viz cost: CPU at 10 and 30 Hz without a viewer against an idle rclpy node; .rrd speed.
+
+Both runs see the same sim stack (driver and estimators of the two-segment stack, 100 Hz). The
+baseline subscribes to the same topics as viz and publishes a MarkerArray of the same size and the
+tip poses at the same rate, built once; viz computes them (issue 13: at most 1.5x). The
+conversion speed is bag time converted per second of wall time, on a bag of the same stack's
+topics written with rosbags.
+"""
+
+import os
+from pathlib import Path
+import sys
+import tempfile
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / 'test'))
+sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
+
+from graph_harness import Graph  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
+WARMUP = 3.0
+WINDOW = 10.0
+TICKS = os.sysconf('SC_CLK_TCK')
+BASELINE = HERE / 'viz_baseline.py'
+
+
+def cpu_seconds(pid):
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def run(rate, which):
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        try:
+            graph.start('skin_driver', 'driver', name='driver',
+                        params={'config': str(STACK), 'backend': 'sim'})
+            for s in ('seg0', 'seg1'):
+                graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
+                            params={'config': str(STACK)}, namespace=f'/skin/{s}')
+            if which == 'viz':
+                process = graph.start('skin_viz', 'viz', name='viz',
+                                      params={'config': str(STACK), 'rate': rate})
+            else:
+                process = graph.start_python('baseline', str(BASELINE), str(rate))
+            arrays = graph.probe.collect(MarkerArray, '/skin/markers', 10)
+            if not graph.probe.spin_until(
+                    lambda: any(len(a.markers) >= 12 for a in arrays), 40.0):
+                raise RuntimeError(f'{which}: no full MarkerArray on /skin/markers')
+            graph.probe.spin_for(WARMUP)
+            arrays.clear()
+            cpu0 = cpu_seconds(process.pid)
+            graph.probe.spin_for(WINDOW)
+            cpu1 = cpu_seconds(process.pid)
+            return {'cpu': 100.0 * (cpu1 - cpu0) / WINDOW, 'rate': len(arrays) / WINDOW}
+        finally:
+            problems = graph.close()
+            if problems:
+                print('\n'.join(problems))
+
+
+def conversion_speed():
+    from test_viz_rrd import write_bag
+
+    from skin_viz.rrd import convert
+
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / 'session'
+        write_bag(bag)
+        result = convert(bag, Path(tmp) / 'session.rrd')
+        return result
+
+
+def main():
+    worst = 0.0
+    for rate in (10.0, 30.0):
+        viz = run(rate, 'viz')
+        baseline = run(rate, 'baseline')
+        ratio = viz['cpu'] / baseline['cpu']
+        worst = max(worst, ratio)
+        for name, figures in (('viz', viz), ('baseline', baseline)):
+            print(f'viz.{rate:.0f}Hz.{name:8s} cpu {figures["cpu"]:5.1f} %  '
+                  f'markers delivered {figures["rate"]:5.1f} Hz')
+        verdict = 'ok' if ratio <= 1.5 else 'MISSED'
+        print(f'viz.{rate:.0f}Hz.cpu_ratio {ratio:.2f}x baseline  (target <= 1.5x) {verdict}')
+    result = conversion_speed()
+    print(f'viz.rrd {result.messages} messages, {result.end - result.start:.1f} s of bag in '
+          f'{result.seconds:.2f} s: {result.speed:.1f}x real time')
+    return 0 if worst <= 1.5 else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

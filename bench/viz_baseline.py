@@ -1,0 +1,57 @@
+"""Baseline of the viz benchmark: an idle rclpy node with viz's inputs and outputs, prebuilt."""
+
+import sys
+
+from geometry_msgs.msg import Point, PoseStamped, Vector3Stamped
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+SEGMENTS = ('seg0', 'seg1')
+SAMPLES = 16
+
+
+def main():
+    rate = float(sys.argv[1])
+    rclpy.init()
+    node = rclpy.create_node('baseline')
+    latest = {}
+    for s in SEGMENTS:
+        for topic, kind in (('curvature', Vector3Stamped),
+                            ('ground_truth/curvature', Vector3Stamped),
+                            ('curvature/reference', Vector3Stamped),
+                            ('pressure/measured', Float64MultiArray)):
+            node.create_subscription(kind, f'/skin/{s}/{topic}',
+                                     lambda m, k=(s, topic): latest.__setitem__(k, m), 10)
+    # The same markers viz sends for two segments: two tubes, eight strips, two true tubes.
+    markers = []
+    for ns, count in (('estimated', 2), ('actuators', 8), ('true', 2)):
+        for i in range(count):
+            marker = Marker(ns=ns, id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
+            marker.header.frame_id = 'skin/base'
+            marker.points = [Point(x=0.0, y=0.0, z=0.01 * k) for k in range(SAMPLES)]
+            markers.append(marker)
+    array = MarkerArray(markers=markers)
+    pose_pubs = [node.create_publisher(PoseStamped, f'/skin/{s}/{t}', 10)
+                 for s in SEGMENTS for t in ('tip/pose', 'ground_truth/tip/pose')]
+    marker_pub = node.create_publisher(MarkerArray, '/skin/markers', 10)
+    pose = PoseStamped()
+
+    def publish():
+        marker_pub.publish(array)
+        for pub in pose_pubs:
+            pub.publish(pose)
+
+    node.create_timer(1.0 / rate, publish)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
