@@ -1,10 +1,12 @@
 """Baseline of the viz benchmark: an idle rclpy node with viz's inputs and outputs, prebuilt."""
 
+import signal
 import sys
+import threading
 
 from geometry_msgs.msg import Point, PoseStamped, Vector3Stamped
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -14,7 +16,11 @@ SAMPLES = 16
 
 def main():
     rate = float(sys.argv[1])
-    rclpy.init()
+    stop = threading.Event()
+    # As skin_ros.runner does: a signal only sets a flag, so no take is cut short by shutdown.
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('baseline')
     latest = {}
     for s in SEGMENTS:
@@ -45,9 +51,8 @@ def main():
 
     node.create_timer(1.0 / rate, publish)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
