@@ -13,7 +13,7 @@ accepted change.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import dataclasses
 import math
 import typing
@@ -152,6 +152,24 @@ def _fields(schema: type[Any]) -> dict[str, _Field]:
         kind = hint if hint in (float, int, bool, str) else tuple
         out[item.name] = _Field(item.name, kind, item.default, spec)
     return out
+
+
+def check_values(schema: type[P], values: Mapping[str, Any]) -> P:
+    """
+    Return ``schema``'s snapshot with ``values`` over its defaults, checked as a node checks them.
+
+    For callers that must refuse a bad value before any node starts (the session command): the
+    same checks as ``ParameterTable`` at start-up, without a node. A ValueError names the
+    parameter and its unit; a name the schema does not declare is refused too.
+    """
+    fields = _fields(schema)
+    checked = {}
+    for name, value in values.items():
+        item = fields.get(name)
+        if item is None:
+            raise ValueError(f'{name}: unknown parameter (known: {", ".join(sorted(fields))})')
+        checked[name] = item.check(value)
+    return schema(**checked)
 
 
 class ParameterTable(Generic[P]):

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import ctypes
+import os
 import signal
+import sys
 import threading
 from types import FrameType
 
 #: Set by SIGINT or SIGTERM, however often they arrive; the runner stops the node when it is set.
 STOP = threading.Event()
+#: Set by a supervisor (the session command, the test harness) to its pid: the node then stops
+#: when that process dies, however it dies, instead of running on, unwatched, as an orphan.
+PARENT_ENV = 'SKIN_PARENT_PID'
+_PR_SET_PDEATHSIG = 1
 
 
 def _request_stop(signum: int, frame: FrameType | None) -> None:
@@ -24,4 +31,19 @@ def catch_stop_signals() -> threading.Event:
     """
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
+    _stop_with_parent()
     return STOP
+
+
+def _stop_with_parent() -> None:
+    """Ask Linux for SIGTERM when the supervisor in PARENT_ENV dies (PR_SET_PDEATHSIG)."""
+    text = os.environ.get(PARENT_ENV, '')
+    if not text.isdigit() or not sys.platform.startswith('linux'):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != int(text):
+        STOP.set()  # the supervisor died before the request was made

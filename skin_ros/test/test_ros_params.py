@@ -8,7 +8,7 @@ import pytest
 from rclpy.parameter import Parameter
 from ros_fixtures import open_ros
 
-from skin_ros.params import parameter, ParameterError, ParameterTable
+from skin_ros.params import check_values, parameter, ParameterError, ParameterTable
 
 ros = pytest.fixture(open_ros, name='ros')
 
@@ -97,3 +97,16 @@ def test_a_field_without_a_declaration_is_a_defect(ros):
     node = ros.add(rclpy.create_node('undeclared', context=ros.context))
     with pytest.raises(TypeError, match='rate is not declared with parameter'):
         ParameterTable(node, Undeclared)
+
+
+def test_values_are_checked_without_a_node_as_a_node_checks_them():
+    assert check_values(Example, {'rate': 100, 'topics': ['x']}) == Example(rate=100.0,
+                                                                              topics=('x',))
+    with pytest.raises(ValueError, match=r'rate: must lie in \[1, 1000\] Hz, got 5000'):
+        check_values(Example, {'rate': 5000.0})
+    with pytest.raises(ValueError, match='must not exceed high'):
+        check_values(Example, {'low': 2.0})
+    with pytest.raises(ValueError, match=r'raet: unknown parameter \(known: backend, count'):
+        check_values(Example, {'raet': 1.0})
+    with pytest.raises(ValueError, match='mode: expected one of ff, fb, ff_fb'):
+        check_values(Example, {'mode': 'pid'})

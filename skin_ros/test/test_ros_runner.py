@@ -68,3 +68,39 @@ def test_malformed_ros_arguments_exit_two_without_a_traceback(graph):
     assert "not started: failed to initialize rcl: Couldn't parse parameter override" in stderr
     assert 'Traceback' not in stderr
     graph.processes.remove(process)
+
+
+def test_a_node_whose_supervisor_dies_vents_and_stops(graph, tmp_path):
+    """A session command or test killed outright must not leave its nodes running unwatched."""
+    import os
+    import sys
+    import time
+
+    marker = tmp_path / 'subject.out'
+    # The supervisor: a Python process that starts the subject with its own pid in the
+    # environment (as the session command does), then waits to be killed.
+    supervisor = graph.start_python('supervisor', '-c', (
+        'import os, subprocess, sys\n'
+        f'out = open({str(marker)!r}, "w")\n'
+        f'env = dict(os.environ, SKIN_PARENT_PID=str(os.getpid()))\n'
+        f'child = subprocess.Popen([{sys.executable!r}, {SUBJECT!r}, "idle"], env=env, '
+        'stdout=out, stderr=subprocess.STDOUT, start_new_session=True)\n'
+        'print(child.pid, flush=True)\n'
+        'child.wait()\n'))
+    supervisor.wait_for_output('\n')
+    child = int(supervisor.stdout().split()[0])
+    deadline = time.monotonic() + 20.0
+    while 'running' not in marker.read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)  # polling the subject's log file: there is no event to wait on
+    supervisor.kill()
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)  # an orphan cannot be waited for: poll whether it still exists
+    else:
+        os.kill(child, 9)
+        pytest.fail('the node outlived its supervisor by 20 s')
+    assert marker.read_text().endswith('vented\n')
+    graph.processes.remove(supervisor)  # killed on purpose

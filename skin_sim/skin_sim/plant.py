@@ -480,6 +480,20 @@ class Plant:
         """Return the true K_b of skin and segment, N m^2 (without gravity's share)."""
         return self.config.segments[self._segment_index(segment)].bending_stiffness
 
+    def apparent_bending_stiffness(self, segment: int) -> float:
+        """
+        Return the K_b a gravity-free model reads on ``segment`` at rest, N m^2.
+
+        That is 2019 Eq 2 in reverse, r F / kappa, with only this segment's actuators pulling and
+        the rest of the stack free: 1 / (l (K + G)^-1_jj) of the relaxed per-plane statics, at
+        first order in the bend. It is what stiffness learning should find (gravity included,
+        which makes the base of a hanging stack read stiffer, 2019 §V-C), where
+        true_bending_stiffness is the material's.
+        """
+        index = self._segment_index(segment)
+        compliance = np.linalg.inv(self.matrices.static_stiffness)
+        return 1.0 / (self.config.segments[index].length * float(compliance[index, index]))
+
     def true_pressures(self, segment: int) -> FloatArray:
         """Return the true gauge pressures in the four actuators, Pa."""
         index = self._segment_index(segment)

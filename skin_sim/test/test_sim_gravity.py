@@ -33,12 +33,24 @@ def test_hanging_stack_stiffens_the_base_upright_softens_it(psi):
     assert upright < 0.105 < alone
 
 
+@pytest.mark.parametrize('orientation', ['hanging', 'upright'])
+def test_apparent_stiffness_is_what_a_settled_bend_reads(orientation):
+    base, top = truth('smooth_sil_935'), truth('dragon_skin_10_slow')
+    plant = build([base, top], base_orientation=orientation)
+    # First order in the bend: the settled 15 psi bend of the base (about 0.3 rad) agrees to 2 %.
+    settled = apparent_stiffness([base, top], orientation, psi=15.0)
+    assert plant.apparent_bending_stiffness(0) == pytest.approx(settled, rel=0.02)
+    assert (plant.apparent_bending_stiffness(0) > 0.105) == (orientation == 'hanging')
+    assert plant.true_bending_stiffness(0) == pytest.approx(0.105)
+
+
 def test_no_gravity_no_effect():
     base, top = truth('smooth_sil_935'), truth('dragon_skin_10_slow')
     plant = build([base, top], gravity=0.0)
     settle(plant, 0, [0.0, 0.0, 0.0, 22.0 * PSI])
     kappa = float(np.hypot(*plant.true_curvature(0)))
     assert 0.0175 * plant.true_forces(0)[3] / kappa == pytest.approx(0.105, rel=1e-6)
+    assert plant.apparent_bending_stiffness(0) == pytest.approx(0.105, rel=1e-12)
     assert plant.true_curvature(1) == pytest.approx((0.0, 0.0), abs=1e-9)
 
 
