@@ -1,0 +1,204 @@
+"""The session's rclpy side: one client node that watches the graph and calls its services."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+import threading
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
+from rclpy.client import Client
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from std_msgs.msg import Float64MultiArray
+
+from skin_interfaces.msg import SegmentGeometry, SegmentModel
+from skin_ros.diagnostics import DIAGNOSTICS_TOPIC, status_values
+from skin_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
+
+
+class SessionError(Exception):
+    """The session cannot go on; the message says why (a node died, a timeout, a refusal)."""
+
+
+class StopRequestedError(Exception):
+    """SIGINT or SIGTERM: the user stopped the session."""
+
+
+@dataclass
+class SegmentWatch:
+    """What the client has seen of one segment."""
+
+    first_curvature: float | None = None  # time.monotonic() of the first curvature
+    curvature: tuple[float, float] | None = None
+    geometry: Any = None  # the latest SegmentGeometry
+    model: Any = None  # the latest SegmentModel
+    reference: tuple[float, float] | None = None
+    applied: tuple[float, ...] = ()  # the latest pressure/applied, Pa
+    peak_applied: float = 0.0  # Pa, the most the driver sent this segment
+
+
+@dataclass
+class Watch:
+    """Everything the client has seen, updated by its callbacks."""
+
+    segments: dict[str, SegmentWatch] = field(default_factory=dict)
+    statuses: dict[str, DiagnosticStatus] = field(default_factory=dict)  # by status name
+
+    def status(self, name: str) -> DiagnosticStatus | None:
+        return self.statuses.get(name)
+
+    def values(self, name: str) -> dict[str, str]:
+        status = self.statuses.get(name)
+        return status_values(status) if status is not None else {}
+
+
+class SessionClient:
+    """
+    The session's node on a context of its own, spun only from the main thread.
+
+    Every wait goes through ``spin_until``, which also watches the stop flag (Ctrl-C) and the
+    ``check`` the session gives it (its node processes still alive), so no wait outlives a dead
+    node or a user who asked to stop.
+    """
+
+    def __init__(self, robot: str, segments: Iterable[str], stop: threading.Event,
+                 check: Callable[[], None]) -> None:
+        self.robot = robot
+        self.stop = stop
+        self.check = check
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('session', namespace=f'/{robot}', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.watch = Watch()
+        for name in segments:
+            seen = SegmentWatch()
+            self.watch.segments[name] = seen
+            ns = f'/{robot}/{name}'
+            self.node.create_subscription(Vector3Stamped, f'{ns}/curvature',
+                                          self._on_curvature(seen), STREAM_QOS)
+            self.node.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
+                                          self._on_reference(seen), COMMAND_QOS)
+            self.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
+                                          self._on_applied(seen), STREAM_QOS)
+            self.node.create_subscription(SegmentGeometry, f'{ns}/geometry',
+                                          self._on_geometry(seen), LATCHED_QOS)
+            self.node.create_subscription(SegmentModel, f'{ns}/model', self._on_model(seen),
+                                          LATCHED_QOS)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                      DIAGNOSTICS_QOS)
+
+    # --- callbacks --------------------------------------------------------------------------
+    @staticmethod
+    def _on_curvature(seen: SegmentWatch) -> Callable[[Vector3Stamped], None]:
+        def callback(msg: Vector3Stamped) -> None:
+            if seen.first_curvature is None:
+                seen.first_curvature = time.monotonic()
+            seen.curvature = (msg.vector.x, msg.vector.y)
+        return callback
+
+    @staticmethod
+    def _on_reference(seen: SegmentWatch) -> Callable[[Vector3Stamped], None]:
+        def callback(msg: Vector3Stamped) -> None:
+            seen.reference = (msg.vector.x, msg.vector.y)
+        return callback
+
+    @staticmethod
+    def _on_applied(seen: SegmentWatch) -> Callable[[Float64MultiArray], None]:
+        def callback(msg: Float64MultiArray) -> None:
+            seen.applied = tuple(msg.data)
+            seen.peak_applied = max(seen.peak_applied, *seen.applied, 0.0)
+        return callback
+
+    @staticmethod
+    def _on_geometry(seen: SegmentWatch) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            seen.geometry = msg
+        return callback
+
+    @staticmethod
+    def _on_model(seen: SegmentWatch) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            seen.model = msg
+        return callback
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.watch.statuses[status.name] = status
+
+    # --- waiting ----------------------------------------------------------------------------
+    def spin_until(self, condition: Callable[[], bool], timeout: float, what: str,
+                   tick: Callable[[], None] | None = None) -> None:
+        """Spin until ``condition()``; SessionError naming ``what`` after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if self.stop.is_set():
+                raise StopRequestedError()
+            self.check()
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                raise SessionError(f'{what}: not within {timeout:g} s')
+            self.executor.spin_once(timeout_sec=min(0.05, remaining))
+            if tick is not None:
+                tick()
+
+    def spin_once(self) -> None:
+        self.executor.spin_once(timeout_sec=0.0)
+
+    def wait_future(self, future: Future, timeout: float, what: str,
+                    tick: Callable[[], None] | None = None) -> Any:
+        self.spin_until(future.done, timeout, what, tick)
+        return future.result()
+
+    def service(self, srv_type: Any, name: str) -> Client:
+        return self.node.create_client(srv_type, name)
+
+    def call(self, client: Client, request: Any, timeout: float, what: str) -> Any:
+        """Call a service (waiting for it first); SessionError when it does not answer."""
+        self.spin_until(client.service_is_ready, timeout, f'{what}: service {client.srv_name}')
+        return self.wait_future(client.call_async(request), timeout, what)
+
+    def call_quietly(self, client: Client, request: Any, timeout: float) -> Any | None:
+        """Call during shutdown: no stop flag, no process checks, None when it fails."""
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                return None
+            self.executor.spin_once(timeout_sec=0.05)
+        future = client.call_async(request)
+        while not future.done():
+            if time.monotonic() > deadline:
+                return None
+            self.executor.spin_once(timeout_sec=0.05)
+        return future.result()
+
+    def action(self, action_type: Any, name: str) -> ActionClient:
+        return ActionClient(self.node, action_type, name)
+
+    def send_goal(self, client: ActionClient, goal: Any, timeout: float, what: str,
+                  feedback: Callable[[Any], None]) -> ClientGoalHandle:
+        self.spin_until(client.server_is_ready, timeout, f'{what}: action server')
+        handle: ClientGoalHandle = self.wait_future(
+            client.send_goal_async(goal, feedback_callback=feedback), timeout, what)
+        if not handle.accepted:
+            raise SessionError(f'{what}: goal refused')
+        return handle
+
+    def now(self) -> float:
+        """Return the ROS time, s (the stamps of the bag's samples)."""
+        return float(self.node.get_clock().now().nanoseconds) * 1e-9
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
