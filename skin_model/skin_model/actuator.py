@@ -111,6 +111,11 @@ class SurfaceFit:
     def rms(self) -> float:
         return float(np.sqrt(np.mean(self.residuals**2)))
 
+    @property
+    def max_residual(self) -> float:
+        """Largest absolute residual, N."""
+        return float(np.max(np.abs(self.residuals)))
+
 
 def fit_force_surface(
     pressures: Sequence[float] | FloatArray,

@@ -93,6 +93,16 @@ class SensorFit:
     def rms(self) -> float:
         return float(np.sqrt(np.mean(self.residuals**2)))
 
+    @property
+    def max_residual(self) -> float:
+        """Largest absolute residual, IC."""
+        return float(np.max(np.abs(self.residuals)))
+
+    @property
+    def length_residuals(self) -> FloatArray:
+        """The residuals as lengths (m): how far the fit reads each sample from its length."""
+        return self.residuals / self.calibration.a0
+
 
 def fit_sensor_calibration(
     lengths: Sequence[float] | FloatArray,

@@ -57,13 +57,23 @@ _Loader.add_implicit_resolver(
 )
 
 
+def read_text(path: str | Path) -> str:
+    """Return the UTF-8 text of ``path`` (a byte-order mark dropped); else raise a ConfigError."""
+    source = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as error:
+        raise ConfigError(source, '', f'cannot read file ({error.strerror})') from None
+    try:
+        return data.decode('utf-8-sig')
+    except UnicodeDecodeError as error:
+        raise ConfigError(source, '', f'not UTF-8 text (byte {error.start + 1})') from None
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Parse a YAML mapping from ``path``; a missing, unreadable or other file is a ConfigError."""
     source = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as error:
-        raise ConfigError(source, '', f'cannot read file ({error.strerror})') from None
+    text = read_text(path)
     try:
         data = yaml.load(text, Loader=_Loader)  # _Loader is a SafeLoader
     except yaml.YAMLError as error:
@@ -340,6 +350,21 @@ def skin_to_dict(skin: SkinSpec) -> dict[str, Any]:
     if skin.i2c is not None:
         out['i2c'] = {'sensors': list(skin.i2c.sensors), 'regulators': list(skin.i2c.regulators)}
     return out
+
+
+def load_skin(
+    name_or_path: str, base: Path | None = None, source: str = '<argument>', field: str = 'skin'
+) -> SkinSpec:
+    """
+    Load a skin by preset name (defaults.SKINS) or YAML file path, as an experiment names one.
+
+    A relative path is taken from ``base`` (default: the working directory). Errors are
+    ConfigErrors naming ``source`` and ``field`` (unknown preset, no such file) or the skin file
+    and its field.
+    """
+    section = Section({field: name_or_path}, source)
+    base = Path.cwd() if base is None else base
+    return _resolve(section, field, defaults.SKINS, parse_skin, base)
 
 
 def parse_material(data: Mapping[str, Any], source: str, path: str = '') -> MaterialSpec:

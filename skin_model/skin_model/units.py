@@ -8,6 +8,10 @@ PSI = 6894.757
 KN_MM2 = 1e-3
 #: One millimetre in metres.
 MM = 1e-3
+#: One inch in metres (exact), and one pound-force in newtons (exact: 0.45359237 kg standard
+#: gravity): a testing machine set to US units writes them.
+INCH = 0.0254
+LBF = 4.4482216152605
 
 
 def psi_to_pa(psi: float) -> float:

@@ -72,6 +72,7 @@ def test_defaults_use_the_matching_2018_actuator(actuator_2019):
     expected = paper_curve(FROM_2019[actuator_2019], 1, 0.110)
     assert surface.force(103e3, 0.110) == pytest.approx(expected, abs=1.5)
     assert fit.rms < 1.0
+    assert fit.rms <= fit.max_residual == pytest.approx(float(np.max(np.abs(fit.residuals))))
     assert defaults.paper_skin().actuators[actuator_2019 - 1] == surface
 
 
@@ -173,6 +174,7 @@ def test_fit_recovers_a_known_surface():
     for name in ('b0', 'b1', 'b2', 'b3', 'b4'):
         assert getattr(fit.surface, name) == pytest.approx(getattr(truth, name), rel=1e-6)
     assert fit.rms < 1e-8
+    assert fit.max_residual < 1e-8
     assert fit.r_squared == pytest.approx(1.0, abs=1e-12)
     assert fit.surface.length_min == pytest.approx(0.08)
     assert fit.surface.length_max == pytest.approx(0.12)

@@ -104,6 +104,13 @@ def test_fit_recovers_a0_a1_from_noisy_samples(seed):
     # The trusted range is the sampled span.
     assert fit.calibration.linear_min == pytest.approx(0.095)
     assert fit.calibration.linear_max == pytest.approx(0.120)
+    # The largest residual by hand, and the residuals as lengths: counts over the slope.
+    assert fit.max_residual == pytest.approx(float(np.max(np.abs(counts - predicted))), abs=1e-6)
+    assert fit.max_residual >= fit.rms
+    np.testing.assert_allclose(fit.length_residuals, (counts - predicted) / fit.calibration.a0,
+                               atol=1e-12)
+    # 25 IC of noise on a slope of 121250 IC/m is about 0.2 mm.
+    assert 0.8 * sigma / a0 < float(np.sqrt(np.mean(fit.length_residuals**2))) < 1.2 * sigma / a0
 
 
 def test_fit_of_exact_samples_is_exact():

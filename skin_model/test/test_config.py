@@ -113,6 +113,13 @@ def test_not_a_mapping(tmp_path, text):
     assert_names(error, str(path))
 
 
+def test_a_file_that_is_not_utf8_is_a_config_error(tmp_path):
+    path = tmp_path / 'skin.yaml'
+    path.write_bytes('name: sk\xefn\n'.encode('latin-1'))
+    with pytest.raises(ConfigError, match=r'skin.yaml: not UTF-8 text \(byte 9\)'):
+        config.load_yaml(path)
+
+
 def test_missing_file(tmp_path):
     path = tmp_path / 'nowhere.yaml'
     with pytest.raises(ConfigError, match='cannot read file') as error:
@@ -174,6 +181,29 @@ def test_missing_skin_file(tmp_path):
     with pytest.raises(ConfigError, match='no such file') as error:
         load_experiment(path)
     assert_names(error, str(path), 'segments[0].skin', 'gone.yaml')
+
+
+def test_load_skin_by_preset_name_or_path(tmp_path, monkeypatch):
+    assert config.load_skin('paper_2019') == defaults.paper_skin()
+    path = skin_file(tmp_path, _set('name', 'mine'))
+    assert config.load_skin(str(path)).name == 'mine'
+    # Relative paths are taken from base, and without one from the working directory.
+    assert config.load_skin('skin.yaml', base=tmp_path).name == 'mine'
+    monkeypatch.chdir(tmp_path)
+    assert config.load_skin('skin.yaml').name == 'mine'
+
+
+def test_load_skin_errors_name_the_source_and_field(tmp_path):
+    with pytest.raises(ConfigError, match="unknown preset 'paper_2020'") as error:
+        config.load_skin('paper_2020', source='command line', field='--skin')
+    assert_names(error, 'command line', '--skin', 'paper_2019')
+    with pytest.raises(ConfigError, match='no such file') as error:
+        config.load_skin('gone.yaml', base=tmp_path, source='command line', field='--skin')
+    assert_names(error, '--skin', 'gone.yaml')
+    bad = skin_file(tmp_path, _set('sensors', 'v1', 'a0', -1.0))
+    with pytest.raises(ConfigError) as error:
+        config.load_skin(str(bad))
+    assert_names(error, str(bad), 'sensors.v1.a0', 'IC/m')
 
 
 def _set(*keys_value):

@@ -24,6 +24,13 @@ def test_stiffness_and_length_units():
     assert units.m_to_mm(0.1) == pytest.approx(100.0, rel=1e-15)
 
 
+def test_us_units_are_the_exact_definitions():
+    assert units.INCH == 25.4 * units.MM
+    assert units.LBF == pytest.approx(0.45359237 * 9.80665, rel=1e-15)
+    # 1 psi is 1 lbf per square inch.
+    assert units.PSI == pytest.approx(units.LBF / units.INCH**2, rel=1e-6)
+
+
 @pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf, 'x', None])
 def test_finite_names_the_argument(bad):
     with pytest.raises(ValueError, match='radius'):
