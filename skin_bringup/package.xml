@@ -12,8 +12,12 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>skin_driver</exec_depend>
   <exec_depend>skin_estimation</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>skin_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

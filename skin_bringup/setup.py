@@ -14,6 +14,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*_launch.py')),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/config/stacks', glob('config/stacks/*.yaml')),
+        ('share/' + package_name + '/config/calibration', glob('config/calibration/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -27,6 +28,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'calibrate = skin_bringup.executables:calibrate',
         ],
     },
 )
