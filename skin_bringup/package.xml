@@ -21,8 +21,11 @@
   <exec_depend>skin_estimation</exec_depend>
   <exec_depend>skin_control</exec_depend>
   <exec_depend>skin_bag</exec_depend>
+  <exec_depend>skin_viz</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rich</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -14,20 +14,23 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*_launch.py')),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/config/stacks', glob('config/stacks/*.yaml')),
+        ('share/' + package_name + '/config/paper', glob('config/paper/*.yaml')),
+        ('share/' + package_name + '/config/calibration', glob('config/calibration/*')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='skin stack maintainers',
     maintainer_email='skin-stack@example.org',
     description=(
-        'Configuration (skins, materials, stacks), launch files and the DDS loopback '
-        'profile of the skin stack.'
+        'Configuration (skins, materials, stacks), launch files, the DDS loopback profile, '
+        'the session command and the calibration tools of the skin stack.'
     ),
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'session = skin_bringup.executables:session',
+            'calibrate = skin_bringup.executables:calibrate',
         ],
     },
 )

@@ -14,3 +14,13 @@ def session() -> None:
     from skin_bringup.session import main
 
     main(sys.argv[1:], started, stop)
+
+
+def calibrate() -> None:
+    # Not a ROS node: no runner, only a quiet exit on Ctrl-C (128 + SIGINT, as a shell reports).
+    try:
+        from skin_bringup.calibrate import main
+
+        sys.exit(main())
+    except KeyboardInterrupt:
+        sys.exit(130)
