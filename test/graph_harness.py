@@ -20,6 +20,9 @@ from typing import Any
 
 import pytest
 
+from skin_bringup.processes import executable_path
+from skin_ros.signals import PARENT_ENV
+
 REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / 'skin_bringup' / 'config' / 'fastdds_loopback.xml'
 # Fast DDS derives ports from the domain id (7400 + 250 d); ids above 232 overflow. Test sessions
@@ -32,13 +35,6 @@ _DOMAINS = itertools.count((os.getpid() * 7) % (_HIGH - _LOW + 1))
 def next_domain_id() -> int:
     """Return a domain id no other graph of this test session uses, cycling through the range."""
     return _LOW + next(_DOMAINS) % (_HIGH - _LOW + 1)
-
-
-def executable_path(package: str, executable: str) -> Path:
-    """Locate ``executable`` where ``ros2 run package executable`` looks for it."""
-    from ament_index_python.packages import get_package_prefix
-
-    return Path(get_package_prefix(package)) / 'lib' / package / executable
 
 
 class NodeProcess:
@@ -127,6 +123,8 @@ class Graph:
             'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
             'PYTHONUNBUFFERED': '1',
             'RCUTILS_LOGGING_BUFFERED_STREAM': '0',
+            # A test run killed mid-graph leaves no orphan node holding its actuators.
+            PARENT_ENV: str(os.getpid()),
         })
         self.processes: list[NodeProcess] = []
         self._probe: Any = None

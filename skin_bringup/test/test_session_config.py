@@ -1,0 +1,231 @@
+"""Experiment files for the session command: the demo, campaigns, overrides and every refusal."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from skin_bringup import session
+from skin_bringup.paper import compare_2019
+from skin_bringup.session import main, node_checkers, plan, profile_duration, sim_truth
+from skin_bringup.session_config import check_nodes, load_campaign, load_session
+from skin_bringup.summary import (
+    markdown,
+    SegmentFigures,
+    segment_rows,
+    SessionSummary,
+    tracking_rows,
+    TrackingFigures,
+)
+from skin_model.config import ConfigError
+
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+DEMO = CONFIG / 'demo.yaml'
+
+
+def _edited(tmp_path, old, new, name='bad.yaml', source=DEMO):
+    text = source.read_text()
+    assert old in text
+    path = tmp_path / name
+    path.write_text(text.replace(old, new))
+    return path
+
+
+def test_demo_is_the_two_segment_stack_learning_then_ff_fb():
+    config = load_session(DEMO)
+    assert [s.name for s in config.experiment.segments] == ['seg0', 'seg1']
+    assert config.backend == 'sim' and config.seed == 7 and config.record
+    assert config.learning.geometry and config.learning.stiffness == ('seg0', 'seg1')
+    assert [(c.name, c.mode) for c in config.controllers] == [('ff_fb', 'ff_fb')]
+    # staircase of 1 level on two axes at 3 s a level: rest, 8 levels, the last hold.
+    assert profile_duration(config) == pytest.approx(27.0)
+    check_nodes(config, node_checkers())
+
+
+def test_plan_starts_the_sensing_path_first_and_names_every_node():
+    config = load_session(DEMO)
+    launches = plan(config, Path('/tmp/bag'))
+    assert [kind for kind, _ in launches] == [
+        'recorder', 'driver', 'estimator', 'estimator', 'learner', 'controller', 'learner',
+        'controller', 'reference']
+    labels = [launch.label for _, launch in launches]
+    assert len(set(labels)) == len(labels)
+    controller = launches[5][1]
+    assert (controller.namespace, controller.node_name) == ('/skin/seg0', 'ff_fb')
+    assert controller.parameters['mode'] == 'ff_fb'
+    assert all(launch.parameters['config'] == str(DEMO) for _, launch in launches)
+    assert [k for k, _ in plan(config, None)][0] == 'driver'
+
+
+def test_sim_truth_gives_the_gravity_loaded_and_the_material_stiffness():
+    truth = sim_truth(load_session(DEMO))
+    apparent, material = truth['seg0']
+    assert material == pytest.approx(0.105)  # Smooth-Sil 935's preset
+    assert apparent > material * 1.05  # the hanging base reads stiffer (2019 §V-C)
+    assert sim_truth(load_session(DEMO, ['backend=serial'])) == {}
+
+
+@pytest.mark.parametrize(('old', 'new', 'field', 'what'), [
+    ('  record: true', '  recrod: true', 'session.recrod', 'unknown field'),
+    ('backend: sim ', 'backend: simulated ', 'session.backend', 'one of sim, serial, i2c'),
+    ('stiffness: [seg0, seg1]', 'stiffness: [seg0, seg2]', 'session.learn.stiffness',
+     "segment 'seg2' is not in the experiment"),
+    ('stiffness: [seg0, seg1]', 'stiffness: [seg0, seg0]', 'session.learn.stiffness',
+     'named twice'),
+    ('      mode: ff_fb ', '      mode: feedforward ', r'session.control\[0\].mode',
+     'one of ff, fb, ff_fb'),
+    ('  seed: 7 ', '  seed: seven ', 'session.seed', 'integer'),
+    ('  record: true', '  record: yes please', 'session.record', 'true or false'),
+    ('format: 1', 'format: 2', 'format', 'format 1'),
+    ('radius: 0.0175            # m, nominal; learned\n    length',
+     'radius: -0.0175\n    length', r'segments\[0\].radius', 'm'),
+])
+def test_a_malformed_file_names_file_and_field(tmp_path, old, new, field, what):
+    path = _edited(tmp_path, old, new)
+    with pytest.raises(ConfigError, match=rf'bad\.yaml: {field}') as caught:
+        load_session(path)
+    assert what in str(caught.value)
+
+
+@pytest.mark.parametrize(('old', 'new', 'field', 'what'), [
+    ('    dwell: 3.0 ', '    dwell: -3.0 ', 'session.reference.dwell', 's'),
+    ('    step: 1.0 ', '    step: fast ', 'session.reference.step', ''),
+    ('      mode: ff_fb ', '      mode: ff_fb\n      parameters: {kp: -1.0}\n',
+     r'session.control\[0\].parameters.kp', 'Pa per 1/m'),
+    ('      mode: ff_fb ', '      mode: ff_fb\n      parameters: {segment: seg1}\n',
+     r'session.control\[0\].parameters.segment', 'set by the session itself'),
+    ('  record: true', '  record: true\n  driver: {max_pressur: 1.0}',
+     'session.driver', 'max_pressur'),
+])
+def test_a_node_parameter_the_node_would_refuse_is_refused_first(tmp_path, old, new, field,
+                                                                 what):
+    path = _edited(tmp_path, old, new)
+    with pytest.raises(ConfigError, match=rf'bad\.yaml: {field}') as caught:
+        check_nodes(load_session(path), node_checkers())
+    assert what in str(caught.value)
+
+
+def test_overrides_are_yaml_and_checked_like_the_file():
+    config = load_session(DEMO, ['reference.dwell=2.0', 'learn.stiffness=[seg1]',
+                                 'driver.port="on"', 'seed=3', 'record=false'])
+    assert config.reference.values['dwell'] == 2.0
+    assert config.learning.stiffness == ('seg1',)
+    assert config.parameters('driver')['port'] == 'on'  # a quoted name stays a string
+    assert config.seed == 3 and not config.record
+    with pytest.raises(ConfigError, match='session.learn.stiffness'):
+        load_session(DEMO, ['learn.stiffness=[seg9]'])
+    with pytest.raises(ConfigError, match='expected path=value'):
+        load_session(DEMO, ['dwell'])
+    with pytest.raises(ConfigError, match=r'session.reference.dwell: .*not YAML'):
+        load_session(DEMO, ['reference.dwell=[1'])
+
+
+def test_the_paper_campaign_runs_both_presets_and_the_stack():
+    campaign = load_campaign(CONFIG / 'paper.yaml')
+    assert campaign.compare == 'paper_2019'
+    assert [r.name for r in campaign.runs] == ['paper_dragon', 'paper_smooth', 'paper_stack']
+    single = campaign.runs[0]
+    assert [(c.name, c.mode) for c in single.controllers] == [
+        ('ff_generalized', 'ff'), ('ff', 'ff'), ('fb', 'fb'), ('ff_fb', 'ff_fb')]
+    assert single.controllers[0].parameters.values == {'stiffness_source': 'fixed'}
+    for run in campaign.runs:
+        check_nodes(run, node_checkers())
+
+
+def test_a_campaign_names_a_missing_run_and_refuses_twin_names(tmp_path):
+    path = tmp_path / 'campaign.yaml'
+    path.write_text('format: 1\nruns: [nothere.yaml]\n')
+    with pytest.raises(ConfigError, match=r'campaign\.yaml: runs\[0\]: no such file'):
+        load_campaign(path)
+    path.write_text(f'format: 1\nruns: [{DEMO}, {DEMO}]\n')
+    with pytest.raises(ConfigError, match='distinct session names'):
+        load_campaign(path)
+    path.write_text(f'format: 1\nruns: [{DEMO}]\ncompare: paper_2020\n')
+    with pytest.raises(ConfigError, match='compare'):
+        load_campaign(path)
+
+
+def test_main_refuses_a_malformed_file_before_starting_anything(tmp_path, monkeypatch, capsys):
+    started = []
+    monkeypatch.setattr(session.ProcessGroup, 'start',
+                        lambda self, launch: started.append(launch))
+    path = _edited(tmp_path, '    dwell: 3.0 ', '    dwell: -3.0 ')
+    with pytest.raises(SystemExit) as exited:
+        main([str(path), '--output', str(tmp_path / 'sessions')])
+    assert exited.value.code == 2
+    out = capsys.readouterr().out
+    assert 'not started' in out and 'bad.yaml' in out and 'session.reference.dwell' in out
+    assert started == [] and not (tmp_path / 'sessions').exists()
+
+
+def test_main_refuses_a_serial_port_that_is_not_there(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main([str(DEMO), '--backend', 'serial', '--port', str(tmp_path / 'ttyACM9'),
+              '--output', str(tmp_path)])
+    assert exited.value.code == 2
+    out = capsys.readouterr().out
+    assert 'session.driver.port' in out and 'ttyACM9' in out
+
+
+def test_check_prints_the_plan_and_starts_nothing(tmp_path, capsys):
+    main([str(DEMO), '--check', '--view', '--output', str(tmp_path / 'out')])
+    out = capsys.readouterr().out
+    assert '10 nodes' in out and 'viz' in out and 'seg1/ff_fb' in out
+    assert not (tmp_path / 'out').exists()
+
+
+def _summary():
+    summary = SessionSummary(name='demo', experiment=str(DEMO), backend='sim', folder='/x',
+                             segments=[SegmentFigures('seg0', 0.0175, 0.1, 0.4, 0.066, 0.001,
+                                                      0.0016, 12, 'learned', 0.065, 0.065)])
+    summary.tracking.append(TrackingFigures('seg0', 'ff_fb', 'ff_fb', 0.1, 0.2, 0.5, 0.4, 0.05,
+                                            8, 8, 0.09, 0.04))
+    return summary
+
+
+def test_summary_round_trips_and_prints_labelled_units(tmp_path):
+    summary = _summary()
+    summary.write(tmp_path / 'summary.json')
+    back = SessionSummary.read(tmp_path / 'summary.json')
+    assert json.dumps(back.to_dict()) == json.dumps(summary.to_dict())  # nan != nan
+    (row,) = segment_rows(summary)
+    assert row[:4] == ['seg0', '17.50', '100.0', '66.0 +/- 1.6'] and row[6] == '65.0 (+1.5 %)'
+    (track,) = tracking_rows(summary)
+    assert track[:5] == ['seg0', 'ff_fb', '0.100', '0.50', '8/8']
+    assert 'kN mm^2' in markdown(summary)
+
+
+def _single(material_file, errors):
+    config = load_session(CONFIG / 'paper' / material_file)
+    summary = SessionSummary(name=config.name, experiment='', backend='sim', folder='',
+                             segments=[SegmentFigures('seg0', bending_stiffness=0.07,
+                                                      ci95=0.002, source='learned',
+                                                      truth=0.066, material_truth=0.065)])
+    for controller, error in errors.items():
+        summary.tracking.append(TrackingFigures('seg0', controller, '', error_per_second=error,
+                                                settling_time=0.5, steps=8, settled=8))
+    return config, summary
+
+
+def test_comparison_sets_ours_beside_the_paper_and_judges_the_order():
+    dragon = _single('dragon.yaml', {'ff_generalized': 0.20, 'ff': 0.25, 'fb': 0.30,
+                                     'ff_fb': 0.10})
+    smooth = _single('smooth.yaml', {'ff_generalized': 0.40, 'ff': 0.20, 'fb': 0.15,
+                                     'ff_fb': math.nan})
+    comparison = compare_2019([dragon, smooth])
+    assert [r[4] for r in comparison.stiffness] == ['70.0 +/- 2.0'] * 2
+    assert comparison.stiffness[0][7] == '65 +/- 4, 69 +/- 2'
+    ff_row = next(r for r in comparison.settling if r[0] == 'Dragon Skin 10 Slow'
+                  and r[1] == 'ff')
+    assert ff_row[5] == '0.4 +/- 0.5'
+    judged = {(d['material'], d['better'], d['worse']): d['holds']
+              for d in comparison.data['order']}
+    assert judged == {
+        ('dragon_skin_10_slow', 'ff_generalized', 'ff'): True,
+        ('dragon_skin_10_slow', 'fb', 'ff'): False,
+        ('dragon_skin_10_slow', 'ff_fb', 'fb'): True,
+        ('smooth_sil_935', 'ff', 'ff_generalized'): True,
+        ('smooth_sil_935', 'fb', 'ff'): True,
+        ('smooth_sil_935', 'ff_fb', 'fb'): False,  # nan never holds
+    }
