@@ -11,7 +11,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit bench clean requirements chromium
+.PHONY: setup test lint typecheck unit bench clean requirements chromium demo paper
 
 setup: $(VENV)/.stamp install/.stamp chromium
 
@@ -50,6 +50,19 @@ test: setup lint typecheck unit
 
 bench: setup
 	$(ENV) python bench/run.py
+
+# The README's quick start: the two-segment stack on the simulator, learned and tracked, with its
+# bag, report and table in a new folder under sessions/. Each on a DDS domain of its own.
+SESSION := install/skin_bringup/lib/skin_bringup/session
+DEMO_DOMAIN ?= 43
+DEMO_ARGS ?=
+demo: setup
+	$(ENV) ROS_DOMAIN_ID=$(DEMO_DOMAIN) $(SESSION) $(DEMO_ARGS)
+
+# The 2019 comparison rerun on the simulator (about 10 minutes): sessions/paper-<date>-<time>/.
+PAPER_DOMAIN ?= 44
+paper: setup
+	$(ENV) ROS_DOMAIN_ID=$(PAPER_DOMAIN) $(SESSION) $$(pwd)/skin_bringup/config/paper.yaml
 
 requirements: $(VENV)/.stamp
 	$(VENV)/bin/python tools/freeze.py > requirements.txt

@@ -771,7 +771,6 @@ def main(argv: Sequence[str] | None = None, started: float | None = None,
     from skin_ros.signals import catch_stop_signals
 
     started = time.monotonic() if started is None else started
-    stop = catch_stop_signals() if stop is None else stop
     args = parse_arguments(argv)
     # Off a terminal (make's log, a CI job) rich would wrap the tables at 80 columns.
     console = Console(highlight=False, width=None if sys.stdout.isatty() else 120)
@@ -796,6 +795,7 @@ def main(argv: Sequence[str] | None = None, started: float | None = None,
             console.print(f'{config.path}: {len(launches)} nodes: '
                           + ', '.join(launch.label for _, launch in launches), highlight=False)
         return
+    stop = catch_stop_signals() if stop is None else stop
     if campaign is None:
         summary = run_session(configs[0], console, stop, started)
         raise SystemExit(summary.exit_code)

@@ -12,8 +12,8 @@ from skin_bringup.session import main, node_checkers, plan, profile_duration, si
 from skin_bringup.session_config import check_nodes, load_campaign, load_session
 from skin_bringup.summary import (
     markdown,
-    SegmentFigures,
     segment_rows,
+    SegmentFigures,
     SessionSummary,
     tracking_rows,
     TrackingFigures,

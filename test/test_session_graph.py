@@ -1,0 +1,158 @@
+"""
+The session command run as a user runs it, as a process: the demo, serial through the device twin,
+a device that never answers, and Ctrl-C during learning and during tracking.
+
+Bags are read back with rosbags (a reader we did not write): readable, and the last pressures
+every segment was sent are zero.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import signal
+
+from graph_harness import REPO
+import pytest
+
+from skin_model.units import PSI
+
+DEMO = REPO / 'skin_bringup' / 'config' / 'demo.yaml'
+DRAGON = REPO / 'skin_bringup' / 'config' / 'paper' / 'dragon.yaml'
+#: One segment, two actuators at two pressures, a short staircase on one axis: the shortest
+#: session that still learns, tracks and records.
+SHORT = ['control=[{name: ff_fb, mode: ff_fb}]', 'learn.actuators=[1, 4]',
+         f'learn.pressures=[{15 * PSI:.0f}, {22 * PSI:.0f}]', 'reference.dwell=1.5',
+         'reference.axes=[x]']
+SESSION_TIMEOUT = 240.0  # s; the demo takes about a minute
+
+
+def start_session(graph, tmp_path: Path, *args: str, name: str = 'session'):
+    output = tmp_path / 'sessions'
+    process = graph.start('skin_bringup', 'session', *args, '--output', str(output), name=name)
+    return process, output
+
+
+def finish(graph, process, timeout: float = SESSION_TIMEOUT) -> int:
+    code = process.popen.wait(timeout)
+    graph.processes.remove(process)  # exited on its own: not stopped again at teardown
+    return code
+
+
+def summary_of(output: Path) -> dict:
+    (folder,) = [p for p in output.iterdir() if p.is_dir()]
+    return json.loads((folder / 'summary.json').read_text())
+
+
+def read_bag(path: Path) -> dict[str, list]:
+    """Every message of the bag by topic, deserialised by rosbags (the bag is readable)."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list] = {}
+    with AnyReader([path]) as reader:
+        for connection, stamp, raw in reader.messages():
+            out.setdefault(connection.topic, []).append(
+                (stamp, reader.deserialize(raw, connection.msgtype)))
+    return out
+
+
+def assert_vented(summary: dict, bag: dict[str, list] | None, segments: list[str]) -> None:
+    assert summary['final_applied_pressure'] == 0.0, summary
+    if bag is None:
+        return
+    for segment in segments:
+        applied = bag[f'/skin/{segment}/pressure/applied']
+        assert list(applied[-1][1].data) == [0.0] * 4, f'{segment} was left pressurised'
+
+
+@pytest.mark.graph
+def test_demo_learns_tracks_records_and_reports(graph, tmp_path):
+    process, output = start_session(graph, tmp_path)  # the packaged demo.yaml
+    code = finish(graph, process)
+    out = process.stdout()
+    assert code == 0, out + process.stderr()
+    assert 'session completed' in out and 'learned model' in out and 'tracking' in out
+    summary = summary_of(output)
+    assert summary['outcome'] == 'completed' and not summary['problems']
+    for segment in summary['segments']:
+        # Judged against what a gravity-free model should read on the simulated plant.
+        assert segment['source'] == 'learned'
+        assert abs(segment['bending_stiffness'] / segment['truth'] - 1.0) < 0.10, segment
+    tracking = {t['segment']: t for t in summary['tracking']}
+    assert set(tracking) == {'seg0', 'seg1'}
+    for figures in tracking.values():
+        assert figures['controller'] == 'ff_fb'
+        assert figures['truth_steady_error'] <= 0.3, figures  # the control issue's bound
+    assert Path(summary['report']).is_file() and summary['plots']
+    bag = read_bag(Path(summary['bag']))
+    assert {'/skin/seg0/curvature', '/skin/seg1/curvature', '/skin/seg0/model',
+            '/diagnostics'} <= set(bag)
+    assert_vented(summary, bag, ['seg0', 'seg1'])
+    assert summary['peak_applied_pressure'] <= 25 * PSI
+
+
+@pytest.mark.graph
+def test_serial_backend_through_the_device_twin_runs_as_the_sim_does(graph, tmp_path):
+    link = tmp_path / 'skin_tty'
+    device = graph.start('skin_driver', 'device', '--link', str(link), '--config', str(DRAGON),
+                         '--seed', '7', name='device')
+    device.wait_for_output('/dev/pts/')
+    results = {}
+    for backend in ('serial', 'sim'):
+        extra = ['--backend', backend] + (['--port', str(link)] if backend == 'serial' else [])
+        process, output = start_session(graph, tmp_path / backend, str(DRAGON), '--no-record',
+                                        *[a for o in SHORT for a in ('-p', o)], *extra,
+                                        name=f'session_{backend}')
+        code = finish(graph, process)
+        assert code == 0, process.stdout() + process.stderr()
+        results[backend] = summary_of(output)
+    serial, sim = results['serial'], results['sim']
+    assert serial['backend'] == 'serial' and serial['outcome'] == 'completed'
+    (learned_serial,), (learned_sim,) = serial['segments'], sim['segments']
+    # The same plant behind the wire: the same stiffness within the two runs' noise.
+    assert learned_serial['bending_stiffness'] == pytest.approx(
+        learned_sim['bending_stiffness'], rel=0.05)
+    assert learned_serial['radius'] == pytest.approx(learned_sim['radius'], rel=0.02)
+    assert_vented(serial, None, ['seg0'])
+
+
+@pytest.mark.graph
+def test_a_device_that_never_answers_ends_the_session_with_nothing_pressurised(graph, tmp_path):
+    controller, terminal = os.openpty()  # a port with nobody behind it: nothing ever answers
+    port = os.ttyname(terminal)
+    try:
+        process, output = start_session(graph, tmp_path, str(DRAGON), '--no-record',
+                                        '--backend', 'serial', '--port', port,
+                                        '-p', 'device_timeout=2.0')
+        code = finish(graph, process)
+    finally:
+        os.close(controller)
+        os.close(terminal)
+    out = process.stdout()
+    assert code == 1, out
+    summary = summary_of(output)
+    assert summary['outcome'] == 'failed' and 'never answered' in summary['reason']
+    assert f'serial port {port}' in summary['reason']
+    assert summary['peak_applied_pressure'] == 0.0  # nothing was ever sent above vent
+    assert 'Traceback' not in out + process.stderr()
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize('during', ['learning', 'tracking'])
+def test_ctrl_c_vents_closes_the_bag_and_exits_0(graph, tmp_path, during):
+    process, output = start_session(graph, tmp_path, str(DRAGON),
+                                    *[a for o in SHORT for a in ('-p', o)])
+    # The per-step lines come while the learner holds a pressure; the tracking line as the
+    # reference starts: a SIGINT at either lands with actuators pressurised.
+    process.wait_for_output('step 2/4' if during == 'learning' else 'tracking', timeout=120.0)
+    process.send_signal(signal.SIGINT)
+    code = finish(graph, process, timeout=60.0)
+    out = process.stdout()
+    assert code == 0, out + process.stderr()
+    assert 'session interrupted' in out and 'Traceback' not in out + process.stderr()
+    summary = summary_of(output)
+    assert summary['outcome'] == 'interrupted'
+    bag = read_bag(Path(summary['bag']))
+    assert_vented(summary, bag, ['seg0'])
+    assert summary['peak_applied_pressure'] > 10 * PSI  # it was pressurised when stopped
