@@ -1,3 +1,3 @@
 """Workspace-wide pytest set-up: the process-graph harness is a plugin every test tier can use."""
 
-pytest_plugins = ['graph_harness']
+pytest_plugins = ['graph_harness', 'reliability']
