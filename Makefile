@@ -52,16 +52,17 @@ bench: setup
 	$(ENV) python bench/run.py
 
 # The README's quick start: the two-segment stack on the simulator, learned and tracked, with its
-# bag, report and table in a new folder under sessions/. Each on a DDS domain of its own.
+# bag, report and table in a new folder under sessions/; each on a DDS domain of its own. They
+# need the venv and the build, not Chromium (only the browser test does).
 SESSION := install/skin_bringup/lib/skin_bringup/session
 DEMO_DOMAIN ?= 43
 DEMO_ARGS ?=
-demo: setup
+demo: $(VENV)/.stamp install/.stamp
 	$(ENV) ROS_DOMAIN_ID=$(DEMO_DOMAIN) $(SESSION) $(DEMO_ARGS)
 
 # The 2019 comparison rerun on the simulator (about 10 minutes): sessions/paper-<date>-<time>/.
 PAPER_DOMAIN ?= 44
-paper: setup
+paper: $(VENV)/.stamp install/.stamp
 	$(ENV) ROS_DOMAIN_ID=$(PAPER_DOMAIN) $(SESSION) $$(pwd)/skin_bringup/config/paper.yaml
 
 requirements: $(VENV)/.stamp

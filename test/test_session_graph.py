@@ -12,6 +12,7 @@ import json
 import os
 from pathlib import Path
 import signal
+import subprocess
 
 from graph_harness import REPO
 import pytest
@@ -67,11 +68,18 @@ def assert_vented(summary: dict, bag: dict[str, list] | None, segments: list[str
 
 
 @pytest.mark.graph
-def test_demo_learns_tracks_records_and_reports(graph, tmp_path):
-    process, output = start_session(graph, tmp_path)  # the packaged demo.yaml
-    code = finish(graph, process)
-    out = process.stdout()
-    assert code == 0, out + process.stderr()
+def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
+    # The README's command itself, on this graph's domain, its session folder in tmp_path.
+    output = tmp_path / 'sessions'
+    log = tmp_path / 'make_demo.log'
+    with log.open('wb') as sink:
+        done = subprocess.run(
+            ['make', '-s', 'demo', f'DEMO_DOMAIN={graph.domain_id}',
+             f'DEMO_ARGS=--output {output}'], cwd=REPO, env=graph.env, stdout=sink,
+            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=SESSION_TIMEOUT,
+            check=False)
+    out = log.read_text(errors='replace')
+    assert done.returncode == 0, out
     assert 'session completed' in out and 'learned model' in out and 'tracking' in out
     summary = summary_of(output)
     assert summary['outcome'] == 'completed' and not summary['problems']

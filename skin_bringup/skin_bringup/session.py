@@ -24,6 +24,7 @@ import json
 import math
 import os
 from pathlib import Path
+import re
 import subprocess
 import sys
 import threading
@@ -120,7 +121,8 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
             parameters={**common, **config.reference.values})))
     if config.view:
         out.append(('viz', NodeLaunch('viz', 'skin_viz', 'viz', namespace=f'/{robot}',
-                                      parameters={**common, **config.parameters('viz')})))
+                                      parameters={**common, 'web': True,
+                                                  **config.parameters('viz')})))
     return out
 
 
@@ -132,6 +134,7 @@ def node_checkers() -> dict[str, Checker]:
     from skin_estimation.estimator import EstimatorParameters
     from skin_estimation.learner import LearnerParameters
     from skin_ros.params import check_values
+    from skin_viz.viz import VizParameters
 
     def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
         def check(values: Mapping[str, Any]) -> object:
@@ -145,6 +148,7 @@ def node_checkers() -> dict[str, Checker]:
         'learner': checker(LearnerParameters),
         'controller': checker(ControllerParameters),
         'reference': checker(ReferenceParameters, build_profile),
+        'viz': checker(VizParameters),
     }
 
 
@@ -318,6 +322,27 @@ class Session:
                        self.config.startup_timeout, 'every node reporting on /diagnostics')
         self.display.note(f'all {len(launches)} nodes up after '
                           f'{time.monotonic() - self.started:.1f} s')
+        if self.config.view:
+            self._announce_view()
+
+    def _announce_view(self) -> None:
+        """Print the web view's address, which the viz node logs once its server is up."""
+        viz = self.group.get('viz')
+        found: list[str] = []
+
+        def logged() -> bool:
+            match = re.search(r'web view at (\S+)', viz.tail(40))
+            if match:
+                found.append(match.group(1))
+            return bool(found)
+
+        try:
+            self.ros.spin_until(logged, CALL_TIMEOUT, 'the web view')
+        except SessionError:
+            self.display.warn(f'the viz node never said where its web view is (log: '
+                              f'{viz.log_path})')
+            return
+        self.display.step(f'live view: open {found[0]} in a browser')
 
     def _launch(self, kind: str, launch: NodeLaunch) -> None:
         self.kinds[launch.label] = kind

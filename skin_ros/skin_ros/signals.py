@@ -45,5 +45,14 @@ def _stop_with_parent() -> None:
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
     except (OSError, AttributeError):
         return
-    if os.getppid() != int(text):
-        STOP.set()  # the supervisor died before the request was made
+    supervisor = int(text)
+    if os.getppid() == supervisor:
+        return
+    # Not its child: started through something in between (make, a shell), whose death is
+    # then the signal; or reparented because the supervisor died before the request was made.
+    try:
+        os.kill(supervisor, 0)
+    except ProcessLookupError:
+        STOP.set()
+    except PermissionError:
+        pass  # alive, someone else's

@@ -104,3 +104,33 @@ def test_a_node_whose_supervisor_dies_vents_and_stops(graph, tmp_path):
         pytest.fail('the node outlived its supervisor by 20 s')
     assert marker.read_text().endswith('vented\n')
     graph.processes.remove(supervisor)  # killed on purpose
+
+
+def _stop_requested_at_start(env_pid: int, through_shell: bool) -> str:
+    import os
+    import subprocess
+    import sys
+
+    code = ('from skin_ros.signals import catch_stop_signals; '
+            'print(catch_stop_signals().is_set())')
+    command = [sys.executable, '-c', code]
+    if through_shell:  # as `make demo` starts the session: a shell in between
+        command = ['sh', '-c', ' '.join(f"'{c}'" for c in command) + '; true']
+    env = {**os.environ, 'SKIN_PARENT_PID': str(env_pid)}
+    return subprocess.run(command, env=env, capture_output=True, text=True, check=True,
+                          timeout=60).stdout.strip()
+
+
+def test_a_supervisor_alive_but_not_the_parent_does_not_stop_the_node():
+    import os
+
+    assert _stop_requested_at_start(os.getpid(), through_shell=False) == 'False'
+    assert _stop_requested_at_start(os.getpid(), through_shell=True) == 'False'
+
+
+def test_a_supervisor_already_dead_stops_the_node_at_once():
+    import subprocess
+
+    gone = subprocess.Popen(['true'])
+    gone.wait()  # reaped: its pid names no process
+    assert _stop_requested_at_start(gone.pid, through_shell=False) == 'True'
