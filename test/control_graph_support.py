@@ -153,10 +153,21 @@ class ControlStack:
         assert self.probe.spin_until(future.done, timeout), client.srv_name
         return future.result()
 
-    def enable(self, controller: str, segment: str, on: bool = True):
+    def enable(self, controller: str, segment: str, on: bool = True, ready_within: float = 15.0):
+        """
+        Call enable; a refusal because an input has not arrived *yet* is asked again.
+
+        On a loaded machine the probe may see the curvature before the controller does; any
+        other refusal (the segment is held, no model) is returned at once.
+        """
         client = self.probe.node.create_client(
             SetBool, f'/{self.robot}/{segment}/{controller}/enable')
-        return self.call(client, SetBool.Request(data=on))
+        deadline = time.monotonic() + ready_within
+        while True:
+            response = self.call(client, SetBool.Request(data=on))
+            if response.success or 'yet' not in response.message or time.monotonic() > deadline:
+                return response
+            self.probe.spin_for(0.1)  # the controller's next input, then ask again
 
     def start_reference(self):
         response = self.call(self.start_client, Trigger.Request())

@@ -29,12 +29,26 @@ PROFILE = REPO / 'skin_bringup' / 'config' / 'fastdds_loopback.xml'
 # that run side by side on one machine (two checkouts, or CI beside a developer) each take their
 # own range with SKIN_TEST_DOMAINS=low-high, so their graphs never meet.
 _LOW, _HIGH = (int(v) for v in os.environ.get('SKIN_TEST_DOMAINS', '10-99').split('-'))
-_DOMAINS = itertools.count((os.getpid() * 7) % (_HIGH - _LOW + 1))
+
+
+def _worker_range(low: int, high: int) -> tuple[int, int]:
+    """This pytest-xdist worker's share of [low, high] (all of it without xdist)."""
+    count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
+    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').removeprefix('gw'))
+    size = (high - low + 1) // max(count, 1)
+    if size < 1:
+        raise RuntimeError(f'SKIN_TEST_DOMAINS {low}-{high} is too small for {count} workers')
+    return low + worker * size, low + (worker + 1) * size - 1
+
+
+_WORKER_LOW, _WORKER_HIGH = _worker_range(_LOW, _HIGH)
+# Started at a pid-dependent id: a quick re-run does not meet what a killed run left behind.
+_DOMAINS = itertools.count((os.getpid() * 7) % (_WORKER_HIGH - _WORKER_LOW + 1))
 
 
 def next_domain_id() -> int:
     """Return a domain id no other graph of this test session uses, cycling through the range."""
-    return _LOW + next(_DOMAINS) % (_HIGH - _LOW + 1)
+    return _WORKER_LOW + next(_DOMAINS) % (_WORKER_HIGH - _WORKER_LOW + 1)
 
 
 class NodeProcess:

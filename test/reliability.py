@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
+import fcntl
 import json
 import math
 import os
@@ -125,10 +126,13 @@ def write_table() -> None:
     if not _COLLECTED:
         return
     ran = {r.test for r in _COLLECTED}
-    kept = [] if os.environ.get('SKIN_RELIABILITY_RESET') else [
-        r for r in _read_rows() if r.test not in ran]
     TABLE.parent.mkdir(parents=True, exist_ok=True)
-    TABLE.write_text(_render(kept + _COLLECTED))
+    # pytest-xdist workers finish at about the same time: one read-merge-write at a time.
+    with open(TABLE.parent / '.reliability.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        kept = [] if os.environ.get('SKIN_RELIABILITY_RESET') else [
+            r for r in _read_rows() if r.test not in ran]
+        TABLE.write_text(_render(kept + _COLLECTED))
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
