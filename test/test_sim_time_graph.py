@@ -14,8 +14,7 @@ from skin_model.estimation import (
     DEFAULT_GEOMETRY_DURATION,
     DEFAULT_MIN_GEOMETRY_SAMPLES,
     DEFAULT_REST_PRESSURE,
-    GeometryError,
-    RestSampler,
+    RestMeasurements,
     SegmentEstimator,
 )
 from skin_ros.qos import LATCHED_QOS
@@ -32,14 +31,14 @@ def startup_geometry(events, start: int):
     """
     The geometry an estimator that began at raw sample ``events[start]`` measures at start-up.
 
-    The estimator's start-up measurement on the pure pipeline: from the first sample with all
-    six sensors sane it averages what follows for geometry_duration of sample time, each sample
-    timed by the /clock before it, with the measured pressures telling it the segment is at rest;
-    a measurement that fails begins again at the next sane sample.
+    The estimator's own start-up measurement (skin_model.estimation.RestMeasurements) on the pure
+    pipeline, each sample timed by the /clock before it.
     """
     skin = defaults.paper_skin()
     pipeline = SegmentEstimator(skin)
-    sampler = None
+    measurements = RestMeasurements(skin, DEFAULT_GEOMETRY_DURATION,
+                                    min_samples=DEFAULT_MIN_GEOMETRY_SAMPLES,
+                                    rest_pressure=DEFAULT_REST_PRESSURE)
     now = None
     for kind, msg in events[:start]:
         if kind == 'clock':
@@ -51,23 +50,12 @@ def startup_geometry(events, start: int):
         if now is None:
             continue
         if kind == 'pressure':
-            if sampler is not None:
-                sampler.add_pressures(list(msg.data))
+            measurements.pressures(list(msg.data))
             continue
         estimate = pipeline.update(list(msg.data), now)
-        if sampler is None:
-            if estimate.all_sane:
-                sampler = RestSampler(skin, DEFAULT_GEOMETRY_DURATION, now,
-                                      min_samples=DEFAULT_MIN_GEOMETRY_SAMPLES,
-                                      rest_pressure=DEFAULT_REST_PRESSURE)
-            continue
-        sampler.add(estimate)
-        if sampler.done(now):
-            try:
-                geometry = sampler.result()
-            except GeometryError:
-                sampler = None
-                continue
+        outcome = measurements.sample(pipeline, estimate, now)
+        if outcome is not None and outcome.geometry is not None:
+            geometry = outcome.geometry
             return geometry.radius, geometry.length, tuple(geometry.rest_lengths)
     return None
 

@@ -19,9 +19,9 @@ from skin_model.estimation import (
     DEFAULT_REST_PRESSURE,
     DEFAULT_STALE_TIMEOUT,
     Estimate,
-    GeometryError,
+    MeasurementOutcome,
     OFFSET_MODES,
-    RestSampler,
+    RestMeasurements,
     SegmentEstimator,
 )
 from skin_model.filters import DEFAULT_ALPHA, ExponentialFilter
@@ -69,13 +69,6 @@ class EstimatorParameters(SegmentParameters):
         ExponentialFilter(self.alpha)  # the filter's own check: 0 would never take a sample
 
 
-@dataclass
-class _Measurement:
-    sampler: RestSampler
-    future: Future
-    automatic: bool  # the start-up measurement, repeated until it succeeds
-
-
 class Estimator(SkinNode):
     def __init__(self, **kwargs: object) -> None:
         super().__init__('estimator', **kwargs)
@@ -90,6 +83,13 @@ class Estimator(SkinNode):
             offset_mode=params.offset_mode,
             stretch_threshold=params.stretch_threshold,
             stale_timeout=params.stale_timeout,
+        )
+        # The start-up and requested rest measurements: skin_model, shared with bag replay.
+        self.measurements = RestMeasurements(
+            spec.skin,
+            params.geometry_duration,
+            min_samples=params.min_geometry_samples,
+            rest_pressure=params.rest_pressure,
         )
 
         self.sample_time = SampleTime(self)
@@ -111,7 +111,8 @@ class Estimator(SkinNode):
                             callback_group=ReentrantCallbackGroup())
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
 
-        self._measurement: _Measurement | None = None
+        #: Resolved with the outcome of the measurement under way (a service call awaits it).
+        self._measured: Future | None = None
         self._last: Estimate | None = None
         self._bad_input = ''
         self._published = 0
@@ -138,6 +139,9 @@ class Estimator(SkinNode):
         self.pipeline.offset_mode = params.offset_mode
         self.pipeline.stretch_threshold = params.stretch_threshold
         self.pipeline.stale_timeout = params.stale_timeout
+        self.measurements.duration = params.geometry_duration
+        self.measurements.min_samples = params.min_geometry_samples
+        self.measurements.rest_pressure = params.rest_pressure
 
     # --- samples --------------------------------------------------------------------------
     def _on_raw(self, msg: Float64MultiArray, info: Mapping[str, int]) -> None:
@@ -167,10 +171,12 @@ class Estimator(SkinNode):
         else:
             self._withheld += 1
         self.length_pub.publish(array_message(estimate.lengths, SENSOR_LABEL))
-        self._feed_measurement(estimate, now)
+        outcome = self.measurements.sample(self.pipeline, estimate, now)
+        if outcome is not None:
+            self._measurement_ended(outcome)
 
     def _on_pressure(self, msg: Float64MultiArray) -> None:
-        if self._measurement is None:
+        if self.measurements.running is None:
             return
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
@@ -178,46 +184,19 @@ class Estimator(SkinNode):
             self.get_logger().warning(f'pressure/measured refused: {error}',
                                       throttle_duration_sec=1.0)
             return
-        self._measurement.sampler.add_pressures(values)
+        self.measurements.pressures(values)
 
     # --- geometry -------------------------------------------------------------------------
-    def _begin_measurement(self, duration: float, automatic: bool, now: float) -> _Measurement:
-        sampler = RestSampler(
-            self.pipeline.skin,
-            duration,
-            now,
-            min_samples=self.settings.values.min_geometry_samples,
-            rest_pressure=self.settings.values.rest_pressure,
-        )
-        self._measurement = _Measurement(sampler, Future(), automatic)
-        return self._measurement
-
-    def _feed_measurement(self, estimate: Estimate, now: float) -> None:
-        if self._measurement is None:
-            if self.geometry is None and estimate.all_sane:
-                # Start-up: measure as soon as sane readings arrive (2019 §V-A: at power-up).
-                self._begin_measurement(self.settings.values.geometry_duration, automatic=True,
-                                        now=now)
-            return
-        measurement = self._measurement
-        measurement.sampler.add(estimate)
-        if measurement.sampler.done(now):
-            self._finish_measurement()
-
-    def _finish_measurement(self) -> None:
-        measurement = self._measurement
-        assert measurement is not None
-        self._measurement = None
-        try:
-            geometry = measurement.sampler.result()
-        except GeometryError as error:
-            self._geometry_note = f'last measurement failed: {error}'
-            self.get_logger().warning(f'geometry not measured: {error}',
-                                      throttle_duration_sec=5.0 if measurement.automatic else 0.0)
-            measurement.future.set_result(error)
-            return
-        self._set_geometry(geometry)
-        measurement.future.set_result(geometry)
+    def _measurement_ended(self, outcome: MeasurementOutcome) -> None:
+        future, self._measured = self._measured, None
+        if outcome.geometry is None:
+            self._geometry_note = f'last measurement failed: {outcome.error}'
+            self.get_logger().warning(f'geometry not measured: {outcome.error}',
+                                      throttle_duration_sec=5.0 if outcome.automatic else 0.0)
+        else:
+            self._set_geometry(outcome.geometry)
+        if future is not None:
+            future.set_result(outcome)
 
     def _set_geometry(self, geometry: RestGeometry) -> None:
         self.pipeline.geometry = geometry
@@ -260,30 +239,37 @@ class Estimator(SkinNode):
         duration = duration or self.settings.values.geometry_duration
         # One measurement at a time: wait for a running one (the start-up one, or another
         # caller's), then measure this caller's own window.
-        while self._measurement is not None:
-            await self._measurement.future
-        outcome = await self._begin_measurement(duration, automatic=False, now=self._now()).future
-        if isinstance(outcome, RestGeometry):
+        while self.measurements.running is not None:
+            await self._measurement_future()
+        self.measurements.begin(self._now(), duration)
+        outcome: MeasurementOutcome = await self._measurement_future()
+        geometry = outcome.geometry
+        if geometry is not None:
             response.success = True
-            _fill_geometry(response, outcome, self._offset())
+            _fill_geometry(response, geometry, self._offset())
             response.message = (
-                f'measured over {duration:g} s: r = {outcome.radius * 1e3:.2f} mm, '
-                f'l_seg = {outcome.length * 1e3:.2f} mm'
+                f'measured over {duration:g} s: r = {geometry.radius * 1e3:.2f} mm, '
+                f'l_seg = {geometry.length * 1e3:.2f} mm'
             )
         else:
             response.success = False
-            response.message = f'geometry not measured ({outcome}); the previous one stands'
+            response.message = (f'geometry not measured ({outcome.error}); the previous one '
+                                'stands')
         return response
+
+    def _measurement_future(self) -> Future:
+        """Return the Future the measurement under way resolves with its outcome."""
+        if self._measured is None:
+            self._measured = Future()
+        return self._measured
 
     # --- diagnostics ----------------------------------------------------------------------
     def _diagnose(self) -> list[Status]:
         now = self._now()
-        measurement = self._measurement
-        if measurement is not None:
-            sampler = measurement.sampler
-            if now - sampler.started_at > sampler.duration + self.pipeline.stale_timeout:
-                # No sample closed the window: the readings stopped while measuring.
-                self._finish_measurement()
+        # No sample closed the window: the readings stopped while measuring.
+        outcome = self.measurements.expire(self.pipeline, now, self.pipeline.stale_timeout)
+        if outcome is not None:
+            self._measurement_ended(outcome)
         status = Status(subject_name(self, self.segment.label), self.segment.label)
         last = self._last
         problems = last.problems if last is not None else ()

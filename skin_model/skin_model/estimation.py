@@ -431,3 +431,113 @@ class RestSampler:
             return rest_geometry(vertical, horizontal, self.skin.tab_length, self.skin.stretch)
         except ValueError as error:
             raise GeometryError(str(error)) from None
+
+
+@dataclass(frozen=True)
+class MeasurementOutcome:
+    """How one rest measurement ended: the geometry, or why there is none."""
+
+    automatic: bool  # the start-up measurement (repeated until one succeeds)
+    geometry: RestGeometry | None
+    error: GeometryError | None  # None when it succeeded
+
+
+class RestMeasurements:
+    """
+    The rest measurements of one segment as the estimator runs them (2019 §V-A: at power-up).
+
+    Start-up: while no geometry is set, the first sample with all six sensors sane begins an
+    automatic measurement (that sample itself only opens the window); a failed one begins again
+    at the next sane sample. ``begin`` starts one on request (the learn_geometry service); one
+    runs at a time. Feed every estimate with ``sample`` and the measured pressures with
+    ``pressures``; a measurement ends on the first sample at or past its window, or by ``expire``
+    when the readings stopped. A geometry measured is set on the pipeline at once, so the next
+    sample's curvature uses it. The estimator node and an offline replay of a bag both run this.
+
+    ``duration``, ``min_samples`` and ``rest_pressure`` may be changed at any time; they apply from
+    the next measurement on.
+    """
+
+    def __init__(
+        self,
+        skin: SkinSpec,
+        duration: float = DEFAULT_GEOMETRY_DURATION,
+        min_samples: int = DEFAULT_MIN_GEOMETRY_SAMPLES,
+        rest_pressure: float = DEFAULT_REST_PRESSURE,
+    ) -> None:
+        self.skin = skin
+        self.duration = positive('duration', duration, 's')
+        self.min_samples = min_samples
+        self.rest_pressure = non_negative('rest_pressure', rest_pressure, 'Pa')
+        self._sampler: RestSampler | None = None
+        self._automatic = False
+
+    @property
+    def running(self) -> RestSampler | None:
+        """The measurement under way (None when none runs)."""
+        return self._sampler
+
+    @property
+    def automatic(self) -> bool:
+        """Whether the measurement under way is the start-up one."""
+        return self._sampler is not None and self._automatic
+
+    def begin(self, now: float, duration: float | None = None,
+              automatic: bool = False) -> RestSampler:
+        """Start a measurement at ``now`` (s) over ``duration`` s (None: the default window)."""
+        if self._sampler is not None:
+            raise RuntimeError('a rest measurement is running already; one at a time')
+        self._sampler = RestSampler(
+            self.skin,
+            self.duration if duration is None else duration,
+            now,
+            min_samples=self.min_samples,
+            rest_pressure=self.rest_pressure,
+        )
+        self._automatic = automatic
+        return self._sampler
+
+    def sample(
+        self, pipeline: SegmentEstimator, estimate: Estimate, now: float
+    ) -> MeasurementOutcome | None:
+        """Take one estimate at ``now`` (s); return the outcome when a measurement ended."""
+        sampler = self._sampler
+        if sampler is None:
+            if pipeline.geometry is None and estimate.all_sane:
+                self.begin(now, automatic=True)
+            return None
+        sampler.add(estimate)
+        if not sampler.done(now):
+            return None
+        outcome = self.finish()
+        if outcome.geometry is not None:
+            pipeline.geometry = outcome.geometry
+        return outcome
+
+    def pressures(self, values: Sequence[float]) -> None:
+        """Take measured gauge pressures (Pa): an actuated segment fails the measurement."""
+        if self._sampler is not None:
+            self._sampler.add_pressures(values)
+
+    def expire(
+        self, pipeline: SegmentEstimator, now: float, stale_timeout: float
+    ) -> MeasurementOutcome | None:
+        """End a measurement whose window no sample closed (the readings stopped meanwhile)."""
+        sampler = self._sampler
+        if sampler is None or now - sampler.started_at <= sampler.duration + stale_timeout:
+            return None
+        outcome = self.finish()
+        if outcome.geometry is not None:
+            pipeline.geometry = outcome.geometry
+        return outcome
+
+    def finish(self) -> MeasurementOutcome:
+        """End the measurement under way now and return its outcome."""
+        sampler = self._sampler
+        if sampler is None:
+            raise RuntimeError('no rest measurement is running')
+        self._sampler = None
+        try:
+            return MeasurementOutcome(self._automatic, sampler.result(), None)
+        except GeometryError as error:
+            return MeasurementOutcome(self._automatic, None, error)
