@@ -11,6 +11,7 @@ actuators the driver takes back aborts at once.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 import math
 
@@ -59,6 +60,7 @@ from skin_ros.diagnostics import (
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
+from skin_ros.sample_time import SampleTime
 from skin_ros.segment import OWNER_TOPIC, segment_context, SegmentParameters
 
 _SETTLE = SettleCriteria()
@@ -165,8 +167,12 @@ class Learner(SkinNode):
         self.curvature_topic = self.resolve_topic_name(topic('curvature'))
         self.create_subscription(Vector3Stamped, topic('curvature'), self._on_curvature,
                                  STREAM_QOS)
+        # rclpy's annotation omits the (message, info) callback it supports.
         self.create_subscription(Float64MultiArray, topic('pressure/measured'),
-                                 self._on_pressure, STREAM_QOS)
+                                 self._on_pressure, STREAM_QOS)  # type: ignore[arg-type]
+        #: Samples are timed by the stream they came in, not by when they are handled: a
+        #: learner that falls behind judges settling on the same times, and so does a replay.
+        self.sample_time = SampleTime(self)
         self.create_subscription(SegmentGeometry, topic('geometry'), self._on_geometry,
                                  LATCHED_QOS)
         self._server = ActionServer(
@@ -218,19 +224,24 @@ class Learner(SkinNode):
             self.get_logger().warning('curvature refused: not finite (1/m)',
                                       throttle_duration_sec=1.0)
             return
-        now = self._now()
+        # The estimator stamps each curvature with its raw sample's time; unstamped, the clock.
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        now = stamp * 1e-9 if stamp else self._now()
         self.readings.note_curvature(now)
         if self._goal is not None:
             self._handle(self._goal.sequence.curvature(now, kx, ky))
 
-    def _on_pressure(self, msg: Float64MultiArray) -> None:
+    def _on_pressure(self, msg: Float64MultiArray, info: Mapping[str, int]) -> None:
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
             self.get_logger().warning(f'pressure/measured refused: {error}',
                                       throttle_duration_sec=1.0)
             return
-        now = self._now()
+        arrival = self.sample_time.of(info)
+        if arrival is None:
+            return  # use_sim_time and no /clock yet: the sample has no time
+        now = arrival.nanoseconds * 1e-9
         self.readings.note_pressures(now, values)
         if self._goal is not None:
             self._handle(self._goal.sequence.pressures(now, values))

@@ -71,5 +71,19 @@ def sample_statistics(samples: Sequence[float] | FloatArray) -> SampleStatistics
     if count == 1:
         return SampleStatistics(mean=mean, std=0.0, ci95=math.inf, count=1)
     std = float(values.std(ddof=1))
-    ci95 = float(stats.t.ppf(0.975, count - 1)) * std / math.sqrt(count)
-    return SampleStatistics(mean=mean, std=std, ci95=ci95, count=count)
+    return SampleStatistics(mean=mean, std=std, ci95=ci95_half_width(std, count), count=count)
+
+
+def ci95_half_width(std: float, count: int) -> float:
+    """
+    Half width of the 95 % confidence interval of a mean: t(0.975, n - 1) std / sqrt(n).
+
+    ``std`` is the sample standard deviation (n - 1) of ``count`` samples; inf for one sample
+    (a learned model states only K_b, its std and n, and this gives its interval back).
+    """
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f'count must be an integer >= 1 (samples), got {count!r}')
+    std = non_negative('std', std, '(sample units)')
+    if count == 1:
+        return math.inf
+    return float(stats.t.ppf(0.975, count - 1)) * std / math.sqrt(count)

@@ -127,3 +127,16 @@ def test_learning_sequence_recovers_the_stiffness(stiffness_kn_mm2):
     assert result.mean == pytest.approx(stiffness, rel=1e-9)
     assert result.std < 1e-9
     assert [p / PSI for p in defaults.LEARNING_PRESSURES] == pytest.approx([15.0, 18.5, 22.0])
+
+
+def test_ci95_half_width_gives_a_learned_models_interval_back():
+    from skin_model.stiffness import ci95_half_width, sample_statistics
+
+    samples = [0.061, 0.066, 0.064, 0.069, 0.063, 0.065, 0.062, 0.068, 0.067, 0.064, 0.066, 0.063]
+    stats = sample_statistics(samples)
+    # t(0.975, 11) = 2.201: by hand, 2.201 std / sqrt(12).
+    assert ci95_half_width(stats.std, 12) == pytest.approx(2.201 * stats.std / 12**0.5, rel=1e-3)
+    assert ci95_half_width(stats.std, stats.count) == stats.ci95
+    assert ci95_half_width(0.0, 1) == math.inf
+    with pytest.raises(ValueError, match='count'):
+        ci95_half_width(0.01, 0)
