@@ -69,7 +69,9 @@ def test_declared_package_dependencies_exist(package):
     manifest = ET.parse(REPO / package / 'package.xml').getroot()
     python_modules = {'python3-numpy': 'numpy', 'python3-scipy': 'scipy', 'python3-yaml': 'yaml',
                       'python3-serial': 'serial', 'python3-smbus2': 'smbus2',
-                      'python3-pytest': 'pytest', 'python3-hypothesis': 'hypothesis'}
+                      'python3-pytest': 'pytest', 'python3-hypothesis': 'hypothesis',
+                      'python3-matplotlib': 'matplotlib', 'python3-rich': 'rich',
+                      'python3-mcap-pip': 'mcap', 'python3-rosbags-pip': 'rosbags'}
     for tag in ('depend', 'exec_depend', 'test_depend'):
         for element in manifest.findall(tag):
             name = element.text

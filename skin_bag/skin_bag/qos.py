@@ -1,0 +1,110 @@
+"""QoS profiles as a bag stores them (rosbag2 version 9) and as rclpy offers and requests them."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from io import StringIO
+from typing import TYPE_CHECKING
+
+from rclpy.duration import Duration
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2.metadata import dump_qos_v9
+from ruamel.yaml import YAML
+
+if TYPE_CHECKING:
+    from rosbags.rosbag2.metadata import QosDict
+
+NS_PER_S = 1_000_000_000
+
+
+def _time(duration: Duration) -> QosTime:
+    sec, nsec = divmod(int(duration.nanoseconds), NS_PER_S)
+    return QosTime(sec, nsec)
+
+
+def _duration(time: QosTime) -> Duration:
+    return Duration(seconds=time.sec, nanoseconds=time.nsec)
+
+
+def from_rclpy(profile: QoSProfile) -> Qos:
+    """Return the bag's form of an rclpy QoS profile (the enums share rmw's numbers)."""
+    return Qos(
+        QosHistory(int(profile.history)),
+        int(profile.depth),
+        QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)),
+        _time(profile.deadline),
+        _time(profile.lifespan),
+        QosLiveliness(int(profile.liveliness)),
+        _time(profile.liveliness_lease_duration),
+        bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def to_rclpy(qos: Qos, min_depth: int = 1) -> QoSProfile:
+    """Return an rclpy profile for a recorded one (policies the bag left UNKNOWN: defaults)."""
+    profile = QoSProfile(depth=max(int(qos.depth), min_depth))
+    if qos.history in (QosHistory.KEEP_LAST, QosHistory.KEEP_ALL):
+        profile.history = HistoryPolicy(qos.history.value)
+    if qos.reliability in (QosReliability.RELIABLE, QosReliability.BEST_EFFORT):
+        profile.reliability = ReliabilityPolicy(qos.reliability.value)
+    if qos.durability in (QosDurability.TRANSIENT_LOCAL, QosDurability.VOLATILE):
+        profile.durability = DurabilityPolicy(qos.durability.value)
+    if qos.liveliness in (QosLiveliness.AUTOMATIC, QosLiveliness.MANUAL_BY_TOPIC):
+        profile.liveliness = LivelinessPolicy(qos.liveliness.value)
+    # rmw's "infinite" (2^63 - 1 ns, written by rosbag2) and 0 both mean no limit.
+    for name in ('deadline', 'lifespan', 'liveliness_lease_duration'):
+        time: QosTime = getattr(qos, name)
+        if 0 < time.sec < 2**31:
+            setattr(profile, name, _duration(time))
+    return profile
+
+
+def subscription_profile(offered: Sequence[QoSProfile], depth: int) -> QoSProfile:
+    """
+    Return the profile a recorder subscribes with, matching every offered profile (rosbag2's).
+
+    Reliable when every publisher is reliable (a best effort publisher serves no reliable
+    subscriber), transient local when every publisher is (latched topics keep their last value),
+    keep last ``depth`` deep so a slow moment does not lose a burst.
+    """
+    reliable = bool(offered) and all(
+        p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = bool(offered) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def metadata_profiles(profiles: Sequence[Qos]) -> list[QosDict]:
+    """Return ``offered_qos_profiles`` as metadata.yaml version 9 lists them."""
+    return dump_qos_v9(list(profiles))
+
+
+def channel_profiles(profiles: Sequence[Qos]) -> str:
+    """Return ``offered_qos_profiles`` as an MCAP channel's metadata holds it (YAML text)."""
+    if not profiles:
+        return ''
+    stream = StringIO()
+    yaml = YAML(typ='safe')
+    yaml.default_flow_style = False
+    yaml.dump(metadata_profiles(profiles), stream)
+    return stream.getvalue().strip()

@@ -1,0 +1,112 @@
+"""Which topics a recorder takes: the robot's (DESIGN §3), /diagnostics, /clock, or a choice."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+import re
+
+#: Global topics of the stack the default set takes besides the robot's namespace: every node's
+#: parameters (declared at start-up, then each change) are how a replay knows their settings.
+GLOBAL_TOPICS = ('/diagnostics', '/clock', '/parameter_events')
+
+
+def hidden(name: str) -> bool:
+    """Tell whether a topic is hidden (a name component starting with '_', e.g. _action)."""
+    return any(part.startswith('_') for part in name.split('/'))
+
+
+def check_topic_name(name: str, topic: str) -> str:
+    """Return ``topic`` if it is an absolute ROS topic name; ValueError naming ``name`` if not."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    if not topic.startswith('/'):
+        raise ValueError(f"{name}: {topic!r} must be an absolute topic name ('/...')")
+    try:
+        validate_full_topic_name(topic)
+    except InvalidTopicNameException as error:
+        raise ValueError(f'{name}: {topic!r} is not a valid topic name ({error})') from None
+    return topic
+
+
+def compile_pattern(name: str, pattern: str) -> re.Pattern[str] | None:
+    """Compile a parameter's regular expression ('' = none); ValueError names the parameter."""
+    if not pattern:
+        return None
+    try:
+        return re.compile(pattern)
+    except re.error as error:
+        raise ValueError(f'{name}: {pattern!r} is not a regular expression ({error})') from None
+
+
+@dataclass(frozen=True)
+class TopicSelection:
+    """
+    The topics to record.
+
+    By default every topic under ``/<robot>/`` (the segments' streams, models, controller
+    outputs, the robot's own topics) plus /diagnostics, /clock and /parameter_events when
+    published. ``topics`` (absolute names) and ``pattern`` choose instead; ``everything`` takes
+    every topic; ``exclude`` always wins. Hidden topics (``_action``, ``_private``) only with
+    ``include_hidden``.
+    """
+
+    robot: str
+    topics: frozenset[str] = frozenset()
+    pattern: re.Pattern[str] | None = None
+    exclude: re.Pattern[str] | None = None
+    everything: bool = False
+    include_hidden: bool = False
+
+    @property
+    def default(self) -> bool:
+        return not (self.topics or self.pattern or self.everything)
+
+    def wants(self, name: str) -> bool:
+        if self.exclude is not None and self.exclude.search(name):
+            return False
+        if name in self.topics:
+            return True  # named explicitly: hidden or not
+        if hidden(name) and not self.include_hidden:
+            return False
+        if self.everything:
+            return True
+        if self.pattern is not None and self.pattern.search(name):
+            return True
+        return self.default and (name.startswith(f'/{self.robot}/') or name in GLOBAL_TOPICS)
+
+    def missing(self, seen: Iterable[str]) -> list[str]:
+        """Return the topics named explicitly that are not among ``seen``."""
+        return sorted(self.topics - set(seen))
+
+
+#: The topics of every segment (DESIGN §3), relative to /<robot>/<segment>: (type, QoS kind).
+SEGMENT_TOPICS = {
+    'sensors/raw': ('std_msgs/msg/Float64MultiArray', 'stream'),
+    'sensors/length': ('std_msgs/msg/Float64MultiArray', 'stream'),
+    'curvature': ('geometry_msgs/msg/Vector3Stamped', 'stream'),
+    'curvature/reference': ('geometry_msgs/msg/Vector3Stamped', 'command'),
+    'pressure/command': ('std_msgs/msg/Float64MultiArray', 'command'),
+    'pressure/measured': ('std_msgs/msg/Float64MultiArray', 'stream'),
+    'pressure/applied': ('std_msgs/msg/Float64MultiArray', 'stream'),
+    'ground_truth/curvature': ('geometry_msgs/msg/Vector3Stamped', 'stream'),
+    'geometry': ('skin_interfaces/msg/SegmentGeometry', 'latched'),
+    'model': ('skin_interfaces/msg/SegmentModel', 'latched'),
+    'actuation/owner': ('std_msgs/msg/String', 'latched'),
+}
+#: The stack's global topics: (type, QoS kind).
+STACK_TOPICS = {
+    '/clock': ('rosgraph_msgs/msg/Clock', 'clock'),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', 'diagnostics'),
+    '/parameter_events': ('rcl_interfaces/msg/ParameterEvent', 'parameters'),
+}
+
+
+def known_topics(robot: str, segments: Iterable[str]) -> dict[str, tuple[str, str]]:
+    """Every topic of DESIGN §3 a stack of ``segments`` publishes, with its type and QoS kind."""
+    topics = dict(STACK_TOPICS)
+    for segment in segments:
+        for name, spec in SEGMENT_TOPICS.items():
+            topics[f'/{robot}/{segment}/{name}'] = spec
+    return topics
