@@ -15,13 +15,18 @@ setup(
     maintainer='skin stack maintainers',
     maintainer_email='skin-stack@example.org',
     description=(
-        'Recording, playback, offline replay and reports of skin sessions as MCAP bags '
-        '(later phase).'
+        'Recording, playback, offline replay and reports of skin sessions as MCAP rosbag2 bags.'
     ),
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'record = skin_bag.executables:record',
+            'play = skin_bag.executables:play',
+            'info = skin_bag.executables:info',
+            'recover = skin_bag.executables:recover',
+            'replay = skin_bag.executables:replay',
+            'report = skin_bag.executables:report',
         ],
     },
 )

@@ -1,0 +1,731 @@
+"""
+``replay``: the estimator, learner and controller code over a bag's streams, offline.
+
+It runs the skin_model objects the nodes run, fed what the nodes were fed and configured as the
+bag's /parameter_events say the nodes were, as fast as the CPU allows, and compares what they
+give with what the nodes published in the session:
+
+- estimator (per segment): ``SegmentEstimator`` and ``RestMeasurements`` on sensors/raw and
+  pressure/measured, each sample at its sample time (skin_bag.session), from the raw sample the
+  recorded estimator began with (found by its first sensors/length, which a restarted filter
+  gives from one sample alone); the curvature is compared with the recorded curvature, sample by
+  sample (by stamp);
+- controller (per controller node whose outputs are in the bag, while it was enabled): a
+  ``CurvatureController`` on the replayed curvature, the recorded curvature/reference and model,
+  periods scheduled by ``PeriodSchedule`` on each curvature sample at the controller's clock; its
+  feedforward and feedback are compared with the recorded ones, period by period (the error
+  output's stamp names the sample). The controller's clock is an input the bag does not hold
+  outright: where the node ran a period on a sample, its clock and the moment it ran are its
+  outputs' stamp and publish time (the reference and model it had are the last published
+  before that moment); on the other samples, the last /clock published before the sample;
+- learner (per segment, for each time the learner held the actuators, actuation/owner): a
+  ``LearningSequence`` with the learner's settings and the default goal, started at its first
+  command, on the replayed curvature (timed by its stamps, as the learner times it) and the
+  recorded pressures (timed by the /clock before them), in publish order, ticked at its check
+  rate; its steps and learned K_b are compared with the recorded commands and model.
+
+A learn_geometry request during the session (a service call, not in the bag) is not replayed;
+the start-up geometry is. When the bag lacks the raw samples the recorded estimator began with
+(a recorder started after it), its recorded geometry is set where it published it instead, and
+the replay says so: the filters forget their start within a few samples, the window cannot be
+measured again.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+import heapq
+import math
+import time
+from typing import Any
+
+from skin_bag.session import NS_PER_S, Sample, SegmentStreams, Session, SessionError
+from skin_model.control import (
+    ControlModel,
+    CurvatureController,
+    DEFAULT_KD,
+    DEFAULT_KP,
+    DEFAULT_RATE,
+)
+from skin_model.estimation import (
+    DEFAULT_GEOMETRY_DURATION,
+    DEFAULT_MIN_GEOMETRY_SAMPLES,
+    DEFAULT_REST_PRESSURE,
+    DEFAULT_STALE_TIMEOUT,
+    Estimate,
+    RestMeasurements,
+    SegmentEstimator,
+)
+from skin_model.filters import DEFAULT_ALPHA
+from skin_model.geometry import RestGeometry
+from skin_model.kinematics import STRETCH_THRESHOLD
+from skin_model.learning import (
+    DEFAULT_SETTLE_TIMEOUT,
+    DEFAULT_VENT_PRESSURE,
+    Finished,
+    LearningSequence,
+    plan_steps,
+    Readings,
+    SequenceSettings,
+    SettleCriteria,
+    StepStarted,
+)
+from skin_model.scheduling import PeriodSchedule
+from skin_model.skin import SegmentSpec
+
+#: The stated tolerances of a replay against its session (README, CI).
+CURVATURE_TOLERANCE = 1e-9  # 1/m: the estimator is deterministic given its inputs and times
+COMMAND_TOLERANCE = 1.0  # Pa: feedforward and feedback of each period
+STIFFNESS_TOLERANCE = 0.02  # fraction of the recorded K_b
+#: s: when each learning step began. The learner takes each sample on its own clock as it
+#: arrives, which the bag does not hold: a replay times it by its publish time, and a learner
+#: lagging on a loaded machine starts its steps up to a few samples later.
+STEP_TIME_TOLERANCE = 0.3
+#: How many references back a controller's held reference is looked for.
+REFERENCE_LOOKBACK = 20
+#: Samples the estimator start is checked over (its first sensors/length messages).
+ALIGNMENT_SAMPLES = 20
+
+
+@dataclass
+class Comparison:
+    """Replayed against recorded values of one stream."""
+
+    matched: int = 0
+    max_difference: float = 0.0
+    replayed_only: int = 0  # replayed samples with no recorded one
+    recorded_only: int = 0  # recorded samples the replay did not give
+
+    def add(self, difference: float) -> None:
+        self.matched += 1
+        if not math.isfinite(difference):
+            difference = math.inf
+        self.max_difference = max(self.max_difference, difference)
+
+
+@dataclass
+class EstimatorReplay:
+    segment: str
+    start_index: int  # the raw sample the recorded estimator began with
+    aligned: bool  # its first lengths were reproduced exactly
+    samples: int
+    curvature: Comparison
+    geometry: tuple[float, float] | None  # replayed (radius, length), m
+    recorded_geometry: tuple[float, float] | None
+    skipped: int  # raw samples the live estimator never took (not replayed either)
+    output: list[tuple[Sample, tuple[float, float]]] = field(default_factory=list, repr=False)
+
+
+@dataclass
+class ControllerReplay:
+    node: str
+    mode: str
+    spans: int
+    periods: int
+    feedforward: Comparison
+    feedback: Comparison
+    error: Comparison
+
+
+@dataclass
+class LearnerReplay:
+    segment: str
+    steps: int
+    recorded_steps: int
+    step_time: Comparison  # s, replayed minus recorded step starts
+    stiffness: float  # N m^2 replayed (NaN when it failed)
+    recorded_stiffness: float  # N m^2 from the model the learner published (NaN when none)
+    message: str
+
+    @property
+    def stiffness_error(self) -> float:
+        if not (math.isfinite(self.stiffness) and math.isfinite(self.recorded_stiffness)):
+            return math.inf
+        return abs(self.stiffness - self.recorded_stiffness) / self.recorded_stiffness
+
+
+@dataclass
+class ReplayResult:
+    bag: str
+    duration: float  # s of session
+    elapsed: float  # s of CPU time the replay took
+    estimators: list[EstimatorReplay]
+    controllers: list[ControllerReplay]
+    learners: list[LearnerReplay]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def speed(self) -> float:
+        """Session time replayed per second of replay (a multiple of real time)."""
+        return self.duration / self.elapsed if self.elapsed > 0.0 else math.inf
+
+    def failures(self) -> list[str]:
+        """List what is outside the stated tolerances ([] when the replay reproduces it)."""
+        out = []
+        for e in self.estimators:
+            c = e.curvature
+            if not e.aligned and e.recorded_geometry is None:
+                out.append(f'{e.segment}: the recorded estimator start was not found')
+            if c.max_difference > CURVATURE_TOLERANCE or c.recorded_only or not c.matched:
+                out.append(f'{e.segment}: curvature differs by up to {c.max_difference:.3g} 1/m '
+                           f'over {c.matched} samples ({c.recorded_only} recorded samples not '
+                           'replayed)')
+        for ctl in self.controllers:
+            for name, comparison in (('feedforward', ctl.feedforward),
+                                     ('feedback', ctl.feedback)):
+                if comparison.max_difference > COMMAND_TOLERANCE or comparison.recorded_only:
+                    out.append(f'{ctl.node}: {name} differs by up to '
+                               f'{comparison.max_difference:.3g} Pa '
+                               f'({comparison.recorded_only} recorded periods unmatched)')
+        for learner in self.learners:
+            if learner.steps != learner.recorded_steps:
+                out.append(f'{learner.segment}: {learner.steps} learning steps replayed, '
+                           f'{learner.recorded_steps} recorded')
+            if learner.step_time.max_difference > STEP_TIME_TOLERANCE:
+                out.append(f'{learner.segment}: a learning step began '
+                           f'{learner.step_time.max_difference:.3f} s from the recorded one')
+            if learner.stiffness_error > STIFFNESS_TOLERANCE:
+                out.append(f'{learner.segment}: K_b {learner.stiffness * 1e3:.2f} kN mm^2 '
+                           f'replayed, {learner.recorded_stiffness * 1e3:.2f} recorded')
+        return out
+
+    def figures(self) -> dict[str, Any]:
+        """Return the comparison as plain data (``replay --json``)."""
+        def comparison(c: Comparison) -> dict[str, Any]:
+            return {'matched': c.matched, 'max_difference': c.max_difference,
+                    'replayed_only': c.replayed_only, 'recorded_only': c.recorded_only}
+
+        return {
+            'bag': self.bag, 'duration': self.duration, 'elapsed': self.elapsed,
+            'speed': self.speed,
+            'tolerances': {'curvature': CURVATURE_TOLERANCE, 'command': COMMAND_TOLERANCE,
+                           'stiffness': STIFFNESS_TOLERANCE, 'step_time': STEP_TIME_TOLERANCE},
+            'estimators': [{'segment': e.segment, 'start_index': e.start_index,
+                            'aligned': e.aligned, 'samples': e.samples,
+                            'curvature': comparison(e.curvature), 'skipped': e.skipped}
+                           for e in self.estimators],
+            'controllers': [{'node': c.node, 'mode': c.mode, 'spans': c.spans,
+                             'periods': c.periods, 'feedforward': comparison(c.feedforward),
+                             'feedback': comparison(c.feedback), 'error': comparison(c.error)}
+                            for c in self.controllers],
+            'learners': [{'segment': learner.segment, 'steps': learner.steps,
+                          'recorded_steps': learner.recorded_steps,
+                          'step_time': comparison(learner.step_time),
+                          'stiffness': learner.stiffness,
+                          'recorded_stiffness': learner.recorded_stiffness,
+                          'message': learner.message} for learner in self.learners],
+            'notes': list(self.notes),
+            'failures': self.failures(),
+        }
+
+    def describe(self) -> str:
+        lines = [f'replay of {self.bag}: {self.duration:.1f} s of session in {self.elapsed:.2f} s '
+                 f'of CPU ({self.speed:.0f}x real time)']
+        for e in self.estimators:
+            c = e.curvature
+            geometry = (f'r {e.geometry[0] * 1e3:.3f} mm, l {e.geometry[1] * 1e3:.2f} mm'
+                        if e.geometry else 'no geometry')
+            lines.append(f'  estimator {e.segment}: {e.samples} raw samples from #{e.start_index}'
+                         f' ({"aligned" if e.aligned else "NOT aligned"}), {geometry}; curvature '
+                         f'{c.matched} samples matched, max difference {c.max_difference:.3g} '
+                         f'1/m (tolerance {CURVATURE_TOLERANCE:g}), {c.recorded_only} recorded '
+                         f'samples not replayed; {e.skipped} raw samples the live estimator '
+                         'never took (not replayed)')
+        for ctl in self.controllers:
+            lines.append(f'  controller {ctl.node} ({ctl.mode}): {ctl.periods} periods in '
+                         f'{ctl.spans} enabled spans; feedforward max difference '
+                         f'{ctl.feedforward.max_difference:.3g} Pa, feedback '
+                         f'{ctl.feedback.max_difference:.3g} Pa (tolerance '
+                         f'{COMMAND_TOLERANCE:g} Pa), {ctl.feedback.recorded_only} recorded '
+                         'periods unmatched')
+        for learner in self.learners:
+            lines.append(f'  learner {learner.segment}: {learner.steps} steps '
+                         f'({learner.recorded_steps} recorded), step starts within '
+                         f'{learner.step_time.max_difference:.3f} s (tolerance '
+                         f'{STEP_TIME_TOLERANCE:g} s); K_b {learner.stiffness * 1e3:.2f} kN mm^2, '
+                         f'recorded {learner.recorded_stiffness * 1e3:.2f} (tolerance '
+                         f'{STIFFNESS_TOLERANCE:.0%}): {learner.message}')
+        lines += [f'  note: {n}' for n in self.notes]
+        failures = self.failures()
+        lines.append('  within the stated tolerances' if not failures else
+                     '  OUTSIDE the stated tolerances:\n' + '\n'.join(f'    {f}' for f in
+                                                                      failures))
+        return '\n'.join(lines)
+
+
+# --- parameters as the nodes declared them ----------------------------------------------------
+def _number(params: dict[str, Any], name: str, default: float) -> float:
+    value = params.get(name, default)
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) \
+        else default
+
+
+def _node_name(session: Session, segment: SegmentStreams, name: str) -> str:
+    return f'{segment.namespace}/{name}'
+
+
+# --- estimator ---------------------------------------------------------------------------------
+def _pipeline(session: Session, spec: SegmentSpec, params: dict[str, Any]
+              ) -> tuple[SegmentEstimator, RestMeasurements]:
+    pipeline = SegmentEstimator(
+        spec.skin, spec.curvature_offset,
+        alpha=_number(params, 'alpha', DEFAULT_ALPHA),
+        offset_mode=str(params.get('offset_mode', 'per_axis')),
+        stretch_threshold=_number(params, 'stretch_threshold', STRETCH_THRESHOLD),
+        stale_timeout=_number(params, 'stale_timeout', DEFAULT_STALE_TIMEOUT),
+    )
+    measurements = RestMeasurements(
+        spec.skin,
+        _number(params, 'geometry_duration', DEFAULT_GEOMETRY_DURATION),
+        min_samples=int(_number(params, 'min_geometry_samples', DEFAULT_MIN_GEOMETRY_SAMPLES)),
+        rest_pressure=_number(params, 'rest_pressure', DEFAULT_REST_PRESSURE),
+    )
+    return pipeline, measurements
+
+
+def _timed(session: Session, samples: Sequence[Sample]) -> list[tuple[int, Sample]]:
+    """Return the samples that have a sample time, with it (ns)."""
+    out = []
+    for sample in samples:
+        t = session.time_of(sample.publish_time, sample.log_time)
+        if t is not None:
+            out.append((t, sample))
+    return out
+
+
+def _same_lengths(estimate: Estimate, recorded: Sample) -> bool:
+    return all(a == b or (math.isnan(a) and math.isnan(b))
+               for a, b in zip(estimate.lengths, recorded.values, strict=True))
+
+
+def _start_by_lengths(session: Session, spec: SegmentSpec, params: dict[str, Any],
+                      raws: list[tuple[int, Sample]], lengths: list[Sample]) -> int | None:
+    """Find the raw sample from which the first recorded sensors/length are reproduced."""
+    first = lengths[0].publish_time
+    last = bisect_right([s.publish_time for _, s in raws], first)
+    check = lengths[:ALIGNMENT_SAMPLES]
+    for start in range(last - 1, -1, -1):
+        pipeline, _ = _pipeline(session, spec, params)
+        for offset, recorded in enumerate(check):
+            if start + offset >= len(raws):
+                break
+            t, raw = raws[start + offset]
+            if not _same_lengths(pipeline.update(raw.values, t * 1e-9), recorded):
+                break
+        else:
+            return start
+    return None
+
+
+def _start_by_geometry(session: Session, spec: SegmentSpec, params: dict[str, Any],
+                       raws: list[tuple[int, Sample]], geometry: Sample) -> int | None:
+    """
+    Find the raw sample from which the recorded start-up geometry is measured again exactly.
+
+    The estimator publishes its geometry on the sample that closes the window, so the window
+    opened about one geometry_duration of sample time before the last raw sample published before
+    the geometry: the candidates nearest that are tried first.
+    """
+    last = bisect_right([s.publish_time for _, s in raws], geometry.publish_time) - 1
+    if last < 0:
+        return None
+    duration = round(_number(params, 'geometry_duration', DEFAULT_GEOMETRY_DURATION) * NS_PER_S)
+    times = [t for t, _ in raws]
+    predicted = bisect_right(times, times[last] - duration) - 1
+    candidates = sorted(range(last + 1), key=lambda k: abs(k - predicted))[:4 * ALIGNMENT_SAMPLES]
+    wanted = geometry.values[:6]
+    for start in candidates:
+        pipeline, measurements = _pipeline(session, spec, params)
+        for t, raw in raws[start:last + 1]:
+            estimate = pipeline.update(raw.values, t * 1e-9)
+            outcome = measurements.sample(pipeline, estimate, t * 1e-9)
+            if outcome is not None and outcome.geometry is not None:
+                g = outcome.geometry
+                if (g.radius, g.length, *g.rest_lengths) == wanted:
+                    return start
+                break
+    return None
+
+
+def _estimator_start(session: Session, spec: SegmentSpec, params: dict[str, Any],
+                     raws: list[tuple[int, Sample]], segment: SegmentStreams) -> tuple[int, bool]:
+    """
+    Find the raw sample the recorded estimator began with: (index, found).
+
+    Only from there are its outputs reproduced exactly (a filter restarts on its first sample, the
+    start-up geometry averages the window its first sane sample opens). Found by its first
+    sensors/length when they are in the bag, else by its start-up geometry; otherwise the first
+    sample with a time is taken.
+    """
+    start = None
+    if segment.lengths:
+        start = _start_by_lengths(session, spec, params, raws, segment.lengths)
+    if start is None and segment.geometry:
+        start = _start_by_geometry(session, spec, params, raws, segment.geometry[0])
+    return (start, True) if start is not None else (0, False)
+
+
+def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorReplay:
+    spec = session.experiment.segment(segment.name)
+    params = session.node_parameters(_node_name(session, segment, 'estimator'))
+    raws = [(t, s) for t, s in _timed(session, segment.raw) if len(s.values) == 6]
+    start, aligned = _estimator_start(session, spec, params, raws, segment)
+    pipeline, measurements = _pipeline(session, spec, params)
+    # Without its start, the recorded geometry from where the estimator published it.
+    given = None if aligned or not segment.geometry else _recorded_geometry(segment.geometry[0])
+    pressures = [(t, s) for t, s in _timed(session, segment.pressure) if len(s.values) == 4]
+    next_pressure = 0
+    output: list[tuple[Sample, tuple[float, float]]] = []
+    geometry = None
+    # Between its first and last recorded curvature the live estimator published one for every
+    # raw sample it took: one it has none for it never took (its queue overflowed under load),
+    # and neither does the replay, which would otherwise filter in what the node never saw.
+    live: dict[int, int] = {}
+    for item in segment.curvature:
+        live[item.stamp] = live.get(item.stamp, 0) + 1
+    first_live = min(live, default=-1)
+    last_live = max(live, default=-1)
+    skipped = 0
+    for t, raw in raws[start:]:
+        # The pressures the estimator took before this sample (publish order).
+        while (next_pressure < len(pressures)
+               and pressures[next_pressure][1].publish_time < raw.publish_time):
+            measurements.pressures(pressures[next_pressure][1].values)
+            next_pressure += 1
+        now = t * 1e-9
+        if given is not None and raw.publish_time > segment.geometry[0].publish_time:
+            pipeline.geometry = given
+            geometry = (given.radius, given.length)
+            given = None
+        if first_live <= t <= last_live and pipeline.geometry is not None:
+            if not live.get(t):
+                skipped += 1
+                continue
+            live[t] -= 1
+        estimate = pipeline.update(raw.values, now)
+        if estimate.curvature is not None:
+            output.append((Sample(raw.publish_time, raw.log_time, estimate.curvature, t),
+                           estimate.curvature))
+        outcome = measurements.sample(pipeline, estimate, now) if aligned else None
+        if outcome is not None and outcome.geometry is not None and geometry is None:
+            geometry = (outcome.geometry.radius, outcome.geometry.length)
+    comparison = Comparison()
+    # Two samples can share a stamp (the driver published one plant time twice): in order.
+    recorded: dict[int, list[Sample]] = {}
+    for item in segment.curvature:
+        recorded.setdefault(item.stamp, []).append(item)
+    taken: dict[int, int] = {}
+    # Each replayed sample carries the times of the recorded one it matches: when the live
+    # estimator published it and when it arrived (what the controller and learner saw).
+    timed: list[tuple[Sample, tuple[float, float]]] = []
+    # Replayed samples before the first recorded one (published before the recorder matched
+    # the estimator) or after the last (the estimator had stopped) are no difference; those
+    # between are samples the live estimator never took (its queue overflowed under load).
+    first, last = min(recorded, default=-1), max(recorded, default=-1)
+    for sample, kappa in output:
+        candidates = recorded.get(sample.stamp, [])
+        index = taken.get(sample.stamp, 0)
+        if index >= len(candidates):
+            if first <= sample.stamp <= last:
+                comparison.replayed_only += 1
+            timed.append((sample, kappa))
+            continue
+        taken[sample.stamp] = index + 1
+        match = candidates[index]
+        values = match.values
+        comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
+        timed.append((Sample(match.publish_time, match.log_time, kappa, sample.stamp), kappa))
+    comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
+    recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
+                         if segment.geometry else None)
+    return EstimatorReplay(segment.name, start, aligned, len(raws) - start - skipped, comparison,
+                           geometry, recorded_geometry, skipped, timed)
+
+
+def _recorded_geometry(sample: Sample) -> RestGeometry:
+    radius, length, r1, r2, r3, r4 = sample.values[:6]
+    return RestGeometry(radius=radius, length=length, rest_lengths=(r1, r2, r3, r4))
+
+
+# --- controller --------------------------------------------------------------------------------
+def _latest(samples: Sequence[Sample], keys: Sequence[int], publish_time: int) -> Sample | None:
+    index = bisect_right(keys, publish_time) - 1
+    return samples[index] if index >= 0 else None
+
+
+def _spans(samples: Sequence[Sample], gap: int) -> list[list[Sample]]:
+    """Split the outputs of a controller into the spans it was enabled (gaps longer than gap)."""
+    spans: list[list[Sample]] = []
+    for sample in samples:
+        if spans and sample.stamp - spans[-1][-1].stamp <= gap:
+            spans[-1].append(sample)
+        else:
+            spans.append([sample])
+    return spans
+
+
+def _held_reference(law: CurvatureController, references: Sequence[Sample],
+                    keys: Sequence[int], handled: int,
+                    used: tuple[float, ...] | None) -> Sample | None:
+    """
+    Return the reference the controller held when it ran: the newest it had taken.
+
+    That is the last one published before it ran, unless it had not taken that one yet (its
+    executor ran the curvature first): then an earlier one, the newest whose clamped value is the
+    reference the node says it used.
+    """
+    index = bisect_right(keys, handled) - 1
+    if index < 0:
+        return None
+    if used is None:
+        return references[index]
+    for candidate in range(index, max(-1, index - REFERENCE_LOOKBACK), -1):
+        kx, ky = references[candidate].values
+        reachable = law.reachable
+        clamped = reachable.clamp(kx, ky)[:2] if reachable is not None else (kx, ky)
+        if clamped == used:
+            return references[candidate]
+    return references[index]
+
+
+def replay_controller(session: Session, segment: SegmentStreams, node: str,
+                      outputs: dict[str, list[Sample]],
+                      curvature: list[tuple[Sample, tuple[float, float]]]) -> ControllerReplay:
+    spec = session.experiment.segment(segment.name)
+    params = session.node_parameters(node)
+    if 'mode' not in params:
+        raise SessionError(f'{session.bag.path}: no parameters of {node} in /parameter_events '
+                           '(record from before the stack starts)')
+    mode = str(params['mode'])
+    rate = _number(params, 'rate', DEFAULT_RATE)
+    stiffness_source = str(params.get('stiffness_source', 'learned'))
+    fixed = _number(params, 'bending_stiffness', math.nan)
+    errors = outputs.get('error', [])
+    references = segment.reference
+    reference_keys = [s.publish_time for s in references]
+    models = segment.model
+    model_keys = [s.publish_time for s in models]
+    recorded_ff = {e.stamp: f.values for e, f in zip(errors, outputs.get('feedforward', []),
+                                                      strict=False)}
+    recorded_fb = {e.stamp: f.values for e, f in zip(errors, outputs.get('feedback', []),
+                                                      strict=False)}
+    recorded_error = {e.stamp: e.values for e in errors}
+    feedforward, feedback, error = Comparison(), Comparison(), Comparison()
+    by_stamp: dict[int, int] = {}
+    for index, (sample, _) in enumerate(curvature):
+        by_stamp.setdefault(sample.stamp, index)
+    # When the node ran each recorded period: (its clock, the publish time of its outputs, the
+    # reference it used after clamping).
+    ran = {e.stamp: (r.stamp, r.publish_time, r.values)
+           for e, r in zip(errors, outputs.get('reference', []), strict=False)}
+    gap = round(max(3.0 / rate, 0.3) * NS_PER_S)
+    spans = _spans(errors, gap)
+    periods = 0
+    replayed: set[int] = set()
+    for span in spans:
+        first = by_stamp.get(span[0].stamp)
+        if first is None:
+            continue
+        last_stamp = span[-1].stamp
+        law = CurvatureController(mode, session.experiment.max_pressure,
+                                  _number(params, 'kp', DEFAULT_KP),
+                                  _number(params, 'kd', DEFAULT_KD),
+                                  period=1.0 / DEFAULT_RATE,
+                                  hold=_number(params, 'feedback_hold', 0.0))
+        schedule = PeriodSchedule(rate)
+        model_used: Sample | None = None
+        for sample, kappa in curvature[first:]:
+            if sample.stamp > last_stamp:
+                break
+            period = ran.get(sample.stamp)
+            used: tuple[float, ...] | None = None
+            if period is not None:
+                now, handled, used = period
+            else:
+                clock = session.time_of(sample.publish_time, sample.log_time)
+                if clock is None:
+                    continue
+                now, handled = clock, sample.publish_time
+            model = _latest(models, model_keys, handled)
+            if model is not None and model is not model_used:
+                radius, length, learned = model.values[0], model.values[1], model.values[2]
+                law.model = ControlModel(radius, length,
+                                         fixed if stiffness_source == 'fixed' else learned,
+                                         spec.skin.actuators)
+                model_used = model
+            reference = _held_reference(law, references, reference_keys, handled, used)
+            if reference is None:
+                continue
+            dt = schedule.on_sample(now)
+            if dt is None:
+                continue
+            out = law.step((reference.values[0], reference.values[1]), kappa, dt)
+            periods += 1
+            replayed.add(sample.stamp)
+            recorded = recorded_fb.get(sample.stamp)
+            if recorded is None:
+                feedback.replayed_only += 1
+                continue
+            feedback.add(max(abs(a - b) for a, b in zip(out.feedback, recorded, strict=True)))
+            feedforward.add(max(abs(a - b) for a, b in
+                                zip(out.feedforward, recorded_ff[sample.stamp], strict=True)))
+            recorded_e = recorded_error[sample.stamp]
+            error.add(max(abs(out.error[0] - recorded_e[0]), abs(out.error[1] - recorded_e[1])))
+    missing = sum(1 for stamp in recorded_fb if stamp not in replayed)
+    feedback.recorded_only = feedforward.recorded_only = error.recorded_only = missing
+    return ControllerReplay(node, mode, len(spans), periods, feedforward, feedback, error)
+
+
+# --- learner -----------------------------------------------------------------------------------
+def _learner_spans(segment: SegmentStreams, learner: str) -> list[tuple[int, int]]:
+    """(from, to) publish times over which ``learner`` held the segment (actuation/owner)."""
+    spans = []
+    held: int | None = None
+    for publish_time, owner in segment.owner:
+        if owner == learner and held is None:
+            held = publish_time
+        elif owner != learner and held is not None:
+            spans.append((held, publish_time))
+            held = None
+    if held is not None:
+        spans.append((held, 2**63 - 1))
+    return spans
+
+
+def _settings(params: dict[str, Any]) -> SequenceSettings:
+    base = SettleCriteria()
+    criteria = SettleCriteria(
+        window=_number(params, 'settle_window', base.window),
+        creep_time=_number(params, 'creep_time', base.creep_time),
+        tolerance=_number(params, 'settle_tolerance', base.tolerance),
+        floor=_number(params, 'settle_floor', base.floor),
+        band=_number(params, 'settle_band', base.band),
+        pressure_tolerance=_number(params, 'pressure_tolerance', base.pressure_tolerance),
+        pressure_rate=_number(params, 'pressure_rate', base.pressure_rate),
+    )
+    return SequenceSettings(criteria, _number(params, 'vent_pressure', DEFAULT_VENT_PRESSURE),
+                            _number(params, 'rest_timeout', DEFAULT_SETTLE_TIMEOUT),
+                            _number(params, 'stale_timeout', DEFAULT_STALE_TIMEOUT))
+
+
+def _events(session: Session, segment: SegmentStreams,
+            curvature: list[tuple[Sample, tuple[float, float]]], start: int,
+            end: int) -> Iterator[tuple[int, int, str, Any]]:
+    """
+    Yield the learner's inputs published in [start, end] ns, in publish order, with times.
+
+    As the learner times them: a curvature by its stamp (its raw sample's time), a pressure by
+    the last /clock published before it (skin_ros.sample_time).
+    """
+    def curvatures() -> Iterator[tuple[int, int, str, Any]]:
+        for sample, kappa in curvature:
+            if start <= sample.publish_time <= end:
+                yield sample.stamp, sample.publish_time, 'curvature', kappa
+
+    def pressures() -> Iterator[tuple[int, int, str, Any]]:
+        for sample in segment.pressure:
+            if start <= sample.publish_time <= end and len(sample.values) == 4:
+                now = session.time_of(sample.publish_time, sample.log_time)
+                if now is not None:
+                    yield now, sample.publish_time, 'pressures', sample.values
+
+    return heapq.merge(curvatures(), pressures(), key=lambda e: e[1])
+
+
+def replay_learner(session: Session, segment: SegmentStreams,
+                   curvature: list[tuple[Sample, tuple[float, float]]],
+                   geometry: tuple[float, float] | None) -> list[LearnerReplay]:
+    learner = _node_name(session, segment, 'learner')
+    params = session.node_parameters(learner)
+    spec = session.experiment.segment(segment.name)
+    settings = _settings(params)
+    timeout = _number(params, 'settle_timeout', DEFAULT_SETTLE_TIMEOUT)
+    check_period = round(NS_PER_S / _number(params, 'check_rate', 10.0))
+    results = []
+    for begin, end in _learner_spans(segment, learner):
+        commands = [c for c in segment.command if begin <= c.publish_time <= end]
+        started = next((c for c in commands if any(v > 0.0 for v in c.values)), None)
+        if started is None or geometry is None:
+            continue
+        start = session.time_of(started.publish_time, started.log_time)
+        if start is None:
+            continue
+        steps = plan_steps([], [], session.experiment.max_pressure)
+        readings = Readings()
+        for now, _, kind, values in _events(session, segment, curvature, 0,
+                                            started.publish_time):
+            if kind == 'curvature':
+                readings.note_curvature(now * 1e-9)
+            else:
+                readings.note_pressures(now * 1e-9, values)
+        sequence = LearningSequence(steps, timeout, geometry[0], geometry[1], spec, settings,
+                                    readings=readings)
+        events = list(sequence.start(start * 1e-9))
+        next_tick = start + check_period
+        for now, _, kind, values in _events(session, segment, curvature,
+                                            started.publish_time + 1, end):
+            while next_tick <= now and not sequence.done:
+                events += sequence.tick(next_tick * 1e-9, True)
+                next_tick += check_period
+            if sequence.done:
+                break
+            if kind == 'curvature':
+                events += sequence.curvature(now * 1e-9, values[0], values[1])
+            else:
+                events += sequence.pressures(now * 1e-9, values)
+        replayed_starts = [e.at for e in events if isinstance(e, StepStarted)]
+        recorded_starts = []
+        previous: tuple[float, ...] | None = None
+        for command in commands:
+            if command.values != previous and any(v > 0.0 for v in command.values):
+                t = session.time_of(command.publish_time, command.log_time)
+                if t is not None:
+                    recorded_starts.append(t * 1e-9)
+            previous = command.values
+        step_time = Comparison()
+        for a, b in zip(replayed_starts, recorded_starts, strict=False):
+            step_time.add(abs(a - b))
+        finished = sequence.finished
+        stats = finished.result.statistics if isinstance(finished, Finished) else None
+        learned = next((m.values[2] for m in segment.model
+                        if m.publish_time >= begin and m.values[5] == 1.0), math.nan)
+        results.append(LearnerReplay(
+            segment.name, len(replayed_starts), len(recorded_starts), step_time,
+            stats.mean if stats is not None else math.nan, learned,
+            finished.message if finished is not None else 'the sequence did not finish'))
+    return results
+
+
+# --- the whole replay ----------------------------------------------------------------------------
+def replay(session: Session, progress: Callable[[str], None] | None = None) -> ReplayResult:
+    """Replay every segment's estimator, controllers and learner of ``session``."""
+    started = time.process_time()
+    estimators, controllers, learners = [], [], []
+    notes = []
+    if not session.sim_time:
+        notes.append('no /clock in the bag: samples are timed by their receive time, so the '
+                     "replay approximates the nodes' clocks")
+    for segment in session.segments.values():
+        if not segment.raw:
+            continue
+        if progress is not None:
+            progress(segment.name)
+        estimator = replay_estimator(session, segment)
+        estimators.append(estimator)
+        if not estimator.aligned and estimator.recorded_geometry is not None:
+            notes.append(f'{segment.name}: the raw samples the recorded estimator began with are '
+                         'not in the bag; its recorded geometry was set where it published it')
+        for node, outputs in sorted(segment.controllers.items()):
+            try:
+                controllers.append(replay_controller(session, segment, node, outputs,
+                                                     estimator.output))
+            except SessionError as error:
+                notes.append(str(error))
+        geometry = estimator.geometry or estimator.recorded_geometry
+        learners += replay_learner(session, segment, estimator.output, geometry)
+    elapsed = time.process_time() - started
+    duration = session.bag.duration / NS_PER_S
+    return ReplayResult(str(session.bag.path), duration, elapsed, estimators, controllers,
+                        learners, notes)
