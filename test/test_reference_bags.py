@@ -1,0 +1,112 @@
+"""CI replays the reference sessions of bags/: replay reproduces them, report their metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+
+from graph_harness import REPO
+import pytest
+import yaml
+
+from skin_bag.executables import report as report_command
+from skin_bag.reader import open_bag
+from skin_bag.replay import (
+    COMMAND_TOLERANCE,
+    CURVATURE_TOLERANCE,
+    replay,
+    STEP_TIME_TOLERANCE,
+    STIFFNESS_TOLERANCE,
+)
+from skin_bag.report import make_report, read_phases
+from skin_bag.session import Session
+
+BAGS = sorted(p for p in (REPO / 'bags').iterdir() if (p / 'metadata.yaml').is_file())
+#: The sessions bags/README.md lists: one segment on each preset, the two-segment stack.
+EXPECTED = {'dragon': 1, 'smooth': 1, 'stack': 2}
+MAX_SIZE = 2_000_000  # bytes per bag (issue 11)
+
+
+def test_every_reference_session_is_there_and_small():
+    assert {p.name for p in BAGS} == set(EXPECTED)
+    for bag in BAGS:
+        size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
+        assert size < MAX_SIZE, f'{bag.name}: {size} bytes'
+
+
+@pytest.fixture(scope='module', params=BAGS, ids=[p.name for p in BAGS])
+def session(request):
+    return Session.load(request.param)
+
+
+def test_replay_reproduces_the_recorded_curvature_and_commands(session):
+    result = replay(session)
+    assert result.failures() == [], result.describe()
+    segments = EXPECTED[session.bag.path.name]
+    assert len(result.estimators) == segments and len(result.controllers) == segments
+    assert len(result.learners) == segments
+    for estimator in result.estimators:
+        # Every recorded curvature sample reproduced within the stated tolerance.
+        assert estimator.aligned and estimator.curvature.recorded_only == 0
+        assert estimator.curvature.matched > 2000
+        assert estimator.curvature.max_difference <= CURVATURE_TOLERANCE
+    for controller in result.controllers:
+        assert controller.mode == 'ff_fb' and controller.periods > 100
+        assert controller.feedforward.max_difference <= COMMAND_TOLERANCE
+        assert controller.feedback.max_difference <= COMMAND_TOLERANCE
+        assert controller.feedback.recorded_only == 0
+    for learner in result.learners:
+        assert learner.steps == learner.recorded_steps == 12
+        assert learner.step_time.max_difference <= STEP_TIME_TOLERANCE
+        assert learner.stiffness_error <= STIFFNESS_TOLERANCE
+
+
+def _close(measured, recorded, where):
+    assert set(recorded) <= set(measured), where
+    for key, value in recorded.items():
+        if isinstance(value, float) and math.isnan(value):
+            assert math.isnan(measured[key]), f'{where}.{key}'
+        else:
+            assert measured[key] == pytest.approx(value, rel=1e-9, abs=1e-12), f'{where}.{key}'
+
+
+def test_report_reproduces_the_metrics_recorded_with_the_bag(session):
+    directory = session.bag.path
+    sidecar = yaml.safe_load((directory / 'session.yaml').read_text())
+    figures = make_report(session, read_phases(directory)).figures()
+    recorded = sidecar['metrics']
+    assert len(figures['tracking']) == len(recorded['tracking'])
+    for item in figures['tracking']:
+        live = recorded['tracking'][item['segment']]
+        assert item['controller'] == live['controller']
+        _close(item['estimated'], live['estimated'], f'{item["segment"]}.estimated')
+        _close(item['truth'], live['truth'], f'{item["segment"]}.truth')
+    assert {item['segment'] for item in figures['learned']} == set(recorded['learned'])
+    for item in figures['learned']:
+        live = recorded['learned'][item['segment']]
+        assert item['samples'] == live['samples']
+        for key in ('bending_stiffness', 'std', 'ci95'):
+            assert item[key] == pytest.approx(live[key], rel=1e-9), f'{item["segment"]}.{key}'
+    assert figures['drops'] == 0
+
+
+def test_report_command_writes_what_the_session_command_reads(tmp_path, capsys):
+    bag = REPO / 'bags' / 'dragon'
+    report_command([str(bag), '--output', str(tmp_path / 'out')])
+    out = tmp_path / 'out'
+    data = json.loads((out / 'report.json').read_text())
+    assert set(data) == {'tracking', 'learned', 'drops'}
+    (tracking,) = data['tracking']
+    assert set(tracking) == {'segment', 'controller', 'start', 'end', 'estimated', 'truth'}
+    assert {'error_per_second', 'rms_error', 'settling_time', 'settling_time_median',
+            'overshoot', 'steady_error', 'steps', 'settled'} <= set(tracking['estimated'])
+    assert tracking['truth'] is not None
+    assert '| seg0 | /dragon/seg0/ff_fb |' in (out / 'report.md').read_text()
+    assert (out / 'seg0.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert 'report.md' in capsys.readouterr().out
+
+
+def test_reference_bags_state_their_counts():
+    for bag in BAGS:
+        opened = open_bag(bag)
+        assert sum(1 for _ in opened.messages()) == opened.count > 10000
