@@ -1,0 +1,167 @@
+"""Graph tests of skin_bag: record and play as processes, a killed recorder, live estimator."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+from geometry_msgs.msg import Vector3Stamped
+from graph_harness import REPO
+import pytest
+from rclpy.duration import Duration
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+from std_msgs.msg import Float64MultiArray, String
+
+from skin_bag.reader import open_bag
+from skin_bag.recover import recover
+from skin_bag.replay import replay
+from skin_bag.session import Session
+from skin_ros.qos import STREAM_QOS
+
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+EXIT_CONFIGURATION = 2  # skin_ros.runner: refused at start-up
+#: 1/m: a live estimator against the recorded stream (see the test for why not exact).
+LIVE_CURVATURE_TOLERANCE = 0.005
+
+
+def _wait_for_recorder(graph, publisher, timeout=15.0):
+    """Wait until the recorder has subscribed to ``publisher``'s topic."""
+    assert graph.probe.spin_until(lambda: publisher.get_subscription_count() > 0, timeout), \
+        'the recorder never subscribed'
+
+
+@pytest.mark.graph
+def test_play_gives_every_message_of_a_rosbags_bag_in_order(graph, tmp_path):
+    # Written by rosbags directly, not by record: MCAP storage, its own schemas and QoS.
+    store = get_typestore(Stores.ROS2_JAZZY)
+    bag = tmp_path / 'other_tool'
+    count = 200
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        chatter = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=store)
+        for i in range(count):
+            msg = store.types['std_msgs/msg/String'](data=f'message {i}')
+            writer.write(chatter, 1_000_000_000 + i * 5_000_000,
+                         store.serialize_cdr(msg, 'std_msgs/msg/String'))
+    received = graph.probe.collect(String, '/chatter', RELIABLE)
+    player = graph.start('skin_bag', 'play', str(bag), '--wait-for-subscribers', name='play')
+    assert graph.probe.spin_until(lambda: len(received) == count or not player.alive(), 30.0)
+    graph.probe.spin_until(lambda: len(received) == count, 5.0)
+    assert [m.data for m in received] == [f'message {i}' for i in range(count)]
+    assert player.popen.wait(15.0) == 0, player.stderr()
+    assert f'played {count} messages' in player.stderr()
+
+
+@pytest.mark.graph
+def test_record_closes_a_complete_bag_on_sigint(graph, tmp_path):
+    bag = tmp_path / 'recorded'
+    recorder = graph.start('skin_bag', 'record', '/bench/data', '-o', str(bag), name='record')
+    publisher = graph.probe.node.create_publisher(Float64MultiArray, '/bench/data', RELIABLE)
+    _wait_for_recorder(graph, publisher)
+    count = 500
+    for i in range(count):
+        publisher.publish(Float64MultiArray(data=[float(i)] * 8))
+        if i % 50 == 0:
+            graph.probe.spin_for(0.01)
+    # Reliable: once the recorder has acknowledged every message, it holds them all.
+    assert publisher.wait_for_all_acked(Duration(seconds=15.0))
+    assert recorder.stop(signal.SIGINT) == 0, recorder.stderr()
+    opened = open_bag(bag)
+    assert opened.topics['/bench/data'].count == count
+    store = opened.typestore()
+    values = [store.deserialize_cdr(m.data, 'std_msgs/msg/Float64MultiArray').data[0]
+              for m in opened.messages(['/bench/data'])]
+    assert values == [float(i) for i in range(count)]
+    assert opened.custom_data['skin_bag.drops'] == '0'
+    assert 'closed' in recorder.stderr() and '500 messages' in recorder.stderr()
+
+
+@pytest.mark.graph
+def test_a_killed_recorder_loses_at_most_the_last_second(graph, tmp_path):
+    bag = tmp_path / 'killed'
+    recorder = graph.start('skin_bag', 'record', '/bench/data', '-o', str(bag), name='record',
+                           params={'flush_period': 0.5})
+    publisher = graph.probe.node.create_publisher(Float64MultiArray, '/bench/data', RELIABLE)
+    _wait_for_recorder(graph, publisher)
+    sent = []  # (monotonic time, index)
+    start = time.monotonic()
+    index = 0
+    while time.monotonic() - start < 3.0:
+        publisher.publish(Float64MultiArray(data=[float(index)]))
+        sent.append((time.monotonic(), index))
+        index += 1
+        graph.probe.spin_for(0.01)  # 100 Hz
+    killed = time.monotonic()
+    recorder.kill()
+    result = recover(bag)
+    assert result.rewritten, result.describe()
+    opened = open_bag(bag)
+    store = opened.typestore()
+    kept = {int(store.deserialize_cdr(m.data, 'std_msgs/msg/Float64MultiArray').data[0])
+            for m in opened.messages(['/bench/data'])}
+    older = [i for t, i in sent if t < killed - 1.0]
+    assert len(older) > 150
+    assert set(older) <= kept, f'lost {sorted(set(older) - kept)[:10]}...'
+    assert result.kept == len(kept) + (result.kept - opened.topics['/bench/data'].count)
+
+
+@pytest.mark.graph
+def test_bad_arguments_refuse_to_start(graph, tmp_path):
+    missing = graph.start('skin_bag', 'play', str(tmp_path / 'missing'), name='missing')
+    negative = graph.start('skin_bag', 'play', str(REPO / 'bags' / 'dragon'), '--rate', '-1',
+                           name='negative')
+    unknown = graph.start('skin_bag', 'play', str(REPO / 'bags' / 'dragon'), '--topics',
+                          '/nope', name='unknown')
+    for process, reason in ((missing, 'missing: no such bag'), (negative, 'rate'),
+                            (unknown, "topics: '/nope' is not in")):
+        assert process.popen.wait(30.0) == EXIT_CONFIGURATION, process.stderr()
+        assert reason in process.stderr(), process.stderr()
+        graph.processes.remove(process)  # exited with its error code on purpose
+
+
+@pytest.mark.graph
+def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
+    """
+    The bag's raw samples, pressures and /clock played into an estimator on use_sim_time.
+
+    Played from the raw sample the recorded estimator began with (which replay finds). Every
+    curvature the live estimator publishes carries the stamp of a recorded one (its samples are
+    timed by the played /clock), nearly every recorded sample of its span comes again (best
+    effort streams), and each equals the recorded one within CURVATURE_TOLERANCE. Not exactly:
+    the live estimator measures its start-up geometry on the first second of samples it takes,
+    which discovery decides, so its rest lengths differ from the recorded ones by the sensor
+    noise averaged over that window (micrometres), and a bent segment's curvature by ~1e-3 1/m.
+    replay, which starts on the recorded estimator's first sample, reproduces it exactly.
+    """
+    bag = REPO / 'bags' / 'dragon'
+    session = Session.load(bag)
+    segment = session.segments['seg0']
+    (estimated,) = replay(session).estimators
+    first = segment.raw[estimated.start_index]
+    # Just before the first raw sample, so the /clock that times it is played too.
+    offset = (first.log_time - session.bag.start) / 1e9 - 0.05
+    recorded = {s.stamp: s.values for s in segment.curvature}
+    live = graph.probe.collect(Vector3Stamped, '/dragon/seg0/curvature', STREAM_QOS)
+    # The experiment the recorder stored with the bag (the session's own file is gone).
+    experiment = graph.log_dir / 'experiment.yaml'
+    experiment.write_text(session.bag.custom_data['skin_bag.experiment'])
+    graph.start('skin_estimation', 'estimator', namespace='/dragon/seg0', name='estimator',
+                params={'use_sim_time': True, 'config': str(experiment)})
+    player = graph.start('skin_bag', 'play', str(bag), '--topics', '/clock',
+                         '/dragon/seg0/sensors/raw', '/dragon/seg0/pressure/measured',
+                         '--start-offset', f'{offset:.3f}', '--wait-for-subscribers',
+                         name='play')
+    # 8 s of session: rest, then the first learning steps bend the segment to ~2 1/m.
+    assert graph.probe.spin_until(lambda: len(live) >= 800, 40.0), \
+        f'{len(live)} curvature samples\n{player.stderr()}'
+    player.stop()
+    stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in live]
+    assert all(stamp in recorded for stamp in stamps), 'a live curvature has no recorded stamp'
+    span = [s for s in recorded if stamps[0] <= s <= stamps[-1]]
+    assert len(set(stamps)) >= 0.95 * len(span)
+    worst = max(max(abs(m.vector.x - recorded[s][0]), abs(m.vector.y - recorded[s][1]))
+                for m, s in zip(live, stamps, strict=True))
+    assert worst <= LIVE_CURVATURE_TOLERANCE
+    bent = max(abs(v) for m in live for v in (m.vector.x, m.vector.y))
+    assert bent > 1.0  # the comparison covers a bent segment, not only the rest
