@@ -1,0 +1,212 @@
+"""
+skin_bag costs (issue 11, Performance): replay speed, recorder throughput, play timing, record CPU.
+
+1. ``replay`` speed as a multiple of real time on bags/dragon (a 100 Hz one-segment session:
+   learning, then ff_fb tracking), best of 5 runs by this process's CPU time; target >= 1000x.
+   Reading the bag (Session.load) is reported apart.
+2. Recorder throughput: ``record`` as a process takes small messages (Float64MultiArray of 4
+   values, 48 bytes of CDR) from a reliable publisher in this process; a run counts only with
+   zero drops (every message sent is in the bag, no sequence gap, none lost). Target >= 5,000/s
+   sustained. Beside it, the raw write speed of the ``mcap`` library's Writer (zstd chunks) on
+   the same messages, in this process, in the same run, and the ratio. Paced at 5,000, 10,000
+   and 20,000/s for 4 s each (this process's publisher tops out near 20,000/s on this machine).
+3. ``play`` timing error: p50/p99/max of actual minus scheduled publish time over bags/dragon
+   played at rate 1 (15.8 k messages on 15 topics, 34.5 s), as the player logs it.
+4. The recorder's CPU while that playback goes on (the stack's normal load: every stream of one
+   segment, ~460 messages/s), against an idle rclpy node in the same run, and against a bare
+   rclpy node that subscribes to the same topics raw and does nothing (rclpy's own share).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import re
+import signal
+import sys
+import tempfile
+import time
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path[:0] = [str(REPO / 'test'), str(REPO / 'skin_bag'), str(REPO / 'skin_model')]
+
+from graph_harness import Graph  # noqa: E402
+
+BAG = REPO / 'bags' / 'dragon'
+REPLAY_TARGET = 1000.0
+THROUGHPUT_TARGET = 5000.0
+TICKS = os.sysconf('SC_CLK_TCK')
+#: A bare rclpy node taking the same topics raw and doing nothing with them: what rclpy's executor
+#: costs for the traffic alone, whatever a recorder does on top.
+SUBSCRIBER_NODE = (
+    'import sys\nimport rclpy\nfrom rclpy.qos import QoSProfile, ReliabilityPolicy\n'
+    'from skin_bag.definitions import message_class\n'
+    'from skin_bag.reader import open_bag\n'
+    'rclpy.init()\nnode = rclpy.create_node("subscriber_baseline")\n'
+    'qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)\n'
+    'subs = [node.create_subscription(message_class(t.msgtype), t.name, lambda m: None, qos,\n'
+    '                                 raw=True) for t in open_bag(sys.argv[1]).topics.values()]\n'
+    'try:\n    rclpy.spin(node)\nexcept BaseException:\n    pass\n')
+IDLE_NODE = ('import rclpy\nrclpy.init()\nnode = rclpy.create_node("idle_baseline")\n'
+             'try:\n    rclpy.spin(node)\nexcept BaseException:\n    pass\n')
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def bench_replay() -> None:
+    from skin_bag.replay import replay
+    from skin_bag.session import Session
+
+    started = time.process_time()
+    session = Session.load(BAG)
+    load = time.process_time() - started
+    results = [replay(session) for _ in range(5)]
+    best = min(results, key=lambda r: r.elapsed)
+    duration = best.duration
+    verdict = 'ok' if best.speed >= REPLAY_TARGET else 'BELOW TARGET'
+    print(f'replay.speed {best.speed:8.0f}x real time  (target >= {REPLAY_TARGET:.0f}x) '
+          f'{verdict}  [{duration:.1f} s session in {best.elapsed * 1e3:.0f} ms CPU]')
+    print(f'replay.with_reading {duration / (best.elapsed + load):8.0f}x real time  '
+          f'[reading the bag: {load * 1e3:.0f} ms CPU]')
+    if best.failures():
+        print('replay: OUTSIDE its tolerances:', '; '.join(best.failures()))
+
+
+def _small_message() -> tuple[object, bytes]:
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    msg = Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0])
+    return msg, serialize_message(msg)
+
+
+def raw_write_speed(count: int = 100_000) -> float:
+    """Messages/s the mcap Writer takes into a zstd-chunked file, in this process."""
+    from mcap.writer import CompressionType, Writer
+
+    _, data = _small_message()
+    with tempfile.TemporaryDirectory() as tmp, open(Path(tmp) / 'raw.mcap', 'wb') as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library='bench')
+        schema = writer.register_schema('std_msgs/msg/Float64MultiArray', 'ros2msg', b'')
+        channel = writer.register_channel('/bench/data', 'cdr', schema)
+        started = time.perf_counter()
+        for i in range(count):
+            writer.add_message(channel, i, data, i, i)
+        writer.finish()
+        return count / (time.perf_counter() - started)
+
+
+def recorder_run(rate: float | None, count: int) -> dict[str, float]:
+    """Record ``count`` small messages published at ``rate``/s (None: flat out)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+
+    from skin_bag.reader import open_bag
+
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        bag = Path(tmp) / 'bench'
+        try:
+            recorder = graph.start('skin_bag', 'record', '/bench/data', '-o', str(bag),
+                                   name='record')
+            publisher = graph.probe.node.create_publisher(
+                Float64MultiArray, '/bench/data',
+                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            if not graph.probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0):
+                raise RuntimeError('the recorder never subscribed')
+            graph.probe.spin_for(0.5)
+            msg = Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0])
+            started = time.perf_counter()
+            for i in range(count):
+                if rate is not None:
+                    due = started + i / rate
+                    while time.perf_counter() < due:
+                        pass  # pacing by the clock: a sleep is far coarser than 200 us
+                publisher.publish(msg)
+            sent_in = time.perf_counter() - started
+            publisher.wait_for_all_acked(Duration(seconds=30.0))
+            if recorder.stop(signal.SIGINT) != 0:
+                raise RuntimeError(recorder.stderr())
+        finally:
+            graph.close()
+        opened = open_bag(bag)
+        times = [m.log_time for m in opened.messages(['/bench/data'])]
+        recorded = len(times)
+        span = (times[-1] - times[0]) / 1e9 if recorded > 1 else float('nan')
+        drops = int(opened.custom_data.get('skin_bag.drops', '0')) + (count - recorded)
+        return {'sent_rate': count / sent_in, 'recorded': recorded,
+                'rate': (recorded - 1) / span if recorded > 1 else 0.0, 'drops': drops}
+
+
+def bench_recorder() -> None:
+    raw = raw_write_speed()
+    for rate in (5000.0, 10000.0, 20000.0):
+        count = int(4 * rate)
+        label = f'paced {rate:.0f}/s for 4 s'
+        figures = recorder_run(rate, count)
+        # Sustained: every message of a run paced at >= the target rate is in the bag.
+        verdict = ('DROPS' if figures['drops'] else
+                   'ok' if rate >= THROUGHPUT_TARGET else 'BELOW TARGET')
+        print(f'record.throughput[{label}] {figures["rate"]:8.0f} msg/s, '
+              f'{figures["drops"]} drops of {count}  (target >= {THROUGHPUT_TARGET:.0f}/s, '
+              f'0 drops) {verdict}  [published at {figures["sent_rate"]:.0f}/s; '
+              f'mcap raw write {raw:.0f} msg/s, recorder/raw {figures["rate"] / raw:.3f}]')
+
+
+def bench_play_and_recorder_cpu() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        try:
+            idle = graph.start_python('idle', '-c', IDLE_NODE)
+            bare = graph.start_python('bare', '-c', SUBSCRIBER_NODE, str(BAG))
+            recorder = graph.start('skin_bag', 'record', '-o', str(Path(tmp) / 'copy'),
+                                   name='record', params={'robot': 'dragon'})
+            deadline = time.monotonic() + 20.0
+            while 'recording' not in recorder.stderr() and time.monotonic() < deadline:
+                time.sleep(0.05)  # polling a log file: there is no event to wait on
+            # Both processes past their start-up work (imports, discovery) when the window opens.
+            time.sleep(2.0)
+            idle0, rec0, t0 = cpu_seconds(idle.pid), cpu_seconds(recorder.pid), time.monotonic()
+            bare0 = cpu_seconds(bare.pid)
+            player = graph.start('skin_bag', 'play', str(BAG), name='play')
+            code = player.popen.wait(120.0)
+            idle1, rec1, t1 = cpu_seconds(idle.pid), cpu_seconds(recorder.pid), time.monotonic()
+            bare1 = cpu_seconds(bare.pid)
+            if code != 0:
+                raise RuntimeError(player.stderr())
+            recorder.stop(signal.SIGINT)
+            log = player.stderr()
+        finally:
+            graph.close()
+    match = re.search(r'played (\d+) messages: .*p50 (\d+) us, p99 (\d+) us, max (\d+) us', log)
+    if match is None:
+        raise RuntimeError(f'no timing summary in the player log:\n{log}')
+    count, p50, p99, worst = (int(g) for g in match.groups())
+    print(f'play.timing_error p50 {p50} us, p99 {p99} us, max {worst} us over {count} messages '
+          f'(actual minus scheduled publish time, rate 1)')
+    window = t1 - t0
+    recorder_cpu = 100.0 * (rec1 - rec0) / window
+    idle_cpu = 100.0 * (idle1 - idle0) / window
+    ratio = recorder_cpu / idle_cpu if idle_cpu > 0 else float('inf')
+    bare_cpu = 100.0 * (bare1 - bare0) / window
+    print(f'record.cpu {recorder_cpu:5.1f} % of a core at {count / window:.0f} msg/s (the dragon '
+          f'session played at rate 1)  vs idle rclpy node {idle_cpu:4.1f} % (ratio {ratio:.0f}x), '
+          f'vs a bare rclpy node subscribed to the same topics {bare_cpu:4.1f} % (ratio '
+          f'{recorder_cpu / bare_cpu if bare_cpu > 0 else float("inf"):.1f}x)')
+
+
+def main() -> int:
+    bench_replay()
+    bench_recorder()
+    bench_play_and_recorder_cpu()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
