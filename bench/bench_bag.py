@@ -5,7 +5,7 @@ skin_bag costs (issue 11, Performance): replay speed, recorder throughput, play 
    learning, then ff_fb tracking), best of 5 runs by this process's CPU time; target >= 1000x.
    Reading the bag (Session.load) is reported apart.
 2. Recorder throughput: ``record`` as a process takes small messages (Float64MultiArray of 4
-   values, 48 bytes of CDR) from a reliable publisher in this process; a run counts only with
+   values, 52 bytes of CDR) from a reliable publisher in this process; a run counts only with
    zero drops (every message sent is in the bag, no sequence gap, none lost). Target >= 5,000/s
    sustained. Beside it, the raw write speed of the ``mcap`` library's Writer (zstd chunks) on
    the same messages, in this process, in the same run, and the ratio. Paced at 5,000, 10,000
