@@ -110,3 +110,24 @@ def test_reference_bags_state_their_counts():
     for bag in BAGS:
         opened = open_bag(bag)
         assert sum(1 for _ in opened.messages()) == opened.count > 10000
+
+
+def test_report_without_a_sidecar_infers_the_tracking_spans(tmp_path):
+    import shutil
+
+    from skin_bag.session import SessionError
+
+    bag = tmp_path / 'dragon'
+    shutil.copytree(REPO / 'bags' / 'dragon', bag)
+    (bag / 'session.yaml').unlink()
+    assert read_phases(bag) is None
+    session = Session.load(bag)
+    (tracking,) = make_report(session, None).tracking
+    # The span the controller published in: the recorded tracking phase, to within a period.
+    recorded = yaml.safe_load((REPO / 'bags' / 'dragon' / 'session.yaml').read_text())
+    (phase,) = [p for p in recorded['phases'] if p['kind'] == 'tracking']
+    assert tracking.controller == '/dragon/seg0/ff_fb'
+    assert abs(tracking.start - phase['start']) < 0.2 and abs(tracking.end - phase['end']) < 0.2
+    (bag / 'session.yaml').write_text('phases:\n- {kind: tracking, segment: seg0}\n')
+    with pytest.raises(SessionError, match=r'session.yaml: phases must be a list of'):
+        read_phases(bag)

@@ -175,6 +175,8 @@ def read_phases(directory: Path) -> list[Phase] | None:
         return None
     try:
         data = yaml.safe_load(path.read_text()) or {}
+        if 'phases' not in data:
+            return None  # a sidecar of other facts: the spans are inferred
         return [Phase(str(p['kind']), str(p['segment']), float(p['start']), float(p['end']),
                       str(p.get('controller', ''))) for p in data.get('phases', [])]
     except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as error:
