@@ -131,3 +131,31 @@ def test_report_without_a_sidecar_infers_the_tracking_spans(tmp_path):
     (bag / 'session.yaml').write_text('phases:\n- {kind: tracking, segment: seg0}\n')
     with pytest.raises(SessionError, match=r'session.yaml: phases must be a list of'):
         read_phases(bag)
+
+
+def test_recorded_bags_decode_with_rosbags_and_mcap_from_their_own_definitions():
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+
+    for bag in BAGS:
+        metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())
+        stated = {t['topic_metadata']['name']: t['message_count'] for t in
+                  metadata['rosbag2_bagfile_information']['topics_with_message_count']}
+        with Reader(bag) as reader:
+            store = get_typestore(Stores.EMPTY)  # nothing but what the bag says
+            for connection in reader.connections:
+                store.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
+            counts: dict[str, int] = {}
+            for connection, _, data in reader.messages():
+                store.deserialize_cdr(data, connection.msgtype)
+                counts[connection.topic] = counts.get(connection.topic, 0) + 1
+        assert counts == stated, bag.name
+        counts = {}
+        with (bag / f'{bag.name}_0.mcap').open('rb') as stream:
+            for _, channel, _, decoded in make_reader(
+                    stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+                assert decoded is not None
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        assert counts == stated, bag.name

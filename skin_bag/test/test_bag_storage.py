@@ -277,3 +277,32 @@ def test_topic_selection():
     assert chosen.wants('/a') and not chosen.wants('/skin/seg0/curvature')
     assert chosen.missing(['/b']) == ['/a']
     assert TopicSelection('skin', everything=True).wants('/anything')
+
+
+def test_info_and_play_plan_take_a_rosbags_mcap_bag_and_skip_unknown_types(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from skin_bag.player import plan, PlayerParameters
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg('float64 value\n', 'foreign_msgs/msg/Reading'))
+    path = tmp_path / 'foreign'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        chatter = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=store)
+        reading = writer.add_connection('/reading', 'foreign_msgs/msg/Reading', typestore=store)
+        for i in range(3):
+            writer.write(chatter, 10 + i, store.serialize_cdr(
+                store.types['std_msgs/msg/String'](data=str(i)), 'std_msgs/msg/String'))
+            writer.write(reading, 11 + i, store.serialize_cdr(
+                store.types['foreign_msgs/msg/Reading'](value=float(i)),
+                'foreign_msgs/msg/Reading'))
+    bag = open_bag(path)
+    assert bag.storage == 'mcap' and bag.count == 6
+    assert 'Topic: /reading | Type: foreign_msgs/msg/Reading | Count: 3' in describe(bag)
+    # Its own definitions decode both types, the foreign one included.
+    decoded = [bag.typestore().deserialize_cdr(m.data, bag.topics[m.topic].msgtype)
+               for m in bag.messages()]
+    assert [getattr(d, 'value', None) for d in decoded[1::2]] == [0.0, 1.0, 2.0]
+    chosen = plan(bag, PlayerParameters(bag=str(path)))
+    assert chosen.topics == {'/chatter': '/chatter'}
+    assert 'foreign_msgs/msg/Reading' in chosen.skipped['/reading']
