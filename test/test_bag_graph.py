@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from graph_harness import REPO
 import pytest
@@ -12,13 +13,15 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_bag.reader import open_bag
 from skin_bag.recover import recover
 from skin_bag.replay import replay
 from skin_bag.session import Session
-from skin_ros.qos import STREAM_QOS
+from skin_ros.diagnostics import status_values
+from skin_ros.qos import CLOCK_QOS, STREAM_QOS
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 EXIT_CONFIGURATION = 2  # skin_ros.runner: refused at start-up
@@ -45,12 +48,69 @@ def test_play_gives_every_message_of_a_rosbags_bag_in_order(graph, tmp_path):
             writer.write(chatter, 1_000_000_000 + i * 5_000_000,
                          store.serialize_cdr(msg, 'std_msgs/msg/String'))
     received = graph.probe.collect(String, '/chatter', RELIABLE)
-    player = graph.start('skin_bag', 'play', str(bag), '--wait-for-subscribers', name='play')
+    clock = graph.probe.collect(Clock, '/clock', CLOCK_QOS)
+    player = graph.start('skin_bag', 'play', str(bag), '--wait-for-subscribers', '--clock',
+                         '50', name='play')
     assert graph.probe.spin_until(lambda: len(received) == count or not player.alive(), 30.0)
     graph.probe.spin_until(lambda: len(received) == count, 5.0)
     assert [m.data for m in received] == [f'message {i}' for i in range(count)]
     assert player.popen.wait(15.0) == 0, player.stderr()
     assert f'played {count} messages' in player.stderr()
+    # --clock: the bag's timeline (1 s from t = 1 s) at 50 Hz, for use_sim_time nodes.
+    times = [m.clock.sec + m.clock.nanosec * 1e-9 for m in clock]
+    assert len(times) >= 40 and times == sorted(times)
+    assert 1.0 <= times[0] < 1.05 and 1.9 < times[-1] <= 2.0
+
+
+@pytest.mark.graph
+def test_record_counts_the_drops_of_a_flood(graph, tmp_path):
+    bag = tmp_path / 'flooded'
+    recorder = graph.start('skin_bag', 'record', '/bench/data', '-o', str(bag), name='record',
+                           params={'depth': 1})
+    best_effort = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    publisher = graph.probe.node.create_publisher(Float64MultiArray, '/bench/data', best_effort)
+    _wait_for_recorder(graph, publisher)
+    diagnostics = graph.probe.collect(DiagnosticArray, '/diagnostics', 50)
+    # Lead-in messages (-2, -3, ...) until one is in, then a flood that a one-deep queue cannot
+    # hold, then, after a pause, a last one (-1): every message lost after the first received
+    # lies between two received, where the sequence numbers show it.
+    lead_in = 0
+    first_in = 'recording /bench/data (std_msgs/msg/Float64MultiArray)'
+    while first_in not in recorder.stderr():
+        assert lead_in < 150, recorder.stderr()
+        publisher.publish(Float64MultiArray(data=[-2.0 - lead_in]))
+        lead_in += 1
+        graph.probe.spin_for(0.1)
+    flood = 5000
+    for i in range(flood):
+        publisher.publish(Float64MultiArray(data=[float(i + 1)]))
+    graph.probe.spin_for(1.0)
+    publisher.publish(Float64MultiArray(data=[-1.0]))
+
+    def status():
+        for array in reversed(diagnostics):
+            for item in array.status:
+                if item.name == 'recorder: bag':
+                    return item
+        return None
+
+    def drops_reported():
+        item = status()
+        return item is not None and int(status_values(item).get('drops', 0)) > 0
+
+    assert graph.probe.spin_until(drops_reported, 15.0), 'no drops on /diagnostics'
+    assert status().level == DiagnosticStatus.WARN
+    assert recorder.stop(signal.SIGINT) == 0, recorder.stderr()
+    opened = open_bag(bag)
+    store = opened.typestore()
+    values = [store.deserialize_cdr(m.data, 'std_msgs/msg/Float64MultiArray').data[0]
+              for m in opened.messages(['/bench/data'])]
+    if values[-1] != -1.0:
+        pytest.skip('the last message itself was lost on loopback: the tail is not accounted')
+    recorded = len(values)
+    drops = int(opened.custom_data['skin_bag.drops'])
+    sent = lead_in - int(-2.0 - values[0]) + flood + 1  # from the first message received on
+    assert drops > 0 and recorded + drops == sent, opened.custom_data['skin_bag.drops_by_topic']
 
 
 @pytest.mark.graph

@@ -105,6 +105,17 @@ class RecorderParameters(ExperimentParameters):
         return tuple(t for t in self.topics if t)
 
 
+def topic_drops(gaps: int, lost: int) -> int:
+    """
+    Messages one topic lost: the larger of its sequence gaps and the middleware's lost count.
+
+    Not their sum: a sample the middleware reports lost is also a gap in a lone publisher's
+    sequence. Gaps are the whole count for one publisher; with several (their numbers interleave,
+    so gaps are not counted) the middleware's count is all there is.
+    """
+    return max(gaps, lost)
+
+
 @dataclass
 class _Topic:
     """One recorded topic: its channel in the bag, subscription and drop bookkeeping."""
@@ -123,7 +134,7 @@ class _Topic:
 
     @property
     def drops(self) -> int:
-        return self.gaps + self.lost
+        return topic_drops(self.gaps, self.lost)
 
 
 @dataclass
@@ -144,7 +155,7 @@ class DropCounts:
 
     @property
     def total(self) -> int:
-        return sum(v.get('gaps', 0) + v.get('lost', 0) for v in self.topics.values())
+        return sum(topic_drops(v.get('gaps', 0), v.get('lost', 0)) for v in self.topics.values())
 
     def custom_data(self) -> dict[str, str]:
         return {'skin_bag.drops': str(self.total),
