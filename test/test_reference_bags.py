@@ -159,3 +159,14 @@ def test_recorded_bags_decode_with_rosbags_and_mcap_from_their_own_definitions()
                 assert decoded is not None
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
         assert counts == stated, bag.name
+
+
+def test_replay_command_prints_and_writes_the_comparison(tmp_path, capsys):
+    from skin_bag.executables import replay as replay_command
+
+    replay_command([str(REPO / 'bags' / 'smooth'), '--json', str(tmp_path / 'replay.json')])
+    out = capsys.readouterr().out
+    assert 'within the stated tolerances' in out and 'estimator seg0' in out
+    data = json.loads((tmp_path / 'replay.json').read_text())
+    assert data['failures'] == [] and data['speed'] > 1.0
+    assert data['estimators'][0]['curvature']['max_difference'] <= CURVATURE_TOLERANCE
