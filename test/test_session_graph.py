@@ -146,6 +146,34 @@ def test_a_device_that_never_answers_ends_the_session_with_nothing_pressurised(g
     assert 'Traceback' not in out + process.stderr()
 
 
+def child_process(pid: int, executable: str) -> int:
+    """The pid of the child of ``pid`` running ``executable`` (from /proc)."""
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        for child in (task / 'children').read_text().split():
+            command = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
+            # A Python executable runs as `python <script>`: look at both.
+            if any(part.endswith(f'/{executable}'.encode()) for part in command[:2]):
+                return int(child)
+    raise AssertionError(f'no {executable} under process {pid}')
+
+
+@pytest.mark.graph
+def test_a_node_that_dies_stops_the_session_with_its_reason_and_a_readable_bag(graph, tmp_path):
+    process, output = start_session(graph, tmp_path, str(DRAGON),
+                                    *[a for o in SHORT for a in ('-p', o)])
+    process.wait_for_output('tracking', timeout=120.0)
+    os.kill(child_process(process.pid, 'estimator'), signal.SIGKILL)
+    code = finish(graph, process, timeout=60.0)
+    out = process.stdout()
+    assert code == 1, out + process.stderr()
+    summary = summary_of(output)
+    assert summary['outcome'] == 'failed'
+    assert summary['reason'].startswith('seg0/estimator killed by signal SIGKILL'), summary
+    bag = read_bag(Path(summary['bag']))
+    assert_vented(summary, bag, ['seg0'])
+    assert 'Traceback' not in out + process.stderr()
+
+
 @pytest.mark.graph
 @pytest.mark.parametrize('during', ['learning', 'tracking'])
 def test_ctrl_c_vents_closes_the_bag_and_exits_0(graph, tmp_path, during):

@@ -7,7 +7,6 @@ import math
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.duration import Duration
 from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
@@ -24,6 +23,7 @@ from skin_model.control import (
     MODES,
 )
 from skin_model.defaults import GENERALIZED_STIFFNESS
+from skin_model.scheduling import PeriodSchedule
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values
@@ -130,8 +130,9 @@ class Controller(SkinNode):
         self.reference: tuple[float, float] | None = None
         self.stale = False
         self.last_output: ControlOutput | None = None
-        self._last_tick: Time | None = None
-        self._next_due: Time | None = None
+        #: skin_model's schedule, the one replay runs (skin_bag): the same periods from the same
+        #: samples.
+        self.schedule = PeriodSchedule(params.rate)
         self._rejected = 0
         self._last_rejection = ''
         self._clamped = 0
@@ -151,6 +152,7 @@ class Controller(SkinNode):
         self.law = self._make_law(params)
         self.law.model = self._control_model(params) if self.model_msg is not None else model
         self._restart_adaptation()
+        self.schedule.rate = params.rate
         self._timer.timer_period_ns = round(1e9 * _timer_period(params.rate))
 
     def _control_model(self, params: ControllerParameters) -> ControlModel | None:
@@ -214,9 +216,8 @@ class Controller(SkinNode):
         self.curvature_stamp = msg.header.stamp
         now = self.get_clock().now()
         self.curvature_at = now
-        # Half a period early is on time: samples jitter, and the schedule below keeps the rate.
-        if self.enabled and self._due(now, 0.5 / self.settings.values.rate):
-            self._step(now)
+        if self.enabled:
+            self._step(now, self.schedule.on_sample(now.nanoseconds))
 
     def _on_reference(self, msg: Vector3Stamped) -> None:
         kx, ky = msg.vector.x, msg.vector.y
@@ -274,8 +275,7 @@ class Controller(SkinNode):
             return response
         self.law.reset()
         self.stale = False
-        self._last_tick = None
-        self._next_due = None
+        self.schedule.reset()
         self.enabled = True
         self._note = ''
         response.success = True
@@ -293,14 +293,9 @@ class Controller(SkinNode):
         self.get_logger().warning(self._note)
 
     # --- the control period -------------------------------------------------------------------
-    # A period runs on the curvature sample that makes it due, so a command follows its sample
-    # within the processing time, not a timer's phase; the timer at ``rate`` vents on stale
-    # curvature and runs a period itself when samples come slower than the rate.
-    def _due(self, now: Time, slack: float) -> bool:
-        if self._next_due is None:
-            return True
-        return float((now - self._next_due).nanoseconds) * 1e-9 >= -slack
-
+    # A period runs on the curvature sample that makes it due (PeriodSchedule), so a command
+    # follows its sample within the processing time, not a timer's phase; the timer at ``rate``
+    # vents on stale curvature and runs a period itself when samples come slower than the rate.
     def _tick(self) -> None:
         if not self.enabled:
             return
@@ -314,26 +309,15 @@ class Controller(SkinNode):
             # Vent at once; no PD state carries over the gap, so nothing spikes when it ends.
             self.actuation.vent()
             self.law.reset()
-            self._last_tick = None
-            self._next_due = None
+            self.schedule.reset()
             return
         now = self.get_clock().now()
-        if self._due(now, -0.5 / params.rate):  # half a period late: samples are too slow
-            self._step(now)
+        self._step(now, self.schedule.on_check(now.nanoseconds))
 
-    def _step(self, now: Time) -> None:
-        params = self.settings.values
+    def _step(self, now: Time, dt: float | None) -> None:
+        if dt is None:
+            return  # not due, or the ROS clock did not move (a paused bag)
         self.stale = False
-        period = 1.0 / params.rate
-        dt = (period if self._last_tick is None
-              else float((now - self._last_tick).nanoseconds) * 1e-9)
-        if dt <= 0.0:
-            return  # the ROS clock did not move (a paused bag): nothing new to do
-        self._last_tick = now
-        due = self._next_due
-        if due is None or float((now - due).nanoseconds) * 1e-9 > period:
-            due = now  # (re)start the schedule rather than catch up in a burst
-        self._next_due = due + Duration(seconds=period)
         assert self.reference is not None  # checked on enable, and never cleared
         out = self.law.step(self.reference, self.curvature, dt)
         if out.clamped:

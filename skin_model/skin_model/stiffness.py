@@ -6,8 +6,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
-from scipy import stats
-
 from skin_model.validation import array, FloatArray, non_negative, positive
 
 #: Curvatures below this (1/m) are too small to divide by: noise would dominate K_b.
@@ -86,4 +84,8 @@ def ci95_half_width(std: float, count: int) -> float:
     std = non_negative('std', std, '(sample units)')
     if count == 1:
         return math.inf
+    # Imported here: scipy.stats takes half a second to import, and every node imports this
+    # module (through skin_model.skin) but only the learner and the reports call it.
+    from scipy import stats
+
     return float(stats.t.ppf(0.975, count - 1)) * std / math.sqrt(count)
