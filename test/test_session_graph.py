@@ -14,7 +14,7 @@ from pathlib import Path
 import signal
 import subprocess
 
-from graph_harness import REPO
+from graph_harness import executable_path, REPO
 import pytest
 
 from skin_model.units import PSI
@@ -93,9 +93,12 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
         assert figures['controller'] == 'ff_fb'
         assert figures['truth_steady_error'] <= 0.3, figures  # the control issue's bound
     assert Path(summary['report']).is_file() and summary['plots']
+    info = subprocess.run([str(executable_path('skin_bag', 'info')), summary['bag']],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert info.returncode == 0 and 'Messages:' in info.stdout, info.stdout + info.stderr
     bag = read_bag(Path(summary['bag']))
     assert {'/skin/seg0/curvature', '/skin/seg1/curvature', '/skin/seg0/model',
-            '/diagnostics'} <= set(bag)
+            '/diagnostics', '/clock'} <= set(bag)
     assert_vented(summary, bag, ['seg0', 'seg1'])
     assert summary['peak_applied_pressure'] <= 25 * PSI
 

@@ -16,6 +16,7 @@ from rclpy.action.client import ClientGoalHandle
 from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
@@ -71,13 +72,16 @@ class SessionClient:
     """
 
     def __init__(self, robot: str, segments: Iterable[str], stop: threading.Event,
-                 check: Callable[[], None]) -> None:
+                 check: Callable[[], None], use_sim_time: bool = False) -> None:
         self.robot = robot
         self.stop = stop
         self.check = check
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('session', namespace=f'/{robot}', context=self.context)
+        # On the nodes' clock: the phases it marks are in the stamps' time, the bag's.
+        self.node = rclpy.create_node(
+            'session', namespace=f'/{robot}', context=self.context,
+            parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.watch = Watch()

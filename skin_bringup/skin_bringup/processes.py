@@ -111,6 +111,15 @@ class NodeProcess:
             return ''
         return '\n'.join(text.strip().splitlines()[-lines:])
 
+    def said(self, text: str) -> bool:
+        """Tell whether ``text`` is on the log (a line a node writes once it is up)."""
+        if not self._log.closed:
+            self._log.flush()
+        try:
+            return text in self.log_path.read_text(errors='replace')
+        except OSError:
+            return False
+
     def reason(self) -> str:
         """Why the process is gone: its exit and what it said last (FATAL lines first)."""
         code = self.popen.poll()

@@ -86,20 +86,34 @@ class Phase:
     controller: str = ''
 
 
+def sim_time(config: SessionConfig) -> bool:
+    """
+    Tell whether the nodes run on the plant's clock (/clock from the sim backend's driver).
+
+    On the simulator they do, unless ``driver.publish_clock`` is false: a bag of the session then
+    times every sample as the nodes did, and ``skin_bag replay`` reproduces them exactly.
+    """
+    return config.backend == 'sim' and bool(config.parameters('driver').get('publish_clock',
+                                                                               True))
+
+
 def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]]:
     """Every process of the session, as (kind, launch), in the order they start."""
     experiment = config.experiment
     robot = experiment.robot
-    common = {'config': str(config.path)}
+    common: dict[str, Any] = {'config': str(config.path)}
+    clock: dict[str, Any] = {'use_sim_time': True} if sim_time(config) else {}
     out: list[tuple[str, NodeLaunch]] = []
     if bag is not None:
+        # The recorder keeps wall time (it times by receipt and records /clock as a topic).
         out.append(('recorder', NodeLaunch(
             'recorder', 'skin_bag', 'record', namespace=f'/{robot}',
             parameters={**common, **config.parameters('recorder'), 'output': str(bag)})))
     driver = {**common, 'backend': config.backend, 'seed': config.seed,
-              **config.parameters('driver')}
+              **({'publish_clock': True} if clock else {}), **config.parameters('driver')}
     out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver', namespace=f'/{robot}',
                                      parameters=driver)))
+    common.update(clock)
     for segment in experiment.segments:
         ns = f'/{robot}/{segment.name}'
         out.append(('estimator', NodeLaunch(
@@ -128,6 +142,7 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
 
 def node_checkers() -> dict[str, Checker]:
     """Each node's own parameter checks, so that a wrong value fails before anything starts."""
+    from skin_bag.recorder import RecorderParameters
     from skin_control.controller import ControllerParameters
     from skin_control.reference import build_profile, ReferenceParameters
     from skin_driver.driver import DriverParameters
@@ -149,6 +164,7 @@ def node_checkers() -> dict[str, Checker]:
         'controller': checker(ControllerParameters),
         'reference': checker(ReferenceParameters, build_profile),
         'viz': checker(VizParameters),
+        'recorder': checker(RecorderParameters),
     }
 
 
@@ -253,7 +269,8 @@ class Session:
             summary.segment(name).material_truth = material
         clean = False
         try:
-            self.client = SessionClient(self.robot, self.segments, self.stop, self._check)
+            self.client = SessionClient(self.robot, self.segments, self.stop, self._check,
+                                        use_sim_time=sim_time(self.config))
             self._start()
             self._learn_geometry()
             self._learn_stiffness()
@@ -297,10 +314,19 @@ class Session:
                           f'logs in {self.group.log_dir}')
         # The sensing path first (recorder, driver, estimators): on two cores every process
         # start costs a second of CPU, and curvature flows sooner when those start alone.
-        first = [(k, launch) for k, launch in launches if k in FIRST_KINDS]
-        for kind, launch in first:
-            self._launch(kind, launch)
+        for kind, launch in launches:
+            if kind in ('recorder', 'driver'):
+                self._launch(kind, launch)
         self._wait_for_device()
+        if self.bag is not None:
+            # The estimators start once the bag takes the driver's streams: it then holds every
+            # sample each used, from its first (its start-up geometry), and replay can follow.
+            for segment in self.segments:
+                self._wait_for_log('recorder', f'recording /{self.robot}/{segment}/sensors/raw',
+                                   f'the recorder taking {segment}/sensors/raw')
+        for kind, launch in launches:
+            if kind == 'estimator':
+                self._launch(kind, launch)
         ros = self.ros
         seen = ros.watch.segments
         ros.spin_until(lambda: all(s.first_curvature is not None for s in seen.values()),
@@ -343,6 +369,10 @@ class Session:
                               f'{viz.log_path})')
             return
         self.display.step(f'live view: open {found[0]} in a browser')
+
+    def _wait_for_log(self, label: str, text: str, what: str) -> None:
+        process = self.group.get(label)
+        self.ros.spin_until(lambda: process.said(text), self.config.startup_timeout, what)
 
     def _launch(self, kind: str, launch: NodeLaunch) -> None:
         self.kinds[launch.label] = kind

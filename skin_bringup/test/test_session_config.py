@@ -97,6 +97,8 @@ def test_a_malformed_file_names_file_and_field(tmp_path, old, new, field, what):
      r'session.control\[0\].parameters.segment', 'set by the session itself'),
     ('  record: true', '  record: true\n  driver: {max_pressur: 1.0}',
      'session.driver', 'max_pressur'),
+    ('  record: true', '  record: true\n  recorder: {flush_period: 5.0}',
+     'session.recorder.flush_period', 's'),
 ])
 def test_a_node_parameter_the_node_would_refuse_is_refused_first(tmp_path, old, new, field,
                                                                  what):
