@@ -162,3 +162,25 @@ def test_a_bag_without_stack_topics_is_refused(tmp_path):
         writer.write(conn, 1, typestore.serialize_cdr(msg, conn.msgtype))
     with pytest.raises(BagError, match='no stack topics'):
         convert(path, tmp_path / 'other.rrd')
+
+
+def test_the_reference_stack_bag_converts_with_its_entities_and_time_range(tmp_path):
+    """bags/stack, recorded by skin_bag from the simulator, read back with Rerun's reader."""
+    import yaml
+
+    path = REPO / 'bags' / 'stack'
+    metadata = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    start = metadata['starting_time']['nanoseconds_since_epoch'] * 1e-9
+    duration = metadata['duration']['nanoseconds'] * 1e-9
+    output = tmp_path / 'stack.rrd'
+    result = convert(path, output)
+    assert result.robot == 'stack' and result.segments == SEGMENTS
+    entities, (first, last), _ = read_rrd(output)
+    expected = {f'/stack/stack/{kind}/{s}' for kind in ('estimated', 'true') for s in SEGMENTS}
+    expected |= {f'/stack/curvature/{s}/{axis}/{series}' for s in SEGMENTS for axis in 'xy'
+                 for series in ('estimated', 'reference', 'true')}
+    assert expected <= entities, sorted(expected - entities)
+    # Within the bag's span (what the view times by: the samples' stamps, on the sim's clock,
+    # or receipt), and covering most of it.
+    assert start - 1.0 <= first and last <= start + duration + 1.0
+    assert last - first > 0.8 * duration
