@@ -82,3 +82,30 @@ def test_the_example_client_learns_against_the_nodes_started_by_hand(graph, tmp_
     learned = float(re.search(r'^K_b (\d+\.\d) \+/- ', out, re.M).group(1))
     assert 55.0 < learned < 75.0  # the packaged Dragon Skin segment, sim truth 65 kN mm^2
     assert re.search(r'^curvature now \(-?\d+\.\d\d, -?\d+\.\d\d\) 1/m$', out, re.M)
+
+
+@pytest.mark.graph
+def test_the_record_and_play_commands_run_as_written(graph, tmp_path):
+    import shutil
+
+    lines = shell_block('### Record and play')
+    assert [shlex.split(line)[0].rsplit('/', 1)[-1] for line in lines] == [
+        'record', 'info', 'play', 'replay', 'report']
+    shutil.copytree(REPO / 'bags' / 'dragon', tmp_path / 'my_bag')
+    for line in lines:
+        executable, *args = shlex.split(line)
+        package, name = re.fullmatch(r'install/(\w+)/lib/\1/(\w+)', executable).groups()
+        if name == 'play':
+            continue  # plays 35 s of bag in real time: test_bag_graph plays bags into nodes
+        if name == 'record':
+            # The same command into a fresh name, for one second (SIGINT would stop it too).
+            args = [a if a != 'my_bag' else str(tmp_path / 'recorded') for a in args]
+            args += ['-d', '1']
+        else:
+            args = [a.replace('my_bag', str(tmp_path / 'my_bag')) for a in args]
+        process = graph.start(package, name, *args, name=name)
+        code = process.popen.wait(120.0)
+        graph.processes.remove(process)
+        assert code == 0, f'{line}: exit {code}\n{process.stdout()}\n{process.stderr()}'
+    assert (tmp_path / 'recorded' / 'metadata.yaml').is_file()
+    assert (tmp_path / 'my_bag' / 'report' / 'report.md').is_file()
