@@ -30,6 +30,10 @@ class SessionError(Exception):
     """The session cannot go on; the message says why (a node died, a timeout, a refusal)."""
 
 
+class SessionTimeoutError(SessionError):
+    """A wait ran out of time (and nothing else went wrong meanwhile: a node's death is not it)."""
+
+
 class StopRequestedError(Exception):
     """SIGINT or SIGTERM: the user stopped the session."""
 
@@ -151,7 +155,7 @@ class SessionClient:
             self.check()
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
-                raise SessionError(f'{what}: not within {timeout:g} s')
+                raise SessionTimeoutError(f'{what}: not within {timeout:g} s')
             self.executor.spin_once(timeout_sec=min(0.05, remaining))
             if tick is not None:
                 tick()

@@ -38,7 +38,12 @@ from std_srvs.srv import SetBool, Trigger
 import yaml
 
 from skin_bringup import summary as summaries
-from skin_bringup.client import SessionClient, SessionError, StopRequestedError
+from skin_bringup.client import (
+    SessionClient,
+    SessionError,
+    SessionTimeoutError,
+    StopRequestedError,
+)
 from skin_bringup.processes import executable_path, NodeLaunch, ProcessGroup
 from skin_bringup.session_config import (
     Campaign,
@@ -364,7 +369,7 @@ class Session:
 
         try:
             self.ros.spin_until(logged, CALL_TIMEOUT, 'the web view')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             self.display.warn(f'the viz node never said where its web view is (log: '
                               f'{viz.log_path})')
             return
@@ -388,7 +393,7 @@ class Session:
         try:
             ros.spin_until(lambda: watch.values(name).get('connected') == 'true',
                            self.config.device_timeout, 'the device never answered')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             status = watch.status(name)
             said = status.message if status is not None else 'the driver never reported'
             raise SessionError(f'the device on {self._device_text()} never answered within '
@@ -445,7 +450,7 @@ class Session:
         try:
             ros.spin_until(lambda: values(status).get(READY_KEY) == 'true', CALL_TIMEOUT * 3,
                            f'{segment} learner ready')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             why = values(status).get(NOT_READY_KEY, 'no status')
             raise SessionError(f'{segment}: the learner is not ready: {why}') from None
         goal = LearnStiffness.Goal()
@@ -556,7 +561,7 @@ class Session:
 
         try:
             ros.spin_until(enabled, ENABLE_TIMEOUT, f'{segment}/{controller} enable')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             said = answer[0].message if answer else 'no answer'
             raise SessionError(f'{segment}/{controller} would not enable: {said}') from None
         self.enabled.append((segment, controller))

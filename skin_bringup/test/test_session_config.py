@@ -231,3 +231,59 @@ def test_comparison_sets_ours_beside_the_paper_and_judges_the_order():
         ('smooth_sil_935', 'fb', 'ff'): True,
         ('smooth_sil_935', 'ff_fb', 'fb'): False,  # nan never holds
     }
+
+
+class _Dead:
+    def reason(self):
+        return 'seg0/estimator killed by signal SIGKILL: (its last line)'
+
+
+class _NoExecutor:
+    def spin_once(self, timeout_sec=0.0):
+        pass
+
+
+class _NeverReady:
+    srv_name = '/skin/seg0/ff_fb/enable'
+
+    def service_is_ready(self):
+        return False
+
+
+def _waiting_session(tmp_path, monkeypatch):
+    """A Session whose client waits for real (SessionClient.spin_until) on nothing, a node dead."""
+    import io
+    import threading
+
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    from rich.console import Console
+
+    from skin_bringup.client import SessionClient, Watch
+
+    config = load_session(DEMO, ['device_timeout=5.0'])
+    run = session.Session(config, session.Display(Console(file=io.StringIO())),
+                          threading.Event(), 0.0, tmp_path)
+    client = object.__new__(SessionClient)
+    client.stop, client.check = threading.Event(), run._check
+    client.executor, client.watch = _NoExecutor(), Watch()
+    client.service = lambda srv_type, name: _NeverReady()
+    status = DiagnosticStatus(name='driver: skin/device', message='connecting',
+                              values=[KeyValue(key='connected', value='false')])
+    client.watch.statuses[status.name] = status
+    run.client = client
+    monkeypatch.setattr(run.group, 'died', lambda: [_Dead()])
+    return run
+
+
+@pytest.mark.parametrize('wait', ['device', 'enable', 'learner'])
+def test_a_node_dying_during_a_timed_wait_is_the_reason_not_the_timeout(tmp_path, monkeypatch,
+                                                                        wait):
+    # Each of these waits turns its own timeout into a reason of its own ("never answered",
+    # "would not enable"); a node's death meanwhile was turned into that too.
+    from skin_bringup.client import SessionError
+
+    run = _waiting_session(tmp_path, monkeypatch)
+    step = {'device': run._wait_for_device, 'enable': lambda: run._enable('seg0', 'ff_fb'),
+            'learner': lambda: run._learn_segment('seg0')}[wait]
+    with pytest.raises(SessionError, match=r'^seg0/estimator killed by signal SIGKILL'):
+        step()
