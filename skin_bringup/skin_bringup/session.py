@@ -657,9 +657,11 @@ class Session:
             return False
 
     def _settle_applied(self, ros: SessionClient) -> None:
-        """Let the last pressure/applied (the vent) arrive before it is judged."""
-        deadline = time.monotonic() + 0.5
-        while time.monotonic() < deadline:
+        """Take in what the stopped driver sent last (its vent) before judging it (1 s at most)."""
+        seen = ros.watch.segments.values()
+        deadline = time.monotonic() + 1.0
+        while (any(max(s.applied, default=0.0) > 0.0 for s in seen)
+               and time.monotonic() < deadline):
             ros.executor.spin_once(timeout_sec=0.05)
 
     def _write_sidecar(self) -> None:
