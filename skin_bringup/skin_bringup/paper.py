@@ -50,6 +50,7 @@ class Comparison:
     stiffness: list[list[str]]
     settling: list[list[str]]
     order: list[list[str]]
+    stack: list[list[str]]
     data: dict[str, list[dict[str, object]]]
 
 
@@ -58,6 +59,8 @@ STIFFNESS_HEADER = ['run', 'segment', 'material', 'place', 'learned K_b (kN mm^2
 SETTLING_HEADER = ['material', 'controller', 'settling mean (s)', 'median (s)', 'settled',
                    'paper (Table II)']
 ORDER_HEADER = ['material', 'paper: lower error/s', 'than', 'ours (error/s, 1/m)', 'holds']
+STACK_HEADER = ['run', 'segment', 'material', 'place', 'controller', 'error/s (1/m)',
+                'settling mean (s)', 'settled', 'truth steady error (1/m)']
 
 
 def _number(value: float, digits: int = 1) -> str:
@@ -79,7 +82,9 @@ def compare_2019(runs: Sequence[tuple[SessionConfig, SessionSummary]]) -> Compar
     stiffness: list[list[str]] = []
     settling: list[list[str]] = []
     order: list[list[str]] = []
-    data: dict[str, list[dict[str, object]]] = {'stiffness': [], 'settling': [], 'order': []}
+    stack: list[list[str]] = []
+    data: dict[str, list[dict[str, object]]] = {'stiffness': [], 'settling': [], 'order': [],
+                                               'stack': []}
     for config, summary in runs:
         segments = config.experiment.segments
         for index, spec in enumerate(segments):
@@ -99,6 +104,22 @@ def compare_2019(runs: Sequence[tuple[SessionConfig, SessionSummary]]) -> Compar
                 'sim_with_gravity': figures.truth, 'sim_material': figures.material_truth,
                 'paper': [list(p) for p in PAPER_STIFFNESS.get(key, ())]})
         if len(segments) != 1:
+            # 2019 Fig 5f: the paper shows the stack's tracking, without figures to set beside.
+            for t in summary.tracking:
+                index = next(i for i, s in enumerate(segments) if s.name == t.segment)
+                material = segments[index].material.name
+                place = _place(index, len(segments))
+                stack.append([summary.name, t.segment, MATERIAL_TITLES.get(material, material),
+                              place, t.controller, _number(t.error_per_second, 3),
+                              _number(t.settling_time, 2),
+                              f'{t.settled}/{t.steps}' if t.steps else '',
+                              _number(t.truth_steady_error, 3)])
+                data['stack'].append({
+                    'run': summary.name, 'segment': t.segment, 'material': material,
+                    'place': place, 'controller': t.controller,
+                    'error_per_second': t.error_per_second, 'settling_time': t.settling_time,
+                    'settled': t.settled, 'steps': t.steps,
+                    'truth_steady_error': t.truth_steady_error})
             continue  # Table II and Fig 5e are the single-segment tests
         material = segments[0].material.name
         title = MATERIAL_TITLES.get(material, material)
@@ -126,7 +147,7 @@ def compare_2019(runs: Sequence[tuple[SessionConfig, SessionSummary]]) -> Compar
                           'yes' if holds else 'no'])
             data['order'].append({'material': material, 'better': better, 'worse': worse,
                                   'ours': [ours_better, ours_worse], 'holds': holds})
-    return Comparison(stiffness, settling, order, data)
+    return Comparison(stiffness, settling, order, stack, data)
 
 
 def markdown(comparison: Comparison, runs: Sequence[SessionSummary]) -> str:
@@ -140,7 +161,8 @@ def markdown(comparison: Comparison, runs: Sequence[SessionSummary]) -> str:
     for title, header, rows in (
             ('Learned bending stiffness', STIFFNESS_HEADER, comparison.stiffness),
             ('Settling time (2019 Table II)', SETTLING_HEADER, comparison.settling),
-            ('Order of the error per second (2019 Fig 5e)', ORDER_HEADER, comparison.order)):
+            ('Order of the error per second (2019 Fig 5e)', ORDER_HEADER, comparison.order),
+            ('The two-segment stack (2019 Fig 5f)', STACK_HEADER, comparison.stack)):
         lines += [f'## {title}', '', '| ' + ' | '.join(header) + ' |',
                   '|' + '---|' * len(header)]
         lines += ['| ' + ' | '.join(row) + ' |' for row in rows]
@@ -187,7 +209,8 @@ def _print(console: Console, comparison: Comparison) -> None:
     for title, header, rows in (
             ('learned stiffness beside 2019 §V-B, §V-C', STIFFNESS_HEADER, comparison.stiffness),
             ('settling beside 2019 Table II', SETTLING_HEADER, comparison.settling),
-            ('error/s order of 2019 Fig 5e', ORDER_HEADER, comparison.order)):
+            ('error/s order of 2019 Fig 5e', ORDER_HEADER, comparison.order),
+            ('the stack, 2019 Fig 5f', STACK_HEADER, comparison.stack)):
         if not rows:
             continue
         table = Table(title=title, title_justify='left')

@@ -231,6 +231,22 @@ def test_comparison_sets_ours_beside_the_paper_and_judges_the_order():
         ('smooth_sil_935', 'fb', 'ff'): True,
         ('smooth_sil_935', 'ff_fb', 'fb'): False,  # nan never holds
     }
+    assert comparison.stack == []
+
+
+def test_comparison_lists_the_stack_without_paper_figures():
+    config = load_session(CONFIG / 'paper' / 'stack.yaml')
+    summary = SessionSummary(name=config.name, experiment='', backend='sim', folder='',
+                             segments=[SegmentFigures('seg0'), SegmentFigures('seg1')])
+    for segment in ('seg0', 'seg1'):
+        summary.tracking.append(TrackingFigures(segment, 'ff_fb', 'ff_fb', error_per_second=0.05,
+                                                settling_time=0.2, steps=8, settled=8,
+                                                truth_steady_error=0.03))
+    comparison = compare_2019([(config, summary)])
+    assert [row[1:5] for row in comparison.stack] == [
+        ['seg0', 'Smooth-Sil 935', 'base', 'ff_fb'],
+        ['seg1', 'Dragon Skin 10 Slow', 'top', 'ff_fb']]
+    assert comparison.settling == [] and comparison.order == []
 
 
 class _Dead:
