@@ -88,22 +88,28 @@ class StandInDriver:
     ``actuation/owner``, and records every ``pressure/command`` with its arrival time.
     """
 
-    def __init__(self, ros: Ros, namespace: str = '/skin/seg0') -> None:
+    def __init__(self, ros: Ros, namespace: str = '/skin/seg0', claims: bool = True) -> None:
         node = ros.helper
         self.holder = ''
         self.claims: list[tuple[str, bool]] = []
         self.commands: list[tuple[float, list[float]]] = []  # (monotonic s, Pa)
+        self.command = [0.0] * 4  # the latest, Pa
         self._owner_pub = node.create_publisher(String, f'{namespace}/actuation/owner',
                                                 LATCHED_QOS)
-        node.create_service(ClaimActuation, f'{namespace}/actuation/claim', self._on_claim)
-        node.create_subscription(
-            Float64MultiArray, f'{namespace}/pressure/command',
-            lambda m: self.commands.append((time.monotonic(), list(m.data))), 100)
+        if claims:  # False: a driver that does not arbitrate (its claim service is absent)
+            node.create_service(ClaimActuation, f'{namespace}/actuation/claim', self._on_claim)
+        node.create_subscription(Float64MultiArray, f'{namespace}/pressure/command',
+                                 self._on_command, 100)
         self.give_to('')
 
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        self.command = list(msg.data)
+        self.commands.append((time.monotonic(), list(msg.data)))
+
     def give_to(self, holder: str) -> None:
-        """Grant the actuators to ``holder`` ('' takes them back) and publish the owner."""
+        """Grant the actuators to ``holder`` ('' takes them back): vent, publish the owner."""
         self.holder = holder
+        self.command = [0.0] * 4
         self._owner_pub.publish(String(data=holder))
 
     def _on_claim(self, request, response):

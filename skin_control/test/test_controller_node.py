@@ -206,7 +206,8 @@ def test_disable_releases_and_a_taken_claim_disables(ros):
     assert response.success and 'released' in response.message
     assert ros.spin_until(lambda: segment.driver.claims[-1] == ('/skin/seg0/controller', False),
                           2.0)
-    assert segment.driver.commands[-1][1] == [0.0] * 4
+    # The vent is a topic and the release a service: either may arrive first.
+    assert ros.spin_until(lambda: segment.driver.commands[-1][1] == [0.0] * 4, 2.0)
     assert segment.enable().success
     assert ros.spin_until(lambda: controller.actuation.owner == controller.actuation.me, 3.0)
     segment.driver.give_to('/skin/seg0/learner')  # e.g. the driver restarted and granted anew

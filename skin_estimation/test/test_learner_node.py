@@ -9,7 +9,7 @@ from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
 from rclpy.time import Time
-from ros_fixtures import open_ros, set_parameter
+from ros_fixtures import open_ros, set_parameter, StandInDriver
 from rosgraph_msgs.msg import Clock
 from scipy import optimize
 from std_msgs.msg import Float64MultiArray, String
@@ -17,7 +17,6 @@ from std_msgs.msg import Float64MultiArray, String
 from skin_estimation.learner import Learner
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
-from skin_interfaces.srv import ClaimActuation
 from skin_model import defaults
 from skin_model.learning import bend_direction
 from skin_model.units import PSI
@@ -33,24 +32,18 @@ TRUE_KB = 0.080  # N m^2
 SKIN = defaults.paper_skin()
 
 
-class StaticSegment:
+class StaticSegment(StandInDriver):
     """
     Driver and estimator in one: regulators fill first-order, the bend is 2019 Eq 2 static.
 
-    As the driver it arbitrates the actuators: ``actuation/claim`` grants them when nobody or the
-    claimant already holds them and refuses naming the owner otherwise, releases them only for
-    their owner, vents the segment on every grant and release, and is the only writer of the
-    latched ``actuation/owner``, published after every change.
+    As the driver it arbitrates the actuators as StandInDriver does (skin_driver's answers, the
+    only writer of the latched ``actuation/owner``, a vent on every grant and release).
     """
 
     def __init__(self, ros, geometry=True, claims=True, sim_clock=None):
         node = ros.helper
         self.ros = ros
-        self.command = [0.0] * 4
         self.measured = [0.0] * 4
-        self.commands = []  # (monotonic s, values)
-        self.holder = ''  # the node that holds the actuators, '' = nobody
-        self.claims = []  # (claimant, claim) of every request served
         self.owner = []  # actuation/owner as received
         self.models = []
         self.feedback = []
@@ -59,8 +52,6 @@ class StaticSegment:
         self.curvature = True  # the estimator publishes curvature
         #: None: no /clock; else the sim time (s) published, and what it advances per tick.
         self.sim_clock = sim_clock
-        node.create_subscription(Float64MultiArray, f'{NS}/pressure/command', self._on_command,
-                                 10)
         node.create_subscription(String, f'{NS}/actuation/owner',
                                  lambda m: self.owner.append(m.data), LATCHED_QOS)
         node.create_subscription(SegmentModel, f'{NS}/model', self.models.append, LATCHED_QOS)
@@ -69,56 +60,19 @@ class StaticSegment:
                                                   10)
         self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
         self.geometry_pub = node.create_publisher(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
-        self.owner_pub = node.create_publisher(String, f'{NS}/actuation/owner', LATCHED_QOS)
-        if claims:
-            node.create_service(ClaimActuation, f'{NS}/actuation/claim', self._on_claim)
+        super().__init__(ros, NS, claims=claims)
         if sim_clock is not None:
             self.clock_pub = node.create_publisher(Clock, '/clock', 10)
             self.now = sim_clock[0]
-        self.publish_owner()
         node.create_timer(0.01, self._tick)
         if geometry:
             self.publish_geometry()
         self.client = ActionClient(node, LearnStiffness, f'{NS}/learn_stiffness')
 
-    # --- the driver's side of ownership -------------------------------------------------------
-    def publish_owner(self):
-        self.owner_pub.publish(String(data=self.holder))
-
-    def give_to(self, holder):
-        """The driver grants the actuators to ``holder`` ('' takes them back): vent, publish."""
-        self.holder = holder
-        self.command = [0.0] * 4
-        self.publish_owner()
-
-    def _on_claim(self, request, response):
-        # The driver's answers (skin_driver.safety), word for word.
-        self.claims.append((request.claimant, request.claim))
-        if request.claim and self.holder == request.claimant:
-            response.success, response.message = True, 'already held'
-        elif request.claim and not self.holder:
-            response.success, response.message = True, 'granted'
-            self.give_to(request.claimant)
-        elif request.claim:
-            response.success, response.message = False, f'held by {self.holder}'
-        elif self.holder == request.claimant:
-            response.success, response.message = True, 'released'
-            self.give_to('')
-        else:
-            response.success = False
-            response.message = (f'{request.claimant} does not hold it '
-                                f'(owner: {self.holder or "nobody"})')
-        response.owner = self.holder
-        return response
-
     def publish_geometry(self, radius=R, length=L):
         msg = SegmentGeometry(radius=radius, length=length, rest_lengths=[length] * 4,
                               curvature_offset=1.5)
         self.geometry_pub.publish(msg)
-
-    def _on_command(self, msg):
-        self.command = list(msg.data)
-        self.commands.append((time.monotonic(), list(msg.data)))
 
     def _tick(self):
         if self.sim_clock is not None:
