@@ -84,8 +84,9 @@ def ci95_half_width(std: float, count: int) -> float:
     std = non_negative('std', std, '(sample units)')
     if count == 1:
         return math.inf
-    # Imported here: scipy.stats takes half a second to import, and every node imports this
-    # module (through skin_model.skin) but only the learner and the reports call it.
-    from scipy import stats
+    # Student's t quantile from scipy.special (the function scipy.stats.t.ppf calls), imported
+    # here: every node imports this module (through skin_model.skin), few call this, and
+    # scipy.stats alone takes half a second to import.
+    from scipy.special import stdtrit
 
-    return float(stats.t.ppf(0.975, count - 1)) * std / math.sqrt(count)
+    return float(stdtrit(count - 1, 0.975)) * std / math.sqrt(count)
