@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 
@@ -112,12 +113,16 @@ def test_serial_backend_through_the_device_twin_runs_as_the_sim_does(graph, tmp_
     results = {}
     for backend in ('serial', 'sim'):
         extra = ['--backend', backend] + (['--port', str(link)] if backend == 'serial' else [])
+        if backend == 'sim':  # and the live view beside it (session --view), on free ports
+            extra += ['--view', '-p', 'viz.web_port=0', '-p', 'viz.grpc_port=0']
         process, output = start_session(graph, tmp_path / backend, str(DRAGON), '--no-record',
                                         *[a for o in SHORT for a in ('-p', o)], *extra,
                                         name=f'session_{backend}')
         code = finish(graph, process)
         assert code == 0, process.stdout() + process.stderr()
         results[backend] = summary_of(output)
+    assert re.search(r'^> live view: open in a browser http://127\.0\.0\.1:\d+/\?url=\S+$',
+                     process.stdout(), re.M), process.stdout()
     serial, sim = results['serial'], results['sim']
     assert serial['backend'] == 'serial' and serial['outcome'] == 'completed'
     (learned_serial,), (learned_sim,) = serial['segments'], sim['segments']

@@ -230,6 +230,10 @@ class Display:
     def note(self, text: str) -> None:
         self.console.print(f'  {text}', highlight=False)
 
+    def address(self, text: str, url: str) -> None:
+        """Print a line ending in an address, never wrapped (it is copied whole)."""
+        self.console.print(f'[bold cyan]>[/] {text} {url}', highlight=False, soft_wrap=True)
+
     def warn(self, text: str) -> None:
         self.console.print(f'[bold yellow]![/] {text}', highlight=False)
 
@@ -373,7 +377,7 @@ class Session:
             self.display.warn(f'the viz node never said where its web view is (log: '
                               f'{viz.log_path})')
             return
-        self.display.step(f'live view: open {found[0]} in a browser')
+        self.display.address('live view: open in a browser', found[0])
 
     def _wait_for_log(self, label: str, text: str, what: str) -> None:
         process = self.group.get(label)
