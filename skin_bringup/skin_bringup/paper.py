@@ -243,8 +243,8 @@ def run_campaign(campaign: Campaign, console: Console, stop: threading.Event,
     plot = plot_errors(comparison, folder / 'error_per_second.png')
     if campaign.compare == 'paper_2019':
         _print(console, comparison)
-    console.print(f'comparison: {folder / "paper.md"}', highlight=False)
+    console.print(f'comparison: {folder / "paper.md"}', highlight=False, soft_wrap=True)
     if plot is not None:
-        console.print(f'plot:       {plot}', highlight=False)
+        console.print(f'plot:       {plot}', highlight=False, soft_wrap=True)
     failed = any(s.outcome == summaries.FAILED for _, s in done)
     return EXIT_FAILED if failed else EXIT_OK

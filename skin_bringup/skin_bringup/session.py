@@ -318,9 +318,9 @@ class Session:
     # --- start-up -------------------------------------------------------------------------
     def _start(self) -> None:
         launches = plan(self.config, self.bag)
-        self.display.step(f'starting {len(launches)} nodes for {self.robot} '
-                          f'({", ".join(self.segments)}) on the {self.config.backend} backend; '
-                          f'logs in {self.group.log_dir}')
+        self.display.address(f'starting {len(launches)} nodes for {self.robot} '
+                             f'({", ".join(self.segments)}) on the {self.config.backend} '
+                             'backend; logs in', str(self.group.log_dir))
         # The sensing path first (recorder, driver, estimators): on two cores every process
         # start costs a second of CPU, and curvature flows sooner when those start alone.
         for kind, launch in launches:
@@ -692,7 +692,7 @@ class Session:
             return
         summary.bag = str(self.bag)
         directory = self.folder / 'report'
-        self.display.step(f'report on {self.bag}')
+        self.display.address('report on', str(self.bag))
         try:
             command = [str(executable_path('skin_bag', 'report')), str(self.bag), '--output',
                        str(directory)]
@@ -769,12 +769,13 @@ def print_summary(console: Console, summary: SessionSummary) -> None:
                   f'{summary.wall_time:.0f} s in all', highlight=False)
     for problem in summary.problems:
         console.print(f'[yellow]problem:[/] {problem}', highlight=False)
-    console.print(f'bag:     {summary.bag or "not recorded"}', highlight=False)
-    console.print(f'report:  {summary.report or "none"}', highlight=False)
+    console.print(f'bag:     {summary.bag or "not recorded"}', highlight=False, soft_wrap=True)
+    console.print(f'report:  {summary.report or "none"}', highlight=False, soft_wrap=True)
     for plot in summary.plots:
-        console.print(f'plot:    {plot}', highlight=False)
-    console.print(f'summary: {Path(summary.folder) / "summary.md"}', highlight=False)
-    console.print(f'logs:    {summary.logs}', highlight=False)
+        console.print(f'plot:    {plot}', highlight=False, soft_wrap=True)
+    console.print(f'summary: {Path(summary.folder) / "summary.md"}', highlight=False,
+                  soft_wrap=True)
+    console.print(f'logs:    {summary.logs}', highlight=False, soft_wrap=True)
 
 
 def parse_arguments(argv: Sequence[str] | None) -> argparse.Namespace:
