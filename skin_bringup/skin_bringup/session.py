@@ -538,14 +538,25 @@ class Session:
                 bar.update(job, completed=min(ros.now() - begin, duration))
 
             with progress:
-                end_at = start + duration
-                ros.spin_until(lambda: ros.now() >= end_at, duration + CALL_TIMEOUT,  # noqa: B023
-                               f'{run.name} tracking', tick)
+                self._wait_on_clock(start + duration, f'{run.name} tracking', tick)
             end = ros.now()
             self._stop_reference()
             for segment in self.segments:
                 self._disable(segment, run.name)
                 self.phases.append(Phase('tracking', segment, start, end, run.name))
+
+    def _wait_on_clock(self, until: float, what: str, tick: Callable[[], None]) -> None:
+        """
+        Spin until the ROS clock reads ``until`` (s).
+
+        On the simulator that clock is the plant's, which a loaded machine runs slower than the
+        wall: the wait fails only when the clock stalls (no 0.5 s of it in CALL_TIMEOUT).
+        """
+        ros = self.ros
+        while ros.now() < until:
+            mark = ros.now()
+            ros.spin_until(lambda: ros.now() >= min(until, mark + 0.5),  # noqa: B023
+                           CALL_TIMEOUT, f'{what}: the clock stalled', tick)
 
     def _enable(self, segment: str, controller: str) -> None:
         ros = self.ros
