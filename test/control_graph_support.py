@@ -66,15 +66,18 @@ class Record:
 class ControlStack:
     def __init__(self, graph, config: Path, robot: str, segments: list[str], *,
                  reference: dict[str, Any] | None,
-                 controllers: dict[str, dict[str, Any]] = CONTROLLERS, seed: int = 7) -> None:
+                 controllers: dict[str, dict[str, Any]] = CONTROLLERS, seed: int = 7,
+                 driver: dict[str, Any] | None = None) -> None:
         self.graph = graph
         self.robot = robot
         self.segments = segments
         probe = graph.probe
         self.probe = probe
         first = len(graph.processes)
+        # ``driver``: other parameters of the driver (another backend: {'backend': 'serial', ...}).
         self.driver = graph.start('skin_driver', 'driver', name=f'{robot}_driver',
-                                  params={'config': str(config), 'backend': 'sim', 'seed': seed},
+                                  params={'config': str(config), 'backend': 'sim', 'seed': seed,
+                                          **(driver or {})},
                                   namespace=f'/{robot}')
         self.controllers = list(controllers)
         for segment in segments:

@@ -152,6 +152,13 @@ class Graph:
         self.processes.append(process)
         return process
 
+    def restart(self, process: NodeProcess, name: str | None = None) -> NodeProcess:
+        """Start ``process``'s command again (after it was killed), under a name of its own."""
+        again = NodeProcess(name or f'{process.name}_again{len(self.processes)}', process.args,
+                            self.env, self.log_dir)
+        self.processes.append(again)
+        return again
+
     def start_python(self, name: str, *args: str) -> NodeProcess:
         """Start ``python args...`` in the graph's environment (for scripts that are not nodes)."""
         process = NodeProcess(name, [sys.executable, *args], self.env, self.log_dir)

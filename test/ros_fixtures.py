@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_interfaces.srv import ClaimActuation
-from skin_ros.qos import LATCHED_QOS
+from skin_ros.qos import OWNER_QOS
 
 
 class Ros:
@@ -94,11 +94,13 @@ class StandInDriver:
         self.claims: list[tuple[str, bool]] = []
         self.commands: list[tuple[float, list[float]]] = []  # (monotonic s, Pa)
         self._owner_pub = node.create_publisher(String, f'{namespace}/actuation/owner',
-                                                LATCHED_QOS)
+                                                OWNER_QOS)
         node.create_service(ClaimActuation, f'{namespace}/actuation/claim', self._on_claim)
         node.create_subscription(
             Float64MultiArray, f'{namespace}/pressure/command',
             lambda m: self.commands.append((time.monotonic(), list(m.data))), 100)
+        # The driver's sign of life on actuation/owner (skin_ros.qos.OWNER_QOS).
+        node.create_timer(0.05, self._owner_pub.assert_liveliness)
         self.give_to('')
 
     def give_to(self, holder: str) -> None:

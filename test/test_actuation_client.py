@@ -14,6 +14,7 @@ from std_srvs.srv import Trigger
 from skin_driver.driver import Driver
 from skin_model.config import load_experiment
 from skin_ros.actuation import ActuationClient, ActuationError
+from skin_ros.qos import OWNER_LEASE
 from skin_ros.segment import SegmentContext
 
 ros = pytest.fixture(open_ros, name='ros')
@@ -84,3 +85,23 @@ def test_no_driver_is_said_at_once(ros):
     result = claim(ros, client)
     assert not result.granted
     assert 'no driver serves /skin/seg0/actuation/claim' in result.message
+
+
+def test_a_driver_that_stops_answering_voids_the_claim(ros):
+    # A driver that was killed, or whose executor hangs, says nothing more on actuation/owner;
+    # a driver started after it knows nothing of the claim and would take the client's commands.
+    # The lease on actuation/owner (OWNER_QOS) tells the client its grant is void.
+    driver = ros.add(Driver(context=ros.context))
+    _, client, lost = client_node(ros, 'controller')
+    assert claim(ros, client).granted
+    client.command(PRESSURES)
+    assert ros.spin_until(lambda: client.owner == client.me, 2.0)
+    ros.spin_for(2.0 * OWNER_LEASE)  # a live driver keeps the lease: the claim stays
+    assert client.holding and lost == []
+    ros.executor.remove_node(driver)  # its timers stop, as when the process dies
+    assert ros.spin_until(lambda: bool(lost), 3.0 * OWNER_LEASE), 'the claim outlived its driver'
+    assert 'the driver that granted the actuators of skin/seg0 is gone' in lost[0]
+    assert not client.holding and client.owner == ''
+    with pytest.raises(ActuationError):
+        client.command(PRESSURES)
+    ros.executor.add_node(driver)  # for the fixture's clean-up

@@ -24,7 +24,7 @@ from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, OWNER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
 
@@ -159,7 +159,7 @@ class Driver(SkinNode):
         self.truth_pubs = [self.create_publisher(
             Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_QOS)
             for s in self.segment_names] if params.backend == 'sim' else []
-        self.owner_pubs = [self.create_publisher(String, f'{ns}/{s}/{OWNER_TOPIC}', LATCHED_QOS)
+        self.owner_pubs = [self.create_publisher(String, f'{ns}/{s}/{OWNER_TOPIC}', OWNER_QOS)
                            for s in self.segment_names]
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
                           if params.publish_clock else None)
@@ -261,6 +261,8 @@ class Driver(SkinNode):
         return callback
 
     def _publish_owners(self) -> None:
+        for publisher in self.owner_pubs:
+            publisher.assert_liveliness()  # the lease of OWNER_QOS: this driver is alive
         version = self.gate.owner_version
         if version == self._published_owners:
             return

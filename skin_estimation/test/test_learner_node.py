@@ -23,7 +23,7 @@ from skin_model.learning import bend_direction
 from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import Level, level_of, parse_bool, status_values
-from skin_ros.qos import LATCHED_QOS
+from skin_ros.qos import LATCHED_QOS, OWNER_QOS
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'
@@ -69,7 +69,7 @@ class StaticSegment:
                                                   10)
         self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
         self.geometry_pub = node.create_publisher(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
-        self.owner_pub = node.create_publisher(String, f'{NS}/actuation/owner', LATCHED_QOS)
+        self.owner_pub = node.create_publisher(String, f'{NS}/actuation/owner', OWNER_QOS)
         if claims:
             node.create_service(ClaimActuation, f'{NS}/actuation/claim', self._on_claim)
         if sim_clock is not None:
@@ -121,6 +121,7 @@ class StaticSegment:
         self.commands.append((time.monotonic(), list(msg.data)))
 
     def _tick(self):
+        self.owner_pub.assert_liveliness()  # the driver's sign of life (OWNER_QOS)
         if self.sim_clock is not None:
             self.now += self.sim_clock[1]
             self.clock_pub.publish(Clock(clock=Time(seconds=self.now).to_msg()))

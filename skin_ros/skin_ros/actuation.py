@@ -7,7 +7,9 @@ claims the segment through the driver's ``actuation/claim`` service, commands it
 re-sending its last command, vents, and releases. The driver is the only writer of the latched
 ``actuation/owner`` topic; once this client has seen its own name there, any other name (or '')
 means the claim was taken back (the driver restarted, or judged this node gone), and the client
-stops commanding and says so through ``on_lost``.
+stops commanding and says so through ``on_lost``. So does a lost lease on that topic
+(``OWNER_QOS``): the driver that granted the claim died, and a driver started after it knows
+nothing of the claim and would take the commands of a node that still believed it held it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import time
 from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import QoSLivelinessChangedInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, String
@@ -27,7 +30,7 @@ from std_msgs.msg import Float64MultiArray, String
 from skin_interfaces.srv import ClaimActuation
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
-from skin_ros.qos import COMMAND_QOS, LATCHED_QOS
+from skin_ros.qos import COMMAND_QOS, OWNER_LEASE, OWNER_QOS
 from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC, SegmentContext
 
 #: Re-send the last command when nothing was sent for this long, s: well inside the driver's
@@ -76,8 +79,9 @@ class ActuationClient:
         )
         self.claim_service = node.resolve_service_name(segment.topic(CLAIM_SERVICE))
         node.create_subscription(
-            String, segment.topic(OWNER_TOPIC), self._on_owner, LATCHED_QOS,
+            String, segment.topic(OWNER_TOPIC), self._on_owner, OWNER_QOS,
             callback_group=callback_group,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness),
         )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         node.create_timer(feed_period / 2.0, self._feed, clock=self._steady)
@@ -226,11 +230,22 @@ class ActuationClient:
             return
         if not self._confirmed:
             return  # a sample from before our grant, overtaken by the service's answer
+        self._lose(f'the driver gave the actuators of {self.segment.label} to {msg.data}'
+                   if msg.data else f'the driver took back the actuators of {self.segment.label}')
+
+    def _on_liveliness(self, info: QoSLivelinessChangedInfo) -> None:
+        # A writer of actuation/owner (only the driver writes it) went away or lost its lease.
+        if info.alive_count_change >= 0 and info.not_alive_count_change <= 0:
+            return
+        self.owner = ''
+        if self._holding:
+            self._lose(f'the driver that granted the actuators of {self.segment.label} is gone '
+                       f'(no sign of life on {OWNER_TOPIC} for {OWNER_LEASE:g} s)')
+
+    def _lose(self, reason: str) -> None:
         self._holding = False
         self._confirmed = False
         self._command = None
-        reason = (f'the driver gave the actuators of {self.segment.label} to {msg.data}'
-                  if msg.data else f'the driver took back the actuators of {self.segment.label}')
         if self._on_lost is not None:
             self._on_lost(reason)
 

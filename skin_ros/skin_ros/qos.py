@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 #: sensors/raw, sensors/length, pressure/measured, pressure/applied, curvature, ground truth:
 #: every sample matters to filters, settle detection and bags, so delivery is reliable.
@@ -19,6 +26,24 @@ LATCHED_QOS = QoSProfile(
     depth=1,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: How soon a reader of actuation/owner learns that the driver writing it is gone (killed, hung),
+#: s: twice the default command_timeout, so a driver stalled shorter than its own watchdog is not
+#: taken for dead, and far shorter than a driver takes to start again.
+OWNER_LEASE = 1.0
+#: actuation/owner: latched, and the driver's liveliness is leased. A node holding a claim learns
+#: from a lost lease that the driver that granted it is gone (or its executor stuck), before a new
+#: driver (which knows nothing of the old claims) could take its commands. The writer asserts its
+#: liveliness by hand (``Publisher.assert_liveliness``, well within OWNER_LEASE): Fast DDS lets an
+#: automatic lease lapse between a writer and a reader of one participant (nodes of one Context).
+#: Readers with LATCHED_QOS stay compatible.
+OWNER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    liveliness=LivelinessPolicy.MANUAL_BY_TOPIC,
+    liveliness_lease_duration=Duration(seconds=OWNER_LEASE),
 )
 #: /diagnostics, as diagnostic_aggregator and rqt_robot_monitor subscribe to it.
 DIAGNOSTICS_QOS = QoSProfile(

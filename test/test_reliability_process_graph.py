@@ -1,0 +1,268 @@
+"""
+Reliability, process faults: each node of a tracking stack SIGKILLed in turn and restarted.
+
+One stack per backend (the sim inside the driver; the serial twin beside it) tracks a constant
+curvature with ff_fb. Each node is killed, the time to the safe state is measured from the kill
+(the arrival of the first vented ``pressure/applied``, or the twin's own report of its watchdog
+vent), the node is started again with the same command line, and control must resume with no
+pressure above the last command applied before the fault (within the regulator's half band).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+
+from control_graph_support import ControlStack, Record, write_stack
+import pytest
+from std_msgs.msg import Float64MultiArray
+
+from skin_model.defaults import MAX_PRESSURE
+from skin_model.units import PSI
+from skin_ros.diagnostics import READY_KEY, status_values
+from skin_ros.qos import OWNER_LEASE
+
+pytestmark = pytest.mark.graph
+
+ROBOT = 'rel'
+SEGMENT = 'seg0'
+#: Held for the whole test: a bend the ff_fb controller reaches well inside max_pressure.
+REFERENCE = (1.5, 0.0)
+#: Tracking counts as resumed when the estimate is this close to the reference, 1/m.
+TRACKING_TOLERANCE = 0.15
+#: The driver's defaults (DESIGN §3) and cycle period, s.
+COMMAND_TIMEOUT = 0.5
+PERIOD = 0.01
+#: The twin's host timeout (skin_driver device, default), s.
+HOST_TIMEOUT = 0.5
+#: The regulator's half band (DESIGN §5: 10 ADC = 2.94 psi band): a difference within it is one
+#: the regulator does not act on, so it is no spike.
+HALF_BAND = 1.47 * PSI
+#: Longest time from re-established control (enable, or fresh curvature) to tracking, s: a few
+#: times the 2019 Table II settling time of ff_fb, on a loaded 2-core machine.
+RESUME_BOUND = 3.0
+
+
+def _vented(values) -> bool:
+    return all(p == 0.0 for p in values)
+
+
+class Tracking:
+    """The stack under test and what the probe saw of it."""
+
+    def __init__(self, graph, stack: ControlStack) -> None:
+        self.graph = graph
+        self.stack = stack
+        self.probe = graph.probe
+        self.record: Record = stack.records[SEGMENT]
+        self.measured: list[tuple[float, list[float]]] = []
+        self.probe.node.create_subscription(
+            Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/measured',
+            lambda m: self.measured.append((time.monotonic(), list(m.data))), 100)
+
+    def process(self, role: str):
+        wanted = {'driver': f'{ROBOT}_driver', 'reference': f'{ROBOT}_reference'}.get(
+            role, f'{ROBOT}_{SEGMENT}_{role}')
+        return next(p for p in reversed(self.graph.processes)
+                    if p.name.startswith(wanted) and p.alive())
+
+    def error(self) -> float:
+        if not self.record.curvature:
+            return math.inf
+        latest = self.record.curvature[-1].vector
+        return math.hypot(latest.x - REFERENCE[0], latest.y - REFERENCE[1])
+
+    def tracking(self) -> bool:
+        return self.error() < TRACKING_TOLERANCE and bool(self.record.applied) and \
+            not _vented(self.record.applied[-1][1])
+
+    def wait_tracking(self, timeout: float) -> float:
+        """Spin until the segment tracks; return how long it took (s)."""
+        start = time.monotonic()
+        assert self.probe.spin_until(self.tracking, timeout), (
+            f'not tracking {REFERENCE} within {timeout} s: error {self.error():.3f} 1/m, '
+            f'applied {self.record.applied[-1:]}')
+        return time.monotonic() - start
+
+    def last_safe(self) -> float:
+        """The highest pressure of the last command applied (Pa)."""
+        return max(self.record.applied[-1][1])
+
+    def wait_vented(self, since: float, timeout: float = 3.0) -> float:
+        """Spin until pressure/applied is vented; return the time from ``since`` (monotonic s)."""
+        def vented() -> bool:
+            return any(t >= since and _vented(v) for t, v in self.record.applied[-20:])
+
+        assert self.probe.spin_until(vented, timeout), 'never vented'
+        return next(t for t, v in self.record.applied if t >= since and _vented(v)) - since
+
+    def peak_since(self, since: float) -> float:
+        return max((max(v) for t, v in self.record.applied if t >= since), default=0.0)
+
+    def status(self, node: str, since: int = 0):
+        """The newest status of ``node`` among /diagnostics arrays from index ``since`` on."""
+        name = f'{node}: {ROBOT}/{SEGMENT}'
+        for array in reversed(self.stack.diagnostics[since:]):
+            for status in array.status:
+                if status.name == name:
+                    return status
+        return None
+
+    def ready(self, node: str, since: int = 0) -> bool:
+        status = self.status(node, since)
+        return status is not None and status_values(status).get(READY_KEY) == 'true'
+
+    def enable(self, since: int = 0, timeout: float = 30.0) -> float:
+        """
+        Enable the controller once it says it is ready; return the monotonic time of that.
+
+        ``since``: the index of /diagnostics from which on its statuses count (a restarted
+        controller's, not those its killed predecessor sent).
+        """
+        assert self.probe.spin_until(lambda: self.ready('ff_fb', since), timeout), \
+            f'controller never ready: {self.status("ff_fb", since)}'
+        response = self.stack.enable('ff_fb', SEGMENT)
+        assert response.success, response.message
+        return time.monotonic()
+
+
+def start_stack(graph, tmp_path, backend: str):
+    config = write_stack(tmp_path, ROBOT, [{'name': SEGMENT, 'material': 'dragon_skin_10_slow'}])
+    driver: dict = {}
+    twin = None
+    if backend == 'serial':
+        link = tmp_path / 'twin_tty'
+        twin = graph.start('skin_driver', 'device', '--config', str(config), '--link', str(link),
+                           '--seed', '5', name='twin')
+        twin.wait_for_output('/dev/pts/')
+        driver = {'backend': 'serial', 'port': str(link), 'reconnect_max': 0.2}
+    stack = ControlStack(graph, config, ROBOT, [SEGMENT],
+                         reference={'profile': 'steps', 'autostart': True,
+                                    'points': [0.0, *REFERENCE]},
+                         controllers={'ff_fb': {'mode': 'ff_fb'}}, driver=driver)
+    return Tracking(graph, stack), twin
+
+
+def twin_vents(twin) -> list[float]:
+    """The twin's own reports of a watchdog vent: how long the host had been silent, s."""
+    return [float(v) for v in re.findall(r'host silent for ([0-9.]+) s, vented', twin.stderr())]
+
+
+@pytest.mark.parametrize('backend', ['sim', 'serial'])
+def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, reliability,
+                                                              backend):
+    run, twin = start_stack(graph, tmp_path, backend)
+    probe = graph.probe
+    where = 'the sim' if backend == 'sim' else 'the serial twin'
+    started = time.monotonic()
+    run.enable(timeout=60.0)
+    print(f'stack ready after {time.monotonic() - started:.1f} s')
+    run.wait_tracking(20.0)
+
+    def resumed(role: str, since: float, last_safe: float, how: str,
+                interrupted: bool = True) -> None:
+        took = run.wait_tracking(RESUME_BOUND + 10.0)
+        probe.spin_for(1.0)  # a second of tracking after resumption, for its peak
+        peak = run.peak_since(since)
+        reliability.row('process', f'{role} restarted after SIGKILL ({where}): peak pressure '
+                        'above the last safe command', how, (peak - last_safe) / PSI, 'psi',
+                        HALF_BAND / PSI)
+        if interrupted:
+            reliability.row('process', f'{role} restarted after SIGKILL ({where}): control '
+                            'resumed', f'{how}; within {TRACKING_TOLERANCE} 1/m of the '
+                            'reference', took, 's', RESUME_BOUND)
+
+    # --- the controller: the driver's watchdog vents, the claim lapses ------------------------
+    last_safe = run.last_safe()
+    assert last_safe > 1.0 * PSI, f'the reference bends too little to see a vent: {last_safe}'
+    controller = run.process('ff_fb')
+    killed = time.monotonic()
+    controller.kill()
+    vented = run.wait_vented(killed)
+    reliability.row('process', f'SIGKILL the controller during ff_fb tracking ({where})',
+                    "vented by the driver's watchdog, the claim lapsed", vented, 's',
+                    COMMAND_TIMEOUT + PERIOD)
+    since = len(run.stack.diagnostics)
+    graph.restart(controller)
+    enabled = run.enable(since)
+    resumed('the controller', enabled, last_safe, 'enabled again')
+
+    # --- the estimator: the controller finds the curvature stale and vents -------------------
+    last_safe = run.last_safe()
+    estimator = run.process('estimator')
+    killed = time.monotonic()
+    estimator.kill()
+    vented = run.wait_vented(killed)
+    reliability.row('process', f'SIGKILL the estimator during ff_fb tracking ({where})',
+                    'the controller found the curvature stale and vented', vented, 's',
+                    COMMAND_TIMEOUT + PERIOD)
+    count = len(run.record.curvature)
+    graph.restart(estimator)
+    assert probe.spin_until(lambda: len(run.record.curvature) > count, 30.0), \
+        'the restarted estimator publishes no curvature'
+    resumed('the estimator', time.monotonic(), last_safe,
+            'rest geometry measured again, the controller resumed by itself')
+
+    # --- the learner and the reference: nothing commands through them while tracking --------
+    for role in ('learner', 'reference'):
+        last_safe = run.last_safe()
+        process = run.process(role)
+        killed = time.monotonic()
+        process.kill()
+        probe.spin_for(COMMAND_TIMEOUT + 0.5)  # longer than any vent would take
+        held = [v for t, v in run.record.applied if t >= killed]
+        peak = max(max(v) for v in held)
+        reliability.row('process', f'SIGKILL the {role} during ff_fb tracking ({where})',
+                        'tracking went on: the controller keeps its model and last reference',
+                        (peak - last_safe) / PSI, 'psi', HALF_BAND / PSI,
+                        ok=bool(held) and not any(_vented(v) for v in held)
+                        and peak - last_safe <= HALF_BAND and run.tracking())
+        stream = run.stack.models[SEGMENT] if role == 'learner' else run.record.reference
+        count = len(stream)
+        restarted = time.monotonic()
+        graph.restart(process)
+        assert probe.spin_until(lambda s=stream, n=count: len(s) > n, 30.0), \
+            f'the restarted {role} publishes nothing'
+        resumed(f'the {role}', restarted, last_safe, 'the controller kept tracking',
+                interrupted=False)
+
+    # --- the driver: nothing is left pressurised on the plant side ---------------------------
+    last_safe = run.last_safe()
+    driver = run.process('driver')
+    since = len(run.stack.diagnostics)
+    killed = time.monotonic()
+    driver.kill()
+    if twin is not None:
+        assert probe.spin_until(lambda: bool(twin_vents(twin)), 3.0), twin.stderr()
+        silent = twin_vents(twin)[-1]
+        reliability.row('process', 'SIGKILL the driver during ff_fb tracking (serial twin)',
+                        'the twin vented on its own watchdog (host silent), as firmware must',
+                        silent, 's', HOST_TIMEOUT + PERIOD)
+    # The controller learns from the lost lease on actuation/owner that its grant is void, and
+    # stops commanding before any new driver could take its commands.
+    def released() -> bool:
+        status = run.status('ff_fb', since)
+        return status is not None and 'is gone' in status.message
+
+    assert probe.spin_until(released, OWNER_LEASE + 5.0), run.status('ff_fb', since)
+    reliability.row('process', f'SIGKILL the driver during ff_fb tracking ({where}): the '
+                    'controller', "disabled itself: the driver's lease on actuation/owner was "
+                    'lost', time.monotonic() - killed, 's', OWNER_LEASE + 1.0)
+    restarted = time.monotonic()
+    applied = len(run.record.applied)
+    graph.restart(driver)
+    assert probe.spin_until(lambda: len(run.record.applied) > applied + 20, 30.0), \
+        'the restarted driver publishes nothing'
+    first_measured = next(v for t, v in run.measured if t > restarted)
+    since = len(run.stack.diagnostics)
+    before_enable = time.monotonic()
+    enabled = run.enable(since)
+    applied_before = [v for t, v in run.record.applied if restarted < t < before_enable]
+    reliability.row(
+        'process', f'SIGKILL the driver during ff_fb tracking ({where}), restarted',
+        'the plant came back vented; the new driver applied nothing until the controller was '
+        'enabled again', max(max(v) for v in [first_measured, *applied_before]) / PSI, 'psi',
+        HALF_BAND / PSI)
+    resumed('the driver', enabled, last_safe, 'enabled again')
+    assert all(0.0 <= p <= MAX_PRESSURE for _, v in run.record.applied for p in v)
