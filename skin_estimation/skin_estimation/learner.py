@@ -173,7 +173,8 @@ class Learner(SkinNode):
             self,
             LearnStiffness,
             topic('learn_stiffness'),
-            execute_callback=self._execute,
+            # rclpy would swallow an exception of the goal's coroutine: it stops the node.
+            execute_callback=self.fail_on_exception('learn_stiffness', self._execute),
             goal_callback=self._on_goal,
             cancel_callback=self._on_cancel,
             # The goal callback awaits the driver's grant and the goal runs as a coroutine
@@ -389,22 +390,24 @@ class Learner(SkinNode):
         return CancelResponse.ACCEPT
 
     async def _execute(self, goal_handle: ServerGoalHandle) -> LearnStiffness.Result:
-        request = goal_handle.request
-        values = self.params.values
-        steps = plan_steps(list(request.actuators), list(request.pressures),
-                           self.segment.max_pressure)
-        timeout = settle_timeout(request.settle_timeout, values.settle_timeout)
-        geometry = self.geometry
-        assert geometry is not None  # checked when the goal was accepted
-        sequence = LearningSequence(
-            steps, timeout, geometry.radius, geometry.length, self.segment.spec,
-            values.settings, readings=self.readings, curvature_topic=self.curvature_topic,
-        )
-        goal = _Goal(goal_handle, sequence, Future())
-        self._goal = goal
-        self.get_logger().info(
-            f'learn_stiffness: {len(steps)} steps, settle timeout {timeout:g} s')
+        # Everything after the grant is inside the try: however the goal ends, the actuators are
+        # vented and released and the node takes goals again (or, on a defect, stops loudly).
         try:
+            request = goal_handle.request
+            values = self.params.values
+            steps = plan_steps(list(request.actuators), list(request.pressures),
+                               self.segment.max_pressure)
+            timeout = settle_timeout(request.settle_timeout, values.settle_timeout)
+            geometry = self.geometry
+            assert geometry is not None  # checked when the goal was accepted
+            sequence = LearningSequence(
+                steps, timeout, geometry.radius, geometry.length, self.segment.spec,
+                values.settings, readings=self.readings, curvature_topic=self.curvature_topic,
+            )
+            goal = _Goal(goal_handle, sequence, Future())
+            self._goal = goal
+            self.get_logger().info(
+                f'learn_stiffness: {len(steps)} steps, settle timeout {timeout:g} s')
             now = self._now()
             if goal_handle.is_cancel_requested:  # cancelled before this coroutine first ran
                 self._handle(sequence.cancel(now))

@@ -17,9 +17,11 @@ running (an exception out of a callback, or ``SkinNode.fail``), after the vent h
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
+import functools
 import threading
 import traceback
+from typing import ParamSpec, TypeVar
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -36,6 +38,8 @@ from skin_ros.signals import catch_stop_signals
 CONFIGURATION_ERRORS = (ConfigError, ParameterError, ParameterException, ValueError)
 EXIT_FAILED = 1
 EXIT_CONFIGURATION = 2
+_P = ParamSpec('_P')
+_T = TypeVar('_T')
 
 
 class SkinNode(Node):
@@ -62,6 +66,28 @@ class SkinNode(Node):
         with self._failure_lock:
             if self._failure is None:
                 self._failure = reason
+
+    def fail_on_exception(
+        self, what: str, callback: Callable[_P, Awaitable[_T]]
+    ) -> Callable[_P, Awaitable[_T]]:
+        """
+        Return coroutine ``callback`` made to ``fail`` this node when it raises.
+
+        For the callbacks whose exceptions rclpy catches itself: an action server's execute
+        callback only logs, aborts the goal, and leaves the node running as if nothing had
+        happened, holding whatever the goal had taken. Every other callback's exception ends the
+        node through the runner; these must too. The exception is raised on, for rclpy's abort.
+        """
+        @functools.wraps(callback)
+        async def guarded(*args: _P.args, **kwargs: _P.kwargs) -> _T:
+            try:
+                return await callback(*args, **kwargs)
+            except Exception as error:
+                self.fail(f'{what} raised {type(error).__name__}: {error}\n'
+                          f'{traceback.format_exc()}')
+                raise
+
+        return guarded
 
     def shutdown(self) -> None:
         """Vent hook, called once before the node is destroyed; override to vent and release."""
