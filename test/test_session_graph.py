@@ -140,7 +140,7 @@ def test_a_device_that_never_answers_ends_the_session_with_nothing_pressurised(g
 
 @pytest.mark.graph
 @pytest.mark.parametrize('during', ['learning', 'tracking'])
-def test_ctrl_c_vents_closes_the_bag_and_exits_0(graph, tmp_path, during):
+def test_ctrl_c_vents_closes_the_bag_and_exits_0(graph, tmp_path, during, reliability):
     process, output = start_session(graph, tmp_path, str(DRAGON),
                                     *[a for o in SHORT for a in ('-p', o)])
     # The per-step lines come while the learner holds a pressure; the tracking line as the
@@ -156,3 +156,6 @@ def test_ctrl_c_vents_closes_the_bag_and_exits_0(graph, tmp_path, during):
     bag = read_bag(Path(summary['bag']))
     assert_vented(summary, bag, ['seg0'])
     assert summary['peak_applied_pressure'] > 10 * PSI  # it was pressurised when stopped
+    reliability.row('shutdown', f'SIGINT (Ctrl-C) to a session while {during} (pressurised)',
+                    'exit 0, no traceback, "session interrupted", the bag readable',
+                    summary['final_applied_pressure'] / PSI, 'psi at the end', 0.0)
