@@ -25,6 +25,7 @@ from std_srvs.srv import SetBool
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
 from skin_model.units import PSI
+from skin_ros.qos import LATCHED_QOS
 
 pytestmark = pytest.mark.graph
 
@@ -87,7 +88,7 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
         probe.node.create_subscription(
             Float64MultiArray, f'/{robot}/seg0/pressure/applied',
             lambda m, s=stream: s.append((time.monotonic(), list(m.data))), 100)
-    models = probe.collect(SegmentModel, f'{ns}/model', 1)
+    models = probe.collect(SegmentModel, f'{ns}/model', LATCHED_QOS)
 
     def vented_since(stream, since: float) -> float:
         assert probe.spin_until(lambda: any(t > since and not any(v) for t, v in stream), 5.0)
