@@ -12,6 +12,7 @@ import json
 import os
 from pathlib import Path
 import signal
+import subprocess
 
 from graph_harness import REPO
 import pytest
@@ -67,11 +68,18 @@ def assert_vented(summary: dict, bag: dict[str, list] | None, segments: list[str
 
 
 @pytest.mark.graph
-def test_demo_learns_tracks_records_and_reports(graph, tmp_path):
-    process, output = start_session(graph, tmp_path)  # the packaged demo.yaml
-    code = finish(graph, process)
-    out = process.stdout()
-    assert code == 0, out + process.stderr()
+def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
+    # The README's command itself, on this graph's domain, its session folder in tmp_path.
+    output = tmp_path / 'sessions'
+    log = tmp_path / 'make_demo.log'
+    with log.open('wb') as sink:
+        done = subprocess.run(
+            ['make', '-s', 'demo', f'DEMO_DOMAIN={graph.domain_id}',
+             f'DEMO_ARGS=--output {output}'], cwd=REPO, env=graph.env, stdout=sink,
+            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=SESSION_TIMEOUT,
+            check=False)
+    out = log.read_text(errors='replace')
+    assert done.returncode == 0, out
     assert 'session completed' in out and 'learned model' in out and 'tracking' in out
     summary = summary_of(output)
     assert summary['outcome'] == 'completed' and not summary['problems']
@@ -135,6 +143,34 @@ def test_a_device_that_never_answers_ends_the_session_with_nothing_pressurised(g
     assert summary['outcome'] == 'failed' and 'never answered' in summary['reason']
     assert f'serial port {port}' in summary['reason']
     assert summary['peak_applied_pressure'] == 0.0  # nothing was ever sent above vent
+    assert 'Traceback' not in out + process.stderr()
+
+
+def child_process(pid: int, executable: str) -> int:
+    """The pid of the child of ``pid`` running ``executable`` (from /proc)."""
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        for child in (task / 'children').read_text().split():
+            command = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
+            # A Python executable runs as `python <script>`: look at both.
+            if any(part.endswith(f'/{executable}'.encode()) for part in command[:2]):
+                return int(child)
+    raise AssertionError(f'no {executable} under process {pid}')
+
+
+@pytest.mark.graph
+def test_a_node_that_dies_stops_the_session_with_its_reason_and_a_readable_bag(graph, tmp_path):
+    process, output = start_session(graph, tmp_path, str(DRAGON),
+                                    *[a for o in SHORT for a in ('-p', o)])
+    process.wait_for_output('tracking', timeout=120.0)
+    os.kill(child_process(process.pid, 'estimator'), signal.SIGKILL)
+    code = finish(graph, process, timeout=60.0)
+    out = process.stdout()
+    assert code == 1, out + process.stderr()
+    summary = summary_of(output)
+    assert summary['outcome'] == 'failed'
+    assert summary['reason'].startswith('seg0/estimator killed by signal SIGKILL'), summary
+    bag = read_bag(Path(summary['bag']))
+    assert_vented(summary, bag, ['seg0'])
     assert 'Traceback' not in out + process.stderr()
 
 

@@ -6,8 +6,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
-from scipy import stats
-
 from skin_model.validation import array, FloatArray, non_negative, positive
 
 #: Curvatures below this (1/m) are too small to divide by: noise would dominate K_b.
@@ -71,5 +69,23 @@ def sample_statistics(samples: Sequence[float] | FloatArray) -> SampleStatistics
     if count == 1:
         return SampleStatistics(mean=mean, std=0.0, ci95=math.inf, count=1)
     std = float(values.std(ddof=1))
-    ci95 = float(stats.t.ppf(0.975, count - 1)) * std / math.sqrt(count)
-    return SampleStatistics(mean=mean, std=std, ci95=ci95, count=count)
+    return SampleStatistics(mean=mean, std=std, ci95=ci95_half_width(std, count), count=count)
+
+
+def ci95_half_width(std: float, count: int) -> float:
+    """
+    Half width of the 95 % confidence interval of a mean: t(0.975, n - 1) std / sqrt(n).
+
+    ``std`` is the sample standard deviation (n - 1) of ``count`` samples; inf for one sample
+    (a learned model states only K_b, its std and n, and this gives its interval back).
+    """
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f'count must be an integer >= 1 (samples), got {count!r}')
+    std = non_negative('std', std, '(sample units)')
+    if count == 1:
+        return math.inf
+    # Imported here: scipy.stats takes half a second to import, and every node imports this
+    # module (through skin_model.skin) but only the learner and the reports call it.
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, count - 1)) * std / math.sqrt(count)
