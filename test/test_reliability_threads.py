@@ -16,11 +16,13 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
+from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
 from ros_fixtures import open_ros, StandInDriver
 from std_msgs.msg import Float64MultiArray
 
+from skin_bag.player import Player
 from skin_driver.driver import Driver, make_backend
 from skin_estimation import learner as learner_module
 from skin_estimation.learner import Learner
@@ -190,3 +192,19 @@ def test_an_exception_in_the_learning_goal_stops_the_learner_loudly_released(
     reliability.row('thread', 'learner: an exception in the learn_stiffness goal (execute '
                     'callback, which rclpy swallows)', 'released and vented; the node is failed '
                     '(the runner exits 1 naming it)', ok=True)
+
+
+def test_a_base_exception_in_the_player_thread_stops_the_player_loudly(ros, reliability,
+                                                                      monkeypatch):
+    # The play thread caught Exception only: a SystemExit (a library calling sys.exit) ended it
+    # unseen, and the node ran on for ever, playing nothing, never exiting.
+    def exits(self):
+        raise SystemExit('a library called sys.exit')
+
+    monkeypatch.setattr(Player, '_play', exits)
+    player = ros.make(Player, {'bag': str(REPO / 'bags' / 'dragon')})
+    assert ros.spin_until(lambda: player.failure is not None, 5.0), \
+        'the play thread ended unseen: the player runs on'
+    assert 'player thread ended: SystemExit: a library called sys.exit' in player.failure
+    reliability.row('thread', 'player: a BaseException (SystemExit) in the play thread',
+                    'the node is failed (the runner exits 1 naming it)', ok=True)

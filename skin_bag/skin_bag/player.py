@@ -199,7 +199,7 @@ class Player(SkinNode):
             self._play()
         except BagError as error:
             self.fail(str(error))
-        except Exception as error:  # the thread must never end unseen
+        except BaseException as error:  # the thread must never end unseen (SystemExit too)
             self.fail(f'player thread ended: {type(error).__name__}: {error}')
 
     def _wait_for_subscribers(self) -> None:
