@@ -10,10 +10,15 @@ are injected in-process (test_reliability_threads.py).
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 import re
+import signal
+import socket
 import time
 
 from control_graph_support import write_stack
+from diagnostic_msgs.msg import DiagnosticArray
 from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
@@ -23,6 +28,7 @@ from std_srvs.srv import SetBool
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
 from skin_model.config import load_experiment
+from skin_ros.diagnostics import status_values
 from skin_ros.qos import LATCHED_QOS
 
 pytestmark = pytest.mark.graph
@@ -189,3 +195,47 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
         reliability.row('thread', f'learner: an exception in the {what}', outcome, figure,
                         's' if holding else '', target_s)
         client.destroy()
+
+
+def children(pid: int) -> set[int]:
+    found: set[int] = set()
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        found |= {int(c) for c in (task / 'children').read_text().split()}
+    return found
+
+
+def test_the_viz_web_viewer_killed_is_started_again(graph, reliability):
+    probe = graph.probe
+    diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    viz = graph.start('skin_viz', 'viz', name='viz', params={'web': True, 'web_port': 0,
+                                                              'grpc_port': 0, 'rate': 5.0})
+
+    def status(key: str) -> str:
+        for array in reversed(diagnostics):
+            for item in array.status:
+                if item.name == 'viz: skin/stack':
+                    return status_values(item).get(key, '')
+        return ''
+
+    assert probe.spin_until(lambda: bool(status('web_url')), 60.0), viz.stderr()
+    url = status('web_url')
+    port = int(re.match(r'http://127\.0\.0\.1:(\d+)/', url).group(1))
+    (viewer,) = children(viz.pid)
+    os.kill(viewer, signal.SIGKILL)  # the viewer this test's viz node started
+    killed = time.monotonic()
+
+    def serving() -> bool:
+        new = children(viz.pid) - {viewer}
+        if not new:
+            return False
+        with socket.socket() as client:
+            return client.connect_ex(('127.0.0.1', port)) == 0
+
+    assert probe.spin_until(serving, 30.0), f'the web viewer was not started again\n' \
+                                            f'{viz.stderr()}'
+    restarted = time.monotonic() - killed
+    assert probe.spin_until(lambda: status('web_restarts') == '1', 10.0)
+    assert viz.alive() and f'the rerun web viewer exited with {-signal.SIGKILL}' in viz.stderr()
+    reliability.row('thread', 'viz: its Rerun web viewer (a child process) killed',
+                    'logged as an ERROR and started again on the same ports; WARN on '
+                    '/diagnostics with the count', restarted, 's', 20.0)

@@ -87,25 +87,44 @@ class Viz(SkinNode):
                                  self._deliver('tip/target', self._on_target), STREAM_QOS)
         self.web: WebViewer | None = None
         self.view: RerunView | None = None
+        self.web_restarts = 0
+        self._web_exit = ''  # how the last web viewer ended, for /diagnostics
         if params.web:
-            self._start_web(params, robot)
+            self._start_web(params.grpc_port, params.web_port)
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
         self.get_logger().info(
             f'{robot}: {", ".join(names)} as /{robot}/markers (frame {self.frame}) at '
             f'{params.rate:g} Hz' + (f'; web view at {self.web.url}' if self.web else ''))
 
-    def _start_web(self, params: VizParameters, robot: str) -> None:
+    def _start_web(self, grpc_port: int, web_port: int) -> None:
         # Imported here: without web:=true the node neither loads nor pays for the SDK.
         import rerun as rr
 
         from skin_viz.rerun_view import RerunView, WebViewer
 
-        web = WebViewer(params.grpc_port, params.web_port)
+        web = WebViewer(grpc_port, web_port)
         self.web = web
-        recording = rr.RecordingStream(f'skin_viz {robot}')
+        recording = rr.RecordingStream(f'skin_viz {self.experiment.robot}')
         recording.connect_grpc(web.grpc_url)
         self.view = RerunView(recording, self.scene)
+
+    def _watch_web(self) -> None:
+        """Start the web viewer again, on the same ports, when its process has ended."""
+        web = self.web
+        if web is None or (code := web.process.poll()) is None:
+            return
+        # The viewer is a child process: nothing else would notice it gone, and the page the
+        # user has open would stay blank while /diagnostics still offered its address.
+        self.web_restarts += 1
+        self._web_exit = f'the rerun web viewer exited with {code}'
+        self.get_logger().error(f'{self._web_exit}: starting it again on ports '
+                                f'{web.grpc_port} and {web.web_port}')
+        if self.view is not None:
+            self.view.recording.disconnect()
+        self.web = self.view = None
+        # A viewer that cannot be started again raises here and stops the node loudly.
+        self._start_web(web.grpc_port, web.web_port)
 
     # --- input ---------------------------------------------------------------------------------
     def _now(self) -> float:
@@ -170,6 +189,7 @@ class Viz(SkinNode):
 
     # --- output --------------------------------------------------------------------------------
     def _tick(self) -> None:
+        self._watch_web()
         now = self._now()
         inbox, self._inbox = self._inbox, {}
         for take, msg in inbox.values():
@@ -205,11 +225,14 @@ class Viz(SkinNode):
         missing = [s.name for s in self.scene.segments if s.name not in shown]
         if missing:
             status.report(Level.WARN, f'no fresh curvature of {", ".join(missing)}: not drawn')
+        if self.web_restarts:
+            status.report(Level.WARN, f'{self._web_exit}; started again ({self.web_restarts} '
+                          'restarts)')
         for topic, reason in self.refused.items():
             status.report(Level.WARN, f'{topic} refused: {reason}')
         self.refused.clear()
         status.set(updates=self.updates, drawn=','.join(sorted(shown)),
-                   web_url=self.web.url if self.web else '',
+                   web_url=self.web.url if self.web else '', web_restarts=self.web_restarts,
                    **{f'{s.name}_geometry': f'{s.geometry_source} r={s.radius:.4g} m '
                       f'l={s.length:.4g} m' for s in self.scene.segments})
         return [status]
