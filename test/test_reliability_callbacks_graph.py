@@ -25,6 +25,7 @@ from rclpy.action import ActionClient
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
+from skin_bag.reader import open_bag
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
 from skin_model.config import load_experiment
@@ -119,11 +120,21 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
         ('controller (timer)', Injected(
             graph, 'controller_timer', 'skin_control.controller', 'Controller._tick', 5,
             {'config': other}, '/rel2/seg0')),
+        ('recorder (flush timer)', Injected(
+            graph, 'recorder', 'skin_bag.recorder', 'Recorder._flush', 3,
+            {'config': config, 'output': str(tmp_path / 'injected_bag'), 'flush_period': 0.5})),
+        ('player (play thread)', Injected(
+            graph, 'player', 'skin_bag.player', 'Player._play_once', 0,
+            {'bag': str(REPO / 'bags' / 'dragon')})),
     ]
     for what, injected in alone:
         injected.wait_down()
-        reliability.row('thread', f'{what}: an exception in the callback', 'exit 1 after the '
-                        'vent hook ran, the fault named on stderr', ok=True)
+        outcome = 'exit 1 after the vent hook ran, the fault named on stderr'
+        if what.startswith('recorder'):
+            # The vent hook of the recorder closes the bag: it is complete, as after a SIGINT.
+            assert open_bag(tmp_path / 'injected_bag').topics, 'an empty bag'
+            outcome += '; the bag closed complete (no recover needed)'
+        reliability.row('thread', f'{what}: an exception in the callback', outcome, ok=True)
 
     def vented_after(injected: Injected) -> float:
         at = injected.injected_at()
