@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 import os
+import threading
 import time
 
 from graph_harness import next_domain_id, PROFILE
@@ -78,6 +79,31 @@ def set_parameter(node, name, value):
     return node.set_parameters([Parameter(name, value=value)])[0]
 
 
+class Heartbeat:
+    """
+    Assert a publisher's liveliness every 50 ms from a thread of its own (skin_ros.qos.OWNER_QOS).
+
+    The driver asserts it from its executor, which nothing else blocks; a tier-2 test's one
+    executor stops whenever the test does something else, which a loaded machine can stretch past
+    the lease. The thread ends with the publisher.
+    """
+
+    def __init__(self, publisher) -> None:
+        self._publisher = publisher
+        self._stop = threading.Event()
+        threading.Thread(target=self._beat, name='heartbeat', daemon=True).start()
+
+    def _beat(self) -> None:
+        while not self._stop.wait(0.05):
+            try:
+                self._publisher.assert_liveliness()
+            except Exception:  # the publisher was destroyed with its node: the test is over
+                return
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
 class StandInDriver:
     """
     The driver's side of a segment's actuators, for tier-2 tests of nodes that command them.
@@ -99,8 +125,7 @@ class StandInDriver:
         node.create_subscription(
             Float64MultiArray, f'{namespace}/pressure/command',
             lambda m: self.commands.append((time.monotonic(), list(m.data))), 100)
-        # The driver's sign of life on actuation/owner (skin_ros.qos.OWNER_QOS).
-        node.create_timer(0.05, self._owner_pub.assert_liveliness)
+        self.heartbeat = Heartbeat(self._owner_pub)  # the driver's sign of life
         self.give_to('')
 
     def give_to(self, holder: str) -> None:

@@ -155,9 +155,7 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     run, twin = start_stack(graph, tmp_path, backend)
     probe = graph.probe
     where = 'the sim' if backend == 'sim' else 'the serial twin'
-    started = time.monotonic()
     run.enable(timeout=60.0)
-    print(f'stack ready after {time.monotonic() - started:.1f} s')
     run.wait_tracking(20.0)
 
     def resumed(role: str, since: float, last_safe: float, how: str,
@@ -204,8 +202,9 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     resumed('the estimator', time.monotonic(), last_safe,
             'rest geometry measured again, the controller resumed by itself')
 
-    # --- the learner and the reference: nothing commands through them while tracking --------
-    for role in ('learner', 'reference'):
+    # --- the learner and the reference: nothing commands through them while tracking (on
+    # the sim only: neither touches the driver, so the backend changes nothing for them) -----
+    for role in ('learner', 'reference') if backend == 'sim' else ():
         last_safe = run.last_safe()
         process = run.process(role)
         killed = time.monotonic()

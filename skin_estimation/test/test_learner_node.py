@@ -9,7 +9,7 @@ from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
 from rclpy.time import Time
-from ros_fixtures import open_ros, set_parameter
+from ros_fixtures import Heartbeat, open_ros, set_parameter
 from rosgraph_msgs.msg import Clock
 from scipy import optimize
 from std_msgs.msg import Float64MultiArray, String
@@ -70,6 +70,7 @@ class StaticSegment:
         self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
         self.geometry_pub = node.create_publisher(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
         self.owner_pub = node.create_publisher(String, f'{NS}/actuation/owner', OWNER_QOS)
+        self.heartbeat = Heartbeat(self.owner_pub)  # the driver's sign of life (OWNER_QOS)
         if claims:
             node.create_service(ClaimActuation, f'{NS}/actuation/claim', self._on_claim)
         if sim_clock is not None:
@@ -121,7 +122,6 @@ class StaticSegment:
         self.commands.append((time.monotonic(), list(msg.data)))
 
     def _tick(self):
-        self.owner_pub.assert_liveliness()  # the driver's sign of life (OWNER_QOS)
         if self.sim_clock is not None:
             self.now += self.sim_clock[1]
             self.clock_pub.publish(Clock(clock=Time(seconds=self.now).to_msg()))
