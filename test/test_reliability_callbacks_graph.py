@@ -28,6 +28,7 @@ from std_srvs.srv import SetBool
 from skin_bag.reader import open_bag
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
+from skin_interfaces.srv import LearnGeometry
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import status_values
 from skin_ros.qos import LATCHED_QOS
@@ -169,14 +170,25 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     reliability.row('thread', 'controller: an exception in the control period (enabled, '
                     'commanding)', 'exit 1; vented and released by its vent hook, not by the '
                     "driver's watchdog", vented, 's', COMMAND_TIMEOUT)
-    enable_fault = Injected(graph, 'controller_enable', 'skin_control.controller',
-                            'Controller._enable', 0, {'config': config}, ns)
-    enable = probe.node.create_client(SetBool, f'{ns}/controller/enable')
-    assert probe.spin_until(enable.service_is_ready, 30.0)
-    enable.call_async(SetBool.Request(data=True))
-    enable_fault.wait_down()
-    reliability.row('thread', 'controller: an exception in the enable service',
-                    'exit 1 after the vent hook, the fault named on stderr', ok=True)
+    # Services: the controller's enable, the estimator's learn_geometry (on the other robot,
+    # whose own estimator is gone, so that it alone serves the name).
+    services = [
+        ('controller: an exception in the enable service', Injected(
+            graph, 'controller_enable', 'skin_control.controller', 'Controller._enable', 0,
+            {'config': config}, ns), SetBool, f'{ns}/controller/enable', SetBool.Request(
+                data=True)),
+        ('estimator: an exception in the learn_geometry service', Injected(
+            graph, 'estimator_service', 'skin_estimation.estimator',
+            'Estimator._learn_geometry', 0, {'config': other}, '/rel2/seg0'), LearnGeometry,
+         '/rel2/seg0/learn_geometry', LearnGeometry.Request()),
+    ]
+    for what, injected, kind, name, request in services:
+        client = probe.node.create_client(kind, name)
+        assert probe.spin_until(client.service_is_ready, 30.0), name
+        client.call_async(request)
+        injected.wait_down()
+        reliability.row('thread', what, 'exit 1 after the vent hook ran, the fault named on '
+                        'stderr', ok=True)
 
     # The learner: in its goal callback, in its goal's coroutine, and in a stream callback of a
     # running goal (holding the actuators).
