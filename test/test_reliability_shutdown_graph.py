@@ -32,6 +32,8 @@ pytestmark = pytest.mark.graph
 SIGNALS = [signal.SIGINT, signal.SIGTERM]
 COMMAND_TIMEOUT = 0.5  # the driver's default, s
 HOST_TIMEOUT = 0.5  # the twin's default, s
+#: What the twin prints when its own watchdog vents.
+TWIN_VENTED = 'host silent for'
 HELD = [0.0, 0.0, 0.0, 103421.0]  # 15 psi in whole Pa, as the serial line carries it
 
 
@@ -145,18 +147,20 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
         return False
 
     assert command_until(lambda: bool(applied['ser']) and applied['ser'][-1][1] == HELD, 20.0)
+    # The twin says when its own watchdog vents (a host stalled on a loaded machine, too): only
+    # what it says after the driver's stop counts.
+    before = twin.stderr().count(TWIN_VENTED)
     stop(drivers['serial'], sig, probe)
     # Longer than the twin's own watchdog: had the driver left the device pressurised, the
-    # twin would have vented on its own by now, and counted it.
+    # twin would have vented on its own by now, and said so.
     probe.spin_for(HOST_TIMEOUT + 0.3)
     stderr = stop(twin, sig, probe)
-    match = re.search(r'stopped after (\d+) requests, \d+ bad frames, (\d+) watchdog vents',
-                      stderr)
+    match = re.search(r'stopped after (\d+) requests', stderr)
     assert match and int(match.group(1)) > 0, stderr
     reliability.row('shutdown', f'{name} to the driver (serial backend, to the device twin) '
                     'holding a pressure', 'exit 0, no traceback; it vented the device itself '
-                    "(the twin's watchdog had nothing to do)", float(match.group(2)), 'vents',
-                    0.0)
+                    "(the twin's watchdog had nothing to do after it)",
+                    float(stderr.count(TWIN_VENTED) - before), 'vents', 0.0)
     reliability.row('shutdown', f'{name} to the device twin (skin_driver device)',
                     'exit 0, no traceback, its counters printed', ok=True)
 
