@@ -124,6 +124,10 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
         ('recorder (flush timer)', Injected(
             graph, 'recorder', 'skin_bag.recorder', 'Recorder._flush', 3,
             {'config': config, 'output': str(tmp_path / 'injected_bag'), 'flush_period': 0.5})),
+        # Not a ROS node: its serve loop's exception leaves main() (after venting, in serve's
+        # finally) with Python's own traceback.
+        ('device twin (serve loop)', Injected(
+            graph, 'twin', 'skin_driver.device', 'Bridge.tick', 10, {})),
         ('player (play thread)', Injected(
             graph, 'player', 'skin_bag.player', 'Player._play_once', 0,
             {'bag': str(REPO / 'bags' / 'dragon')})),
@@ -131,6 +135,8 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     for what, injected in alone:
         injected.wait_down()
         outcome = 'exit 1 after the vent hook ran, the fault named on stderr'
+        if what.startswith('device twin'):
+            outcome = 'exit 1, the fault and its traceback on stderr (serve vents on the way out)'
         if what.startswith('recorder'):
             # The vent hook of the recorder closes the bag: it is complete, as after a SIGINT.
             assert open_bag(tmp_path / 'injected_bag').topics, 'an empty bag'
