@@ -34,6 +34,10 @@ TRACKING_TOLERANCE = 0.15
 #: The driver's defaults (DESIGN §3) and cycle period, s.
 COMMAND_TIMEOUT = 0.5
 PERIOD = 0.01
+#: A vent is timed by the arrival of the first vented pressure/applied at the probe: the DDS hop
+#: and the scheduling of a dozen processes on a loaded 2-core machine come on top of the driver's
+#: own time, as in test_driver_graph's watchdog test (s).
+DELIVERY = 0.1
 #: The twin's host timeout (skin_driver device, default), s.
 HOST_TIMEOUT = 0.5
 #: The regulator's half band (DESIGN §5: 10 ADC = 2.94 psi band): a difference within it is one
@@ -179,8 +183,9 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     controller.kill()
     vented = run.wait_vented(killed)
     reliability.row('process', f'SIGKILL the controller during ff_fb tracking ({where})',
-                    "vented by the driver's watchdog, the claim lapsed", vented, 's',
-                    COMMAND_TIMEOUT + PERIOD)
+                    "vented by the driver's watchdog, the claim lapsed (bound: command_timeout + "
+                    'one period + 0.1 s delivery to the probe)', vented, 's',
+                    COMMAND_TIMEOUT + PERIOD + DELIVERY)
     since = len(run.stack.diagnostics)
     graph.restart(controller)
     enabled = run.enable(since)
@@ -193,8 +198,9 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     estimator.kill()
     vented = run.wait_vented(killed)
     reliability.row('process', f'SIGKILL the estimator during ff_fb tracking ({where})',
-                    'the controller found the curvature stale and vented', vented, 's',
-                    COMMAND_TIMEOUT + PERIOD)
+                    'the controller found the curvature stale and vented (bound: '
+                    'command_timeout + one period + 0.1 s delivery to the probe)', vented, 's',
+                    COMMAND_TIMEOUT + PERIOD + DELIVERY)
     count = len(run.record.curvature)
     graph.restart(estimator)
     assert probe.spin_until(lambda: len(run.record.curvature) > count, 30.0), \
@@ -230,7 +236,7 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     last_safe = run.last_safe()
     driver = run.process('driver')
     since = len(run.stack.diagnostics)
-    killed = time.monotonic()
+    killed, killed_wall = time.monotonic(), time.time()
     driver.kill()
     if twin is not None:
         assert probe.spin_until(lambda: bool(twin_vents(twin)), 3.0), twin.stderr()
@@ -239,15 +245,20 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
                         'the twin vented on its own watchdog (host silent), as firmware must',
                         silent, 's', HOST_TIMEOUT + PERIOD)
     # The controller learns from the lost lease on actuation/owner that its grant is void, and
-    # stops commanding before any new driver could take its commands.
-    def released() -> bool:
-        status = run.status('ff_fb', since)
-        return status is not None and 'is gone' in status.message
+    # stops commanding before any new driver could take its commands. Timed by the stamp of its
+    # own log line (wall time, as the kill's), not by when /diagnostics (1 Hz) says so.
+    def released() -> float | None:
+        match = re.search(r'\[WARN\] \[([0-9.]+)\] \[[^]]*ff_fb\]: disabled: the driver '
+                          r'that granted the actuators of \S+ is gone',
+                          run.process('ff_fb').stderr())
+        return float(match.group(1)) if match else None
 
-    assert probe.spin_until(released, OWNER_LEASE + 5.0), run.status('ff_fb', since)
+    assert probe.spin_until(lambda: released() is not None, OWNER_LEASE + 5.0), \
+        run.status('ff_fb', since)
     reliability.row('process', f'SIGKILL the driver during ff_fb tracking ({where}): the '
                     'controller', "disabled itself: the driver's lease on actuation/owner was "
-                    'lost', time.monotonic() - killed, 's', OWNER_LEASE + 1.0)
+                    'lost (bound: two leases, as DDS checks a lease once per lease)',
+                    released() - killed_wall, 's', 2.0 * OWNER_LEASE)
     restarted = time.monotonic()
     applied = len(run.record.applied)
     graph.restart(driver)
