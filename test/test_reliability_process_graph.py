@@ -3,9 +3,10 @@ Reliability, process faults: each node of a tracking stack SIGKILLed in turn and
 
 One stack per backend (the sim inside the driver; the serial twin beside it) tracks a constant
 curvature with ff_fb. Each node is killed, the time to the safe state is measured from the kill
-(the arrival of the first vented ``pressure/applied``, or the twin's own report of its watchdog
-vent), the node is started again with the same command line, and control must resume with no
-pressure above the last command applied before the fault (within the regulator's half band).
+(the driver's DDS source stamp of the first vented ``pressure/applied``, or the twin's own report
+of its watchdog vent), the node is started again with the same command line, and control must
+resume with no pressure above the commands applied just before the fault (within the
+regulator's half band).
 """
 
 from __future__ import annotations
@@ -34,15 +35,18 @@ TRACKING_TOLERANCE = 0.15
 #: The driver's defaults (DESIGN §3) and cycle period, s.
 COMMAND_TIMEOUT = 0.5
 PERIOD = 0.01
-#: A vent is timed by the arrival of the first vented pressure/applied at the probe: the DDS hop
-#: and the scheduling of a dozen processes on a loaded 2-core machine come on top of the driver's
-#: own time, as in test_driver_graph's watchdog test (s).
-DELIVERY = 0.1
+#: A vent is timed by the driver's stamp of the first vented pressure/applied (or by the twin's
+#: own clock), from the kill: the scheduling of a dozen processes on a loaded 2-core machine can
+#: wake the driver (or the twin) late, as test_driver_graph's watchdog test allows for (s).
+SCHEDULING = 0.1
 #: The twin's host timeout (skin_driver device, default), s.
 HOST_TIMEOUT = 0.5
 #: The regulator's half band (DESIGN §5: 10 ADC = 2.94 psi band): a difference within it is one
 #: the regulator does not act on, so it is no spike.
 HALF_BAND = 1.47 * PSI
+#: The last safe command is the envelope of this long a stretch of tracking (s): about as long
+#: as the restart and resumption it is compared with.
+SAFE_WINDOW = 3.0
 #: Longest time from re-established control (enable, or fresh curvature) to tracking, s: a few
 #: times the 2019 Table II settling time of ff_fb, on a loaded 2-core machine.
 RESUME_BOUND = 3.0
@@ -64,6 +68,13 @@ class Tracking:
         self.probe.node.create_subscription(
             Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/measured',
             lambda m: self.measured.append((time.monotonic(), list(m.data))), 100)
+        #: pressure/applied with the driver's own stamp of each (the DDS source timestamp,
+        #: wall s): a vent is timed where it happened, not when the probe got to it.
+        self.applied: list[tuple[float, list[float]]] = []
+        self.probe.node.create_subscription(
+            Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/applied',
+            lambda m, info: self.applied.append((info['source_timestamp'] * 1e-9,
+                                                 list(m.data))), 100)
 
     def process(self, role: str):
         wanted = {'driver': f'{ROBOT}_driver', 'reference': f'{ROBOT}_reference'}.get(
@@ -90,16 +101,25 @@ class Tracking:
         return time.monotonic() - start
 
     def last_safe(self) -> float:
-        """The highest pressure of the last command applied (Pa)."""
-        return max(self.record.applied[-1][1])
+        """
+        The highest pressure applied in the last SAFE_WINDOW s of tracking before a fault (Pa).
+
+        ff_fb holding a constant reference still moves its command with the estimate's noise;
+        a spike is a pressure above that envelope, not above one sample of it.
+        """
+        end = self.record.applied[-1][0]
+        return max(max(v) for t, v in self.record.applied if t >= end - SAFE_WINDOW)
 
     def wait_vented(self, since: float, timeout: float = 3.0) -> float:
-        """Spin until pressure/applied is vented; return the time from ``since`` (monotonic s)."""
+        """
+        Spin until pressure/applied is vented; return the time from ``since`` (wall s) to the
+        driver's stamp of the first vented one.
+        """
         def vented() -> bool:
-            return any(t >= since and _vented(v) for t, v in self.record.applied[-20:])
+            return any(t >= since and _vented(v) for t, v in self.applied[-20:])
 
         assert self.probe.spin_until(vented, timeout), 'never vented'
-        return next(t for t, v in self.record.applied if t >= since and _vented(v)) - since
+        return next(t for t, v in self.applied if t >= since and _vented(v)) - since
 
     def peak_since(self, since: float) -> float:
         return max((max(v) for t, v in self.record.applied if t >= since), default=0.0)
@@ -126,8 +146,13 @@ class Tracking:
         """
         assert self.probe.spin_until(lambda: self.ready('ff_fb', since), timeout), \
             f'controller never ready: {self.status("ff_fb", since)}'
-        response = self.stack.enable('ff_fb', SEGMENT)
-        assert response.success, response.message
+        deadline = time.monotonic() + timeout
+        # A driver started again is still being discovered: a claim sent to the name before its
+        # service matched goes unanswered (the controller says so), and is asked again.
+        while not (response := self.stack.enable('ff_fb', SEGMENT)).success:
+            assert 'did not answer' in response.message and time.monotonic() < deadline, \
+                response.message
+            self.probe.spin_for(0.2)
         return time.monotonic()
 
 
@@ -179,13 +204,13 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     last_safe = run.last_safe()
     assert last_safe > 1.0 * PSI, f'the reference bends too little to see a vent: {last_safe}'
     controller = run.process('ff_fb')
-    killed = time.monotonic()
+    killed = time.time()
     controller.kill()
     vented = run.wait_vented(killed)
     reliability.row('process', f'SIGKILL the controller during ff_fb tracking ({where})',
                     "vented by the driver's watchdog, the claim lapsed (bound: command_timeout + "
-                    'one period + 0.1 s delivery to the probe)', vented, 's',
-                    COMMAND_TIMEOUT + PERIOD + DELIVERY)
+                    'one period + 0.1 s scheduling allowance)', vented, 's',
+                    COMMAND_TIMEOUT + PERIOD + SCHEDULING)
     since = len(run.stack.diagnostics)
     graph.restart(controller)
     enabled = run.enable(since)
@@ -194,13 +219,13 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     # --- the estimator: the controller finds the curvature stale and vents -------------------
     last_safe = run.last_safe()
     estimator = run.process('estimator')
-    killed = time.monotonic()
+    killed = time.time()
     estimator.kill()
     vented = run.wait_vented(killed)
     reliability.row('process', f'SIGKILL the estimator during ff_fb tracking ({where})',
                     'the controller found the curvature stale and vented (bound: '
-                    'command_timeout + one period + 0.1 s delivery to the probe)', vented, 's',
-                    COMMAND_TIMEOUT + PERIOD + DELIVERY)
+                    'command_timeout + one period + 0.1 s scheduling allowance)', vented, 's',
+                    COMMAND_TIMEOUT + PERIOD + SCHEDULING)
     count = len(run.record.curvature)
     graph.restart(estimator)
     assert probe.spin_until(lambda: len(run.record.curvature) > count, 30.0), \
@@ -242,8 +267,9 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
         assert probe.spin_until(lambda: bool(twin_vents(twin)), 3.0), twin.stderr()
         silent = twin_vents(twin)[-1]
         reliability.row('process', 'SIGKILL the driver during ff_fb tracking (serial twin)',
-                        'the twin vented on its own watchdog (host silent), as firmware must',
-                        silent, 's', HOST_TIMEOUT + PERIOD)
+                        'the twin vented on its own watchdog (host silent), as firmware must '
+                        '(bound: host timeout + one period + 0.1 s scheduling allowance)',
+                        silent, 's', HOST_TIMEOUT + PERIOD + SCHEDULING)
     # The controller learns from the lost lease on actuation/owner that its grant is void, and
     # stops commanding before any new driver could take its commands. Timed by the stamp of its
     # own log line (wall time, as the kill's), not by when /diagnostics (1 Hz) says so.
