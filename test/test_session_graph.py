@@ -11,10 +11,11 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 
-from graph_harness import REPO
+from graph_harness import executable_path, REPO
 import pytest
 
 from skin_model.units import PSI
@@ -93,9 +94,12 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
         assert figures['controller'] == 'ff_fb'
         assert figures['truth_steady_error'] <= 0.3, figures  # the control issue's bound
     assert Path(summary['report']).is_file() and summary['plots']
+    info = subprocess.run([str(executable_path('skin_bag', 'info')), summary['bag']],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert info.returncode == 0 and 'Messages:' in info.stdout, info.stdout + info.stderr
     bag = read_bag(Path(summary['bag']))
     assert {'/skin/seg0/curvature', '/skin/seg1/curvature', '/skin/seg0/model',
-            '/diagnostics'} <= set(bag)
+            '/diagnostics', '/clock'} <= set(bag)
     assert_vented(summary, bag, ['seg0', 'seg1'])
     assert summary['peak_applied_pressure'] <= 25 * PSI
 
@@ -109,12 +113,16 @@ def test_serial_backend_through_the_device_twin_runs_as_the_sim_does(graph, tmp_
     results = {}
     for backend in ('serial', 'sim'):
         extra = ['--backend', backend] + (['--port', str(link)] if backend == 'serial' else [])
+        if backend == 'sim':  # and the live view beside it (session --view), on free ports
+            extra += ['--view', '-p', 'viz.web_port=0', '-p', 'viz.grpc_port=0']
         process, output = start_session(graph, tmp_path / backend, str(DRAGON), '--no-record',
                                         *[a for o in SHORT for a in ('-p', o)], *extra,
                                         name=f'session_{backend}')
         code = finish(graph, process)
         assert code == 0, process.stdout() + process.stderr()
         results[backend] = summary_of(output)
+    assert re.search(r'^> live view: open in a browser http://127\.0\.0\.1:\d+/\?url=\S+$',
+                     process.stdout(), re.M), process.stdout()
     serial, sim = results['serial'], results['sim']
     assert serial['backend'] == 'serial' and serial['outcome'] == 'completed'
     (learned_serial,), (learned_sim,) = serial['segments'], sim['segments']

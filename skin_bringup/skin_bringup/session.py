@@ -38,7 +38,12 @@ from std_srvs.srv import SetBool, Trigger
 import yaml
 
 from skin_bringup import summary as summaries
-from skin_bringup.client import SessionClient, SessionError, StopRequestedError
+from skin_bringup.client import (
+    SessionClient,
+    SessionError,
+    SessionTimeoutError,
+    StopRequestedError,
+)
 from skin_bringup.processes import executable_path, NodeLaunch, ProcessGroup
 from skin_bringup.session_config import (
     Campaign,
@@ -86,20 +91,34 @@ class Phase:
     controller: str = ''
 
 
+def sim_time(config: SessionConfig) -> bool:
+    """
+    Tell whether the nodes run on the plant's clock (/clock from the sim backend's driver).
+
+    On the simulator they do, unless ``driver.publish_clock`` is false: a bag of the session then
+    times every sample as the nodes did, and ``skin_bag replay`` reproduces them exactly.
+    """
+    return config.backend == 'sim' and bool(config.parameters('driver').get('publish_clock',
+                                                                               True))
+
+
 def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]]:
     """Every process of the session, as (kind, launch), in the order they start."""
     experiment = config.experiment
     robot = experiment.robot
-    common = {'config': str(config.path)}
+    common: dict[str, Any] = {'config': str(config.path)}
+    clock: dict[str, Any] = {'use_sim_time': True} if sim_time(config) else {}
     out: list[tuple[str, NodeLaunch]] = []
     if bag is not None:
+        # The recorder keeps wall time (it times by receipt and records /clock as a topic).
         out.append(('recorder', NodeLaunch(
             'recorder', 'skin_bag', 'record', namespace=f'/{robot}',
             parameters={**common, **config.parameters('recorder'), 'output': str(bag)})))
     driver = {**common, 'backend': config.backend, 'seed': config.seed,
-              **config.parameters('driver')}
+              **({'publish_clock': True} if clock else {}), **config.parameters('driver')}
     out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver', namespace=f'/{robot}',
                                      parameters=driver)))
+    common.update(clock)
     for segment in experiment.segments:
         ns = f'/{robot}/{segment.name}'
         out.append(('estimator', NodeLaunch(
@@ -128,6 +147,7 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
 
 def node_checkers() -> dict[str, Checker]:
     """Each node's own parameter checks, so that a wrong value fails before anything starts."""
+    from skin_bag.recorder import RecorderParameters
     from skin_control.controller import ControllerParameters
     from skin_control.reference import build_profile, ReferenceParameters
     from skin_driver.driver import DriverParameters
@@ -149,6 +169,7 @@ def node_checkers() -> dict[str, Checker]:
         'controller': checker(ControllerParameters),
         'reference': checker(ReferenceParameters, build_profile),
         'viz': checker(VizParameters),
+        'recorder': checker(RecorderParameters),
     }
 
 
@@ -209,6 +230,10 @@ class Display:
     def note(self, text: str) -> None:
         self.console.print(f'  {text}', highlight=False)
 
+    def address(self, text: str, url: str) -> None:
+        """Print a line ending in an address, never wrapped (it is copied whole)."""
+        self.console.print(f'[bold cyan]>[/] {text} {url}', highlight=False, soft_wrap=True)
+
     def warn(self, text: str) -> None:
         self.console.print(f'[bold yellow]![/] {text}', highlight=False)
 
@@ -253,7 +278,8 @@ class Session:
             summary.segment(name).material_truth = material
         clean = False
         try:
-            self.client = SessionClient(self.robot, self.segments, self.stop, self._check)
+            self.client = SessionClient(self.robot, self.segments, self.stop, self._check,
+                                        use_sim_time=sim_time(self.config))
             self._start()
             self._learn_geometry()
             self._learn_stiffness()
@@ -292,15 +318,24 @@ class Session:
     # --- start-up -------------------------------------------------------------------------
     def _start(self) -> None:
         launches = plan(self.config, self.bag)
-        self.display.step(f'starting {len(launches)} nodes for {self.robot} '
-                          f'({", ".join(self.segments)}) on the {self.config.backend} backend; '
-                          f'logs in {self.group.log_dir}')
+        self.display.address(f'starting {len(launches)} nodes for {self.robot} '
+                             f'({", ".join(self.segments)}) on the {self.config.backend} '
+                             'backend; logs in', str(self.group.log_dir))
         # The sensing path first (recorder, driver, estimators): on two cores every process
         # start costs a second of CPU, and curvature flows sooner when those start alone.
-        first = [(k, launch) for k, launch in launches if k in FIRST_KINDS]
-        for kind, launch in first:
-            self._launch(kind, launch)
+        for kind, launch in launches:
+            if kind in ('recorder', 'driver'):
+                self._launch(kind, launch)
         self._wait_for_device()
+        if self.bag is not None:
+            # The estimators start once the bag takes the driver's streams: it then holds every
+            # sample each used, from its first (its start-up geometry), and replay can follow.
+            for segment in self.segments:
+                self._wait_for_log('recorder', f'recording /{self.robot}/{segment}/sensors/raw',
+                                   f'the recorder taking {segment}/sensors/raw')
+        for kind, launch in launches:
+            if kind == 'estimator':
+                self._launch(kind, launch)
         ros = self.ros
         seen = ros.watch.segments
         ros.spin_until(lambda: all(s.first_curvature is not None for s in seen.values()),
@@ -338,11 +373,15 @@ class Session:
 
         try:
             self.ros.spin_until(logged, CALL_TIMEOUT, 'the web view')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             self.display.warn(f'the viz node never said where its web view is (log: '
                               f'{viz.log_path})')
             return
-        self.display.step(f'live view: open {found[0]} in a browser')
+        self.display.address('live view: open in a browser', found[0])
+
+    def _wait_for_log(self, label: str, text: str, what: str) -> None:
+        process = self.group.get(label)
+        self.ros.spin_until(lambda: process.said(text), self.config.startup_timeout, what)
 
     def _launch(self, kind: str, launch: NodeLaunch) -> None:
         self.kinds[launch.label] = kind
@@ -358,7 +397,7 @@ class Session:
         try:
             ros.spin_until(lambda: watch.values(name).get('connected') == 'true',
                            self.config.device_timeout, 'the device never answered')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             status = watch.status(name)
             said = status.message if status is not None else 'the driver never reported'
             raise SessionError(f'the device on {self._device_text()} never answered within '
@@ -415,7 +454,7 @@ class Session:
         try:
             ros.spin_until(lambda: values(status).get(READY_KEY) == 'true', CALL_TIMEOUT * 3,
                            f'{segment} learner ready')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             why = values(status).get(NOT_READY_KEY, 'no status')
             raise SessionError(f'{segment}: the learner is not ready: {why}') from None
         goal = LearnStiffness.Goal()
@@ -526,7 +565,7 @@ class Session:
 
         try:
             ros.spin_until(enabled, ENABLE_TIMEOUT, f'{segment}/{controller} enable')
-        except SessionError:
+        except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             said = answer[0].message if answer else 'no answer'
             raise SessionError(f'{segment}/{controller} would not enable: {said}') from None
         self.enabled.append((segment, controller))
@@ -622,9 +661,11 @@ class Session:
             return False
 
     def _settle_applied(self, ros: SessionClient) -> None:
-        """Let the last pressure/applied (the vent) arrive before it is judged."""
-        deadline = time.monotonic() + 0.5
-        while time.monotonic() < deadline:
+        """Take in what the stopped driver sent last (its vent) before judging it (1 s at most)."""
+        seen = ros.watch.segments.values()
+        deadline = time.monotonic() + 1.0
+        while (any(max(s.applied, default=0.0) > 0.0 for s in seen)
+               and time.monotonic() < deadline):
             ros.executor.spin_once(timeout_sec=0.05)
 
     def _write_sidecar(self) -> None:
@@ -651,7 +692,7 @@ class Session:
             return
         summary.bag = str(self.bag)
         directory = self.folder / 'report'
-        self.display.step(f'report on {self.bag}')
+        self.display.address('report on', str(self.bag))
         try:
             command = [str(executable_path('skin_bag', 'report')), str(self.bag), '--output',
                        str(directory)]
@@ -728,12 +769,13 @@ def print_summary(console: Console, summary: SessionSummary) -> None:
                   f'{summary.wall_time:.0f} s in all', highlight=False)
     for problem in summary.problems:
         console.print(f'[yellow]problem:[/] {problem}', highlight=False)
-    console.print(f'bag:     {summary.bag or "not recorded"}', highlight=False)
-    console.print(f'report:  {summary.report or "none"}', highlight=False)
+    console.print(f'bag:     {summary.bag or "not recorded"}', highlight=False, soft_wrap=True)
+    console.print(f'report:  {summary.report or "none"}', highlight=False, soft_wrap=True)
     for plot in summary.plots:
-        console.print(f'plot:    {plot}', highlight=False)
-    console.print(f'summary: {Path(summary.folder) / "summary.md"}', highlight=False)
-    console.print(f'logs:    {summary.logs}', highlight=False)
+        console.print(f'plot:    {plot}', highlight=False, soft_wrap=True)
+    console.print(f'summary: {Path(summary.folder) / "summary.md"}', highlight=False,
+                  soft_wrap=True)
+    console.print(f'logs:    {summary.logs}', highlight=False, soft_wrap=True)
 
 
 def parse_arguments(argv: Sequence[str] | None) -> argparse.Namespace:

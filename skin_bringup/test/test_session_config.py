@@ -97,6 +97,8 @@ def test_a_malformed_file_names_file_and_field(tmp_path, old, new, field, what):
      r'session.control\[0\].parameters.segment', 'set by the session itself'),
     ('  record: true', '  record: true\n  driver: {max_pressur: 1.0}',
      'session.driver', 'max_pressur'),
+    ('  record: true', '  record: true\n  recorder: {flush_period: 5.0}',
+     'session.recorder.flush_period', 's'),
 ])
 def test_a_node_parameter_the_node_would_refuse_is_refused_first(tmp_path, old, new, field,
                                                                  what):
@@ -229,3 +231,75 @@ def test_comparison_sets_ours_beside_the_paper_and_judges_the_order():
         ('smooth_sil_935', 'fb', 'ff'): True,
         ('smooth_sil_935', 'ff_fb', 'fb'): False,  # nan never holds
     }
+    assert comparison.stack == []
+
+
+def test_comparison_lists_the_stack_without_paper_figures():
+    config = load_session(CONFIG / 'paper' / 'stack.yaml')
+    summary = SessionSummary(name=config.name, experiment='', backend='sim', folder='',
+                             segments=[SegmentFigures('seg0'), SegmentFigures('seg1')])
+    for segment in ('seg0', 'seg1'):
+        summary.tracking.append(TrackingFigures(segment, 'ff_fb', 'ff_fb', error_per_second=0.05,
+                                                settling_time=0.2, steps=8, settled=8,
+                                                truth_steady_error=0.03))
+    comparison = compare_2019([(config, summary)])
+    assert [row[1:5] for row in comparison.stack] == [
+        ['seg0', 'Smooth-Sil 935', 'base', 'ff_fb'],
+        ['seg1', 'Dragon Skin 10 Slow', 'top', 'ff_fb']]
+    assert comparison.settling == [] and comparison.order == []
+
+
+class _Dead:
+    def reason(self):
+        return 'seg0/estimator killed by signal SIGKILL: (its last line)'
+
+
+class _NoExecutor:
+    def spin_once(self, timeout_sec=0.0):
+        pass
+
+
+class _NeverReady:
+    srv_name = '/skin/seg0/ff_fb/enable'
+
+    def service_is_ready(self):
+        return False
+
+
+def _waiting_session(tmp_path, monkeypatch):
+    """A Session whose client waits for real (SessionClient.spin_until) on nothing, a node dead."""
+    import io
+    import threading
+
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+    from rich.console import Console
+
+    from skin_bringup.client import SessionClient, Watch
+
+    config = load_session(DEMO, ['device_timeout=5.0'])
+    run = session.Session(config, session.Display(Console(file=io.StringIO())),
+                          threading.Event(), 0.0, tmp_path)
+    client = object.__new__(SessionClient)
+    client.stop, client.check = threading.Event(), run._check
+    client.executor, client.watch = _NoExecutor(), Watch()
+    client.service = lambda srv_type, name: _NeverReady()
+    status = DiagnosticStatus(name='driver: skin/device', message='connecting',
+                              values=[KeyValue(key='connected', value='false')])
+    client.watch.statuses[status.name] = status
+    run.client = client
+    monkeypatch.setattr(run.group, 'died', lambda: [_Dead()])
+    return run
+
+
+@pytest.mark.parametrize('wait', ['device', 'enable', 'learner'])
+def test_a_node_dying_during_a_timed_wait_is_the_reason_not_the_timeout(tmp_path, monkeypatch,
+                                                                        wait):
+    # Each of these waits turns its own timeout into a reason of its own ("never answered",
+    # "would not enable"); a node's death meanwhile was turned into that too.
+    from skin_bringup.client import SessionError
+
+    run = _waiting_session(tmp_path, monkeypatch)
+    step = {'device': run._wait_for_device, 'enable': lambda: run._enable('seg0', 'ff_fb'),
+            'learner': lambda: run._learn_segment('seg0')}[wait]
+    with pytest.raises(SessionError, match=r'^seg0/estimator killed by signal SIGKILL'):
+        step()
