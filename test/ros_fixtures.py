@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 import os
+import threading
 import time
 
 from graph_harness import next_domain_id, PROFILE
@@ -14,7 +15,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_interfaces.srv import ClaimActuation
-from skin_ros.qos import LATCHED_QOS
+from skin_ros.qos import OWNER_QOS
 
 
 class Ros:
@@ -78,6 +79,31 @@ def set_parameter(node, name, value):
     return node.set_parameters([Parameter(name, value=value)])[0]
 
 
+class Heartbeat:
+    """
+    Assert a publisher's liveliness every 50 ms from a thread of its own (skin_ros.qos.OWNER_QOS).
+
+    The driver asserts it from its executor, which nothing else blocks; a tier-2 test's one
+    executor stops whenever the test does something else, which a loaded machine can stretch past
+    the lease. The thread ends with the publisher.
+    """
+
+    def __init__(self, publisher) -> None:
+        self._publisher = publisher
+        self._stop = threading.Event()
+        threading.Thread(target=self._beat, name='heartbeat', daemon=True).start()
+
+    def _beat(self) -> None:
+        while not self._stop.wait(0.05):
+            try:
+                self._publisher.assert_liveliness()
+            except Exception:  # the publisher was destroyed with its node: the test is over
+                return
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
 class StandInDriver:
     """
     The driver's side of a segment's actuators, for tier-2 tests of nodes that command them.
@@ -95,11 +121,12 @@ class StandInDriver:
         self.commands: list[tuple[float, list[float]]] = []  # (monotonic s, Pa)
         self.command = [0.0] * 4  # the latest, Pa
         self._owner_pub = node.create_publisher(String, f'{namespace}/actuation/owner',
-                                                LATCHED_QOS)
+                                                OWNER_QOS)
         if claims:  # False: a driver that does not arbitrate (its claim service is absent)
             node.create_service(ClaimActuation, f'{namespace}/actuation/claim', self._on_claim)
         node.create_subscription(Float64MultiArray, f'{namespace}/pressure/command',
                                  self._on_command, 100)
+        self.heartbeat = Heartbeat(self._owner_pub)  # the driver's sign of life
         self.give_to('')
 
     def _on_command(self, msg: Float64MultiArray) -> None:
