@@ -392,11 +392,18 @@ class Session:
         name = f'driver: {self.robot}/device'
         ros = self.ros
         watch = ros.watch
-        ros.spin_until(lambda: watch.status(name) is not None, self.config.startup_timeout,
-                       'the driver reporting on /diagnostics')
+        segments = watch.segments.values()
+
+        def answered() -> bool:
+            # The driver publishes pressure/applied from each reading the device answered: the
+            # first of every segment comes sooner than /diagnostics says connected (1 Hz).
+            return (all(s.applied for s in segments)
+                    or watch.values(name).get('connected') == 'true')
+
+        ros.spin_until(lambda: watch.status(name) is not None or answered(),
+                       self.config.startup_timeout, 'the driver reporting on /diagnostics')
         try:
-            ros.spin_until(lambda: watch.values(name).get('connected') == 'true',
-                           self.config.device_timeout, 'the device never answered')
+            ros.spin_until(answered, self.config.device_timeout, 'the device never answered')
         except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             status = watch.status(name)
             said = status.message if status is not None else 'the driver never reported'
