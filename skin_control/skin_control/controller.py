@@ -26,7 +26,7 @@ from skin_model.control import (
 from skin_model.defaults import GENERALIZED_STIFFNESS
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values
+from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, curvature_values
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
@@ -132,8 +132,6 @@ class Controller(SkinNode):
         self.last_output: ControlOutput | None = None
         self._last_tick: Time | None = None
         self._next_due: Time | None = None
-        self._rejected = 0
-        self._last_rejection = ''
         self._clamped = 0
         self._adapted_reference: tuple[float, float] | None = None
         self._note = ''
@@ -174,15 +172,16 @@ class Controller(SkinNode):
         try:
             self.pressures = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self._reject(f'pressure/measured refused: {error}')
+            self.refusals.refuse('pressure/measured', str(error))
 
     def _on_model(self, msg: SegmentModel) -> None:
         if msg.stiffness_source == SegmentModel.ADAPTED:
             return  # a controller's estimate (this one's own, too): the learner's is the base
         values = (msg.radius, msg.length, msg.bending_stiffness)
         if not all(math.isfinite(v) and v > 0.0 for v in values):
-            self._reject(f'model refused: radius ({msg.radius} m), length ({msg.length} m) and '
-                         f'bending_stiffness ({msg.bending_stiffness} N m^2) must be finite, > 0')
+            self.refusals.refuse(
+                'model', f'radius ({msg.radius} m), length ({msg.length} m) and '
+                f'bending_stiffness ({msg.bending_stiffness} N m^2) must be finite, > 0')
             return
         previous = self.model_msg
         self.model_msg = msg
@@ -190,7 +189,7 @@ class Controller(SkinNode):
             self.law.model = self._control_model(self.settings.values)
         except ValueError as error:
             self.model_msg = previous
-            self._reject(f'model refused: {error}')
+            self.refusals.refuse('model', str(error))
             return
         self._restart_adaptation()
         used = self.law.model
@@ -200,17 +199,13 @@ class Controller(SkinNode):
             f' r {msg.radius * 1e3:.2f} mm, l {msg.length * 1e3:.1f} mm')
 
     # --- inputs -------------------------------------------------------------------------------
-    def _reject(self, reason: str) -> None:
-        self._rejected += 1
-        self._last_rejection = reason
-        self.get_logger().warning(reason, throttle_duration_sec=1.0)
-
     def _on_curvature(self, msg: Vector3Stamped) -> None:
-        kx, ky = msg.vector.x, msg.vector.y
-        if not (math.isfinite(kx) and math.isfinite(ky)):
-            self._reject(f'curvature refused: ({kx}, {ky}) is not finite (1/m)')
+        try:
+            self.curvature = curvature_values(msg, self.segment.spec.radius)
+        except ValueError as error:
+            # Refused whole: the last good sample ages, and a stale one vents (stale_after).
+            self.refusals.refuse('curvature', str(error))
             return
-        self.curvature = (kx, ky)
         self.curvature_stamp = msg.header.stamp
         now = self.get_clock().now()
         self.curvature_at = now
@@ -219,18 +214,10 @@ class Controller(SkinNode):
             self._step(now)
 
     def _on_reference(self, msg: Vector3Stamped) -> None:
-        kx, ky = msg.vector.x, msg.vector.y
-        limit = 1.0 / self.segment.spec.radius
-        if not (math.isfinite(kx) and math.isfinite(ky)):
-            self._reject(f'curvature/reference refused: ({kx}, {ky}) is not finite (1/m); the '
-                         'last good reference stays')
-            return
-        if max(abs(kx), abs(ky)) > limit:
-            self._reject(f'curvature/reference refused: ({kx:g}, {ky:g}) 1/m bends tighter than '
-                         f'the segment is thick (|kappa| <= 1/r = {limit:.1f} 1/m); the last '
-                         'good reference stays')
-            return
-        self.reference = (kx, ky)
+        try:
+            self.reference = curvature_values(msg, self.segment.spec.radius)
+        except ValueError as error:
+            self.refusals.refuse('curvature/reference', f'{error}; the last good reference stays')
 
     # --- enable, disable ------------------------------------------------------------------------
     def _not_ready(self) -> str:
@@ -398,8 +385,6 @@ class Controller(SkinNode):
             not_ready = f'the actuators are held by {self.actuation.owner}'
         status.readiness(Readiness.now() if not not_ready or self.enabled
                          else Readiness.blocked(not_ready))
-        if self._last_rejection:
-            status.report(Level.WARN, f'last input refused: {self._last_rejection}')
         model = self.law.model
         reachable = self.law.reachable
         out = self.last_output
@@ -411,7 +396,7 @@ class Controller(SkinNode):
                          if reachable else ''),
             reachable_y=(f'[{-reachable.y_negative:.2f}, {reachable.y_positive:.2f}]'
                          if reachable else ''),
-            references_clamped=self._clamped, inputs_refused=self._rejected,
+            references_clamped=self._clamped,
             error_per_m=math.hypot(*out.error) if out else None,
             pressures_psi=' '.join(f'{p / PSI:.2f}' for p in out.pressures) if out else '',
             owner=self.actuation.owner,

@@ -134,7 +134,7 @@ class Reference(SkinNode):
                                  spec.skin.actuators)
             self.reachable[name] = reachable_set(model, self.experiment.max_pressure)
         except ValueError as error:
-            self.get_logger().warning(f'{name}: model refused: {error}')
+            self.refusals.refuse(f'/{self.experiment.robot}/{name}/model', str(error))
 
     def _begin(self) -> None:
         self.started_at = self.get_clock().now()

@@ -13,7 +13,8 @@ from skin_interfaces.msg import SegmentModel
 from skin_model.config import load_experiment
 from skin_model.control import ControlModel, reachable_set
 from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
-from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.arrays import curvature_values
+from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
@@ -63,7 +64,6 @@ class Tip(SkinNode):
         self.target: tuple[float, float, float] | None = None
         self.solution: TipSolution | None = None
         self.position: tuple[float, float, float] | None = None
-        self._refused = ''
         self.get_logger().info(
             f'tip of {robot} ({len(self.segments)} segments): targets on /{robot}/tip/target '
             f'in frame {self.frame}')
@@ -85,7 +85,7 @@ class Tip(SkinNode):
             reach = reachable_set(ControlModel(msg.radius, msg.length, msg.bending_stiffness,
                                                spec.skin.actuators), self.experiment.max_pressure)
         except ValueError as error:
-            self.get_logger().warning(f'{segment.name}: model refused: {error}')
+            self.refusals.refuse(f'/{self.experiment.robot}/{segment.name}/model', str(error))
             return
         segment.model_stamp = stamp
         segment.length = msg.length
@@ -95,29 +95,30 @@ class Tip(SkinNode):
             self._solve()
 
     def _on_curvature(self, index: int, msg: Vector3Stamped) -> None:
-        kx, ky = msg.vector.x, msg.vector.y
-        if math.isfinite(kx) and math.isfinite(ky):
-            self.segments[index].curvature = (kx, ky)
+        spec = self.experiment.segments[index]
+        try:
+            self.segments[index].curvature = curvature_values(msg, spec.radius)
+        except ValueError as error:
+            self.refusals.refuse(f'/{self.experiment.robot}/{spec.name}/curvature', str(error))
 
     def _on_target(self, msg: PointStamped) -> None:
         point = (msg.point.x, msg.point.y, msg.point.z)
         reach = sum(s.length for s in self.segments)
         if msg.header.frame_id not in ('', self.frame):
-            self._refuse(f'tip/target refused: frame {msg.header.frame_id!r} is not '
+            self._refuse(f'frame {printable(msg.header.frame_id, 60)!r} is not '
                          f'{self.frame!r} (no tf here: give targets in the base frame)')
         elif not all(math.isfinite(v) for v in point):
-            self._refuse(f'tip/target refused: {point} is not finite (m)')
+            self._refuse(f'{point} is not finite (m)')
         elif math.dist(point, (0.0, 0.0, 0.0)) > 2.0 * reach:
-            self._refuse(f'tip/target refused: {math.dist(point, (0.0, 0.0, 0.0)):.3g} m from '
-                         f'the base, more than twice the stack ({reach:.3f} m)')
+            self._refuse(f'{math.dist(point, (0.0, 0.0, 0.0)):.3g} m from the base, more than '
+                         f'twice the stack ({reach:.3f} m)')
         else:
-            self._refused = ''
             self.target = point
             self._solve()
 
     def _refuse(self, reason: str) -> None:
-        self._refused = reason
-        self.get_logger().warning(reason, throttle_duration_sec=1.0)
+        # The target stays what it was (or none): nothing moves towards a refused one.
+        self.refusals.refuse(f'/{self.experiment.robot}/tip/target', reason)
 
     # --- the inverse, the outputs ---------------------------------------------------------------
     def _solve(self) -> None:
@@ -173,8 +174,6 @@ class Tip(SkinNode):
                                       f'{solution.distance * 1e3:.1f} mm from it')
         else:
             status.message = 'target reachable'
-        if self._refused:
-            status.report(Level.WARN, self._refused)
         status.set(
             target=' '.join(f'{v:.4f}' for v in self.target) if self.target else '',
             position=' '.join(f'{v:.4f}' for v in self.position) if self.position else '',

@@ -150,10 +150,10 @@ def test_bad_references_are_refused_and_the_last_good_one_kept(ros, bad):
     ready(ros, segment, controller, reference=(0.8, 0.0))
     assert segment.enable().success
     segment.reference(*bad)
-    assert ros.spin_until(lambda: controller._rejected > 0, 3.0)
+    assert ros.spin_until(lambda: controller.refusals.total > 0, 3.0)
     assert controller.reference == (0.8, 0.0)
-    assert 'curvature/reference refused' in controller._last_rejection
-    assert '1/m' in controller._last_rejection
+    assert 'curvature/reference refused' in controller.refusals.last
+    assert '1/m' in controller.refusals.last
     expected = feedforward_pressures(0.8, 0.0, 0.065, R, L, SURFACES)
     mark = len(segment.driver.commands)
     assert ros.spin_until(lambda: len(segment.commands_after(mark)) > 2, 2.0)

@@ -46,8 +46,9 @@ def rig(ros):
 def test_bad_targets_are_refused_with_a_reason(ros, rig, point, frame, message):
     node, references, _, targets, _ = rig
     targets.publish(target(point, frame))
-    assert ros.spin_until(lambda: node._refused, 3.0)
-    assert message in node._refused and node.target is None and references == []
+    assert ros.spin_until(lambda: node.refusals.total, 3.0)
+    assert '/skin/tip/target refused' in node.refusals.last
+    assert message in node.refusals.last and node.target is None and references == []
 
 
 def test_a_target_becomes_references_once_the_model_is_known(ros, rig):

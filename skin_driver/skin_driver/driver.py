@@ -246,6 +246,7 @@ class Driver(SkinNode):
                 response.message = (f'claimant must be the fully qualified node name of the '
                                     f'caller (e.g. /{self.robot}/{name}/controller), got '
                                     f'{printable(claimant, 60)!r}')
+                self.refusals.refuse(f'/{self.robot}/{name}/{CLAIM_SERVICE}', response.message)
             elif request.claim:
                 response.success, response.message = self.gate.claim(index, claimant,
                                                                      time.monotonic())

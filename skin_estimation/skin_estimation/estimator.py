@@ -151,7 +151,7 @@ class Estimator(SkinNode):
         except ValueError as error:
             # Malformed input is refused whole: nothing of it is estimated or published.
             self._bad_input = f'sensors/raw refused: {error}'
-            self.get_logger().warning(self._bad_input, throttle_duration_sec=1.0)
+            self.refusals.refuse('sensors/raw', str(error))
             return
         self._bad_input = ''
         estimate = self.pipeline.update(counts, now)
@@ -170,15 +170,13 @@ class Estimator(SkinNode):
         self._feed_measurement(estimate, now)
 
     def _on_pressure(self, msg: Float64MultiArray) -> None:
-        if self._measurement is None:
-            return
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self.get_logger().warning(f'pressure/measured refused: {error}',
-                                      throttle_duration_sec=1.0)
+            self.refusals.refuse('pressure/measured', str(error))
             return
-        self._measurement.sampler.add_pressures(values)
+        if self._measurement is not None:
+            self._measurement.sampler.add_pressures(values)
 
     # --- geometry -------------------------------------------------------------------------
     def _begin_measurement(self, duration: float, automatic: bool, now: float) -> _Measurement:
@@ -256,6 +254,7 @@ class Estimator(SkinNode):
                 f'{self.settings.values.geometry_duration:g} s), got {duration} s; '
                 'nothing measured'
             )
+            self.refusals.refuse('learn_geometry', response.message)
             return response
         duration = duration or self.settings.values.geometry_duration
         # One measurement at a time: wait for a running one (the start-up one, or another

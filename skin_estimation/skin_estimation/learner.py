@@ -47,7 +47,7 @@ from skin_model.learning import (
 )
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_values
+from skin_ros.arrays import ACTUATOR_LABEL, array_values, curvature_values
 from skin_ros.diagnostics import (
     DiagnosticsPublisher,
     Level,
@@ -153,6 +153,20 @@ class _Goal:
     done: Future
 
 
+def _geometry_problem(msg: SegmentGeometry) -> str:
+    """Return what is wrong with a geometry message, naming the field and unit ('' = nothing)."""
+    for name in ('radius', 'length'):
+        value = getattr(msg, name)
+        if not (math.isfinite(value) and value > 0.0):
+            return f'{name} must be a finite number > 0 m, got {value}'
+    if not math.isfinite(msg.curvature_offset):
+        return f'curvature_offset must be finite (1/m), got {msg.curvature_offset}'
+    rest = list(msg.rest_lengths)
+    if not all(math.isfinite(v) for v in rest):
+        return f'rest_lengths must be finite (m), got {rest[:8]}'
+    return ''
+
+
 class Learner(SkinNode):
     def __init__(self, **kwargs: object) -> None:
         super().__init__('learner', **kwargs)
@@ -213,10 +227,11 @@ class Learner(SkinNode):
 
     # --- inputs -----------------------------------------------------------------------------
     def _on_curvature(self, msg: Vector3Stamped) -> None:
-        kx, ky = msg.vector.x, msg.vector.y
-        if not (math.isfinite(kx) and math.isfinite(ky)):
-            self.get_logger().warning('curvature refused: not finite (1/m)',
-                                      throttle_duration_sec=1.0)
+        try:
+            # A bend beyond 1/r would be a stiffness sample of a broken estimate.
+            kx, ky = curvature_values(msg, self.segment.spec.radius)
+        except ValueError as error:
+            self.refusals.refuse('curvature', str(error))
             return
         now = self._now()
         self.readings.note_curvature(now)
@@ -227,8 +242,7 @@ class Learner(SkinNode):
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self.get_logger().warning(f'pressure/measured refused: {error}',
-                                      throttle_duration_sec=1.0)
+            self.refusals.refuse('pressure/measured', str(error))
             return
         now = self._now()
         self.readings.note_pressures(now, values)
@@ -247,9 +261,9 @@ class Learner(SkinNode):
             self._handle(self._goal.sequence.abort(self._now(), printable(reason)))
 
     def _on_geometry(self, msg: SegmentGeometry) -> None:
-        values = (msg.radius, msg.length, msg.curvature_offset, *msg.rest_lengths)
-        if not all(math.isfinite(v) for v in values) or msg.radius <= 0.0 or msg.length <= 0.0:
-            self.get_logger().warning('geometry refused: radius and length must be > 0 m')
+        problem = _geometry_problem(msg)
+        if problem:
+            self.refusals.refuse('geometry', f'{problem}; the previous geometry stands')
             return
         geometry = _Geometry(msg.radius, msg.length, tuple(msg.rest_lengths),
                              msg.curvature_offset)

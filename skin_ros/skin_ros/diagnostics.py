@@ -13,6 +13,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 import enum
 import math
+import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
@@ -25,6 +27,12 @@ READY_KEY = 'ready'
 NOT_READY_KEY = 'not_ready'
 #: Longest text a value or message carries: a device or a peer cannot flood the log.
 MAX_TEXT = 256
+#: A refused input stays on /diagnostics this long (s), so a reader of 1 Hz reports sees it.
+REFUSAL_HOLD = 5.0
+#: Refusals of one input are logged at most this often (s); the first one at once.
+REFUSAL_LOG_PERIOD = 1.0
+#: The diagnostics key counting every input a node refused.
+REFUSED_KEY = 'inputs_refused'
 
 Value = str | int | float | bool | None
 
@@ -137,12 +145,75 @@ def level_of(status: DiagnosticStatus) -> Level:
     return Level(raw[0] if isinstance(raw, bytes | bytearray) else int(raw))
 
 
+@dataclass
+class _Refused:
+    reason: str
+    at: float  # monotonic s of the latest refusal
+    logged_at: float = -math.inf
+    unlogged: int = 0  # refusals since the last log line
+
+
+class Refusals:
+    """
+    The inputs a node refused: each one named in the log and on /diagnostics, none unseen.
+
+    ``refuse(source, reason)`` takes the input's name (a topic, service, goal or parameter) and
+    why; the log line is ``<source> refused: <reason>``, at once for the first refusal of that
+    input and then at most once per REFUSAL_LOG_PERIOD s with the count in between, so a flood of
+    bad messages neither floods the log nor hides another input's refusal behind a shared
+    throttle. Every SkinNode has one (``node.refusals``); its DiagnosticsPublisher adds the
+    refusals of the last REFUSAL_HOLD s to the node's first status: WARN with the newest in the
+    message, each input's latest reason as the value ``refused <source>``, and the total as
+    ``inputs_refused``. Thread-safe.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._lock = threading.Lock()
+        self._by_source: dict[str, _Refused] = {}
+        self.total = 0
+        #: The latest refusal as logged, ``<source> refused: <reason>`` ('' = none yet).
+        self.last = ''
+
+    def refuse(self, source: str, reason: str) -> None:
+        """Record that ``source`` was refused for ``reason`` (which names field and unit)."""
+        source, reason = printable(source, 80), printable(reason)
+        now = time.monotonic()
+        with self._lock:
+            entry = self._by_source.setdefault(source, _Refused(reason, now))
+            entry.reason, entry.at = reason, now
+            self.total += 1
+            self.last = f'{source} refused: {reason}'
+            if now - entry.logged_at < REFUSAL_LOG_PERIOD:
+                entry.unlogged += 1
+                return
+            more = f' ({entry.unlogged} more since the last report)' if entry.unlogged else ''
+            entry.logged_at, entry.unlogged = now, 0
+        self._node.get_logger().warning(f'{source} refused: {reason}{more}')
+
+    def report(self, status: Status) -> None:
+        """Add the refusals of the last REFUSAL_HOLD s to ``status`` (WARN), and the total."""
+        now = time.monotonic()
+        with self._lock:
+            recent = sorted(((e.at, s, e.reason) for s, e in self._by_source.items()
+                             if now - e.at <= REFUSAL_HOLD), reverse=True)
+            total = self.total
+        if recent:
+            # The message is cut at MAX_TEXT: the newest leads, every input has its own value.
+            _, source, reason = recent[0]
+            others = f' (and {len(recent) - 1} other inputs)' if len(recent) > 1 else ''
+            status.report(Level.WARN, f'{source} refused{others}: {reason}')
+        status.set(**{REFUSED_KEY: total},
+                   **{f'refused {source}': reason for _, source, reason in recent})
+
+
 class DiagnosticsPublisher:
     """
     Publish ``collect()`` on /diagnostics every ``period`` s of wall time.
 
     Wall time, because a node on ``use_sim_time`` whose clock has stopped (a paused bag) must still
-    say so; the array is stamped with the node's ROS clock.
+    say so; the array is stamped with the node's ROS clock. The node's ``refusals`` (a SkinNode's
+    Refusals) are reported on the first status.
     """
 
     def __init__(
@@ -160,7 +231,11 @@ class DiagnosticsPublisher:
     def publish(self) -> None:
         array = DiagnosticArray()
         array.header.stamp = self._node.get_clock().now().to_msg()
-        array.status = [status.to_msg() for status in self._collect()]
+        statuses = list(self._collect())
+        refusals = getattr(self._node, 'refusals', None)
+        if statuses and isinstance(refusals, Refusals):
+            refusals.report(statuses[0])
+        array.status = [status.to_msg() for status in statuses]
         self._publisher.publish(array)
 
 

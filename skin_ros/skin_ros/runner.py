@@ -21,14 +21,17 @@ from collections.abc import Callable
 import threading
 import traceback
 
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from skin_model.config import ConfigError
+from skin_ros.diagnostics import Refusals
 from skin_ros.params import ParameterError
 from skin_ros.signals import catch_stop_signals
 
@@ -45,12 +48,33 @@ class SkinNode(Node):
     ``shutdown`` is the vent hook: a node that commands actuators vents and releases them there. A
     node thread that cannot go on calls ``fail``; the runner then stops the node loudly (exit 1)
     after the vent hook, rather than letting the thread end unseen.
+
+    ``refusals`` names every refused input in the log and on /diagnostics. A parameter value set
+    at run time and refused, by rclpy's descriptor checks (type, read-only) or by the node's
+    ParameterTable, is one of them, and its reason always names the parameter.
     """
 
     def __init__(self, node_name: str, **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)  # type: ignore[arg-type]
         self._failure_lock = threading.Lock()
         self._failure: str | None = None
+        self.refusals = Refusals(self)
+
+    def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
+        """Set each parameter in turn (rclpy's), naming and reporting every refusal."""
+        return [self.set_parameters_atomically([parameter]) for parameter in parameter_list]
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """Set the parameters all at once (rclpy's, also for the parameter services); see above."""
+        result: SetParametersResult = super().set_parameters_atomically(parameter_list)
+        if not result.successful:
+            names = [parameter.name for parameter in parameter_list]
+            if not any(result.reason.startswith(name) or f' {name}' in result.reason
+                       for name in names):
+                # rclpy's type check says "Wrong parameter type, expected ..." and no name.
+                result.reason = f'{", ".join(names)}: {result.reason}'
+            self.refusals.refuse('parameter', result.reason)
+        return result
 
     @property
     def failure(self) -> str | None:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped
 import pytest
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from skin_ros.arrays import array_message, array_values
+from skin_ros.arrays import array_message, array_values, curvature_values
 from skin_ros.diagnostics import (
     format_value,
     Level,
@@ -16,6 +17,7 @@ from skin_ros.diagnostics import (
     parse_bool,
     printable,
     Readiness,
+    Refusals,
     Status,
     status_values,
 )
@@ -75,3 +77,56 @@ def test_status_worst_level_leads_and_readiness_is_typed():
     ready = Status('x')
     ready.readiness(Readiness.now())
     assert status_values(ready.to_msg())['ready'] == 'true' and ready.to_msg().message == 'ok'
+
+
+@pytest.mark.parametrize(('kx', 'ky', 'match'), [
+    (math.nan, 0.0, r'\(nan, 0.0\) is not finite \(1/m\)'),
+    (0.0, -math.inf, r'is not finite \(1/m\)'),
+    (1e6, 0.0, r'bends tighter than the segment is thick \(\|kappa\| <= 1/r = 57.1 1/m\)'),
+    (0.0, -58.0, 'bends tighter'),
+])
+def test_curvature_values_refuse_what_no_segment_can_bend(kx, ky, match):
+    msg = Vector3Stamped()
+    msg.vector.x, msg.vector.y = kx, ky
+    with pytest.raises(ValueError, match=match):
+        curvature_values(msg, 0.0175)
+
+
+def test_curvature_values_take_a_bend_up_to_one_over_r():
+    msg = Vector3Stamped()
+    msg.vector.x, msg.vector.y = -57.0, 3.0
+    assert curvature_values(msg, 0.0175) == (-57.0, 3.0)
+
+
+class _Logger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, text):
+        self.lines.append(text)
+
+
+class _Node:
+    def __init__(self):
+        self.logger = _Logger()
+
+    def get_logger(self):
+        return self.logger
+
+
+def test_refusals_log_each_input_at_once_then_once_a_second_and_report_every_input():
+    node = _Node()
+    refusals = Refusals(node)
+    for _ in range(5):
+        refusals.refuse('curvature', '(nan, 0) is not finite (1/m)')
+    refusals.refuse('model', 'radius must be > 0 m\n[FATAL] forged')
+    # The second input is logged at once, not hidden behind the first one's throttle.
+    assert node.logger.lines == ['curvature refused: (nan, 0) is not finite (1/m)',
+                                 'model refused: radius must be > 0 m\\n[FATAL] forged']
+    status = Status('controller: skin/seg0')
+    refusals.report(status)
+    assert status.level == Level.WARN
+    assert status.message.startswith('model refused (and 1 other inputs): radius must be > 0 m')
+    assert status.values['inputs_refused'] == 6
+    assert status.values['refused curvature'] == '(nan, 0) is not finite (1/m)'
+    assert refusals.last.startswith('model refused: ')

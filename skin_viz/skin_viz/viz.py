@@ -60,7 +60,6 @@ class Viz(SkinNode):
                            params.samples, params.stale_after)
         self.markers = MarkerBuilder(robot, self.experiment.max_pressure)
         self.frame = base_frame(robot)
-        self.refused: dict[str, str] = {}
         #: The newest message of each topic since the last update, with what takes it in.
         self._inbox: dict[str, tuple[Callable[[Any, float], None], Any]] = {}
         self.updates = 0
@@ -120,8 +119,7 @@ class Viz(SkinNode):
         return post
 
     def _refuse(self, topic: str, error: ValueError) -> None:
-        self.refused[topic] = str(error)
-        self.get_logger().warning(f'{topic} refused: {error}', throttle_duration_sec=5.0)
+        self.refusals.refuse(topic, str(error))
 
     def _curvature(self, name: str, kind: str) -> Callable[[Vector3Stamped, float], None]:
         def on_curvature(msg: Vector3Stamped, now: float) -> None:
@@ -205,9 +203,6 @@ class Viz(SkinNode):
         missing = [s.name for s in self.scene.segments if s.name not in shown]
         if missing:
             status.report(Level.WARN, f'no fresh curvature of {", ".join(missing)}: not drawn')
-        for topic, reason in self.refused.items():
-            status.report(Level.WARN, f'{topic} refused: {reason}')
-        self.refused.clear()
         status.set(updates=self.updates, drawn=','.join(sorted(shown)),
                    web_url=self.web.url if self.web else '',
                    **{f'{s.name}_geometry': f'{s.geometry_source} r={s.radius:.4g} m '
