@@ -18,7 +18,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from skin_driver.backend import Backend, Condition, DeviceError, Reading
-from skin_driver.safety import check_reading, CommandGate
+from skin_driver.safety import check_reading, CommandGate, SetpointTracking, TRACKING_TOLERANCE
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
@@ -144,6 +144,7 @@ class Driver(SkinNode):
         self.device_max_pressure = limit
         self.gate = CommandGate(len(self.segment_names), self._max_pressure(params),
                                 self._command_timeout(params))
+        self.tracking = SetpointTracking(TRACKING_TOLERANCE * limit)
         self.period = 1.0 / params.rate
 
         ns = f'/{self.robot}'
@@ -280,9 +281,12 @@ class Driver(SkinNode):
 
     def _reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         was = self.gate.estopped
+        latched = any(self.segment_problems)
         self.gate.reset()
+        self.tracking.reset()
         response.success = True
-        response.message = 'estop released' if was else 'not estopped; nothing to reset'
+        response.message = ('estop released' if was else 'not estopped') + (
+            '; regulator faults cleared, to be found again if they persist' if latched else '')
         return response
 
     # --- device loop (its own thread: device I/O never blocks the executor) ----------------
@@ -364,6 +368,10 @@ class Driver(SkinNode):
         reading, problems = check_reading(raw, self.device_max_pressure)
         if Condition.REGULATOR_FAULT in reading.conditions:
             problems = [p or 'the device reports a regulator fault' for p in problems]
+        # Plant time: a simulation at time_scale 0.1 fills its regulators ten times slower.
+        tracking = self.tracking.check(reading, self.gate.max_pressure,
+                                       time.monotonic() * self.settings.values.time_scale)
+        problems = [p or t for p, t in zip(problems, tracking, strict=True)]
         if problems != self.segment_problems:
             for index, problem in enumerate(problems):
                 self.gate.inhibit(index, problem)

@@ -6,6 +6,10 @@ command that is malformed or out of range is refused whole (and counted), never 
 valid command stays until the watchdog vents the segment. Whatever happens, every set point that
 leaves here lies in [0, max_pressure].
 
+A regulator that does not follow its set point (``SetpointTracking``) is a fault of its segment
+too: a stuck fill valve would otherwise pressurise an actuator to the supply, beyond
+max_pressure, with every set point in bounds.
+
 Ownership (DESIGN §3: exactly one node commands a segment at a time) is granted here too, by name:
 a claim succeeds when the segment is free or already held by the same claimant. A claim is a
 lease kept alive by commands: when its holder sends nothing for ``command_timeout`` (it died, or
@@ -31,6 +35,13 @@ COUNT_RANGE = (0.0, 65535.0)
 #: How far outside [0, the device's limit] a measured pressure may read and still be a reading
 #: (sensor offset, overshoot), as a fraction of the limit; beyond it the regulator is faulty.
 PRESSURE_MARGIN = 0.1
+#: A regulator whose measured pressure stays further than this fraction of the device's limit
+#: from its set point for TRACKING_TIME s does not follow it (stuck valves, a leak it cannot fill,
+#: a broken line); one that reads more than this above max_pressure fails at once. 0.1 of a
+#: 30 psi regulator is 3 psi, twice its bang-bang half band.
+TRACKING_TOLERANCE = 0.1
+#: s of plant time: several fill times (0.2 s) of a regulator on the largest step.
+TRACKING_TIME = 2.0
 
 
 @dataclass
@@ -273,3 +284,69 @@ def check_reading(reading: Reading, max_measurable: float) -> tuple[Reading, lis
         segments.append(SegmentReading(counts, tuple(pressures), segment.applied,
                                        segment.true_curvature))
     return Reading(reading.stamp, tuple(segments), reading.conditions), problems
+
+
+class SetpointTracking:
+    """
+    Whether each regulator follows its set point: the measured pressure against what was applied.
+
+    ``check`` is given every reading (after ``check_reading``) and returns one problem per segment
+    ('' = none), naming the actuator, both pressures and for how long. A deviation beyond
+    ``tolerance`` Pa is a problem once it has lasted ``hold`` s of the plant's time ``now`` (the
+    caller's clock: wall time, scaled by a simulation's time scale; a reading's own stamp will not
+    do, as the simulator's time stands still at equilibrium), and at once when the measured
+    pressure is above max_pressure by more than ``tolerance``. NaN readings (already refused) are
+    skipped.
+
+    A problem latches until ``reset``: the segment it vents shows nothing wrong any more (a
+    leaking or stuck-closed regulator reads 0 Pa at a 0 Pa set point), so it cannot be seen to
+    clear. Thread-safe (the device loop checks, the reset service resets).
+    """
+
+    def __init__(self, tolerance: float, hold: float = TRACKING_TIME) -> None:
+        if not (math.isfinite(tolerance) and tolerance > 0.0):
+            raise ValueError(f'tolerance must be > 0 Pa, got {tolerance}')
+        if not (math.isfinite(hold) and hold > 0.0):
+            raise ValueError(f'hold must be > 0 s, got {hold}')
+        self.tolerance = tolerance
+        self.hold = hold
+        self._lock = threading.Lock()
+        self._since: dict[tuple[int, int], float] = {}
+        self._latched: dict[int, str] = {}
+        self.faults = 0
+
+    def reset(self) -> None:
+        """Forget every latched problem and deviation (the reset service: try again)."""
+        with self._lock:
+            self._since.clear()
+            self._latched.clear()
+
+    def check(self, reading: Reading, max_pressure: float, now: float) -> list[str]:
+        with self._lock:
+            problems = []
+            for index, segment in enumerate(reading.segments):
+                problem = self._latched.get(index, '')
+                for actuator, (measured, applied) in enumerate(
+                        zip(segment.pressures, segment.applied, strict=True)):
+                    key = (index, actuator)
+                    if not (math.isfinite(measured) and math.isfinite(applied)) or \
+                            abs(measured - applied) <= self.tolerance:
+                        self._since.pop(key, None)
+                        continue
+                    since = self._since.setdefault(key, now)
+                    if problem:
+                        continue
+                    if measured > max_pressure + self.tolerance:
+                        problem = (f'a{actuator + 1} measured {measured:.0f} Pa, above '
+                                   f'max_pressure {max_pressure:.0f} Pa, with its set point at '
+                                   f'{applied:.0f} Pa: its regulator does not follow it (stuck?)')
+                    elif now - since >= self.hold:
+                        problem = (f'a{actuator + 1} does not follow its set point: measured '
+                                   f'{measured:.0f} Pa, set {applied:.0f} Pa for '
+                                   f'{now - since:.1f} s (a stuck or leaking regulator, or a '
+                                   'broken line)')
+                if problem and index not in self._latched:
+                    self._latched[index] = f'{problem}; latched until reset'
+                    self.faults += 1
+                problems.append(self._latched.get(index, ''))
+            return problems

@@ -4,7 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-from skin_driver.safety import CommandGate
+from skin_driver.backend import Reading, SegmentReading
+from skin_driver.safety import CommandGate, SetpointTracking
 from skin_model.pressures import VENTED
 
 MAX = 172368.925
@@ -122,3 +123,38 @@ def test_check_reading_turns_implausible_values_into_nan_and_names_them():
     assert math.isnan(pressures[0]) and pressures[1] == 0.0 and math.isnan(pressures[2])
     assert problems[1] == ('implausible measured pressure on a1: -2.14748e+09 Pa '
                            '(plausible -20684 to 227527 Pa)')
+
+
+def _reading(measured, applied, stamp=0.0):
+    return Reading(stamp, (SegmentReading((2e4,) * 6, tuple(measured), tuple(applied), None),),
+                   frozenset())
+
+
+def test_a_regulator_off_its_set_point_is_a_problem_after_the_hold_and_latches_until_reset():
+    tracking = SetpointTracking(20e3, hold=2.0)
+    off = _reading([0.0, 0.0, 0.0, 100e3], [0.0, 0.0, 0.0, 150e3])
+    assert tracking.check(off, 172e3, 10.0) == ['']
+    assert tracking.check(off, 172e3, 11.9) == ['']  # filling: not yet a fault
+    problem = tracking.check(off, 172e3, 12.0)[0]
+    assert problem.startswith('a4 does not follow its set point: measured 100000 Pa, set 150000')
+    assert problem.endswith('latched until reset')
+    # Vented, it reads its set point again, and the fault stays until the reset.
+    vented = _reading([0.0] * 4, [0.0] * 4)
+    assert tracking.check(vented, 172e3, 13.0) == [problem]
+    tracking.reset()
+    assert tracking.check(vented, 172e3, 14.0) == ['']
+    assert tracking.faults == 1
+
+
+def test_a_regulator_above_max_pressure_is_a_problem_at_once_and_nan_is_skipped():
+    tracking = SetpointTracking(20e3, hold=2.0)
+    assert tracking.check(_reading([math.nan, 0.0, 0.0, 160e3], [50e3, 0.0, 0.0, 172e3]),
+                          172e3, 0.0) == ['']
+    over = tracking.check(_reading([0.0, 0.0, 0.0, 193e3], [0.0, 0.0, 0.0, 172e3]), 172e3, 0.0)
+    assert over[0].startswith('a4 measured 193000 Pa, above max_pressure 172000 Pa')
+    # Within the tolerance it is the regulator's band, not a fault, however long.
+    tracking = SetpointTracking(20e3, hold=2.0)
+    band = _reading([0.0, 0.0, 0.0, 140e3], [0.0, 0.0, 0.0, 150e3])
+    assert tracking.check(band, 172e3, 0.0) == tracking.check(band, 172e3, 100.0) == ['']
+    with pytest.raises(ValueError, match='tolerance must be > 0 Pa'):
+        SetpointTracking(math.nan)
