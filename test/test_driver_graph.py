@@ -195,7 +195,8 @@ def start_device(graph, link, name):
 
 
 @pytest.mark.graph
-def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_path):
+def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_path,
+                                                                   reliability):
     link = tmp_path / 'skin_tty'
     first = start_device(graph, link, 'device_a')
     start_driver(graph, backend='serial', port=str(link), reconnect_max=0.5)
@@ -209,15 +210,20 @@ def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_p
     # Unplug: the device vanishes. Diagnostics go to ERROR and the driver stays alive.
     first.stop()
     unplugged_at = len(streams.raw)
+    unplugged = time.monotonic()
     assert graph.probe.spin_until(
         lambda: (s := streams.device_status()) is not None and s.level == DiagnosticStatus.ERROR,
         5.0), 'diagnostics never reported the lost device'
+    reported_after = time.monotonic() - unplugged
     driver = next(p for p in graph.processes if p.name == 'driver')
     assert driver.alive()
     stalled = len(streams.raw)
     graph.probe.spin_for(0.5)
     assert len(streams.raw) == stalled, 'readings kept coming from an unplugged device'
     assert stalled - unplugged_at < 10
+    reliability.row('device', 'the serial device twin unplugged (the device stops answering)',
+                    'ERROR on driver: skin/device; driver alive; no readings from it',
+                    reported_after, 's', 5.0)
 
     # Replug at the same path: readings resume within 2 s.
     start_device(graph, link, 'device_b')
@@ -227,6 +233,8 @@ def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_p
     assert resumed_after <= 2.0, f'readings resumed {resumed_after:.2f} s after the replug'
     assert graph.probe.spin_until(
         lambda: streams.device_status().level == DiagnosticStatus.OK, 3.0)
+    reliability.row('device', 'the serial device twin plugged in again at the same path',
+                    'readings resume, then OK', resumed_after, 's', 2.0)
 
 
 @pytest.mark.graph

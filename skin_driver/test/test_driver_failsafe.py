@@ -233,12 +233,14 @@ def test_watchdog_vents_on_time_at_a_low_cycle_rate(ros):
     assert vented_after < 0.5 + 0.2, vented_after
 
 
-def test_implausible_measured_pressure_vents_the_segment_until_it_clears(ros):
+def test_implausible_measured_pressure_vents_the_segment_until_it_clears(ros, reliability):
     rig = Rig(ros)
     assert rig.command_until(COMMAND, lambda: rig.setpoint() > 0.0)
     rig.backend.pressure_override = -2147483648.0
+    injected = time.monotonic()
     assert rig.command_until(COMMAND, lambda: (s := rig.segment_status()) is not None
                              and level_of(s) is Level.ERROR)
+    seconds = time.monotonic() - injected
     status = rig.segment_status()
     assert 'implausible measured pressure on a1: -2.14748e+09 Pa' in status.message
     assert rig.setpoint() == 0.0
@@ -247,30 +249,55 @@ def test_implausible_measured_pressure_vents_the_segment_until_it_clears(ros):
                                    lambda m: measured.append(list(m.data)), 10)
     assert ros.spin_until(lambda: len(measured) > 2, 2.0)
     assert all(m[0] != m[0] for m in measured[1:])  # published as NaN, never as a value
+    reliability.row('device', "a regulator's pressure sensor reads -2.1e9 Pa, out of range",
+                    'ERROR on driver: skin/seg0 naming a1 and the value; segment vented; '
+                    'published as NaN', seconds, 's', 3.0)
     rig.backend.pressure_override = None
+    cleared = time.monotonic()
     assert rig.command_until(COMMAND, lambda: rig.setpoint() > 0.0)
+    reliability.row('device', 'the pressure sensor reads in range again',
+                    'inhibit lifted, commands applied again', time.monotonic() - cleared, 's', 3.0)
 
 
-def test_regulator_fault_vents_and_sensor_fault_warns(ros):
+def test_regulator_fault_vents_and_sensor_fault_warns(ros, reliability):
     rig = Rig(ros)
     assert rig.command_until(COMMAND, lambda: rig.setpoint() > 0.0)
     rig.backend.conditions = frozenset({Condition.SENSOR_FAULT})
     status = rig.wait_device(lambda s: 'sensor fault' in s.message)
     assert level_of(status) is Level.WARN
     assert rig.command_until(COMMAND, lambda: rig.setpoint() > 0.0)
+    reliability.row('device', 'the device reports SENSOR_FAULT (a board did not answer)',
+                    'WARN on driver: skin/device; the segment held (commands applied)', ok=True)
     rig.backend.conditions = frozenset({Condition.REGULATOR_FAULT})
+    injected = time.monotonic()
     assert rig.command_until(COMMAND, lambda: rig.setpoint() == 0.0)
+    vented = time.monotonic() - injected
     assert rig.command_until(COMMAND, lambda: 'regulator fault' in rig.segment_status().message)
+    assert level_of(rig.segment_status()) is Level.ERROR
+    reliability.row('device', 'the device reports REGULATOR_FAULT (a regulator did not answer)',
+                    'ERROR on driver: skin/seg0; segment vented', vented, 's', 3.0)
     rig.backend.conditions = frozenset()
+    cleared = time.monotonic()
     assert rig.command_until(COMMAND, lambda: rig.setpoint() > 0.0)
+    reliability.row('device', 'REGULATOR_FAULT cleared', 'commands applied again',
+                    time.monotonic() - cleared, 's', 3.0)
 
 
-def test_a_slow_device_is_an_error_on_diagnostics(ros):
+def test_a_slow_device_is_an_error_on_diagnostics(ros, reliability):
     rig = Rig(ros, rate=50.0)
     rig.wait_device(lambda s: level_of(s) is Level.OK)
     rig.backend.delay = 0.06  # each exchange takes three periods: about a third of the rate
+    slowed = time.monotonic()
     status = rig.wait_device(lambda s: 'below half the target' in s.message, timeout=6.0)
     assert level_of(status) is Level.ERROR
+    reliability.row('device', 'a device that answers in 60 ms at a 50 Hz cycle (slow device)',
+                    'ERROR on driver: skin/device, cycle rate below half the target; held',
+                    time.monotonic() - slowed, 's', 6.0)
+    rig.backend.delay = 0.0
+    fast = time.monotonic()
+    rig.wait_device(lambda s: level_of(s) is Level.OK, timeout=6.0)
+    reliability.row('device', 'the slow device answers promptly again', 'OK on driver: '
+                    'skin/device', time.monotonic() - fast, 's', 6.0)
 
 
 def test_claims_are_granted_refused_released_and_lapse(ros):
