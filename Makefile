@@ -11,7 +11,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit bench clean requirements chromium demo paper
+.PHONY: setup test lint typecheck unit bench clean requirements chromium demo paper soak
 
 setup: $(VENV)/.stamp install/.stamp chromium
 
@@ -50,6 +50,12 @@ test: setup lint typecheck unit
 
 bench: setup
 	$(ENV) python bench/run.py
+
+# The reliability soak, not part of make test: the two-segment stack on the simulator at 100 Hz for
+# SKIN_SOAK_MINUTES (default 30) minutes; each node's memory, the loop latency and the bag's lost
+# messages become the soak rows of docs/reliability.md.
+soak: $(VENV)/.stamp install/.stamp
+	$(ENV) pytest -n 0 -s -m soak test/test_reliability_soak.py $(PYTEST_ARGS)
 
 # The README's quick start: the two-segment stack on the simulator, learned and tracked, with its
 # bag, report and table in a new folder under sessions/; each on a DDS domain of its own. They

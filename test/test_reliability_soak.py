@@ -1,0 +1,178 @@
+"""
+Reliability, soak (``make soak``, not ``make test``): a long two-segment session at 100 Hz.
+
+The demo's stack on the simulator, every node its own process as the session command starts them,
+tracks a sine on both segments with ff_fb at 100 Hz for SKIN_SOAK_MINUTES (default 30) after
+learning its geometry. Each node's resident memory (VmRSS in /proc) may grow by at most 10 MB
+from the end of the warm-up (a third of the run, at most 5 minutes) to the end; the loop latency
+(a curvature sample's stamp to the publication of the controller's error computed from it, as the
+bag records it) may not grow; and the bag, checked by each publisher's sequence numbers, may have
+lost no message.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+import statistics
+import time
+
+from graph_harness import REPO
+import pytest
+import yaml
+
+MINUTES = float(os.environ.get('SKIN_SOAK_MINUTES', '30'))
+RATE = 100.0  # Hz: the driver's cycle and the controllers' rate
+MEMORY_GROWTH = 10.0  # MB
+LATENCY_GROWTH = 2.0  # ms: median of the last tenth of the run over the first after warm-up
+SEGMENTS = ('seg0', 'seg1')
+#: Topics with one publisher each (the learners publish no command while nothing is learned).
+SEQUENCED = ('sensors/raw', 'sensors/length', 'pressure/measured', 'pressure/applied',
+             'pressure/command', 'curvature', 'ground_truth/curvature', 'curvature/reference',
+             'ff_fb/error', 'ff_fb/feedforward', 'ff_fb/feedback')
+
+
+def experiment(tmp_path: Path) -> Path:
+    data = yaml.safe_load((REPO / 'skin_bringup' / 'config' / 'demo.yaml').read_text())
+    data['session'].update({
+        'name': 'soak',
+        'learn': {'geometry': True, 'stiffness': []},
+        'driver': {'rate': RATE},
+        'control': [{'name': 'ff_fb', 'mode': 'ff_fb', 'parameters': {'rate': RATE}}],
+        'reference': {'profile': 'sine', 'amplitude_x': 0.75, 'amplitude_y': 0.5,
+                      'period': 20.0, 'duration': MINUTES * 60.0, 'scales': [1.0]},
+        'record': True,
+    })
+    path = tmp_path / 'soak.yaml'
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def children(pid: int) -> dict[int, str]:
+    """The node processes the session started: pid -> 'executable namespace'."""
+    out = {}
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / 'stat').read_text().rsplit(')', 1)[1].split()[1])
+            if ppid != pid:
+                continue
+            argv = (entry / 'cmdline').read_bytes().split(b'\0')
+        except (OSError, IndexError, ValueError):
+            continue  # gone meanwhile
+        words = [a.decode(errors='replace') for a in argv if a]
+        executable = next((Path(w).name for w in words if '/lib/skin_' in w), Path(words[0]).name
+                          if words else '?')
+        namespace = next((w.split(':=', 1)[1] for w in words if w.startswith('__ns:=')), '')
+        out[int(entry.name)] = f'{executable} {namespace}'.strip()
+    return out
+
+
+def rss_mb(pid: int) -> float | None:
+    try:
+        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def read_mcap(bag: Path):
+    """(topic, sequence, publish ns, log ns, decoded message) of every recorded message."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    for file in sorted(bag.glob('*.mcap')):
+        with file.open('rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, channel, message, decoded in reader.iter_decoded_messages():
+                yield channel.topic, message.sequence, message.publish_time, message.log_time, \
+                    decoded
+
+
+def sequence_gaps(sequences: list[int]) -> int:
+    """Messages missing between consecutive sequence numbers of one publisher."""
+    gaps = 0
+    for previous, current in zip(sequences, sequences[1:], strict=False):
+        if current > previous + 1:
+            gaps += current - previous - 1
+    return gaps
+
+
+@pytest.mark.soak
+@pytest.mark.timeout(MINUTES * 60.0 + 900.0)
+def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph, tmp_path,
+                                                                         reliability):
+    output = tmp_path / 'sessions'
+    session = graph.start('skin_bringup', 'session', str(experiment(tmp_path)), '--output',
+                          str(output), name='session')
+    session.wait_for_output('tracking', timeout=180.0)
+    started = time.monotonic()
+    length = MINUTES * 60.0
+    warm_up = min(length / 3.0, 300.0)
+    nodes = children(session.pid)
+    assert len(nodes) >= 7, nodes  # recorder, driver, 2 estimators, 2 learners, 2 controllers
+    samples: dict[int, list[tuple[float, float]]] = {pid: [] for pid in nodes}
+    period = min(10.0, length / 60.0)
+    while session.alive():
+        now = time.monotonic() - started
+        for pid in nodes:
+            value = rss_mb(pid)
+            if value is not None:
+                samples[pid].append((now, value))
+        graph.probe.spin_for(period)  # keeps the probe's graph alive between samples
+    assert session.popen.wait(60.0) == 0, session.stderr()[-2000:]
+    graph.processes.remove(session)
+    print(f'soak: {MINUTES:g} min of tracking, warm-up {warm_up:.0f} s')
+
+    # --- memory --------------------------------------------------------------------------------
+    for pid, name in sorted(nodes.items(), key=lambda item: item[1]):
+        series = samples[pid]
+        warm = [v for t, v in series if warm_up <= t <= warm_up + max(60.0, 3 * period)]
+        end = [v for t, v in series if t >= length - max(60.0, 3 * period)]
+        assert warm and end, (name, series[:3], series[-3:])
+        growth = max(end) - max(warm)
+        print(f'{name}: RSS {max(warm):.1f} MB after warm-up, {max(end):.1f} MB at the end')
+        reliability.row('soak', f'{name}: resident memory over {MINUTES:g} min of a two-segment '
+                        f'session at {RATE:g} Hz', f'{max(warm):.1f} MB after {warm_up:.0f} s of '
+                        f'warm-up, {max(end):.1f} MB at the end', growth, 'MB', MEMORY_GROWTH)
+
+    # --- the bag: lost messages and latency ------------------------------------------------------
+    (folder,) = [p for p in output.iterdir() if p.is_dir()]
+    by_topic: dict[str, list[int]] = {}
+    latencies: dict[str, list[tuple[int, float]]] = {}
+    for topic, sequence, published, _, msg in read_mcap(folder / 'bag'):
+        if any(topic == f'/skin/{s}/{name}' for s in SEGMENTS for name in SEQUENCED):
+            by_topic.setdefault(topic, []).append(sequence)
+        if topic.endswith('/ff_fb/error'):
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            latencies.setdefault(topic, []).append((published, (published - stamp) * 1e-6))
+    interleaved = [t for t, s in by_topic.items() if any(b < a for a, b in zip(s, s[1:],
+                                                                             strict=False))]
+    assert not interleaved, f'more than one publisher on {interleaved}'
+    lost = {topic: sequence_gaps(s) for topic, s in by_topic.items()}
+    total = sum(len(s) for s in by_topic.values())
+    assert len(by_topic) == len(SEGMENTS) * len(SEQUENCED), sorted(by_topic)
+    reliability.row('soak', f'messages of {len(by_topic)} single-publisher topics in the bag of '
+                    f'the {MINUTES:g} min session, by sequence number',
+                    f'{total} messages; lost per topic: '
+                    f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
+                    float(sum(lost.values())), 'messages lost', 0.0)
+    for topic, series in sorted(latencies.items()):
+        series.sort()
+        begin = series[0][0]
+        after = [(t, v) for t, v in series if (t - begin) * 1e-9 >= warm_up]
+        tenth = max(1, len(after) // 10)
+        first = statistics.median(v for _, v in after[:tenth])
+        last = statistics.median(v for _, v in after[-tenth:])
+        p99 = sorted(v for _, v in after)[math.floor(0.99 * (len(after) - 1))]
+        segment = topic.split('/')[2]
+        print(f'{segment}: loop latency median {first:.2f} ms after warm-up, {last:.2f} ms at '
+              f'the end, p99 {p99:.2f} ms over {len(after)} periods')
+        reliability.row('soak', f'{segment}: loop latency (curvature sample to the controller '
+                        f'output, as recorded) over {MINUTES:g} min at {RATE:g} Hz',
+                        f'median {first:.2f} ms after warm-up, {last:.2f} ms in the last tenth, '
+                        f'p99 {p99:.2f} ms', last - first, 'ms', LATENCY_GROWTH)
