@@ -690,3 +690,41 @@ def _default_text() -> str:
     from graph_harness import REPO
 
     return (REPO / 'skin_bringup' / 'config' / 'default.yaml').read_text()
+
+
+def test_a_forged_owner_stops_the_controller_and_its_text_cannot_forge_log_lines(ros,
+                                                                                 reliability):
+    """
+    Regression: the owner topic's text went into the controller's log line as it was, 100 kB
+    and newlines included (a forged '[FATAL]' line). The driver is its only writer, so whatever
+    it says is obeyed: the controller stops commanding, and says so in one bounded line.
+    """
+    watch = Watch(ros)
+    driver = StandInDriver(ros)
+    helper = ros.helper
+    curvature = helper.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
+    helper.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS).publish(model())
+    reference = helper.create_publisher(Vector3Stamped, f'{NS}/curvature/reference', 10)
+    controller = ros.make(Controller, {'mode': 'ff'}, namespace=NS)
+    helper.create_timer(0.01, lambda: curvature.publish(vector(1.0, 0.0)))
+    helper.create_timer(0.05, lambda: reference.publish(vector(1.0, 0.0)))
+    assert ros.spin_until(lambda: controller.law.model is not None and controller.reference
+                          and controller.curvature, 5.0)
+    enable = helper.create_client(SetBool, f'{NS}/controller/enable')
+    assert ros.spin_until(enable.service_is_ready, 5.0)
+    future = enable.call_async(SetBool.Request(data=True))
+    assert ros.spin_until(future.done, 5.0) and future.result().success
+    assert ros.spin_until(lambda: controller.actuation.owner == controller.actuation.me, 3.0)
+    mark = len(watch.logs)
+    driver.give_to('/x' + 'y' * 100_000 + '\n[FATAL] [controller]: forged line')
+    assert ros.spin_until(lambda: not controller.enabled, 3.0)
+    commands = len(driver.commands)
+    ros.spin_for(0.3)
+    lines = watch.log_lines(controller, mark)
+    longest = max((len(line) for line in lines), default=0)
+    reliability.row('input', 'actuation/owner forged: 100 kB naming another node, with a newline '
+                    'and a forged [FATAL] line, while the controller is enabled',
+                    'the controller stops commanding at once; its log line escaped and bounded',
+                    float(longest), 'characters', 400.0,
+                    ok=longest <= 400 and not any('\n' in line for line in lines)
+                    and len(driver.commands) == commands and controller.failure is None)

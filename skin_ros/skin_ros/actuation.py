@@ -27,6 +27,7 @@ from std_msgs.msg import Float64MultiArray, String
 from skin_interfaces.srv import ClaimActuation
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
+from skin_ros.diagnostics import printable
 from skin_ros.qos import COMMAND_QOS, LATCHED_QOS
 from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC, SegmentContext
 
@@ -229,8 +230,10 @@ class ActuationClient:
         self._holding = False
         self._confirmed = False
         self._command = None
-        reason = (f'the driver gave the actuators of {self.segment.label} to {msg.data}'
-                  if msg.data else f'the driver took back the actuators of {self.segment.label}')
+        # Whoever wrote the topic, its text reaches log lines: escaped and bounded.
+        reason = (f'the driver gave the actuators of {self.segment.label} to '
+                  f'{printable(msg.data, 80)}' if msg.data
+                  else f'the driver took back the actuators of {self.segment.label}')
         if self._on_lost is not None:
             self._on_lost(reason)
 
