@@ -27,6 +27,7 @@ from ros_fixtures import open_ros, StandInDriver
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
+from skin_bag.recorder import Recorder
 from skin_control.controller import Controller
 from skin_control.reference import Reference
 from skin_control.tip import Tip
@@ -562,6 +563,7 @@ NODES = {
     'driver': (Driver, {}), 'estimator': (Estimator, {'namespace': NS}),
     'learner': (Learner, {'namespace': NS}), 'controller': (Controller, {'namespace': NS}),
     'reference': (Reference, {}), 'tip': (Tip, {}), 'viz': (Viz, {}),
+    'recorder': (Recorder, {}),
 }
 
 
@@ -590,12 +592,13 @@ def bad_parameter_values(rng: random.Random, item) -> list[object]:
 
 @pytest.mark.parametrize('name', list(NODES))
 def test_every_parameter_set_at_run_time_to_a_bad_value_is_refused_by_name(ros, reliability,
-                                                                           name):
+                                                                           name, tmp_path):
     watch = Watch(ros)
     cls, kwargs = NODES[name]
     if name in ('controller', 'learner'):
         StandInDriver(ros)
-    node = ros.make(cls, {}, **kwargs)
+    node = ros.make(cls, {'output': str(tmp_path / 'bag')} if name == 'recorder' else {},
+                    **kwargs)
     table = next(v for v in vars(node).values() if type(v).__name__ == 'ParameterTable')
     rng = random.Random(f'{SEED}:{name} parameters')
     fields = dict(_fields(table._schema))
@@ -669,7 +672,8 @@ def test_corrupted_experiment_files_are_refused_naming_file_and_field(ros, relia
                 wrong.append(f'{what}: the error does not name the file: {error}')
             cls, kwargs = list(NODES.values())[case % len(NODES)]
             try:
-                ros.make(cls, {'config': str(path)}, **kwargs)
+                ros.make(cls, {'config': str(path), **({'output': str(tmp_path / 'bag')}
+                                                       if cls is Recorder else {})}, **kwargs)
                 wrong.append(f'{what}: {cls.__name__} started on a file load_experiment refuses')
             except CONFIGURATION_ERRORS as node_error:
                 if str(path) not in str(node_error):

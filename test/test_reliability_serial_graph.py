@@ -7,6 +7,8 @@ answer for a second) must be the documented device fault: ERROR, vented, reconne
 recovery once the line is clean (docs/protocol.md §2 and §6, skin_driver/README.md).
 """
 
+import math
+import re
 import signal
 import time
 
@@ -31,6 +33,8 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
     device = graph.start_python('noisy_device', str(REPO / 'test' / 'noisy_device.py'),
                                 str(link), str(SEED))
     device.wait_for_output('/dev/pts/')
+    bag = tmp_path / 'bag'
+    recorder = graph.start('skin_bag', 'record', '-o', str(bag), name='record')
     graph.start('skin_driver', 'driver', params={'backend': 'serial', 'port': str(link),
                                                  'reconnect_max': 0.5}, name='driver')
     probe = graph.probe
@@ -49,6 +53,10 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
 
     assert probe.spin_until(at_target, 20.0), 'the actuator never reached its command'
     assert probe.spin_until(lambda: device_statuses(), 5.0)
+    # The recorder has found the driver's topics (it reports what it records once a second).
+    assert probe.spin_until(lambda: any(
+        s.name.startswith('recorder') and int(values_of(s).get('messages', '0') or 0) > 100
+        for a in diagnostics for s in a.status), 10.0), 'the recorder never started recording'
     before = values_of(device_statuses()[-1])
 
     # --- a short burst: frames lost and resent, nothing else -------------------------------
@@ -95,3 +103,27 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
     reliability.row('device', 'the serial line clean again', 'reconnected; the actuator back at '
                     'its command', time.monotonic() - clean, 's', 3.0)
     assert probe.spin_until(lambda: device_statuses()[-1].level == DiagnosticStatus.OK, 5.0)
+
+    # --- the fault is in the bag -----------------------------------------------------------------
+    assert recorder.stop() == 0, recorder.stderr()[-2000:]
+    recorded = [status for status in bag_statuses(bag) if status.name == 'driver: skin/device']
+    # Decoded from the bag, a level is an int (rclpy's messages hold it as bytes).
+    faults = [s for s in recorded if s.level == 2 and 'device fault' in s.message]
+    reliability.row('device', 'the serial device fault above, as recorded by skin_bag record',
+                    f'in the bag: {len(faults)} ERROR reports of driver: skin/device, e.g. '
+                    f'{re.sub(r"/[^ :]+", "<port>", faults[0].message)[:90]!r}' if faults
+                    else 'not in the bag',
+                    float(len(faults)), 'ERROR reports', math.nan, ok=bool(faults)
+                    and any(s.level == 0 for s in recorded[-3:]))
+
+
+def bag_statuses(bag):
+    """Every DiagnosticStatus on /diagnostics in the bag, in order (read with mcap's decoder)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    for file in sorted(bag.glob('*.mcap')):
+        with file.open('rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, _, _, array in reader.iter_decoded_messages(topics=['/diagnostics']):
+                yield from array.status
