@@ -15,6 +15,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
+from rclpy.parameter import Parameter
 from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -226,3 +227,23 @@ def test_a_device_that_stops_answering_vents_reports_and_recovers(ros, reliabili
     status = rig.wait('device', lambda s: status_values(s)['connected'] == 'true', 5.0)[0]
     reliability.row('device', f'{what.split(":")[0]} cleared', 'reconnected, commands applied '
                     'again', resumed, 's', 3.0)
+
+
+def test_max_pressure_lowered_below_a_held_pressure_is_no_regulator_fault(ros, reliability):
+    """The regulator vents down to the new ceiling: not a stuck valve, nothing latches."""
+    rig = Rig(ros)
+    assert ros.spin_until(rig.following, 5.0)
+    rig.command = None  # the commander pauses: the held 150 kPa is what is lowered
+    result = rig.driver.set_parameters([Parameter('max_pressure', value=80e3)])[0]
+    assert result.successful, result.reason
+    rig.command = [0.0, 0.0, 60e3, 75e3]  # and then commands within the new ceiling
+    mark = len(rig.applied)
+    ros.spin_for(TRACKING_TIME + 1.0)
+    status = rig.status('seg0')
+    pressure = float(rig.plant.true_pressures(0)[3])
+    reliability.row('device', 'max_pressure lowered at run time from 172 to 80 kPa below a '
+                    'held 150 kPa', f'the held command bounded at once, the regulator vented '
+                    f'down and holds {pressure / 1e3:.0f} kPa as commanded; nothing latched',
+                    pressure, 'Pa', 80e3 + 10.2e3,
+                    ok=not error(status) and 'follow' not in status.message
+                    and max(a[3] for a in rig.applied[mark:]) <= 80e3)

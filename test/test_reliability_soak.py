@@ -80,6 +80,15 @@ def rss_mb(pid: int) -> float | None:
     return None
 
 
+def cpu_seconds(pid: int) -> float | None:
+    """User plus system CPU time of a process, s (/proc/<pid>/stat)."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def read_mcap(bag: Path):
     """(topic, sequence, publish ns, log ns, decoded message) of every recorded message."""
     from mcap.reader import make_reader
@@ -116,13 +125,15 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     nodes = children(session.pid)
     assert len(nodes) >= 7, nodes  # recorder, driver, 2 estimators, 2 learners, 2 controllers
     samples: dict[int, list[tuple[float, float]]] = {pid: [] for pid in nodes}
+    cpu: dict[int, list[tuple[float, float]]] = {pid: [] for pid in nodes}
     period = min(10.0, length / 60.0)
     while session.alive():
         now = time.monotonic() - started
         for pid in nodes:
-            value = rss_mb(pid)
-            if value is not None:
+            value, seconds = rss_mb(pid), cpu_seconds(pid)
+            if value is not None and seconds is not None:
                 samples[pid].append((now, value))
+                cpu[pid].append((now, seconds))
         graph.probe.spin_for(period)  # keeps the probe's graph alive between samples
     assert session.popen.wait(60.0) == 0, session.stderr()[-2000:]
     graph.processes.remove(session)
@@ -135,10 +146,14 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
         end = [v for t, v in series if t >= length - max(60.0, 3 * period)]
         assert warm and end, (name, series[:3], series[-3:])
         growth = max(end) - max(warm)
-        print(f'{name}: RSS {max(warm):.1f} MB after warm-up, {max(end):.1f} MB at the end')
+        used = [(t, c) for t, c in cpu[pid] if t >= warm_up]
+        load = (used[-1][1] - used[0][1]) / (used[-1][0] - used[0][0]) if len(used) > 1 else 0.0
+        print(f'{name}: RSS {max(warm):.1f} MB after warm-up, {max(end):.1f} MB at the end; '
+              f'{100 * load:.0f} % of a core')
         reliability.row('soak', f'{name}: resident memory over {MINUTES:g} min of a two-segment '
                         f'session at {RATE:g} Hz', f'{max(warm):.1f} MB after {warm_up:.0f} s of '
-                        f'warm-up, {max(end):.1f} MB at the end', growth, 'MB', MEMORY_GROWTH)
+                        f'warm-up, {max(end):.1f} MB at the end ({100 * load:.0f} % of a core)',
+                        growth, 'MB', MEMORY_GROWTH)
 
     # --- the bag: lost messages and latency ------------------------------------------------------
     (folder,) = [p for p in output.iterdir() if p.is_dir()]

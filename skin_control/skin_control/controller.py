@@ -29,7 +29,7 @@ from skin_ros.actuation import ActuationClient
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, curvature_values
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import segment_context, SegmentParameters
 
@@ -108,13 +108,14 @@ class Controller(SkinNode):
         # Outputs for bags and plots under the node's own name: with the default name,
         # /<robot>/<segment>/controller/{error,feedforward,feedback,reference} and .../enable.
         own = self.get_name()
-        self.error_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/error'), STREAM_QOS)
+        self.error_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/error'),
+                                               STREAM_PUBLISHER_QOS)
         self.feedforward_pub = self.create_publisher(
-            Float64MultiArray, topic(f'{own}/feedforward'), STREAM_QOS)
+            Float64MultiArray, topic(f'{own}/feedforward'), STREAM_PUBLISHER_QOS)
         self.feedback_pub = self.create_publisher(Float64MultiArray, topic(f'{own}/feedback'),
-                                                  STREAM_QOS)
+                                                  STREAM_PUBLISHER_QOS)
         self.reference_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/reference'),
-                                                   STREAM_QOS)
+                                                   STREAM_PUBLISHER_QOS)
         self.enable_service = self.resolve_service_name(topic(f'{own}/enable'))
         self.create_service(SetBool, topic(f'{own}/enable'), self._enable, callback_group=group)
         self._timer = self.create_timer(_timer_period(params.rate), self._tick)

@@ -17,7 +17,7 @@ from skin_model.control import ControlModel, reachable_set, ReachableSet
 from skin_model.reference import Profile
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import COMMAND_QOS, LATCHED_QOS
+from skin_ros.qos import COMMAND_PUBLISHER_QOS, LATCHED_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import ExperimentParameters
 
@@ -100,7 +100,7 @@ class Reference(SkinNode):
         }
         robot = self.experiment.robot
         self.reference_pubs = {name: self.create_publisher(
-            Vector3Stamped, f'/{robot}/{name}/curvature/reference', COMMAND_QOS)
+            Vector3Stamped, f'/{robot}/{name}/curvature/reference', COMMAND_PUBLISHER_QOS)
             for name in chosen}
         self.reachable: dict[str, ReachableSet] = {}
         for name in chosen:

@@ -16,7 +16,13 @@ from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
 from skin_ros.arrays import curvature_values
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import (
+    COMMAND_PUBLISHER_QOS,
+    COMMAND_QOS,
+    LATCHED_QOS,
+    STREAM_PUBLISHER_QOS,
+    STREAM_QOS,
+)
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import ExperimentParameters
 
@@ -53,12 +59,13 @@ class Tip(SkinNode):
             self.create_subscription(Vector3Stamped, f'{ns}/curvature',
                                      self._curvature_callback(index), STREAM_QOS)
             self.reference_pubs.append(self.create_publisher(
-                Vector3Stamped, f'{ns}/curvature/reference', COMMAND_QOS))
+                Vector3Stamped, f'{ns}/curvature/reference', COMMAND_PUBLISHER_QOS))
         self.create_subscription(PointStamped, f'/{robot}/tip/target', self._on_target,
                                  COMMAND_QOS)
         self.position_pub = self.create_publisher(PointStamped, f'/{robot}/tip/position',
-                                                  STREAM_QOS)
-        self.distance_pub = self.create_publisher(Float64, f'/{robot}/tip/distance', STREAM_QOS)
+                                                  STREAM_PUBLISHER_QOS)
+        self.distance_pub = self.create_publisher(Float64, f'/{robot}/tip/distance',
+                                                  STREAM_PUBLISHER_QOS)
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
         self.target: tuple[float, float, float] | None = None

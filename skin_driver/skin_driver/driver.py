@@ -24,7 +24,7 @@ from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, LATCHED_QOS, STREAM_PUBLISHER_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
 
@@ -149,16 +149,16 @@ class Driver(SkinNode):
 
         ns = f'/{self.robot}'
         self.raw_pubs = [self.create_publisher(Float64MultiArray, f'{ns}/{s}/sensors/raw',
-                                               STREAM_QOS) for s in self.segment_names]
+                                               STREAM_PUBLISHER_QOS) for s in self.segment_names]
         self.pressure_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/measured', STREAM_QOS)
+            Float64MultiArray, f'{ns}/{s}/pressure/measured', STREAM_PUBLISHER_QOS)
             for s in self.segment_names]
         # What actually reached the device after the safety gate: the record of what was actuated.
         self.applied_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/applied', STREAM_QOS)
+            Float64MultiArray, f'{ns}/{s}/pressure/applied', STREAM_PUBLISHER_QOS)
             for s in self.segment_names]
         self.truth_pubs = [self.create_publisher(
-            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_QOS)
+            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_PUBLISHER_QOS)
             for s in self.segment_names] if params.backend == 'sim' else []
         self.owner_pubs = [self.create_publisher(String, f'{ns}/{s}/{OWNER_TOPIC}', LATCHED_QOS)
                            for s in self.segment_names]
@@ -188,6 +188,7 @@ class Driver(SkinNode):
         self.condition_counts = dict.fromkeys(Condition, 0)
         self.segment_problems = [''] * len(self.segment_names)
         self._cycle_times: deque[float] = deque()
+        self._device_time = 0.0  # s of device time the cycles have stepped (SetpointTracking)
         self._stop = threading.Event()
         self._loop = threading.Thread(target=self._device_thread, name='device', daemon=True)
         self._publish_owners()
@@ -351,6 +352,9 @@ class Driver(SkinNode):
             step = (now - (next_cycle - period) - owed) if early else period - owed
             setpoints = self.gate.setpoints(now)
             reading = self.backend.cycle(setpoints, max(step, 0.0))
+            # The time the device has been given: a simulated plant's own time (it falls behind
+            # wall time when the cycle does), the wall time of a real one.
+            self._device_time += max(step, 0.0) * self.settings.values.time_scale
             self._handle(reading)
             if early:
                 owed += max(step, 0.0)
@@ -368,9 +372,7 @@ class Driver(SkinNode):
         reading, problems = check_reading(raw, self.device_max_pressure)
         if Condition.REGULATOR_FAULT in reading.conditions:
             problems = [p or 'the device reports a regulator fault' for p in problems]
-        # Plant time: a simulation at time_scale 0.1 fills its regulators ten times slower.
-        tracking = self.tracking.check(reading, self.gate.max_pressure,
-                                       time.monotonic() * self.settings.values.time_scale)
+        tracking = self.tracking.check(reading, self.gate.max_pressure, self._device_time)
         problems = [p or t for p, t in zip(problems, tracking, strict=True)]
         if problems != self.segment_problems:
             for index, problem in enumerate(problems):

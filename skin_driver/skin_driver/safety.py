@@ -37,11 +37,14 @@ COUNT_RANGE = (0.0, 65535.0)
 PRESSURE_MARGIN = 0.1
 #: A regulator whose measured pressure stays further than this fraction of the device's limit
 #: from its set point for TRACKING_TIME s does not follow it (stuck valves, a leak it cannot fill,
-#: a broken line); one that reads more than this above max_pressure fails at once. 0.1 of a
-#: 30 psi regulator is 3 psi, twice its bang-bang half band.
+#: a broken line); one that reads more than this above max_pressure fails after
+#: OVERPRESSURE_TIME. 0.1 of a 30 psi regulator is 3 psi, twice its bang-bang half band.
 TRACKING_TOLERANCE = 0.1
-#: s of plant time: several fill times (0.2 s) of a regulator on the largest step.
+#: s of device time: several fill times (0.2 s) of a regulator on the largest step.
 TRACKING_TIME = 2.0
+#: s of device time above max_pressure: a few vent times (0.1 s), so that max_pressure lowered
+#: below a held pressure is not taken for a stuck valve while the regulator vents down to it.
+OVERPRESSURE_TIME = 0.5
 
 
 @dataclass
@@ -292,24 +295,28 @@ class SetpointTracking:
 
     ``check`` is given every reading (after ``check_reading``) and returns one problem per segment
     ('' = none), naming the actuator, both pressures and for how long. A deviation beyond
-    ``tolerance`` Pa is a problem once it has lasted ``hold`` s of the plant's time ``now`` (the
-    caller's clock: wall time, scaled by a simulation's time scale; a reading's own stamp will not
-    do, as the simulator's time stands still at equilibrium), and at once when the measured
-    pressure is above max_pressure by more than ``tolerance``. NaN readings (already refused) are
-    skipped.
+    ``tolerance`` Pa is a problem once it has lasted ``hold`` s of device time ``now`` (the time
+    the driver's cycles have given the device: a simulated plant's own, which falls behind wall
+    time when the cycle does; a reading's stamp will not do, as the simulator's clock stands still
+    at equilibrium), and after ``overpressure`` s when the measured pressure is also above
+    max_pressure by more than ``tolerance``. NaN readings (already refused) are skipped.
 
     A problem latches until ``reset``: the segment it vents shows nothing wrong any more (a
     leaking or stuck-closed regulator reads 0 Pa at a 0 Pa set point), so it cannot be seen to
     clear. Thread-safe (the device loop checks, the reset service resets).
     """
 
-    def __init__(self, tolerance: float, hold: float = TRACKING_TIME) -> None:
+    def __init__(self, tolerance: float, hold: float = TRACKING_TIME,
+                 overpressure: float = OVERPRESSURE_TIME) -> None:
         if not (math.isfinite(tolerance) and tolerance > 0.0):
             raise ValueError(f'tolerance must be > 0 Pa, got {tolerance}')
-        if not (math.isfinite(hold) and hold > 0.0):
-            raise ValueError(f'hold must be > 0 s, got {hold}')
+        if not (math.isfinite(hold) and hold > 0.0 and math.isfinite(overpressure)
+                and 0.0 <= overpressure <= hold):
+            raise ValueError(f'hold ({hold} s) must be > 0 s and overpressure ({overpressure} s) '
+                             'within [0, hold]')
         self.tolerance = tolerance
         self.hold = hold
+        self.overpressure = overpressure
         self._lock = threading.Lock()
         self._since: dict[tuple[int, int], float] = {}
         self._latched: dict[int, str] = {}
@@ -336,7 +343,8 @@ class SetpointTracking:
                     since = self._since.setdefault(key, now)
                     if problem:
                         continue
-                    if measured > max_pressure + self.tolerance:
+                    if measured > max_pressure + self.tolerance and \
+                            now - since >= self.overpressure:
                         problem = (f'a{actuator + 1} measured {measured:.0f} Pa, above '
                                    f'max_pressure {max_pressure:.0f} Pa, with its set point at '
                                    f'{applied:.0f} Pa: its regulator does not follow it (stuck?)')

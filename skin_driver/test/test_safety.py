@@ -146,12 +146,22 @@ def test_a_regulator_off_its_set_point_is_a_problem_after_the_hold_and_latches_u
     assert tracking.faults == 1
 
 
-def test_a_regulator_above_max_pressure_is_a_problem_at_once_and_nan_is_skipped():
-    tracking = SetpointTracking(20e3, hold=2.0)
+def test_a_regulator_above_max_pressure_is_a_problem_sooner_and_nan_is_skipped():
+    tracking = SetpointTracking(20e3, hold=2.0, overpressure=0.5)
     assert tracking.check(_reading([math.nan, 0.0, 0.0, 160e3], [50e3, 0.0, 0.0, 172e3]),
                           172e3, 0.0) == ['']
-    over = tracking.check(_reading([0.0, 0.0, 0.0, 193e3], [0.0, 0.0, 0.0, 172e3]), 172e3, 0.0)
-    assert over[0].startswith('a4 measured 193000 Pa, above max_pressure 172000 Pa')
+    over = _reading([0.0, 0.0, 0.0, 193e3], [0.0, 0.0, 0.0, 172e3])
+    assert tracking.check(over, 172e3, 0.0) == ['']
+    problem = tracking.check(over, 172e3, 0.5)[0]
+    assert problem.startswith('a4 measured 193000 Pa, above max_pressure 172000 Pa')
+    # max_pressure lowered below a held pressure: the regulator vents down within the time.
+    tracking = SetpointTracking(20e3, hold=2.0, overpressure=0.5)
+    assert tracking.check(_reading([0.0, 0.0, 0.0, 170e3], [0.0, 0.0, 0.0, 100e3]), 100e3,
+                          0.0) == ['']
+    assert tracking.check(_reading([0.0, 0.0, 0.0, 105e3], [0.0, 0.0, 0.0, 100e3]), 100e3,
+                          0.2) == ['']
+    assert tracking.check(_reading([0.0, 0.0, 0.0, 200e3], [0.0, 0.0, 0.0, 100e3]), 100e3,
+                          0.6) == ['']
     # Within the tolerance it is the regulator's band, not a fault, however long.
     tracking = SetpointTracking(20e3, hold=2.0)
     band = _reading([0.0, 0.0, 0.0, 140e3], [0.0, 0.0, 0.0, 150e3])

@@ -31,7 +31,7 @@ from skin_model.skin import SENSOR_NAMES
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.sample_time import SampleTime
 from skin_ros.segment import segment_context, SegmentParameters
@@ -95,9 +95,9 @@ class Estimator(SkinNode):
         self.sample_time = SampleTime(self)
         topic = self.segment.topic
         self.length_pub = self.create_publisher(Float64MultiArray, topic('sensors/length'),
-                                                STREAM_QOS)
+                                                STREAM_PUBLISHER_QOS)
         self.curvature_pub = self.create_publisher(Vector3Stamped, topic('curvature'),
-                                                   STREAM_QOS)
+                                                   STREAM_PUBLISHER_QOS)
         self.geometry_pub = self.create_publisher(SegmentGeometry, topic('geometry'),
                                                   LATCHED_QOS)
         # rclpy's annotation omits the (message, info) callback it supports.

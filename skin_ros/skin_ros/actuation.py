@@ -28,7 +28,7 @@ from skin_interfaces.srv import ClaimActuation
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import printable
-from skin_ros.qos import COMMAND_QOS, LATCHED_QOS
+from skin_ros.qos import COMMAND_PUBLISHER_QOS, LATCHED_QOS
 from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC, SegmentContext
 
 #: Re-send the last command when nothing was sent for this long, s: well inside the driver's
@@ -70,7 +70,7 @@ class ActuationClient:
         self._on_lost = on_lost
         self._feed_period = feed_period
         self._publisher = node.create_publisher(
-            Float64MultiArray, segment.topic('pressure/command'), COMMAND_QOS
+            Float64MultiArray, segment.topic('pressure/command'), COMMAND_PUBLISHER_QOS
         )
         self._claim_client = node.create_client(
             ClaimActuation, segment.topic(CLAIM_SERVICE), callback_group=callback_group

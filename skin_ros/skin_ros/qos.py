@@ -13,6 +13,19 @@ STREAM_QOS = QoSProfile(
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
+#: Writer history of the stream and command publishers, samples: a second at 100 Hz. A reliable
+#: KEEP_LAST writer can send again only what its history still holds, so a reader the machine
+#: starved for longer than that (a recorder on two loaded cores: its socket overflows) would lose
+#: the rest for good. Subscribers keep the depth of their own profile: no controller ever works
+#: through a backlog.
+PUBLISHER_DEPTH = 100
+#: What the publishers of STREAM_QOS and COMMAND_QOS topics offer: the same, PUBLISHER_DEPTH deep.
+STREAM_PUBLISHER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE
+)
+COMMAND_PUBLISHER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE
+)
 #: geometry, model, actuation/owner: the last value is the state, and late joiners get it at once.
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

@@ -1,0 +1,55 @@
+"""
+Reliability, recording: a recorder the machine starves for a moment loses no message.
+
+On two loaded cores a process can get no CPU for a good part of a second. Its DDS socket keeps
+taking datagrams until its buffer is full; what overflows is asked for again, and a reliable
+publisher can only send again what its history still holds. The 100 Hz streams' publishers keep
+a second of samples (skin_ros.qos.PUBLISHER_DEPTH): a recorder stopped (SIGSTOP) for 0.8 s
+beside the two-segment driver must still have every message, by sequence number.
+"""
+
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from graph_harness import REPO
+import pytest
+from test_reliability_soak import read_mcap, sequence_gaps
+
+STALL = 0.8  # s
+TOPICS = ('sensors/raw', 'pressure/measured', 'pressure/applied', 'ground_truth/curvature')
+
+
+@pytest.mark.graph
+def test_a_recorder_starved_for_a_moment_loses_nothing(graph, tmp_path, reliability):
+    bag = tmp_path / 'bag'
+    recorder = graph.start('skin_bag', 'record', '-o', str(bag), name='record')
+    graph.start('skin_driver', 'driver', params={
+        'config': str(REPO / 'skin_bringup' / 'config' / 'demo.yaml'), 'seed': 3},
+        name='driver')
+    probe = graph.probe
+    diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+    def recorded():
+        return max((int(kv.value) for a in diagnostics for s in a.status
+                    if s.name.startswith('recorder') for kv in s.values
+                    if kv.key == 'messages'), default=0)
+
+    assert probe.spin_until(lambda: recorded() > 500, 20.0), 'the recorder never recorded'
+    recorder.send_signal(signal.SIGSTOP)
+    time.sleep(STALL)  # the stall is the fault itself: the recorder gets no CPU this long
+    recorder.send_signal(signal.SIGCONT)
+    probe.spin_for(1.0)
+    assert recorder.stop() == 0, recorder.stderr()[-2000:]
+    sequences: dict[str, list[int]] = {}
+    for topic, sequence, _, _, _ in read_mcap(bag):
+        if any(topic.endswith(f'/{name}') for name in TOPICS):
+            sequences.setdefault(topic, []).append(sequence)
+    assert len(sequences) == 2 * len(TOPICS), sorted(sequences)
+    lost = {topic: sequence_gaps(s) for topic, s in sequences.items()}
+    total = sum(len(s) for s in sequences.values())
+    reliability.row('soak', f'the recorder stopped (SIGSTOP) for {STALL:g} s beside the '
+                    'two-segment driver at 100 Hz',
+                    f'{total} messages of {len(sequences)} topics; lost: '
+                    f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
+                    float(sum(lost.values())), 'messages lost', 0.0)
