@@ -138,6 +138,14 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     assert session.popen.wait(60.0) == 0, session.stderr()[-2000:]
     graph.processes.remove(session)
     print(f'soak: {MINUTES:g} min of tracking, warm-up {warm_up:.0f} s')
+    missed: list[str] = []
+
+    def row(*args, **kwargs):
+        # Every figure is recorded before the test fails on the first one missed.
+        try:
+            reliability.row(*args, **kwargs)
+        except AssertionError as error:
+            missed.append(str(error))
 
     # --- memory --------------------------------------------------------------------------------
     for pid, name in sorted(nodes.items(), key=lambda item: item[1]):
@@ -150,10 +158,10 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
         load = (used[-1][1] - used[0][1]) / (used[-1][0] - used[0][0]) if len(used) > 1 else 0.0
         print(f'{name}: RSS {max(warm):.1f} MB after warm-up, {max(end):.1f} MB at the end; '
               f'{100 * load:.0f} % of a core')
-        reliability.row('soak', f'{name}: resident memory over {MINUTES:g} min of a two-segment '
-                        f'session at {RATE:g} Hz', f'{max(warm):.1f} MB after {warm_up:.0f} s of '
-                        f'warm-up, {max(end):.1f} MB at the end ({100 * load:.0f} % of a core)',
-                        growth, 'MB', MEMORY_GROWTH)
+        row('soak', f'{name}: resident memory over {MINUTES:g} min of a two-segment '
+            f'session at {RATE:g} Hz', f'{max(warm):.1f} MB after {warm_up:.0f} s of '
+            f'warm-up, {max(end):.1f} MB at the end ({100 * load:.0f} % of a core)',
+            growth, 'MB', MEMORY_GROWTH)
 
     # --- the bag: lost messages and latency ------------------------------------------------------
     (folder,) = [p for p in output.iterdir() if p.is_dir()]
@@ -171,11 +179,11 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     lost = {topic: sequence_gaps(s) for topic, s in by_topic.items()}
     total = sum(len(s) for s in by_topic.values())
     assert len(by_topic) == len(SEGMENTS) * len(SEQUENCED), sorted(by_topic)
-    reliability.row('soak', f'messages of {len(by_topic)} single-publisher topics in the bag of '
-                    f'the {MINUTES:g} min session, by sequence number',
-                    f'{total} messages; lost per topic: '
-                    f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
-                    float(sum(lost.values())), 'messages lost', 0.0)
+    row('soak', f'messages of {len(by_topic)} single-publisher topics in the bag of the '
+        f'{MINUTES:g} min session, by sequence number',
+        f'{total} messages; lost per topic: '
+        f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
+        float(sum(lost.values())), 'messages lost', 0.0)
     for topic, series in sorted(latencies.items()):
         series.sort()
         begin = series[0][0]
@@ -187,7 +195,8 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
         segment = topic.split('/')[2]
         print(f'{segment}: loop latency median {first:.2f} ms after warm-up, {last:.2f} ms at '
               f'the end, p99 {p99:.2f} ms over {len(after)} periods')
-        reliability.row('soak', f'{segment}: loop latency (curvature sample to the controller '
-                        f'output, as recorded) over {MINUTES:g} min at {RATE:g} Hz',
-                        f'median {first:.2f} ms after warm-up, {last:.2f} ms in the last tenth, '
-                        f'p99 {p99:.2f} ms', last - first, 'ms', LATENCY_GROWTH)
+        row('soak', f'{segment}: loop latency (curvature sample to the controller '
+            f'output, as recorded) over {MINUTES:g} min at {RATE:g} Hz',
+            f'median {first:.2f} ms after warm-up, {last:.2f} ms in the last tenth, '
+            f'p99 {p99:.2f} ms', last - first, 'ms', LATENCY_GROWTH)
+    assert not missed, missed
