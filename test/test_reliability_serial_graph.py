@@ -16,6 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from graph_harness import REPO
 import pytest
 from std_msgs.msg import Float64MultiArray
+from test_reliability_soak import read_mcap
 
 NS = '/skin/seg0'
 SEED = 7
@@ -118,12 +119,6 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
 
 
 def bag_statuses(bag):
-    """Every DiagnosticStatus on /diagnostics in the bag, in order (read with mcap's decoder)."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    for file in sorted(bag.glob('*.mcap')):
-        with file.open('rb') as stream:
-            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            for _, _, _, array in reader.iter_decoded_messages(topics=['/diagnostics']):
-                yield from array.status
+    """Every DiagnosticStatus on /diagnostics in the bag, in order."""
+    for _, _, _, _, array in read_mcap(bag, ['/diagnostics']):
+        yield from array.status

@@ -89,17 +89,16 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def read_mcap(bag: Path):
-    """(topic, sequence, publish ns, log ns, decoded message) of every recorded message."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+def read_mcap(bag: Path, topics: list[str] | None = None):
+    """(topic, sequence, publish ns, log ns, decoded message) of the recorded messages."""
+    from skin_bag.reader import open_bag
 
-    for file in sorted(bag.glob('*.mcap')):
-        with file.open('rb') as stream:
-            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            for _, channel, message, decoded in reader.iter_decoded_messages():
-                yield channel.topic, message.sequence, message.publish_time, message.log_time, \
-                    decoded
+    opened = open_bag(bag)
+    store = opened.typestore()
+    wanted = None if topics is None else [t for t in topics if t in opened.topics]
+    for message in opened.messages(wanted):
+        decoded = store.deserialize_cdr(message.data, opened.topics[message.topic].msgtype)
+        yield message.topic, message.sequence, message.publish_time, message.log_time, decoded
 
 
 def sequence_gaps(sequences: list[int]) -> int:
@@ -167,9 +166,15 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     (folder,) = [p for p in output.iterdir() if p.is_dir()]
     by_topic: dict[str, list[int]] = {}
     latencies: dict[str, list[tuple[int, float]]] = {}
-    for topic, sequence, published, _, msg in read_mcap(folder / 'bag'):
+    where: list[tuple[float, str, int]] = []  # (s into the bag, topic, messages missing)
+    first_log = None
+    for topic, sequence, published, logged, msg in read_mcap(folder / 'bag'):
+        first_log = logged if first_log is None else first_log
         if any(topic == f'/skin/{s}/{name}' for s in SEGMENTS for name in SEQUENCED):
-            by_topic.setdefault(topic, []).append(sequence)
+            known = by_topic.setdefault(topic, [])
+            if known and sequence > known[-1] + 1:
+                where.append(((logged - first_log) * 1e-9, topic, sequence - known[-1] - 1))
+            known.append(sequence)
         if topic.endswith('/ff_fb/error'):
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             latencies.setdefault(topic, []).append((published, (published - stamp) * 1e-6))
@@ -177,6 +182,8 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
                                                                              strict=False))]
     assert not interleaved, f'more than one publisher on {interleaved}'
     lost = {topic: sequence_gaps(s) for topic, s in by_topic.items()}
+    for seconds, topic, missing in where[:20]:
+        print(f'lost: {missing} on {topic} at {seconds:.1f} s into the bag')
     total = sum(len(s) for s in by_topic.values())
     assert len(by_topic) == len(SEGMENTS) * len(SEQUENCED), sorted(by_topic)
     row('soak', f'messages of {len(by_topic)} single-publisher topics in the bag of the '
