@@ -14,7 +14,7 @@ from pathlib import Path
 import signal
 import subprocess
 
-from graph_harness import REPO
+from graph_harness import executable_path, REPO
 import pytest
 
 from skin_model.units import PSI
@@ -93,9 +93,12 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
         assert figures['controller'] == 'ff_fb'
         assert figures['truth_steady_error'] <= 0.3, figures  # the control issue's bound
     assert Path(summary['report']).is_file() and summary['plots']
+    info = subprocess.run([str(executable_path('skin_bag', 'info')), summary['bag']],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert info.returncode == 0 and 'Messages:' in info.stdout, info.stdout + info.stderr
     bag = read_bag(Path(summary['bag']))
     assert {'/skin/seg0/curvature', '/skin/seg1/curvature', '/skin/seg0/model',
-            '/diagnostics'} <= set(bag)
+            '/diagnostics', '/clock'} <= set(bag)
     assert_vented(summary, bag, ['seg0', 'seg1'])
     assert summary['peak_applied_pressure'] <= 25 * PSI
 
@@ -143,6 +146,34 @@ def test_a_device_that_never_answers_ends_the_session_with_nothing_pressurised(g
     assert summary['outcome'] == 'failed' and 'never answered' in summary['reason']
     assert f'serial port {port}' in summary['reason']
     assert summary['peak_applied_pressure'] == 0.0  # nothing was ever sent above vent
+    assert 'Traceback' not in out + process.stderr()
+
+
+def child_process(pid: int, executable: str) -> int:
+    """The pid of the child of ``pid`` running ``executable`` (from /proc)."""
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        for child in (task / 'children').read_text().split():
+            command = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
+            # A Python executable runs as `python <script>`: look at both.
+            if any(part.endswith(f'/{executable}'.encode()) for part in command[:2]):
+                return int(child)
+    raise AssertionError(f'no {executable} under process {pid}')
+
+
+@pytest.mark.graph
+def test_a_node_that_dies_stops_the_session_with_its_reason_and_a_readable_bag(graph, tmp_path):
+    process, output = start_session(graph, tmp_path, str(DRAGON),
+                                    *[a for o in SHORT for a in ('-p', o)])
+    process.wait_for_output('tracking', timeout=120.0)
+    os.kill(child_process(process.pid, 'estimator'), signal.SIGKILL)
+    code = finish(graph, process, timeout=60.0)
+    out = process.stdout()
+    assert code == 1, out + process.stderr()
+    summary = summary_of(output)
+    assert summary['outcome'] == 'failed'
+    assert summary['reason'].startswith('seg0/estimator killed by signal SIGKILL'), summary
+    bag = read_bag(Path(summary['bag']))
+    assert_vented(summary, bag, ['seg0'])
     assert 'Traceback' not in out + process.stderr()
 
 

@@ -16,6 +16,7 @@ from rclpy.action.client import ClientGoalHandle
 from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
@@ -27,6 +28,10 @@ from skin_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 
 class SessionError(Exception):
     """The session cannot go on; the message says why (a node died, a timeout, a refusal)."""
+
+
+class SessionTimeoutError(SessionError):
+    """A wait ran out of time (and nothing else went wrong meanwhile: a node's death is not it)."""
 
 
 class StopRequestedError(Exception):
@@ -71,13 +76,16 @@ class SessionClient:
     """
 
     def __init__(self, robot: str, segments: Iterable[str], stop: threading.Event,
-                 check: Callable[[], None]) -> None:
+                 check: Callable[[], None], use_sim_time: bool = False) -> None:
         self.robot = robot
         self.stop = stop
         self.check = check
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('session', namespace=f'/{robot}', context=self.context)
+        # On the nodes' clock: the phases it marks are in the stamps' time, the bag's.
+        self.node = rclpy.create_node(
+            'session', namespace=f'/{robot}', context=self.context,
+            parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.watch = Watch()
@@ -147,7 +155,7 @@ class SessionClient:
             self.check()
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
-                raise SessionError(f'{what}: not within {timeout:g} s')
+                raise SessionTimeoutError(f'{what}: not within {timeout:g} s')
             self.executor.spin_once(timeout_sec=min(0.05, remaining))
             if tick is not None:
                 tick()
