@@ -191,15 +191,29 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
         f'{total} messages; lost per topic: '
         f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
         float(sum(lost.values())), 'messages lost', 0.0)
+    assert len(latencies) == len(SEGMENTS), sorted(latencies)
     for topic, series in sorted(latencies.items()):
         series.sort()
+        segment = topic.split('/')[2]
         begin = series[0][0]
         after = [(t, v) for t, v in series if (t - begin) * 1e-9 >= warm_up]
+        # The controller still controls at the end: a lapsed claim (its process starved past
+        # command_timeout) disables it for good, and the session does not enable it again.
+        last_tenth = [t for t, _ in series if (t - begin) * 1e-9 >= 0.9 * length]
+        span = (series[-1][0] - begin) * 1e-9
+        row('soak', f'{segment}: the controller controlling to the end of the {MINUTES:g} min '
+            'session', f'{len(series)} periods over {span:.0f} s of {length:.0f} s; '
+            f'{len(last_tenth)} in the last tenth', float(len(last_tenth)), 'periods',
+            math.nan, ok=len(last_tenth) >= 0.25 * RATE * 0.1 * length)
+        if not after:
+            row('soak', f'{segment}: loop latency over {MINUTES:g} min at {RATE:g} Hz',
+                'no control period after the warm-up to measure', math.nan, 'ms',
+                LATENCY_GROWTH, ok=False)
+            continue
         tenth = max(1, len(after) // 10)
         first = statistics.median(v for _, v in after[:tenth])
         last = statistics.median(v for _, v in after[-tenth:])
         p99 = sorted(v for _, v in after)[math.floor(0.99 * (len(after) - 1))]
-        segment = topic.split('/')[2]
         print(f'{segment}: loop latency median {first:.2f} ms after warm-up, {last:.2f} ms at '
               f'the end, p99 {p99:.2f} ms over {len(after)} periods')
         row('soak', f'{segment}: loop latency (curvature sample to the controller '
