@@ -5,9 +5,9 @@ The demo's stack on the simulator, every node its own process as the session com
 tracks a sine on both segments with ff_fb at 100 Hz for SKIN_SOAK_MINUTES (default 30) after
 learning its geometry. Each node's resident memory (VmRSS in /proc) may grow by at most 10 MB
 from the end of the warm-up (a third of the run, at most 5 minutes) to the end; the loop latency
-(a curvature sample's stamp to the publication of the controller's error computed from it, as the
-bag records it) may not grow; and the bag, checked by each publisher's sequence numbers, may have
-lost no message.
+(a curvature sample's publication to that of the controller's error computed from it, paired by
+the sample's stamp, as the bag records both) may not grow; the controllers must still control at
+the end; and the bag, checked by each publisher's sequence numbers, may have lost no message.
 """
 
 from __future__ import annotations
@@ -101,6 +101,10 @@ def read_mcap(bag: Path, topics: list[str] | None = None):
         yield message.topic, message.sequence, message.publish_time, message.log_time, decoded
 
 
+def stamp_of(msg) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
 def sequence_gaps(sequences: list[int]) -> int:
     """Messages missing between consecutive sequence numbers of one publisher."""
     gaps = 0
@@ -167,6 +171,7 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     by_topic: dict[str, list[int]] = {}
     latencies: dict[str, list[tuple[int, float]]] = {}
     where: list[tuple[float, str, int]] = []  # (s into the bag, topic, messages missing)
+    sample_published: dict[tuple[str, int], int] = {}  # (segment, stamp ns) -> publish ns
     first_log = None
     for topic, sequence, published, logged, msg in read_mcap(folder / 'bag'):
         first_log = logged if first_log is None else first_log
@@ -175,9 +180,15 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
             if known and sequence > known[-1] + 1:
                 where.append(((logged - first_log) * 1e-9, topic, sequence - known[-1] - 1))
             known.append(sequence)
-        if topic.endswith('/ff_fb/error'):
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            latencies.setdefault(topic, []).append((published, (published - stamp) * 1e-6))
+        # Loop latency in one clock, the publishers' (DDS source timestamps): from a curvature
+        # sample's publication to that of the controller's error computed from it, which
+        # carries the sample's stamp (the nodes may run on the plant's /clock).
+        if topic.endswith('/curvature') and '/ground_truth/' not in topic:
+            sample_published[(topic.split('/')[2], stamp_of(msg))] = published
+        elif topic.endswith('/ff_fb/error'):
+            sample = sample_published.get((topic.split('/')[2], stamp_of(msg)))
+            if sample is not None:
+                latencies.setdefault(topic, []).append((published, (published - sample) * 1e-6))
     interleaved = [t for t, s in by_topic.items() if any(b < a for a, b in zip(s, s[1:],
                                                                              strict=False))]
     assert not interleaved, f'more than one publisher on {interleaved}'
