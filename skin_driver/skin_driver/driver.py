@@ -18,13 +18,18 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from skin_driver.backend import Backend, Condition, DeviceError, Reading
-from skin_driver.safety import check_reading, CommandGate
+from skin_driver.safety import check_reading, CommandGate, SetpointTracking, TRACKING_TOLERANCE
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, OWNER_QOS, STREAM_QOS
+from skin_ros.qos import (
+    CLOCK_QOS,
+    COMMAND_QOS,
+    OWNER_QOS,
+    STREAM_PUBLISHER_QOS,
+)
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
 
@@ -144,20 +149,21 @@ class Driver(SkinNode):
         self.device_max_pressure = limit
         self.gate = CommandGate(len(self.segment_names), self._max_pressure(params),
                                 self._command_timeout(params))
+        self.tracking = SetpointTracking(TRACKING_TOLERANCE * limit)
         self.period = 1.0 / params.rate
 
         ns = f'/{self.robot}'
         self.raw_pubs = [self.create_publisher(Float64MultiArray, f'{ns}/{s}/sensors/raw',
-                                               STREAM_QOS) for s in self.segment_names]
+                                               STREAM_PUBLISHER_QOS) for s in self.segment_names]
         self.pressure_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/measured', STREAM_QOS)
+            Float64MultiArray, f'{ns}/{s}/pressure/measured', STREAM_PUBLISHER_QOS)
             for s in self.segment_names]
         # What actually reached the device after the safety gate: the record of what was actuated.
         self.applied_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/applied', STREAM_QOS)
+            Float64MultiArray, f'{ns}/{s}/pressure/applied', STREAM_PUBLISHER_QOS)
             for s in self.segment_names]
         self.truth_pubs = [self.create_publisher(
-            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_QOS)
+            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_PUBLISHER_QOS)
             for s in self.segment_names] if params.backend == 'sim' else []
         self.owner_pubs = [self.create_publisher(String, f'{ns}/{s}/{OWNER_TOPIC}', OWNER_QOS)
                            for s in self.segment_names]
@@ -187,6 +193,7 @@ class Driver(SkinNode):
         self.condition_counts = dict.fromkeys(Condition, 0)
         self.segment_problems = [''] * len(self.segment_names)
         self._cycle_times: deque[float] = deque()
+        self._device_time = 0.0  # s of device time the cycles have stepped (SetpointTracking)
         self._stop = threading.Event()
         self._loop = threading.Thread(target=self._device_thread, name='device', daemon=True)
         self._publish_owners()
@@ -246,6 +253,7 @@ class Driver(SkinNode):
                 response.message = (f'claimant must be the fully qualified node name of the '
                                     f'caller (e.g. /{self.robot}/{name}/controller), got '
                                     f'{printable(claimant, 60)!r}')
+                self.refusals.refuse(f'/{self.robot}/{name}/{CLAIM_SERVICE}', response.message)
             elif request.claim:
                 response.success, response.message = self.gate.claim(index, claimant,
                                                                      time.monotonic())
@@ -281,9 +289,12 @@ class Driver(SkinNode):
 
     def _reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         was = self.gate.estopped
+        latched = any(self.segment_problems)
         self.gate.reset()
+        self.tracking.reset()
         response.success = True
-        response.message = 'estop released' if was else 'not estopped; nothing to reset'
+        response.message = ('estop released' if was else 'not estopped') + (
+            '; regulator faults cleared, to be found again if they persist' if latched else '')
         return response
 
     # --- device loop (its own thread: device I/O never blocks the executor) ----------------
@@ -348,6 +359,9 @@ class Driver(SkinNode):
             step = (now - (next_cycle - period) - owed) if early else period - owed
             setpoints = self.gate.setpoints(now)
             reading = self.backend.cycle(setpoints, max(step, 0.0))
+            # The time the device has been given: a simulated plant's own time (it falls behind
+            # wall time when the cycle does), the wall time of a real one.
+            self._device_time += max(step, 0.0) * self.settings.values.time_scale
             self._handle(reading)
             if early:
                 owed += max(step, 0.0)
@@ -365,6 +379,8 @@ class Driver(SkinNode):
         reading, problems = check_reading(raw, self.device_max_pressure)
         if Condition.REGULATOR_FAULT in reading.conditions:
             problems = [p or 'the device reports a regulator fault' for p in problems]
+        tracking = self.tracking.check(reading, self.gate.max_pressure, self._device_time)
+        problems = [p or t for p, t in zip(problems, tracking, strict=True)]
         if problems != self.segment_problems:
             for index, problem in enumerate(problems):
                 self.gate.inhibit(index, problem)

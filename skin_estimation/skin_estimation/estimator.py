@@ -31,7 +31,7 @@ from skin_model.skin import SENSOR_NAMES
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
-from skin_ros.qos import LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.sample_time import SampleTime
 from skin_ros.segment import segment_context, SegmentParameters
@@ -95,9 +95,9 @@ class Estimator(SkinNode):
         self.sample_time = SampleTime(self)
         topic = self.segment.topic
         self.length_pub = self.create_publisher(Float64MultiArray, topic('sensors/length'),
-                                                STREAM_QOS)
+                                                STREAM_PUBLISHER_QOS)
         self.curvature_pub = self.create_publisher(Vector3Stamped, topic('curvature'),
-                                                   STREAM_QOS)
+                                                   STREAM_PUBLISHER_QOS)
         self.geometry_pub = self.create_publisher(SegmentGeometry, topic('geometry'),
                                                   LATCHED_QOS)
         # rclpy's annotation omits the (message, info) callback it supports.
@@ -155,7 +155,7 @@ class Estimator(SkinNode):
         except ValueError as error:
             # Malformed input is refused whole: nothing of it is estimated or published.
             self._bad_input = f'sensors/raw refused: {error}'
-            self.get_logger().warning(self._bad_input, throttle_duration_sec=1.0)
+            self.refusals.refuse('sensors/raw', str(error))
             return
         self._bad_input = ''
         estimate = self.pipeline.update(counts, now)
@@ -176,15 +176,12 @@ class Estimator(SkinNode):
             self._measurement_ended(outcome)
 
     def _on_pressure(self, msg: Float64MultiArray) -> None:
-        if self.measurements.running is None:
-            return
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self.get_logger().warning(f'pressure/measured refused: {error}',
-                                      throttle_duration_sec=1.0)
+            self.refusals.refuse('pressure/measured', str(error))
             return
-        self.measurements.pressures(values)
+        self.measurements.pressures(values)  # used only while a measurement runs
 
     # --- geometry -------------------------------------------------------------------------
     def _measurement_ended(self, outcome: MeasurementOutcome) -> None:
@@ -235,6 +232,7 @@ class Estimator(SkinNode):
                 f'{self.settings.values.geometry_duration:g} s), got {duration} s; '
                 'nothing measured'
             )
+            self.refusals.refuse('learn_geometry', response.message)
             return response
         duration = duration or self.settings.values.geometry_duration
         # One measurement at a time: wait for a running one (the start-up one, or another

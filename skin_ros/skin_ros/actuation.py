@@ -30,7 +30,8 @@ from std_msgs.msg import Float64MultiArray, String
 from skin_interfaces.srv import ClaimActuation
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
-from skin_ros.qos import COMMAND_QOS, OWNER_LEASE, OWNER_QOS
+from skin_ros.diagnostics import printable
+from skin_ros.qos import COMMAND_PUBLISHER_QOS, OWNER_LEASE, OWNER_QOS
 from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC, SegmentContext
 
 #: Re-send the last command when nothing was sent for this long, s: well inside the driver's
@@ -72,7 +73,7 @@ class ActuationClient:
         self._on_lost = on_lost
         self._feed_period = feed_period
         self._publisher = node.create_publisher(
-            Float64MultiArray, segment.topic('pressure/command'), COMMAND_QOS
+            Float64MultiArray, segment.topic('pressure/command'), COMMAND_PUBLISHER_QOS
         )
         self._claim_client = node.create_client(
             ClaimActuation, segment.topic(CLAIM_SERVICE), callback_group=callback_group
@@ -230,8 +231,10 @@ class ActuationClient:
             return
         if not self._confirmed:
             return  # a sample from before our grant, overtaken by the service's answer
-        self._lose(f'the driver gave the actuators of {self.segment.label} to {msg.data}'
-                   if msg.data else f'the driver took back the actuators of {self.segment.label}')
+        # Whoever wrote the topic, its text reaches log lines: escaped and bounded.
+        self._lose(f'the driver gave the actuators of {self.segment.label} to '
+                   f'{printable(msg.data, 80)}' if msg.data
+                   else f'the driver took back the actuators of {self.segment.label}')
 
     def _on_liveliness(self, info: QoSLivelinessChangedInfo) -> None:
         # A writer of actuation/owner (only the driver writes it) went away or lost its lease.
