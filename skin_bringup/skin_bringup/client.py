@@ -57,6 +57,7 @@ class Watch:
 
     segments: dict[str, SegmentWatch] = field(default_factory=dict)
     statuses: dict[str, DiagnosticStatus] = field(default_factory=dict)  # by status name
+    received: dict[str, float] = field(default_factory=dict)  # time.monotonic() of the latest
 
     def status(self, name: str) -> DiagnosticStatus | None:
         return self.statuses.get(name)
@@ -141,8 +142,10 @@ class SessionClient:
         return callback
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        now = time.monotonic()
         for status in msg.status:
             self.watch.statuses[status.name] = status
+            self.watch.received[status.name] = now
 
     # --- waiting ----------------------------------------------------------------------------
     def spin_until(self, condition: Callable[[], bool], timeout: float, what: str,

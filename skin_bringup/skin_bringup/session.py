@@ -267,7 +267,8 @@ class Session:
             folder=str(folder), logs=str(folder / 'logs'),
             segments=[SegmentFigures(name) for name in self.segments])
         self.client: SessionClient | None = None
-        self.enabled: list[tuple[str, str]] = []  # (segment, controller) now enabled
+        #: (segment, controller) now enabled, with the time.monotonic() of its enable.
+        self.enabled: dict[tuple[str, str], float] = {}
         self.reference_running = False
 
     # --- the run --------------------------------------------------------------------------
@@ -305,10 +306,24 @@ class Session:
         return summary
 
     def _check(self) -> None:
-        """Stop the session with its reason when a node died (called on every wait)."""
+        """Stop the session with its reason when a node died or a controller stopped."""
         dead = self.group.died()
         if dead:
             raise SessionError('; '.join(p.reason() for p in dead))
+        if self.client is None:
+            return
+        watch = self.client.watch
+        for (segment, controller), since in self.enabled.items():
+            # A controller that lost its claim (it stalled past command_timeout, the driver
+            # restarted) disables itself and says why ('disabled: <reason>'); tracking on
+            # without it would measure nothing. Only what it reported since its enable counts.
+            name = f'{controller}: {self.robot}/{segment}'
+            status = watch.status(name)
+            if (status is not None and watch.received.get(name, -math.inf) > since
+                    and watch.values(name).get('enabled') == 'false'
+                    and status.message.startswith('disabled: ')):
+                raise SessionError(f'{segment}/{controller} stopped controlling: '
+                                   f'{status.message}')
 
     @property
     def ros(self) -> SessionClient:
@@ -586,14 +601,13 @@ class Session:
         except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             said = answer[0].message if answer else 'no answer'
             raise SessionError(f'{segment}/{controller} would not enable: {said}') from None
-        self.enabled.append((segment, controller))
+        self.enabled[(segment, controller)] = time.monotonic()
 
     def _disable(self, segment: str, controller: str) -> None:
         client = self.ros.service(SetBool, f'/{self.robot}/{segment}/{controller}/enable')
         response = self.ros.call(client, SetBool.Request(data=False), CALL_TIMEOUT,
                                  f'{segment}/{controller} disable')
-        if (segment, controller) in self.enabled:
-            self.enabled.remove((segment, controller))
+        self.enabled.pop((segment, controller), None)
         if not response.success:
             raise SessionError(f'{segment}/{controller} would not disable: {response.message}')
 

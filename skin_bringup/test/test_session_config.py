@@ -274,7 +274,7 @@ def _waiting_session(tmp_path, monkeypatch):
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
     from rich.console import Console
 
-    from skin_bringup.client import SessionClient, Watch
+    from skin_bringup.client import SegmentWatch, SessionClient, Watch
 
     config = load_session(DEMO, ['device_timeout=5.0'])
     run = session.Session(config, session.Display(Console(file=io.StringIO())),
@@ -282,6 +282,7 @@ def _waiting_session(tmp_path, monkeypatch):
     client = object.__new__(SessionClient)
     client.stop, client.check = threading.Event(), run._check
     client.executor, client.watch = _NoExecutor(), Watch()
+    client.watch.segments = {name: SegmentWatch() for name in ('seg0', 'seg1')}
     client.service = lambda srv_type, name: _NeverReady()
     status = DiagnosticStatus(name='driver: skin/device', message='connecting',
                               values=[KeyValue(key='connected', value='false')])
@@ -303,3 +304,30 @@ def test_a_node_dying_during_a_timed_wait_is_the_reason_not_the_timeout(tmp_path
             'learner': lambda: run._learn_segment('seg0')}[wait]
     with pytest.raises(SessionError, match=r'^seg0/estimator killed by signal SIGKILL'):
         step()
+
+
+def test_a_controller_that_disabled_itself_while_tracking_stops_the_session(tmp_path,
+                                                                           monkeypatch):
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    from skin_bringup.client import SessionError
+
+    run = _waiting_session(tmp_path, monkeypatch)
+    monkeypatch.setattr(run.group, 'died', lambda: [])
+    watch = run.client.watch
+    name = 'ff_fb: skin/seg0'
+
+    def report(message, enabled, at):
+        watch.statuses[name] = DiagnosticStatus(name=name, message=message, values=[
+            KeyValue(key='enabled', value=enabled)])
+        watch.received[name] = at
+
+    report('disabled', 'false', 10.0)  # from before the enable: not a loss
+    run.enabled[('seg0', 'ff_fb')] = 11.0
+    run._check()
+    report('ff_fb control enabled', 'true', 12.0)
+    run._check()
+    report('disabled: the driver took back the actuators of skin/seg0', 'false', 13.0)
+    with pytest.raises(SessionError, match=r'^seg0/ff_fb stopped controlling: disabled: the '
+                                           r'driver took back'):
+        run._check()
