@@ -17,7 +17,7 @@ from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
 from estimation_graph_support import (
     curvature_errors,
-    hold,
+    hold_for_estimates,
     latched_qos,
     mean_truth,
     PSI,
@@ -40,6 +40,8 @@ pytestmark = pytest.mark.graph
 #: True K_b (N m^2) of the sim's presets, the 2019 §V-B learned values.
 PRESETS = {'dragon': ('dragon_skin_10_slow', 0.065), 'smooth': ('smooth_sil_935', 0.105)}
 CLIENT = Path(__file__).resolve().parent / 'estimation_design_client.py'
+#: Estimates each Table I state is judged over.
+ESTIMATES = 50
 
 
 
@@ -70,11 +72,12 @@ def table_i(presets):
     probe = graph.probe
     results = {robot: [] for robot in stacks}
     for state in TABLE_I:
-        # Once the true bend has settled, the errors are taken over the next 0.5 s at steady
-        # state, every estimate against the truth of its cycle.
+        # Once the true bend has settled, the errors are taken over the next 50 estimates (0.5 s
+        # at 100 Hz; counted, not timed, so a loaded machine cannot thin the sample), every
+        # estimate against the truth of its cycle.
         settle([(s, state) for s in stacks.values()], probe)
         marks = {r: (len(s.curvature), len(s.truth)) for r, s in stacks.items()}
-        hold([(s, state) for s in stacks.values()], 0.5, probe)
+        hold_for_estimates([(s, state) for s in stacks.values()], ESTIMATES, probe)
         for robot, stack in stacks.items():
             estimates = stack.curvature[marks[robot][0]:]
             truths = stack.truth[marks[robot][1]:]
@@ -92,7 +95,7 @@ def table_i(presets):
 @pytest.mark.parametrize('robot', list(PRESETS))
 def test_table_i_error_never_above_bound(table_i, robot):
     for state, truth, error, count in table_i[robot]:
-        assert count >= 40, f'{robot} {state}: only {count} estimates in 0.5 s'
+        assert count >= ESTIMATES, f'{robot} {state}: only {count} estimates'
         assert error <= TABLE_I_BOUND, f'{robot} {state}: truth {truth}, max error {error:.3f}'
 
 

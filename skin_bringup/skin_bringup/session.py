@@ -341,16 +341,16 @@ class Session:
         for kind, launch in launches:
             if kind in ('recorder', 'driver'):
                 self._launch(kind, launch)
-        self._wait_for_device()
         if self.bag is not None:
-            # The estimators start once the bag takes the driver's streams: it then holds every
-            # sample each used, from its first (its start-up geometry), and replay can follow.
-            for segment in self.segments:
-                self._wait_for_log('recorder', f'recording /{self.robot}/{segment}/sensors/raw',
-                                   f'the recorder taking {segment}/sensors/raw')
+            # The estimators start once the recorder has subscribed to the stack's streams (its
+            # first line says so): it then meets the driver's publishers no later than they do,
+            # and the bag holds every sample they use from their first (their start-up
+            # geometry), so that replay can follow them.
+            self._wait_for_log('recorder', 'recording /', 'the recorder subscribing')
         for kind, launch in launches:
             if kind == 'estimator':
                 self._launch(kind, launch)
+        self._wait_for_device()
         ros = self.ros
         seen = ros.watch.segments
         ros.spin_until(lambda: all(s.first_curvature is not None for s in seen.values()),
