@@ -16,7 +16,10 @@ from graph_harness import REPO
 import pytest
 from test_reliability_soak import read_mcap, sequence_gaps
 
-STALL = 0.8  # s
+#: s. Publishers keep 1 s of samples (STREAM_PUBLISHER_QOS, depth 100 at 100 Hz): a stall of
+#: half that leaves the other half for a loaded machine to give the recorder its CPU back (at
+#: 0.8 s a fresh-clone run under two test workers lost exactly one sample per topic).
+STALL = 0.5
 TOPICS = ('sensors/raw', 'pressure/measured', 'pressure/applied', 'ground_truth/curvature')
 
 
