@@ -229,7 +229,10 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
 def children(pid: int) -> set[int]:
     found: set[int] = set()
     for task in Path(f'/proc/{pid}/task').iterdir():
-        found |= {int(c) for c in (task / 'children').read_text().split()}
+        try:
+            found |= {int(c) for c in (task / 'children').read_text().split()}
+        except FileNotFoundError:
+            continue  # a thread that ended while the tasks were listed
     return found
 
 

@@ -157,7 +157,11 @@ def test_a_device_that_never_answers_ends_the_session_with_nothing_pressurised(g
 def child_process(pid: int, executable: str) -> int:
     """The pid of the child of ``pid`` running ``executable`` (from /proc)."""
     for task in Path(f'/proc/{pid}/task').iterdir():
-        for child in (task / 'children').read_text().split():
+        try:
+            listed = (task / 'children').read_text().split()
+        except FileNotFoundError:
+            continue  # a thread that ended while the tasks were listed
+        for child in listed:
             command = Path(f'/proc/{child}/cmdline').read_bytes().split(b'\0')
             # A Python executable runs as `python <script>`: look at both.
             if any(part.endswith(f'/{executable}'.encode()) for part in command[:2]):
