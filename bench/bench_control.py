@@ -12,6 +12,9 @@ Control benchmarks (issue 9): the 2019 comparison beside Table II, cost per cycl
    stamped on the sample's arrival at the estimator), p50 and p99, beside a bare rclpy relay
    chain of the same hops and processes (bench/relay_chain.py) in the same run; target at most
    1.15x. Driver, estimator and fb controller (no model needed) against source, relay, relay.
+   A command arrives when the middleware hands it to the probe's reader (its reception stamp):
+   when the probe's own executor got round to the callback is printed beside it, but is not a
+   hop of either chain (the probe takes three streams of ours to two of the relay's).
 """
 
 from __future__ import annotations
@@ -49,6 +52,11 @@ BENCH_CONTROLLERS = {**CONTROLLERS, 'ff_fb_paper': {'mode': 'ff_fb', 'feedback_h
 
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def _arrival(info) -> tuple[float, float]:
+    """When a message reached the probe: (middleware reception, the probe's callback), s."""
+    return info['received_timestamp'] * 1e-9, time.time()
 
 
 def comparison() -> int:
@@ -189,19 +197,19 @@ def latency(seconds: float = 10.0) -> int:
                                                     '/skin/seg0/curvature/reference', 10)
             # The command has no stamp; the error that follows it in the same period does. Each
             # sample's latency is that of the last command received before its error.
-            commands: list[float] = []
-            arrivals: dict[float, float] = {}
+            commands: list[tuple[float, float]] = []
+            arrivals: dict[float, tuple[float, float]] = {}
 
             def on_error(msg):
                 if commands:
                     arrivals.setdefault(_stamp(msg), commands[-1])
 
             probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
-                                           lambda _: commands.append(time.time()), 100)
-            estimated: dict[float, float] = {}
+                                           lambda _, info: commands.append(_arrival(info)), 100)
+            estimated: dict[float, tuple[float, float]] = {}
             probe.node.create_subscription(
                 Vector3Stamped, '/skin/seg0/curvature',
-                lambda m: estimated.setdefault(_stamp(m), time.time()), 100)
+                lambda m, info: estimated.setdefault(_stamp(m), _arrival(info)), 100)
             probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
                                            on_error, 100)
             client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
@@ -222,8 +230,9 @@ def latency(seconds: float = 10.0) -> int:
                 probe.spin_for(0.5)
             arrivals.clear()
             probe.spin_for(seconds)
-            ours = [arrival - stamp for stamp, arrival in arrivals.items()]
-            hop = [estimated[stamp] - stamp for stamp in arrivals if stamp in estimated]
+            ours = [(arrival[0] - stamp, arrival[1] - stamp)
+                    for stamp, arrival in arrivals.items()]
+            hop = [estimated[stamp][0] - stamp for stamp in arrivals if stamp in estimated]
         finally:
             problems = graph.close()
             if problems:
@@ -235,26 +244,32 @@ def latency(seconds: float = 10.0) -> int:
             for role in ('command', 'relay', 'source'):
                 graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100')
             arrivals = {}
-            probe.node.create_subscription(Vector3Stamped, '/relay/command',
-                                           lambda m: arrivals.setdefault(_stamp(m), time.time()),
-                                           100)
-            relayed: dict[float, float] = {}
+            probe.node.create_subscription(
+                Vector3Stamped, '/relay/command',
+                lambda m, info: arrivals.setdefault(_stamp(m), _arrival(info)), 100)
+            relayed: dict[float, tuple[float, float]] = {}
             probe.node.create_subscription(
                 Vector3Stamped, '/relay/curvature',
-                lambda m: relayed.setdefault(_stamp(m), time.time()), 100)
+                lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
             assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
             arrivals.clear()
             probe.spin_for(seconds)
-            baseline = [arrival - stamp for stamp, arrival in arrivals.items()]
-            base_hop = [relayed[stamp] - stamp for stamp in arrivals if stamp in relayed]
+            baseline = [(arrival[0] - stamp, arrival[1] - stamp)
+                        for stamp, arrival in arrivals.items()]
+            base_hop = [relayed[stamp][0] - stamp for stamp in arrivals if stamp in relayed]
         finally:
             problems = graph.close()
             if problems:
                 print('\n'.join(problems))
-    ours_p = percentiles(ours)
-    base_p = percentiles(baseline)
+    ours_p = percentiles([received for received, _ in ours])
+    base_p = percentiles([received for received, _ in baseline])
+    ours_cb = percentiles([handled for _, handled in ours])
+    base_cb = percentiles([handled for _, handled in baseline])
     print(f'control.latency_100Hz first hop (estimator vs relay, to the probe): p50 '
           f'{percentiles(hop)[0]:.2f} vs {percentiles(base_hop)[0]:.2f} ms')
+    print(f"control.latency_100Hz to the probe's callback (not a hop of the chain): p50 "
+          f'{ours_cb[0]:.2f} / p99 {ours_cb[1]:.2f} ms vs relay {base_cb[0]:.2f} / '
+          f'{base_cb[1]:.2f} ms')
     ratio = max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
     verdict = 'ok' if ratio <= 1.15 else 'MISSED'
     print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '
