@@ -34,15 +34,15 @@ from skin_model.filters import DEFAULT_ALPHA, ExponentialFilter
 from skin_model.geometry import rest_geometry, RestGeometry
 from skin_model.kinematics import (
     apply_curvature_offset,
+    curvature_from_lengths,
     CurvatureUnobservableError,
-    estimate_curvature,
     slack_curvature_offset,
     smallest_bend,
     STRETCH_THRESHOLD,
 )
 from skin_model.skin import SENSOR_NAMES, SkinSpec
 from skin_model.units import PSI
-from skin_model.validation import finite, in_range, non_negative, positive
+from skin_model.validation import finite, in_range, non_negative, positive, vector
 
 #: Where the curvature offset goes: each single-sensor axis, or the magnitude (2018 Eq 5).
 OFFSET_MODES = ('per_axis', 'magnitude')
@@ -74,7 +74,10 @@ class Estimate:
     """What one raw sample gives: six filtered lengths and, when it can be told, the curvature."""
 
     stamp: float  # s, the caller's time of the raw sample
-    sensors: tuple[SensorReading, ...]
+    #: m, filtered, v1..v4, h1, h2; NaN where the reading is not sane.
+    lengths: tuple[float, ...]
+    #: Why each reading is not sane, naming the unit ('' where it is), v1..v4, h1, h2.
+    sensor_problems: tuple[str, ...]
     #: (kappa_x, kappa_y) in 1/m after the offset; None when no curvature may be published.
     curvature: tuple[float, float] | None
     #: How each axis was found ('pair', 'sensor N', 'rest'); empty when there is no curvature.
@@ -83,16 +86,21 @@ class Estimate:
     reason: str
 
     @property
-    def lengths(self) -> tuple[float, ...]:
-        return tuple(s.length for s in self.sensors)
+    def sensors(self) -> tuple[SensorReading, ...]:
+        return tuple(
+            SensorReading(name, length, not problem, problem)
+            for name, length, problem in zip(
+                SENSOR_NAMES, self.lengths, self.sensor_problems, strict=True
+            )
+        )
 
     @property
     def all_sane(self) -> bool:
-        return all(s.sane for s in self.sensors)
+        return not any(self.sensor_problems)
 
     @property
     def problems(self) -> tuple[str, ...]:
-        return tuple(s.problem for s in self.sensors if s.problem)
+        return tuple(p for p in self.sensor_problems if p)
 
 
 def check_reading(calibration: SensorCalibration, name: str, counts: float) -> tuple[float, str]:
@@ -148,8 +156,8 @@ class SegmentEstimator:
             None if curvature_offset is None
             else finite('curvature_offset', curvature_offset, '1/m')
         )
-        self._filters = [ExponentialFilter(alpha) for _ in SENSOR_NAMES]
-        self._alpha = self._filters[0].alpha
+        self._alpha = ExponentialFilter(alpha).alpha
+        self._new_filters()
         self.offset_mode = offset_mode
         self.stretch_threshold = stretch_threshold
         self.stale_timeout = stale_timeout
@@ -164,10 +172,16 @@ class SegmentEstimator:
 
     @alpha.setter
     def alpha(self, value: float) -> None:
-        filters = [ExponentialFilter(value) for _ in SENSOR_NAMES]
+        self._alpha = ExponentialFilter(value).alpha
         # A new decay rate starts every channel afresh: mixing two rates has no meaning.
-        self._filters = filters
-        self._alpha = filters[0].alpha
+        self._new_filters()
+
+    def _new_filters(self) -> None:
+        """One filter per sensor, each with its name and calibration (the per-sample loop)."""
+        self._channels = tuple(
+            (name, calibration, ExponentialFilter(self._alpha))
+            for name, calibration in zip(SENSOR_NAMES, self.skin.sensors, strict=True)
+        )
 
     @property
     def offset_mode(self) -> str:
@@ -204,6 +218,12 @@ class SegmentEstimator:
 
     @geometry.setter
     def geometry(self, geometry: RestGeometry | None) -> None:
+        if geometry is not None:
+            # Checked once here, not on every sample (curvature_from_lengths checks nothing).
+            vector('rest_lengths', geometry.rest_lengths, 4, 'm')
+            for index, value in enumerate(geometry.rest_lengths):
+                positive(f'rest_lengths[{index}]', value, 'm')
+            positive('sensor_radius', geometry.radius + self.skin.sensor_standoff, 'm')
         self._geometry = geometry
         if self.configured_offset is not None:
             self._offset = self.configured_offset
@@ -252,7 +272,7 @@ class SegmentEstimator:
     # --- per sample ------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the filter state (after stale readings): the next sample passes unfiltered."""
-        for channel in self._filters:
+        for _, _, channel in self._channels:
             channel.reset()
 
     def is_stale(self, now: float) -> bool:
@@ -278,43 +298,44 @@ class SegmentEstimator:
         if self.is_stale(stamp):
             self.reset()
         self.last_stamp = stamp
-        sensors = []
-        for index, (name, calibration) in enumerate(
-            zip(SENSOR_NAMES, self.skin.sensors, strict=True)
-        ):
+        lengths = []
+        problems = []
+        for index, (name, calibration, channel) in enumerate(self._channels):
             length, problem = check_reading(calibration, name, float(counts[index]))
             if problem:
-                self._filters[index].reset()
-                sensors.append(SensorReading(name, math.nan, False, problem))
+                channel.reset()
+                lengths.append(math.nan)
             else:
-                filtered = self._filters[index].update([length])[0]
-                sensors.append(SensorReading(name, filtered, True, ''))
-        readings = tuple(sensors)
-        if self.geometry is None:
-            return Estimate(stamp, readings, None, ('', ''), 'geometry not learned yet')
-        return self._curvature(stamp, readings, self.geometry)
+                lengths.append(channel.smooth(length))
+            problems.append(problem)
+        geometry = self._geometry
+        if geometry is None:
+            return Estimate(stamp, tuple(lengths), tuple(problems), None, ('', ''),
+                            'geometry not learned yet')
+        return self._curvature(stamp, lengths, problems, geometry)
 
     def _curvature(
-        self, stamp: float, readings: tuple[SensorReading, ...], geometry: RestGeometry
+        self, stamp: float, lengths: list[float], problems: list[str], geometry: RestGeometry
     ) -> Estimate:
-        vertical = readings[:4]
-        valid = [s.sane for s in vertical]
+        rest = geometry.rest_lengths
+        valid = [not problem for problem in problems[:4]]
         # An insane sensor is flagged invalid and never read; its rest length stands in so the
         # length vector stays finite.
-        lengths = [
-            s.length if s.sane else rest
-            for s, rest in zip(vertical, geometry.rest_lengths, strict=True)
+        vertical = [
+            length if ok else rest_length
+            for length, ok, rest_length in zip(lengths[:4], valid, rest, strict=True)
         ]
         radius = geometry.radius + self.skin.sensor_standoff
         try:
-            raw = estimate_curvature(
-                lengths, geometry.rest_lengths, radius, valid, self._stretch_threshold
+            kappa_x, kappa_y, method_x, method_y = curvature_from_lengths(
+                vertical, rest, radius, valid, self._stretch_threshold
             )
         except CurvatureUnobservableError as error:
-            problems = '; '.join(s.problem for s in vertical if s.problem)
-            return Estimate(stamp, readings, None, ('', ''), f'{error} ({problems})')
-        kappa = self.apply_offset(raw.kappa_x, raw.kappa_y, raw.method_x, raw.method_y)
-        return Estimate(stamp, readings, kappa, (raw.method_x, raw.method_y), '')
+            why = '; '.join(p for p in problems[:4] if p)
+            return Estimate(stamp, tuple(lengths), tuple(problems), None, ('', ''),
+                            f'{error} ({why})')
+        kappa = self.apply_offset(kappa_x, kappa_y, method_x, method_y)
+        return Estimate(stamp, tuple(lengths), tuple(problems), kappa, (method_x, method_y), '')
 
     def apply_offset(
         self, kappa_x: float, kappa_y: float, method_x: str, method_y: str

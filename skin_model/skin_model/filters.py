@@ -36,3 +36,19 @@ class ExponentialFilter:
             state = [a * float(v) + b * s for v, s in zip(values, state, strict=True)]
         self._state = state
         return list(state)
+
+    def smooth(self, value: float) -> float:
+        """
+        Filter one sample of a single channel: ``update([value])[0]``, without the lists.
+
+        The estimator's hot path: one filter per sensor, each restarted on its own.
+        """
+        if not math.isfinite(value):
+            raise ValueError(f'values[0] must be finite, got {value}')
+        state = self._state
+        if state is None or len(state) != 1:
+            self._state = [float(value)]
+            return float(value)
+        smoothed = self.alpha * float(value) + (1.0 - self.alpha) * state[0]
+        state[0] = smoothed
+        return smoothed

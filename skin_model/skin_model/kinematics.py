@@ -68,6 +68,10 @@ class CurvatureEstimate:
         return math.hypot(self.kappa_x, self.kappa_y)
 
 
+#: How an axis measured by one stretched sensor is named (index 0: sensor 1).
+_SENSOR_METHODS = ('sensor 1', 'sensor 2', 'sensor 3', 'sensor 4')
+
+
 def _axis(
     strains: Sequence[float],
     valid: Sequence[bool],
@@ -85,9 +89,9 @@ def _axis(
         # Both taut: the difference cancels any axial strain (2018 Eq 1).
         return (s_pos - s_neg) / (2.0 * sensor_radius), 'pair'
     if pos_stretched:
-        return s_pos / sensor_radius, f'sensor {positive_index + 1}'
+        return s_pos / sensor_radius, _SENSOR_METHODS[positive_index]
     if neg_stretched:
-        return -s_neg / sensor_radius, f'sensor {negative_index + 1}'
+        return -s_neg / sensor_radius, _SENSOR_METHODS[negative_index]
     if pos_ok and neg_ok:
         # Neither side is stretched past the threshold: no bend this sensor pair can resolve. A
         # compressed sensor is slack or buckled and says nothing about how far it is compressed.
@@ -98,6 +102,25 @@ def _axis(
         f'kappa_{axis} unobservable: sensor {missing} is invalid and sensor {other} is not '
         'stretched, so the segment may be bent either way'
     )
+
+
+def curvature_from_lengths(
+    lengths: Sequence[float],
+    rest_lengths: Sequence[float],
+    sensor_radius: float,
+    valid: Sequence[bool],
+    threshold: float,
+) -> tuple[float, float, str, str]:
+    """
+    ``estimate_curvature`` on checked plain floats: (kappa_x, kappa_y, method_x, method_y).
+
+    No argument checks: the hot path of the estimator (skin_model.estimation), whose inputs are
+    checked where they enter it (readings by their sanity, the geometry when it is set).
+    """
+    strains = [lengths[i] / rest_lengths[i] - 1.0 for i in range(4)]
+    kappa_x, method_x = _axis(strains, valid, 1, 3, sensor_radius, threshold, 'x')
+    kappa_y, method_y = _axis(strains, valid, 0, 2, sensor_radius, threshold, 'y')
+    return kappa_x, kappa_y, method_x, method_y
 
 
 def estimate_curvature(
@@ -124,10 +147,8 @@ def estimate_curvature(
     threshold = non_negative('threshold', threshold, '(strain)')
     if len(valid) != 4:
         raise ValueError(f'valid must have 4 flags, got {len(valid)}')
-    strains = [lengths[i] / rest[i] - 1.0 for i in range(4)]
-    kappa_x, method_x = _axis(strains, valid, 1, 3, sensor_radius, threshold, 'x')
-    kappa_y, method_y = _axis(strains, valid, 0, 2, sensor_radius, threshold, 'y')
-    return CurvatureEstimate(kappa_x, kappa_y, method_x, method_y)
+    return CurvatureEstimate(*curvature_from_lengths(lengths, rest, sensor_radius, valid,
+                                                     threshold))
 
 
 def curvature_2019_eq1(

@@ -262,6 +262,20 @@ def test_estimator_rejects_bad_settings_and_input():
         est.update(counts_for([*REST, *horizontals()]), math.nan)
 
 
+@pytest.mark.parametrize(('geometry', 'message'), [
+    (RestGeometry(R, L, (L, 0.0, L, L)), r'rest_lengths\[1\] must be > 0 m'),
+    (RestGeometry(R, L, (L, L, math.nan, L)), r'rest_lengths\[2\] must be finite \(in m\)'),
+    (RestGeometry(R, L, (L, L, L)), r'rest_lengths must have 4 values in m, got 3'),
+    (RestGeometry(-0.5, L, (L,) * 4), r'sensor_radius must be > 0 m'),
+])
+def test_a_bad_geometry_is_refused_when_it_is_set(geometry, message):
+    # Checked once, where it enters: the per-sample curvature checks nothing.
+    est = SegmentEstimator(SKIN, 1.5)
+    with pytest.raises(ValueError, match=message):
+        est.geometry = geometry
+    assert est.geometry is None
+
+
 def test_changing_alpha_restarts_the_filter():
     est = SegmentEstimator(SKIN, 1.5, alpha=0.8)
     base = [*REST, *horizontals()]

@@ -51,3 +51,14 @@ def test_non_finite_samples_are_refused_and_leave_the_state():
 def test_bad_alpha(alpha):
     with pytest.raises(ValueError, match='alpha'):
         ExponentialFilter(alpha=alpha)
+
+
+def test_smooth_is_update_of_one_channel():
+    f, g = ExponentialFilter(alpha=0.7), ExponentialFilter(alpha=0.7)
+    for value in (0.1, 0.13, 0.09, 0.2):
+        assert f.smooth(value) == g.update([value])[0]  # bit for bit
+    f.reset()
+    assert f.smooth(0.5) == 0.5  # restarted: the sample passes
+    with pytest.raises(ValueError, match=r'values\[0\] must be finite'):
+        f.smooth(math.inf)
+    assert f.smooth(0.5) == 0.5  # the refused sample left the state alone
