@@ -21,8 +21,6 @@ import enum
 import math
 from typing import Protocol
 
-import numpy as np
-
 from skin_model.actuator import ForceSurface
 from skin_model.defaults import LEARNING_PRESSURES
 from skin_model.kinematics import line_lengths, SENSOR_DIRECTIONS
@@ -181,17 +179,97 @@ class LineFit:
         return self.mean + self.slope * (t - self.mean_time)
 
 
+class WindowLines:
+    """
+    Least-squares lines through a sliding window of samples (t, v_1, ..., v_k), by running sums.
+
+    Each sample is added once and removed once, so keeping a window's lines costs O(1) per sample
+    where a fit from scratch is a pass over the window per check. Times are taken from ``origin``
+    (s) and channel i's values from ``offsets[i]``: the sums then hold the window's spread rather
+    than the clock's or the values' size (S_tt = sum t^2 - (sum t)^2 / n keeps only the digits
+    t has beyond it). A value that is not finite is counted, not summed: its channel's mean and
+    slope are NaN while it is in the window. The sums restart exactly whenever the window empties.
+    """
+
+    def __init__(self, origin: float, offsets: Sequence[float]) -> None:
+        self.origin = finite('origin', origin, 's')
+        self.offsets = tuple(finite(f'offsets[{i}]', v, '') for i, v in enumerate(offsets))
+        self._clear()
+
+    def _clear(self) -> None:
+        channels = len(self.offsets)
+        self.count = 0
+        self._t = 0.0  # sum of t - origin
+        self._tt = 0.0  # sum of (t - origin)^2
+        self._v = [0.0] * channels  # sum of v - offset
+        self._tv = [0.0] * channels  # sum of (t - origin) (v - offset)
+        self._bad = [0] * channels  # values that are not finite
+
+    def add(self, t: float, values: Sequence[float]) -> None:
+        """Take the sample (t s, values) into the window."""
+        self._change(t, values, 1)
+
+    def remove(self, t: float, values: Sequence[float]) -> None:
+        """Take back a sample added before (the same t and values), as it leaves the window."""
+        self._change(t, values, -1)
+
+    def _change(self, t: float, values: Sequence[float], sign: int) -> None:
+        self.count += sign
+        if self.count == 0:
+            self._clear()
+            return
+        tau = t - self.origin
+        weight = float(sign)
+        self._t += weight * tau
+        self._tt += weight * (tau * tau)
+        v, tv = self._v, self._tv
+        for index, value in enumerate(values):
+            if math.isfinite(value):
+                d = weight * (value - self.offsets[index])
+                v[index] += d
+                tv[index] += tau * d
+            else:
+                self._bad[index] += sign
+
+    def slope(self, channel: int) -> float:
+        """Return the slope (per s) of channel's line; 0 when the times do not spread."""
+        if self._bad[channel]:
+            return math.nan
+        n = self.count
+        spread = self._tt - self._t * self._t / n
+        if not spread > 0.0:
+            return 0.0
+        return (self._tv[channel] - self._t * self._v[channel] / n) / spread
+
+    def mean(self, channel: int) -> float:
+        """Return channel's mean over the window (NaN while a value not finite is in it)."""
+        if self._bad[channel]:
+            return math.nan
+        return self.offsets[channel] + self._v[channel] / self.count
+
+    def mean_offset(self) -> float:
+        """Return the window's mean time, from ``origin`` (s)."""
+        return self._t / self.count
+
+    def line(self, channel: int, band: float = math.nan) -> LineFit:
+        """Channel's line as a LineFit (its band, which the sums cannot give, as given)."""
+        return LineFit(self.origin + self.mean_offset(), self.mean(channel), self.slope(channel),
+                       band)
+
+
 def fit_line(times: Sequence[float], values: Sequence[float]) -> LineFit:
     """Fit a least-squares line: robust to per-sample noise, the band is the worst residual."""
-    t = np.asarray(times, dtype=np.float64)
-    v = np.asarray(values, dtype=np.float64)
-    if t.size == 0 or t.shape != v.shape:
+    if len(times) == 0 or len(times) != len(values):
         raise ValueError('times and values must be equally long and not empty (s, value)')
-    dt = t - t.mean()
-    denominator = float(np.dot(dt, dt))
-    slope = float(np.dot(dt, v - v.mean()) / denominator) if denominator > 0.0 else 0.0
-    residual = v - v.mean() - slope * dt
-    return LineFit(float(t.mean()), float(v.mean()), slope, float(np.max(np.abs(residual))))
+    t = [float(x) for x in times]
+    v = [float(x) for x in values]
+    lines = WindowLines(t[0], (v[0] if math.isfinite(v[0]) else 0.0,))
+    for sample_time, value in zip(t, v, strict=True):
+        lines.add(sample_time, (value,))
+    mean, slope, centre = lines.mean(0), lines.slope(0), lines.mean_offset()
+    band = max(abs(value - (mean + slope * (sample_time - t[0] - centre)))
+               for sample_time, value in zip(t, v, strict=True))
+    return lines.line(0, band)
 
 
 @dataclass(frozen=True)
@@ -225,18 +303,34 @@ def creep_convergence(
     where the line is the curve's mean, so the extrapolation starts there.
     """
     creep_time = positive('creep_time', creep_time, 's')
-    times = [s[0] for s in samples]
-    fit_x = fit_line(times, [s[1] for s in samples])
-    fit_y = fit_line(times, [s[2] for s in samples])
-    last = times[-1]
+    if not samples:
+        raise ValueError('samples must not be empty (s, 1/m, 1/m)')
+    first = samples[0]
+    lines = WindowLines(first[0], (first[1], first[2]))
+    for t, kx, ky in samples:
+        lines.add(t, (kx, ky))
+    return _window_convergence(lines, samples, creep_time)
+
+
+def _window_convergence(
+    lines: WindowLines, samples: Iterable[tuple[float, float, float]], creep_time: float
+) -> Convergence:
+    """Extrapolate the creep of the (kappa_x, kappa_y) lines through ``samples``."""
+    mean_x, mean_y = lines.mean(0), lines.mean(1)
+    slope_x, slope_y = lines.slope(0), lines.slope(1)
+    origin, centre = lines.origin, lines.mean_offset()
     # The band is the residual vector's largest length, sample by sample.
-    band = max(
-        math.hypot(kx - fit_x.at(t), ky - fit_y.at(t)) for t, kx, ky in samples
-    )
+    band = 0.0
+    last = 0.0
+    for t, kx, ky in samples:
+        last = t - origin - centre
+        distance = math.hypot(kx - (mean_x + slope_x * last), ky - (mean_y + slope_y * last))
+        if distance > band:
+            band = distance
     return Convergence(
-        last=(fit_x.at(last), fit_y.at(last)),
-        final=(fit_x.mean + creep_time * fit_x.slope, fit_y.mean + creep_time * fit_y.slope),
-        slope=(fit_x.slope, fit_y.slope),
+        last=(mean_x + slope_x * last, mean_y + slope_y * last),
+        final=(mean_x + creep_time * slope_x, mean_y + creep_time * slope_y),
+        slope=(slope_x, slope_y),
         band=band,
     )
 
@@ -272,24 +366,42 @@ class SettleDetector:
         self.started_at = finite('started_at', started_at, 's')
         self._kappa: deque[tuple[float, float, float]] = deque()
         self._pressure: deque[tuple[float, Pressures]] = deque()
+        # The window's lines, kept as samples come and go (a check is then O(1), but the band).
+        self._kappa_lines: WindowLines | None = None  # offsets: the first curvature taken
+        self._pressure_lines = WindowLines(self.started_at, self.target)
+        #: |measured - target| (Pa) of each actuator over the window, for the largest.
+        self._deviations: tuple[deque[float], ...] = tuple(deque() for _ in range(4))
 
     def _trim(self, now: float) -> None:
         horizon = now - self.criteria.window
-        while self._kappa and self._kappa[0][0] < horizon:
-            self._kappa.popleft()
-        while self._pressure and self._pressure[0][0] < horizon:
-            self._pressure.popleft()
+        kappa, pressure = self._kappa, self._pressure
+        while kappa and kappa[0][0] < horizon:
+            t, kx, ky = kappa.popleft()
+            assert self._kappa_lines is not None
+            self._kappa_lines.remove(t, (kx, ky))
+        while pressure and pressure[0][0] < horizon:
+            t, values = pressure.popleft()
+            self._pressure_lines.remove(t, values)
+            for deviations in self._deviations:
+                deviations.popleft()
 
     def add_curvature(self, stamp: float, kappa_x: float, kappa_y: float) -> None:
         if stamp < self.started_at or not (math.isfinite(kappa_x) and math.isfinite(kappa_y)):
             return
+        if self._kappa_lines is None:
+            self._kappa_lines = WindowLines(self.started_at, (kappa_x, kappa_y))
         self._kappa.append((stamp, kappa_x, kappa_y))
+        self._kappa_lines.add(stamp, (kappa_x, kappa_y))
         self._trim(stamp)
 
     def add_pressures(self, stamp: float, pressures: Sequence[float]) -> None:
         if stamp < self.started_at or len(pressures) != 4:
             return
-        self._pressure.append((stamp, (pressures[0], pressures[1], pressures[2], pressures[3])))
+        values = (pressures[0], pressures[1], pressures[2], pressures[3])
+        self._pressure.append((stamp, values))
+        self._pressure_lines.add(stamp, values)
+        for deviations, value, target in zip(self._deviations, values, self.target, strict=True):
+            deviations.append(abs(value - target))
         self._trim(stamp)
 
     def _covered(
@@ -302,9 +414,9 @@ class SettleDetector:
 
     def convergence(self) -> Convergence | None:
         """Return the window's fit and creep extrapolation (None until the window is covered)."""
-        if not self._covered(self._kappa):
+        if self._kappa_lines is None or not self._covered(self._kappa):
             return None
-        return creep_convergence(self._kappa, self.criteria.creep_time)
+        return _window_convergence(self._kappa_lines, self._kappa, self.criteria.creep_time)
 
     def allowed_remaining(self, convergence: Convergence) -> float:
         """Return the largest remaining distance (1/m) accepted for this bend."""
@@ -314,16 +426,17 @@ class SettleDetector:
         """Why the measured pressures are not steady at their commands ('' when they are)."""
         if not self._covered(self._pressure):
             return 'measured pressures not yet steady over the window'
+        tolerance = self.criteria.pressure_tolerance
         for index in range(4):
             target = self.target[index]
-            values = [p[index] for _, p in self._pressure]
-            worst = max(values, key=lambda v: abs(v - target))
-            if not math.isfinite(worst) or abs(worst - target) > self.criteria.pressure_tolerance:
+            # The largest deviation, compared as max(values, key=deviation) compares them.
+            if not max(self._deviations[index]) <= tolerance:
+                worst = max((p[index] for _, p in self._pressure), key=lambda v: abs(v - target))
                 return (
                     f'actuator {index + 1} measured {worst / PSI:.2f} psi, not within '
-                    f'{self.criteria.pressure_tolerance / PSI:.2f} psi of {target / PSI:.2f} psi'
+                    f'{tolerance / PSI:.2f} psi of {target / PSI:.2f} psi'
                 )
-            rate = abs(fit_line([t for t, _ in self._pressure], values).slope)
+            rate = abs(self._pressure_lines.slope(index))
             if rate > self.criteria.pressure_rate:
                 return (
                     f'actuator {index + 1} pressure still changing at {rate / PSI:.2f} psi/s '
@@ -374,17 +487,12 @@ class SettleDetector:
             kx, ky = convergence.final
             remaining = convergence.remaining
         else:
-            kx = float(np.mean([k[1] for k in self._kappa]))
-            ky = float(np.mean([k[2] for k in self._kappa]))
+            assert self._kappa_lines is not None
+            kx, ky = self._kappa_lines.mean(0), self._kappa_lines.mean(1)
             remaining = math.nan
         if self._pressure:
-            means = np.mean([p for _, p in self._pressure], axis=0)
-            pressures: Pressures = (
-                float(means[0]),
-                float(means[1]),
-                float(means[2]),
-                float(means[3]),
-            )
+            lines = self._pressure_lines
+            pressures: Pressures = (lines.mean(0), lines.mean(1), lines.mean(2), lines.mean(3))
         else:
             pressures = (math.nan, math.nan, math.nan, math.nan)
         return Settled(kx, ky, pressures, remaining)
