@@ -33,10 +33,11 @@ measured again.
 
 from __future__ import annotations
 
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 import heapq
+import itertools
 import math
 import time
 from typing import Any
@@ -375,9 +376,12 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     pipeline, measurements = _pipeline(session, spec, params)
     # Without its start, the recorded geometry from where the estimator published it.
     given = None if aligned or not segment.geometry else _recorded_geometry(segment.geometry[0])
-    pressures = [(t, s) for t, s in _timed(session, segment.pressure) if len(s.values) == 4]
+    measured = [s for _, s in _timed(session, segment.pressure) if len(s.values) == 4]
+    pressures = [s.values for s in measured]
+    pressure_keys = [s.publish_time for s in measured]
     next_pressure = 0
-    output: list[tuple[Sample, tuple[float, float]]] = []
+    # (raw sample, its time in ns, the replayed curvature) of each curvature the replay gives.
+    output: list[tuple[Sample, int, tuple[float, float]]] = []
     geometry = None
     # Between its first and last recorded curvature the live estimator published one for every
     # raw sample it took: one it has none for it never took (its queue overflowed under load),
@@ -388,14 +392,17 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     first_live = min(live, default=-1)
     last_live = max(live, default=-1)
     skipped = 0
+    given_at = segment.geometry[0].publish_time if given is not None else 0
     for t, raw in raws[start:]:
-        # The pressures the estimator took before this sample (publish order).
-        while (next_pressure < len(pressures)
-               and pressures[next_pressure][1].publish_time < raw.publish_time):
-            measurements.pressures(pressures[next_pressure][1].values)
+        # The pressures the estimator took before this sample (publish order); they only count
+        # while a rest measurement runs.
+        if measurements.running is None:
+            next_pressure = bisect_left(pressure_keys, raw.publish_time, next_pressure)
+        while next_pressure < len(pressures) and pressure_keys[next_pressure] < raw.publish_time:
+            measurements.pressures(pressures[next_pressure])
             next_pressure += 1
         now = t * 1e-9
-        if given is not None and raw.publish_time > segment.geometry[0].publish_time:
+        if given is not None and raw.publish_time > given_at:
             pipeline.geometry = given
             geometry = (given.radius, given.length)
             given = None
@@ -406,8 +413,7 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
             live[t] -= 1
         estimate = pipeline.update(raw.values, now)
         if estimate.curvature is not None:
-            output.append((Sample(raw.publish_time, raw.log_time, estimate.curvature, t),
-                           estimate.curvature))
+            output.append((raw, t, estimate.curvature))
         outcome = measurements.sample(pipeline, estimate, now) if aligned else None
         if outcome is not None and outcome.geometry is not None and geometry is None:
             geometry = (outcome.geometry.radius, outcome.geometry.length)
@@ -424,19 +430,20 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     # the estimator) or after the last (the estimator had stopped) are no difference; those
     # between are samples the live estimator never took (its queue overflowed under load).
     first, last = min(recorded, default=-1), max(recorded, default=-1)
-    for sample, kappa in output:
-        candidates = recorded.get(sample.stamp, [])
-        index = taken.get(sample.stamp, 0)
+    no_match: list[Sample] = []
+    for raw, stamp, kappa in output:
+        candidates = recorded.get(stamp, no_match)
+        index = taken.get(stamp, 0)
         if index >= len(candidates):
-            if first <= sample.stamp <= last:
+            if first <= stamp <= last:
                 comparison.replayed_only += 1
-            timed.append((sample, kappa))
+            timed.append((Sample(raw.publish_time, raw.log_time, kappa, stamp), kappa))
             continue
-        taken[sample.stamp] = index + 1
+        taken[stamp] = index + 1
         match = candidates[index]
         values = match.values
         comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
-        timed.append((Sample(match.publish_time, match.log_time, kappa, sample.stamp), kappa))
+        timed.append((Sample(match.publish_time, match.log_time, kappa, stamp), kappa))
     comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
     recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
                          if segment.geometry else None)
@@ -625,13 +632,38 @@ def _events(session: Session, segment: SegmentStreams,
                 yield sample.stamp, sample.publish_time, 'curvature', kappa
 
     def pressures() -> Iterator[tuple[int, int, str, Any]]:
-        for sample in segment.pressure:
-            if start <= sample.publish_time <= end and len(sample.values) == 4:
+        measured = segment.pressure  # in publish order
+        first = bisect_left(measured, start, key=lambda s: s.publish_time)
+        for sample in itertools.islice(measured, first, None):
+            if sample.publish_time > end:
+                break
+            if len(sample.values) == 4:
                 now = session.time_of(sample.publish_time, sample.log_time)
                 if now is not None:
                     yield now, sample.publish_time, 'pressures', sample.values
 
     return heapq.merge(curvatures(), pressures(), key=lambda e: e[1])
+
+
+def _heard_before(session: Session, segment: SegmentStreams,
+                  curvature: list[tuple[Sample, tuple[float, float]]], until: int) -> Readings:
+    """
+    Return what the learner had last heard of each stream by ``until`` ns (publish time).
+
+    The last of each stream that ``_events`` gives up to then: Readings keeps only those.
+    """
+    readings = Readings()
+    heard = [sample.stamp for sample, _ in curvature if sample.publish_time <= until]
+    if heard:
+        readings.note_curvature(heard[-1] * 1e-9)
+    measured = segment.pressure  # in publish order
+    for index in range(bisect_right(measured, until, key=lambda s: s.publish_time) - 1, -1, -1):
+        sample = measured[index]
+        now = session.time_of(sample.publish_time, sample.log_time)
+        if len(sample.values) == 4 and now is not None:
+            readings.note_pressures(now * 1e-9, sample.values)
+            break
+    return readings
 
 
 def replay_learner(session: Session, segment: SegmentStreams,
@@ -653,13 +685,7 @@ def replay_learner(session: Session, segment: SegmentStreams,
         if start is None:
             continue
         steps = plan_steps([], [], session.experiment.max_pressure)
-        readings = Readings()
-        for now, _, kind, values in _events(session, segment, curvature, 0,
-                                            started.publish_time):
-            if kind == 'curvature':
-                readings.note_curvature(now * 1e-9)
-            else:
-                readings.note_pressures(now * 1e-9, values)
+        readings = _heard_before(session, segment, curvature, started.publish_time)
         sequence = LearningSequence(steps, timeout, geometry[0], geometry[1], spec, settings,
                                     readings=readings)
         events = list(sequence.start(start * 1e-9))

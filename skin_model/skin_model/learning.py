@@ -313,26 +313,39 @@ def creep_convergence(
 
 
 def _window_convergence(
-    lines: WindowLines, samples: Iterable[tuple[float, float, float]], creep_time: float
+    lines: WindowLines, samples: Sequence[tuple[float, float, float]], creep_time: float
 ) -> Convergence:
     """Extrapolate the creep of the (kappa_x, kappa_y) lines through ``samples``."""
+    last, final, slope = _line_ends(lines, samples[-1][0], creep_time)
+    return Convergence(last, final, slope, _band(lines, samples))
+
+
+def _line_ends(
+    lines: WindowLines, last_time: float, creep_time: float
+) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """Return the lines at ``last_time``, their creep extrapolation and slopes (Convergence)."""
+    mean_x, mean_y = lines.mean(0), lines.mean(1)
+    slope_x, slope_y = lines.slope(0), lines.slope(1)
+    last = last_time - lines.origin - lines.mean_offset()
+    return (
+        (mean_x + slope_x * last, mean_y + slope_y * last),
+        (mean_x + creep_time * slope_x, mean_y + creep_time * slope_y),
+        (slope_x, slope_y),
+    )
+
+
+def _band(lines: WindowLines, samples: Iterable[tuple[float, float, float]]) -> float:
+    """Return the largest distance (1/m) of a (t, kappa_x, kappa_y) sample from the lines."""
     mean_x, mean_y = lines.mean(0), lines.mean(1)
     slope_x, slope_y = lines.slope(0), lines.slope(1)
     origin, centre = lines.origin, lines.mean_offset()
-    # The band is the residual vector's largest length, sample by sample.
     band = 0.0
-    last = 0.0
     for t, kx, ky in samples:
-        last = t - origin - centre
-        distance = math.hypot(kx - (mean_x + slope_x * last), ky - (mean_y + slope_y * last))
+        offset = t - origin - centre
+        distance = math.hypot(kx - (mean_x + slope_x * offset), ky - (mean_y + slope_y * offset))
         if distance > band:
             band = distance
-    return Convergence(
-        last=(mean_x + slope_x * last, mean_y + slope_y * last),
-        final=(mean_x + creep_time * slope_x, mean_y + creep_time * slope_y),
-        slope=(slope_x, slope_y),
-        band=band,
-    )
+    return band
 
 
 @dataclass(frozen=True)
@@ -418,6 +431,24 @@ class SettleDetector:
             return None
         return _window_convergence(self._kappa_lines, self._kappa, self.criteria.creep_time)
 
+    @property
+    def settled(self) -> bool:
+        """
+        Tell whether the state settled, ``problem() == ''``, judging the band last.
+
+        The band is the one criterion that takes a pass over the window, and most checks of a
+        bend still creeping fail on the remaining distance first; problem() names the first
+        criterion not met in the documented order.
+        """
+        if self.pressure_problem() or self._kappa_lines is None or not self._covered(self._kappa):
+            return False
+        last, final, slope = _line_ends(self._kappa_lines, self._kappa[-1][0],
+                                        self.criteria.creep_time)
+        unbanded = Convergence(last, final, slope, band=math.nan)  # the band not judged yet
+        if unbanded.remaining > self.allowed_remaining(unbanded):
+            return False
+        return not _band(self._kappa_lines, self._kappa) > self.criteria.band
+
     def allowed_remaining(self, convergence: Convergence) -> float:
         """Return the largest remaining distance (1/m) accepted for this bend."""
         return max(self.criteria.tolerance * convergence.magnitude, self.criteria.floor)
@@ -429,9 +460,11 @@ class SettleDetector:
         tolerance = self.criteria.pressure_tolerance
         for index in range(4):
             target = self.target[index]
-            # The largest deviation, compared as max(values, key=deviation) compares them.
-            if not max(self._deviations[index]) <= tolerance:
-                worst = max((p[index] for _, p in self._pressure), key=lambda v: abs(v - target))
+            deviations = self._deviations[index]
+            largest = max(deviations)
+            if not largest <= tolerance:  # NaN too: a failed sensor is not within anything
+                # The first sample that deviates most (max picks the first of equals).
+                worst = self._pressure[deviations.index(largest)][1][index]
                 return (
                     f'actuator {index + 1} measured {worst / PSI:.2f} psi, not within '
                     f'{tolerance / PSI:.2f} psi of {target / PSI:.2f} psi'
@@ -468,10 +501,6 @@ class SettleDetector:
                 f'{self.criteria.tolerance:.1%})'
             )
         return ''
-
-    @property
-    def settled(self) -> bool:
-        return self.problem() == ''
 
     def state(self) -> Settled | None:
         """
