@@ -116,6 +116,9 @@ class EstimatorReplay:
     geometry: tuple[float, float] | None  # replayed (radius, length), m
     recorded_geometry: tuple[float, float] | None
     skipped: int  # raw samples the live estimator never took (not replayed either)
+    #: Each replayed curvature (kappa_x, kappa_y) 1/m with the sample whose times it carries: the
+    #: recorded curvature it matches (when the live estimator published it and when it arrived,
+    #: what the controller and learner saw), or, when none matches, one with its raw sample's.
     output: list[tuple[Sample, tuple[float, float]]] = field(default_factory=list, repr=False)
 
 
@@ -423,8 +426,7 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     for item in segment.curvature:
         recorded.setdefault(item.stamp, []).append(item)
     taken: dict[int, int] = {}
-    # Each replayed sample carries the times of the recorded one it matches: when the live
-    # estimator published it and when it arrived (what the controller and learner saw).
+    # Each replayed sample carries the times of the recorded one it matches (output).
     timed: list[tuple[Sample, tuple[float, float]]] = []
     # Replayed samples before the first recorded one (published before the recorder matched
     # the estimator) or after the last (the estimator had stopped) are no difference; those
@@ -443,7 +445,7 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
         match = candidates[index]
         values = match.values
         comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
-        timed.append((Sample(match.publish_time, match.log_time, kappa, stamp), kappa))
+        timed.append((match, kappa))
     comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
     recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
                          if segment.geometry else None)
@@ -555,6 +557,13 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                 if clock is None:
                     continue
                 now, handled = clock, sample.publish_time
+            if bisect_right(reference_keys, handled) == 0:
+                continue  # no reference yet: the node ran nothing (_held_reference)
+            dt = schedule.on_sample(now)
+            if dt is None:
+                continue
+            # The model and reference matter only where a period runs (the model only to that
+            # period's step and reference clamp): looked up there.
             model = _latest(models, model_keys, handled)
             if model is not None and model is not model_used:
                 radius, length, learned = model.values[0], model.values[1], model.values[2]
@@ -563,11 +572,7 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                          spec.skin.actuators)
                 model_used = model
             reference = _held_reference(law, references, reference_keys, handled, used)
-            if reference is None:
-                continue
-            dt = schedule.on_sample(now)
-            if dt is None:
-                continue
+            assert reference is not None
             out = law.step((reference.values[0], reference.values[1]), kappa, dt)
             periods += 1
             replayed.add(sample.stamp)

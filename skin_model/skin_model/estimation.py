@@ -57,6 +57,8 @@ DEFAULT_MIN_GEOMETRY_SAMPLES = 10
 DEFAULT_REST_SPREAD = 0.3e-3
 #: A measured gauge pressure above this (Pa) means an actuator is pressurised: not at rest.
 DEFAULT_REST_PRESSURE = 0.5 * PSI
+#: Estimate.sensor_problems of a sample whose six readings are all sane.
+_NO_PROBLEMS = ('',) * len(SENSOR_NAMES)
 
 
 @dataclass(frozen=True)
@@ -69,7 +71,7 @@ class SensorReading:
     problem: str  # why the reading is not sane, naming the unit; '' when sane
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Estimate:
     """What one raw sample gives: six filtered lengths and, when it can be told, the curvature."""
 
@@ -151,7 +153,7 @@ class SegmentEstimator:
         stretch_threshold: float = STRETCH_THRESHOLD,
         stale_timeout: float = DEFAULT_STALE_TIMEOUT,
     ) -> None:
-        self.skin = skin
+        self._skin = skin
         self.configured_offset = (
             None if curvature_offset is None
             else finite('curvature_offset', curvature_offset, '1/m')
@@ -162,10 +164,16 @@ class SegmentEstimator:
         self.stretch_threshold = stretch_threshold
         self.stale_timeout = stale_timeout
         self._geometry: RestGeometry | None = None
+        self._sensor_radius = math.nan  # m, of the geometry set
         self._offset: float | None = self.configured_offset
         self.last_stamp: float | None = None
 
     # --- settings, each validated with its unit ------------------------------------------------
+    @property
+    def skin(self) -> SkinSpec:
+        """The skin estimated (fixed: its calibrations are bound into the per-sample loop)."""
+        return self._skin
+
     @property
     def alpha(self) -> float:
         return self._alpha
@@ -223,7 +231,9 @@ class SegmentEstimator:
             vector('rest_lengths', geometry.rest_lengths, 4, 'm')
             for index, value in enumerate(geometry.rest_lengths):
                 positive(f'rest_lengths[{index}]', value, 'm')
-            positive('sensor_radius', geometry.radius + self.skin.sensor_standoff, 'm')
+            self._sensor_radius = positive(
+                'sensor_radius', geometry.radius + self.skin.sensor_standoff, 'm'
+            )
         self._geometry = geometry
         if self.configured_offset is not None:
             self._offset = self.configured_offset
@@ -299,43 +309,42 @@ class SegmentEstimator:
             self.reset()
         self.last_stamp = stamp
         lengths = []
-        problems = []
+        problems = _NO_PROBLEMS
         for index, (name, calibration, channel) in enumerate(self._channels):
             length, problem = check_reading(calibration, name, float(counts[index]))
             if problem:
                 channel.reset()
                 lengths.append(math.nan)
+                problems = (*problems[:index], problem, *problems[index + 1:])
             else:
                 lengths.append(channel.smooth(length))
-            problems.append(problem)
         geometry = self._geometry
         if geometry is None:
-            return Estimate(stamp, tuple(lengths), tuple(problems), None, ('', ''),
+            return Estimate(stamp, tuple(lengths), problems, None, ('', ''),
                             'geometry not learned yet')
         return self._curvature(stamp, lengths, problems, geometry)
 
     def _curvature(
-        self, stamp: float, lengths: list[float], problems: list[str], geometry: RestGeometry
+        self, stamp: float, lengths: list[float], problems: tuple[str, ...],
+        geometry: RestGeometry
     ) -> Estimate:
         rest = geometry.rest_lengths
+        vertical = lengths[:4]
         valid = [not problem for problem in problems[:4]]
-        # An insane sensor is flagged invalid and never read; its rest length stands in so the
-        # length vector stays finite.
-        vertical = [
-            length if ok else rest_length
-            for length, ok, rest_length in zip(lengths[:4], valid, rest, strict=True)
-        ]
-        radius = geometry.radius + self.skin.sensor_standoff
+        for index, ok in enumerate(valid):
+            if not ok:
+                # An insane sensor is flagged invalid and never read; its rest length stands in
+                # so the length vector stays finite.
+                vertical[index] = rest[index]
         try:
             kappa_x, kappa_y, method_x, method_y = curvature_from_lengths(
-                vertical, rest, radius, valid, self._stretch_threshold
+                vertical, rest, self._sensor_radius, valid, self._stretch_threshold
             )
         except CurvatureUnobservableError as error:
             why = '; '.join(p for p in problems[:4] if p)
-            return Estimate(stamp, tuple(lengths), tuple(problems), None, ('', ''),
-                            f'{error} ({why})')
+            return Estimate(stamp, tuple(lengths), problems, None, ('', ''), f'{error} ({why})')
         kappa = self.apply_offset(kappa_x, kappa_y, method_x, method_y)
-        return Estimate(stamp, tuple(lengths), tuple(problems), kappa, (method_x, method_y), '')
+        return Estimate(stamp, tuple(lengths), problems, kappa, (method_x, method_y), '')
 
     def apply_offset(
         self, kappa_x: float, kappa_y: float, method_x: str, method_y: str
