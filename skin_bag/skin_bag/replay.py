@@ -34,10 +34,8 @@ measured again.
 from __future__ import annotations
 
 from bisect import bisect_left, bisect_right
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-import heapq
-import itertools
 import math
 import time
 from typing import Any
@@ -291,12 +289,8 @@ def _pipeline(session: Session, spec: SegmentSpec, params: dict[str, Any]
 
 def _timed(session: Session, samples: Sequence[Sample]) -> list[tuple[int, Sample]]:
     """Return the samples that have a sample time, with it (ns)."""
-    out = []
-    for sample in samples:
-        t = session.time_of(sample.publish_time, sample.log_time)
-        if t is not None:
-            out.append((t, sample))
-    return out
+    return [(t, sample) for t, sample in zip(session.times_of(samples), samples, strict=True)
+            if t is not None]
 
 
 def _same_lengths(estimate: Estimate, recorded: Sample) -> bool:
@@ -624,30 +618,33 @@ def _settings(params: dict[str, Any]) -> SequenceSettings:
 
 def _events(session: Session, segment: SegmentStreams,
             curvature: list[tuple[Sample, tuple[float, float]]], start: int,
-            end: int) -> Iterator[tuple[int, int, str, Any]]:
+            end: int) -> list[tuple[int, int, str, Any]]:
     """
-    Yield the learner's inputs published in [start, end] ns, in publish order, with times.
+    Return the learner's inputs published in [start, end] ns, in publish order, with times.
 
     As the learner times them: a curvature by its stamp (its raw sample's time), a pressure by
-    the last /clock published before it (skin_ros.sample_time).
+    the last /clock published before it (skin_ros.sample_time). The two streams are merged as
+    heapq.merge merges them, a curvature first on a tie.
     """
-    def curvatures() -> Iterator[tuple[int, int, str, Any]]:
-        for sample, kappa in curvature:
-            if start <= sample.publish_time <= end:
-                yield sample.stamp, sample.publish_time, 'curvature', kappa
-
-    def pressures() -> Iterator[tuple[int, int, str, Any]]:
-        measured = segment.pressure  # in publish order
-        first = bisect_left(measured, start, key=lambda s: s.publish_time)
-        for sample in itertools.islice(measured, first, None):
-            if sample.publish_time > end:
-                break
-            if len(sample.values) == 4:
-                now = session.time_of(sample.publish_time, sample.log_time)
-                if now is not None:
-                    yield now, sample.publish_time, 'pressures', sample.values
-
-    return heapq.merge(curvatures(), pressures(), key=lambda e: e[1])
+    curvatures = [(sample.stamp, sample.publish_time, 'curvature', kappa)
+                  for sample, kappa in curvature if start <= sample.publish_time <= end]
+    measured = segment.pressure  # in publish order
+    first = bisect_left(measured, start, key=lambda s: s.publish_time)
+    last = bisect_right(measured, end, key=lambda s: s.publish_time)
+    span = [s for s in measured[first:last] if len(s.values) == 4]
+    pressures = [(now, sample.publish_time, 'pressures', sample.values)
+                 for now, sample in zip(session.times_of(span), span, strict=True)
+                 if now is not None]
+    merged = []
+    i = j = 0
+    while i < len(curvatures) and j < len(pressures):
+        if pressures[j][1] < curvatures[i][1]:
+            merged.append(pressures[j])
+            j += 1
+        else:
+            merged.append(curvatures[i])
+            i += 1
+    return merged + curvatures[i:] + pressures[j:]
 
 
 def _heard_before(session: Session, segment: SegmentStreams,

@@ -124,6 +124,29 @@ class Session:
         index = bisect_right(self._clock_keys, publish_time) - 1
         return self.clock[index][1] if index >= 0 else None
 
+    def times_of(self, samples: Iterable[Sample]) -> list[int | None]:
+        """
+        Return ``time_of`` of each sample, in one pass over /clock for samples in publish order.
+
+        A sample published before the one before it is looked up on its own.
+        """
+        if not self.clock:
+            return [sample.log_time for sample in samples]
+        keys, clock = self._clock_keys, self.clock
+        out: list[int | None] = []
+        index = 0  # /clock messages published at or before the sample
+        previous = -1
+        for sample in samples:
+            publish_time = sample.publish_time
+            if publish_time < previous:
+                index = bisect_right(keys, publish_time)
+            else:
+                while index < len(keys) and keys[index] <= publish_time:
+                    index += 1
+            previous = publish_time
+            out.append(clock[index - 1][1] if index > 0 else None)
+        return out
+
     def __post_init__(self) -> None:
         self._clock_keys = [c[0] for c in self.clock]
 

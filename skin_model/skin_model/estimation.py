@@ -59,6 +59,7 @@ DEFAULT_REST_SPREAD = 0.3e-3
 DEFAULT_REST_PRESSURE = 0.5 * PSI
 #: Estimate.sensor_problems of a sample whose six readings are all sane.
 _NO_PROBLEMS = ('',) * len(SENSOR_NAMES)
+_ALL_VALID = (True, True, True, True)
 
 
 @dataclass(frozen=True)
@@ -329,13 +330,17 @@ class SegmentEstimator:
         geometry: RestGeometry
     ) -> Estimate:
         rest = geometry.rest_lengths
-        vertical = lengths[:4]
-        valid = [not problem for problem in problems[:4]]
-        for index, ok in enumerate(valid):
-            if not ok:
-                # An insane sensor is flagged invalid and never read; its rest length stands in
-                # so the length vector stays finite.
-                vertical[index] = rest[index]
+        valid: Sequence[bool]
+        if problems is _NO_PROBLEMS:  # the usual sample: every reading sane
+            vertical, valid = lengths, _ALL_VALID
+        else:
+            vertical = lengths[:4]
+            valid = [not problem for problem in problems[:4]]
+            for index, ok in enumerate(valid):
+                if not ok:
+                    # An insane sensor is flagged invalid and never read; its rest length stands
+                    # in so the length vector stays finite.
+                    vertical[index] = rest[index]
         try:
             kappa_x, kappa_y, method_x, method_y = curvature_from_lengths(
                 vertical, rest, self._sensor_radius, valid, self._stretch_threshold

@@ -117,7 +117,12 @@ def curvature_from_lengths(
     No argument checks: the hot path of the estimator (skin_model.estimation), whose inputs are
     checked where they enter it (readings by their sanity, the geometry when it is set).
     """
-    strains = [lengths[i] / rest_lengths[i] - 1.0 for i in range(4)]
+    strains = (
+        lengths[0] / rest_lengths[0] - 1.0,
+        lengths[1] / rest_lengths[1] - 1.0,
+        lengths[2] / rest_lengths[2] - 1.0,
+        lengths[3] / rest_lengths[3] - 1.0,
+    )
     kappa_x, method_x = _axis(strains, valid, 1, 3, sensor_radius, threshold, 'x')
     kappa_y, method_y = _axis(strains, valid, 0, 2, sensor_radius, threshold, 'y')
     return kappa_x, kappa_y, method_x, method_y

@@ -207,6 +207,9 @@ class WindowLines:
 
     def add(self, t: float, values: Sequence[float]) -> None:
         """Take the sample (t s, values) into the window."""
+        if len(values) != len(self.offsets):
+            raise ValueError(f'a sample must have {len(self.offsets)} values (one per channel), '
+                             f'got {len(values)}')
         self._change(t, values, 1)
 
     def remove(self, t: float, values: Sequence[float]) -> None:
@@ -214,22 +217,25 @@ class WindowLines:
         self._change(t, values, -1)
 
     def _change(self, t: float, values: Sequence[float], sign: int) -> None:
-        self.count += sign
-        if self.count == 0:
+        count = self.count + sign
+        if count == 0:
             self._clear()
             return
+        self.count = count
         tau = t - self.origin
         weight = float(sign)
         self._t += weight * tau
         self._tt += weight * (tau * tau)
-        v, tv = self._v, self._tv
-        for index, value in enumerate(values):
+        v, tv, bad = self._v, self._tv, self._bad
+        index = 0
+        for value, offset in zip(values, self.offsets, strict=False):  # sized in add
             if math.isfinite(value):
-                d = weight * (value - self.offsets[index])
+                d = weight * (value - offset)
                 v[index] += d
                 tv[index] += tau * d
             else:
-                self._bad[index] += sign
+                bad[index] += sign
+            index += 1
 
     def slope(self, channel: int) -> float:
         """Return the slope (per s) of channel's line; 0 when the times do not spread."""
