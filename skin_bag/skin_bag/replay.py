@@ -374,30 +374,32 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     # Without its start, the recorded geometry from where the estimator published it.
     given = None if aligned or not segment.geometry else _recorded_geometry(segment.geometry[0])
     measured = [s for _, s in _timed(session, segment.pressure) if len(s.values) == 4]
-    pressures = [s.values for s in measured]
     pressure_keys = [s.publish_time for s in measured]
     next_pressure = 0
     # (raw sample, its time in ns, the replayed curvature) of each curvature the replay gives.
     output: list[tuple[Sample, int, tuple[float, float]]] = []
     geometry = None
+    # Two samples can share a stamp (the driver published one plant time twice): in order.
+    recorded: dict[int, list[Sample]] = {}
+    for item in segment.curvature:
+        recorded.setdefault(item.stamp, []).append(item)
     # Between its first and last recorded curvature the live estimator published one for every
     # raw sample it took: one it has none for it never took (its queue overflowed under load),
     # and neither does the replay, which would otherwise filter in what the node never saw.
-    live: dict[int, int] = {}
-    for item in segment.curvature:
-        live[item.stamp] = live.get(item.stamp, 0) + 1
+    live = {stamp: len(items) for stamp, items in recorded.items()}
     first_live = min(live, default=-1)
     last_live = max(live, default=-1)
     skipped = 0
     given_at = segment.geometry[0].publish_time if given is not None else 0
+    update, take = pipeline.update, measurements.sample
     for t, raw in raws[start:]:
-        # The pressures the estimator took before this sample (publish order); they only count
-        # while a rest measurement runs.
-        if measurements.running is None:
-            next_pressure = bisect_left(pressure_keys, raw.publish_time, next_pressure)
-        while next_pressure < len(pressures) and pressure_keys[next_pressure] < raw.publish_time:
-            measurements.pressures(pressures[next_pressure])
-            next_pressure += 1
+        # The pressures the estimator took before this sample (publish order); only a rest
+        # measurement running takes them.
+        if measurements.running is not None:
+            while (next_pressure < len(measured)
+                   and pressure_keys[next_pressure] < raw.publish_time):
+                measurements.pressures(measured[next_pressure].values)
+                next_pressure += 1
         now = t * 1e-9
         if given is not None and raw.publish_time > given_at:
             pipeline.geometry = given
@@ -408,17 +410,19 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
                 skipped += 1
                 continue
             live[t] -= 1
-        estimate = pipeline.update(raw.values, now)
+        estimate = update(raw.values, now)
         if estimate.curvature is not None:
             output.append((raw, t, estimate.curvature))
-        outcome = measurements.sample(pipeline, estimate, now) if aligned else None
+        if not aligned:
+            continue
+        idle = measurements.running is None
+        outcome = take(pipeline, estimate, now)
+        if idle and measurements.running is not None:
+            # A measurement began on this sample: it takes the pressures published from now on.
+            next_pressure = bisect_left(pressure_keys, raw.publish_time)
         if outcome is not None and outcome.geometry is not None and geometry is None:
             geometry = (outcome.geometry.radius, outcome.geometry.length)
     comparison = Comparison()
-    # Two samples can share a stamp (the driver published one plant time twice): in order.
-    recorded: dict[int, list[Sample]] = {}
-    for item in segment.curvature:
-        recorded.setdefault(item.stamp, []).append(item)
     taken: dict[int, int] = {}
     # Each replayed sample carries the times of the recorded one it matches (output).
     timed: list[tuple[Sample, tuple[float, float]]] = []

@@ -290,12 +290,16 @@ class Convergence:
     @property
     def remaining(self) -> float:
         """How far (1/m) the bend still is from its extrapolated final value."""
-        return math.hypot(self.final[0] - self.last[0], self.final[1] - self.last[1])
+        return _remaining(self.last, self.final)
 
     @property
     def magnitude(self) -> float:
         """|kappa_final|, 1/m (2019 Eq 2)."""
         return math.hypot(*self.final)
+
+
+def _remaining(last: tuple[float, float], final: tuple[float, float]) -> float:
+    return math.hypot(final[0] - last[0], final[1] - last[1])
 
 
 def creep_convergence(
@@ -419,7 +423,8 @@ class SettleDetector:
         values = (pressures[0], pressures[1], pressures[2], pressures[3])
         self._pressure.append((stamp, values))
         self._pressure_lines.add(stamp, values)
-        for deviations, value, target in zip(self._deviations, values, self.target, strict=True):
+        # Four of each, by construction.
+        for deviations, value, target in zip(self._deviations, values, self.target, strict=False):
             deviations.append(abs(value - target))
         self._trim(stamp)
 
@@ -448,16 +453,18 @@ class SettleDetector:
         """
         if self.pressure_problem() or self._kappa_lines is None or not self._covered(self._kappa):
             return False
-        last, final, slope = _line_ends(self._kappa_lines, self._kappa[-1][0],
-                                        self.criteria.creep_time)
-        unbanded = Convergence(last, final, slope, band=math.nan)  # the band not judged yet
-        if unbanded.remaining > self.allowed_remaining(unbanded):
+        last, final, _ = _line_ends(self._kappa_lines, self._kappa[-1][0],
+                                    self.criteria.creep_time)
+        if _remaining(last, final) > self._allowed(math.hypot(*final)):
             return False
         return not _band(self._kappa_lines, self._kappa) > self.criteria.band
 
     def allowed_remaining(self, convergence: Convergence) -> float:
         """Return the largest remaining distance (1/m) accepted for this bend."""
-        return max(self.criteria.tolerance * convergence.magnitude, self.criteria.floor)
+        return self._allowed(convergence.magnitude)
+
+    def _allowed(self, magnitude: float) -> float:
+        return max(self.criteria.tolerance * magnitude, self.criteria.floor)
 
     def pressure_problem(self) -> str:
         """Why the measured pressures are not steady at their commands ('' when they are)."""
