@@ -36,6 +36,7 @@ from __future__ import annotations
 from bisect import bisect_left, bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+import itertools
 import math
 import time
 from typing import Any
@@ -373,11 +374,9 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     pipeline, measurements = _pipeline(session, spec, params)
     # Without its start, the recorded geometry from where the estimator published it.
     given = None if aligned or not segment.geometry else _recorded_geometry(segment.geometry[0])
-    measured = [s for _, s in _timed(session, segment.pressure) if len(s.values) == 4]
+    measured = [s for s in segment.pressure if len(s.values) == 4]
     pressure_keys = [s.publish_time for s in measured]
     next_pressure = 0
-    # (raw sample, its time in ns, the replayed curvature) of each curvature the replay gives.
-    output: list[tuple[Sample, int, tuple[float, float]]] = []
     geometry = None
     # Two samples can share a stamp (the driver published one plant time twice): in order.
     recorded: dict[int, list[Sample]] = {}
@@ -390,15 +389,26 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     first_live = min(live, default=-1)
     last_live = max(live, default=-1)
     skipped = 0
+    comparison = Comparison()
+    taken: dict[int, int] = {}
+    # Each replayed curvature with the recorded sample it matches (output). Replayed samples
+    # before the first recorded one (published before the recorder matched the estimator) or
+    # after the last (the estimator had stopped) are no difference; those between are samples
+    # the live estimator never took (its queue overflowed under load).
+    timed: list[tuple[Sample, tuple[float, float]]] = []
+    no_match: list[Sample] = []
     given_at = segment.geometry[0].publish_time if given is not None else 0
     update, take = pipeline.update, measurements.sample
     for t, raw in raws[start:]:
-        # The pressures the estimator took before this sample (publish order); only a rest
-        # measurement running takes them.
-        if measurements.running is not None:
+        running = measurements.running
+        if running is not None:
+            # The pressures the estimator took before this sample (publish order), which only
+            # a rest measurement running takes.
             while (next_pressure < len(measured)
                    and pressure_keys[next_pressure] < raw.publish_time):
-                measurements.pressures(measured[next_pressure].values)
+                pressure = measured[next_pressure]
+                if session.time_of(pressure.publish_time, pressure.log_time) is not None:
+                    measurements.pressures(pressure.values)
                 next_pressure += 1
         now = t * 1e-9
         if given is not None and raw.publish_time > given_at:
@@ -411,39 +421,28 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
                 continue
             live[t] -= 1
         estimate = update(raw.values, now)
-        if estimate.curvature is not None:
-            output.append((raw, t, estimate.curvature))
+        kappa = estimate.curvature
+        if kappa is not None:
+            candidates = recorded.get(t, no_match)
+            index = taken.get(t, 0)
+            if index < len(candidates):
+                taken[t] = index + 1
+                match = candidates[index]
+                values = match.values
+                comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
+                timed.append((match, kappa))
+            else:
+                if first_live <= t <= last_live:
+                    comparison.replayed_only += 1
+                timed.append((Sample(raw.publish_time, raw.log_time, kappa, t), kappa))
         if not aligned:
             continue
-        idle = measurements.running is None
         outcome = take(pipeline, estimate, now)
-        if idle and measurements.running is not None:
+        if running is None and measurements.running is not None:
             # A measurement began on this sample: it takes the pressures published from now on.
             next_pressure = bisect_left(pressure_keys, raw.publish_time)
         if outcome is not None and outcome.geometry is not None and geometry is None:
             geometry = (outcome.geometry.radius, outcome.geometry.length)
-    comparison = Comparison()
-    taken: dict[int, int] = {}
-    # Each replayed sample carries the times of the recorded one it matches (output).
-    timed: list[tuple[Sample, tuple[float, float]]] = []
-    # Replayed samples before the first recorded one (published before the recorder matched
-    # the estimator) or after the last (the estimator had stopped) are no difference; those
-    # between are samples the live estimator never took (its queue overflowed under load).
-    first, last = min(recorded, default=-1), max(recorded, default=-1)
-    no_match: list[Sample] = []
-    for raw, stamp, kappa in output:
-        candidates = recorded.get(stamp, no_match)
-        index = taken.get(stamp, 0)
-        if index >= len(candidates):
-            if first <= stamp <= last:
-                comparison.replayed_only += 1
-            timed.append((Sample(raw.publish_time, raw.log_time, kappa, stamp), kappa))
-            continue
-        taken[stamp] = index + 1
-        match = candidates[index]
-        values = match.values
-        comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
-        timed.append((match, kappa))
     comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
     recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
                          if segment.geometry else None)
@@ -520,9 +519,8 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                                       strict=False)}
     recorded_error = {e.stamp: e.values for e in errors}
     feedforward, feedback, error = Comparison(), Comparison(), Comparison()
-    by_stamp: dict[int, int] = {}
-    for index, (sample, _) in enumerate(curvature):
-        by_stamp.setdefault(sample.stamp, index)
+    # The first sample of each stamp (the last written wins, so they are written from the end).
+    by_stamp = {curvature[index][0].stamp: index for index in range(len(curvature) - 1, -1, -1)}
     # When the node ran each recorded period: (its clock, the publish time of its outputs, the
     # reference it used after clamping).
     ran = {e.stamp: (r.stamp, r.publish_time, r.values)
@@ -543,15 +541,18 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                   hold=_number(params, 'feedback_hold', 0.0))
         schedule = PeriodSchedule(rate)
         model_used: Sample | None = None
-        for sample, kappa in curvature[first:]:
-            if sample.stamp > last_stamp:
+        in_span = []
+        for item in itertools.islice(curvature, first, None):
+            if item[0].stamp > last_stamp:
                 break
+            in_span.append(item)
+        clocks = session.times_of([sample for sample, _ in in_span])
+        for (sample, kappa), clock in zip(in_span, clocks, strict=True):
             period = ran.get(sample.stamp)
             used: tuple[float, ...] | None = None
             if period is not None:
                 now, handled, used = period
             else:
-                clock = session.time_of(sample.publish_time, sample.log_time)
                 if clock is None:
                     continue
                 now, handled = clock, sample.publish_time
