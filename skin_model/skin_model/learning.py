@@ -181,19 +181,26 @@ class LineFit:
 
 class WindowLines:
     """
-    Least-squares lines through a sliding window of samples (t, v_1, ..., v_k), by running sums.
+    A sliding window of samples (t, (v_1, ..., v_k)) and each channel's least-squares line.
 
-    Each sample is added once and removed once, so keeping a window's lines costs O(1) per sample
-    where a fit from scratch is a pass over the window per check. Times are taken from ``origin``
-    (s) and channel i's values from ``offsets[i]``: the sums then hold the window's spread rather
+    The lines come from running sums: each sample is added once and trimmed once, so keeping a
+    window's lines costs O(1) per sample where a fit from scratch is a pass over the window per
+    check. Times are taken from ``origin`` (s) and channel i's values from ``offsets[i]`` (None:
+    the first sample's, 0 for one not finite): the sums then hold the window's spread rather
     than the clock's or the values' size (S_tt = sum t^2 - (sum t)^2 / n keeps only the digits
     t has beyond it). A value that is not finite is counted, not summed: its channel's mean and
     slope are NaN while it is in the window. The sums restart exactly whenever the window empties.
     """
 
-    def __init__(self, origin: float, offsets: Sequence[float]) -> None:
+    def __init__(self, origin: float, offsets: Sequence[float] | None = None) -> None:
         self.origin = finite('origin', origin, 's')
-        self.offsets = tuple(finite(f'offsets[{i}]', v, '') for i, v in enumerate(offsets))
+        self.offsets: tuple[float, ...] = (
+            () if offsets is None
+            else tuple(finite(f'offsets[{i}]', v, '') for i, v in enumerate(offsets))
+        )
+        self._from_first = offsets is None
+        #: The samples in the window, oldest first: (t in s, values as given).
+        self.samples: deque[tuple[float, Sequence[float]]] = deque()
         self._clear()
 
     def _clear(self) -> None:
@@ -206,15 +213,26 @@ class WindowLines:
         self._bad = [0] * channels  # values that are not finite
 
     def add(self, t: float, values: Sequence[float]) -> None:
-        """Take the sample (t s, values) into the window."""
-        if len(values) != len(self.offsets):
+        """Take the sample (t s, values) into the window (newest last)."""
+        if self._from_first:
+            self.offsets = tuple(v if math.isfinite(v) else 0.0 for v in values)
+            self._from_first = False
+            self._clear()
+        elif len(values) != len(self.offsets):
             raise ValueError(f'a sample must have {len(self.offsets)} values (one per channel), '
                              f'got {len(values)}')
+        self.samples.append((t, values))
         self._change(t, values, 1)
 
-    def remove(self, t: float, values: Sequence[float]) -> None:
-        """Take back a sample added before (the same t and values), as it leaves the window."""
-        self._change(t, values, -1)
+    def trim(self, horizon: float) -> int:
+        """Drop the samples taken before ``horizon`` (s); return how many."""
+        samples = self.samples
+        dropped = 0
+        while samples and samples[0][0] < horizon:
+            t, values = samples.popleft()
+            self._change(t, values, -1)
+            dropped += 1
+        return dropped
 
     def _change(self, t: float, values: Sequence[float], sign: int) -> None:
         count = self.count + sign
@@ -269,7 +287,7 @@ def fit_line(times: Sequence[float], values: Sequence[float]) -> LineFit:
         raise ValueError('times and values must be equally long and not empty (s, value)')
     t = [float(x) for x in times]
     v = [float(x) for x in values]
-    lines = WindowLines(t[0], (v[0] if math.isfinite(v[0]) else 0.0,))
+    lines = WindowLines(t[0])
     for sample_time, value in zip(t, v, strict=True):
         lines.add(sample_time, (value,))
     mean, slope, centre = lines.mean(0), lines.slope(0), lines.mean_offset()
@@ -315,19 +333,16 @@ def creep_convergence(
     creep_time = positive('creep_time', creep_time, 's')
     if not samples:
         raise ValueError('samples must not be empty (s, 1/m, 1/m)')
-    first = samples[0]
-    lines = WindowLines(first[0], (first[1], first[2]))
+    lines = WindowLines(samples[0][0])
     for t, kx, ky in samples:
         lines.add(t, (kx, ky))
-    return _window_convergence(lines, samples, creep_time)
+    return _window_convergence(lines, creep_time)
 
 
-def _window_convergence(
-    lines: WindowLines, samples: Sequence[tuple[float, float, float]], creep_time: float
-) -> Convergence:
-    """Extrapolate the creep of the (kappa_x, kappa_y) lines through ``samples``."""
-    last, final, slope = _line_ends(lines, samples[-1][0], creep_time)
-    return Convergence(last, final, slope, _band(lines, samples))
+def _window_convergence(lines: WindowLines, creep_time: float) -> Convergence:
+    """Extrapolate the creep of the (kappa_x, kappa_y) lines of a window."""
+    last, final, slope = _line_ends(lines, lines.samples[-1][0], creep_time)
+    return Convergence(last, final, slope, _band(lines))
 
 
 def _line_ends(
@@ -344,13 +359,13 @@ def _line_ends(
     )
 
 
-def _band(lines: WindowLines, samples: Iterable[tuple[float, float, float]]) -> float:
-    """Return the largest distance (1/m) of a (t, kappa_x, kappa_y) sample from the lines."""
+def _band(lines: WindowLines) -> float:
+    """Return the largest distance (1/m) of a (t, (kappa_x, kappa_y)) sample from its lines."""
     mean_x, mean_y = lines.mean(0), lines.mean(1)
     slope_x, slope_y = lines.slope(0), lines.slope(1)
     origin, centre = lines.origin, lines.mean_offset()
     band = 0.0
-    for t, kx, ky in samples:
+    for t, (kx, ky) in lines.samples:
         offset = t - origin - centre
         distance = math.hypot(kx - (mean_x + slope_x * offset), ky - (mean_y + slope_y * offset))
         if distance > band:
@@ -387,33 +402,25 @@ class SettleDetector:
         self.target = tuple(finite(f'target[{i}]', p, 'Pa') for i, p in enumerate(target))
         self.criteria = criteria
         self.started_at = finite('started_at', started_at, 's')
-        self._kappa: deque[tuple[float, float, float]] = deque()
-        self._pressure: deque[tuple[float, Pressures]] = deque()
-        # The window's lines, kept as samples come and go (a check is then O(1), but the band).
-        self._kappa_lines: WindowLines | None = None  # offsets: the first curvature taken
+        # The windows and their lines, kept as samples come and go (a check is then O(1), but
+        # the band): (t, (kappa_x, kappa_y)) and (t, pressures), oldest first.
+        self._kappa_lines = WindowLines(self.started_at)
         self._pressure_lines = WindowLines(self.started_at, self.target)
+        self._kappa = self._kappa_lines.samples
+        self._pressure = self._pressure_lines.samples
         #: |measured - target| (Pa) of each actuator over the window, for the largest.
         self._deviations: tuple[deque[float], ...] = tuple(deque() for _ in range(4))
 
     def _trim(self, now: float) -> None:
         horizon = now - self.criteria.window
-        kappa, pressure = self._kappa, self._pressure
-        while kappa and kappa[0][0] < horizon:
-            t, kx, ky = kappa.popleft()
-            assert self._kappa_lines is not None
-            self._kappa_lines.remove(t, (kx, ky))
-        while pressure and pressure[0][0] < horizon:
-            t, values = pressure.popleft()
-            self._pressure_lines.remove(t, values)
+        self._kappa_lines.trim(horizon)
+        for _ in range(self._pressure_lines.trim(horizon)):
             for deviations in self._deviations:
                 deviations.popleft()
 
     def add_curvature(self, stamp: float, kappa_x: float, kappa_y: float) -> None:
         if stamp < self.started_at or not (math.isfinite(kappa_x) and math.isfinite(kappa_y)):
             return
-        if self._kappa_lines is None:
-            self._kappa_lines = WindowLines(self.started_at, (kappa_x, kappa_y))
-        self._kappa.append((stamp, kappa_x, kappa_y))
         self._kappa_lines.add(stamp, (kappa_x, kappa_y))
         self._trim(stamp)
 
@@ -421,16 +428,13 @@ class SettleDetector:
         if stamp < self.started_at or len(pressures) != 4:
             return
         values = (pressures[0], pressures[1], pressures[2], pressures[3])
-        self._pressure.append((stamp, values))
         self._pressure_lines.add(stamp, values)
         # Four of each, by construction.
         for deviations, value, target in zip(self._deviations, values, self.target, strict=False):
             deviations.append(abs(value - target))
         self._trim(stamp)
 
-    def _covered(
-        self, samples: Sequence[tuple[float, object]] | Sequence[tuple[float, float, float]]
-    ) -> bool:
+    def _covered(self, samples: Sequence[tuple[float, object]]) -> bool:
         """Enough samples spanning most of the window (sample times jitter)."""
         if len(samples) < self.criteria.min_samples:
             return False
@@ -438,26 +442,29 @@ class SettleDetector:
 
     def convergence(self) -> Convergence | None:
         """Return the window's fit and creep extrapolation (None until the window is covered)."""
-        if self._kappa_lines is None or not self._covered(self._kappa):
+        if not self._covered(self._kappa):
             return None
-        return _window_convergence(self._kappa_lines, self._kappa, self.criteria.creep_time)
+        return _window_convergence(self._kappa_lines, self.criteria.creep_time)
 
     @property
     def settled(self) -> bool:
         """
-        Tell whether the state settled, ``problem() == ''``, judging the band last.
+        Tell whether the state settled, ``problem() == ''``, the cheapest criteria judged first.
 
-        The band is the one criterion that takes a pass over the window, and most checks of a
-        bend still creeping fail on the remaining distance first; problem() names the first
-        criterion not met in the documented order.
+        The remaining distance is O(1) from the window's lines and a bend still creeping fails
+        on it; the pressures take a pass over four windows' deviations and the band a pass over
+        the curvature window, so they come after. problem() names the first criterion not met
+        in the documented order.
         """
-        if self.pressure_problem() or self._kappa_lines is None or not self._covered(self._kappa):
+        if not self._covered(self._kappa):
             return False
         last, final, _ = _line_ends(self._kappa_lines, self._kappa[-1][0],
                                     self.criteria.creep_time)
         if _remaining(last, final) > self._allowed(math.hypot(*final)):
             return False
-        return not _band(self._kappa_lines, self._kappa) > self.criteria.band
+        if self.pressure_problem():
+            return False
+        return not _band(self._kappa_lines) > self.criteria.band
 
     def allowed_remaining(self, convergence: Convergence) -> float:
         """Return the largest remaining distance (1/m) accepted for this bend."""
@@ -529,7 +536,6 @@ class SettleDetector:
             kx, ky = convergence.final
             remaining = convergence.remaining
         else:
-            assert self._kappa_lines is not None
             kx, ky = self._kappa_lines.mean(0), self._kappa_lines.mean(1)
             remaining = math.nan
         if self._pressure:

@@ -220,39 +220,40 @@ def test_a_sliding_window_keeps_the_least_squares_lines(clock):
     # is in the window, also on a wall clock, whose t^2 a plain sum would lose in rounding.
     rng = np.random.default_rng(3)
     lines = WindowLines(clock, (5.0, -1.0))
-    window = []
     for k in range(300):
         t = clock + 0.01 * k + rng.uniform(0.0, 0.004)
-        sample = (5.0 + 2.0 * (t - clock) + rng.normal(0.0, 0.1), -1.0 + rng.normal(0.0, 0.1))
-        window.append((t, sample))
-        lines.add(t, sample)
-        while window[-1][0] - window[0][0] > 0.3:
-            lines.remove(*window.pop(0))
-        if len(window) < 3:
+        lines.add(t, (5.0 + 2.0 * (t - clock) + rng.normal(0.0, 0.1), -1.0 + rng.normal(0.0, 0.1)))
+        before = len(lines.samples)
+        dropped = lines.trim(t - 0.3)
+        assert dropped == before - len(lines.samples) and lines.count == len(lines.samples)
+        assert lines.samples[0][0] >= t - 0.3
+        if len(lines.samples) < 3:
             continue
-        tau = np.array([w[0] - clock for w in window])
+        tau = np.array([s[0] - clock for s in lines.samples])
         for channel in (0, 1):
-            values = np.array([w[1][channel] for w in window])
+            values = np.array([s[1][channel] for s in lines.samples])
             slope, _ = np.polyfit(tau, values, 1)
             assert lines.slope(channel) == pytest.approx(slope, rel=1e-9, abs=1e-9)
             assert lines.mean(channel) == pytest.approx(values.mean(), rel=1e-12)
         assert lines.mean_offset() == pytest.approx(tau.mean(), rel=1e-12)
-    for item in window:
-        lines.remove(*item)
-    assert lines.count == 0  # emptied: the sums restart from exact zeros
+    assert lines.trim(math.inf) > 0 and lines.count == 0  # emptied: the sums restart from zero
     lines.add(clock + 1.0, (1.0, 2.0))
     assert (lines.mean(0), lines.mean(1), lines.slope(0)) == (1.0, 2.0, 0.0)
+    with pytest.raises(ValueError, match=r'must have 2 values \(one per channel\), got 1'):
+        lines.add(clock + 2.0, (1.0,))
 
 
 def test_a_value_that_is_not_finite_spoils_its_channel_only_while_in_the_window():
-    lines = WindowLines(0.0, (0.0, 0.0))
+    lines = WindowLines(0.0)  # offsets from the first sample
     lines.add(0.0, (1.0, 1.0))
     lines.add(0.1, (math.nan, 2.0))
     lines.add(0.2, (3.0, 3.0))
+    lines.add(0.3, (5.0, 4.0))
+    assert lines.offsets == (1.0, 1.0)
     assert math.isnan(lines.mean(0)) and math.isnan(lines.slope(0))
-    assert lines.slope(1) == pytest.approx(10.0) and lines.mean(1) == pytest.approx(2.0)
-    lines.remove(0.1, (math.nan, 2.0))
-    assert lines.mean(0) == pytest.approx(2.0) and lines.slope(0) == pytest.approx(10.0)
+    assert lines.slope(1) == pytest.approx(10.0) and lines.mean(1) == pytest.approx(2.5)
+    assert lines.trim(0.15) == 2  # the NaN left with the sample before it
+    assert lines.mean(0) == pytest.approx(4.0) and lines.slope(0) == pytest.approx(20.0)
 
 
 def test_settle_criteria_are_validated():
