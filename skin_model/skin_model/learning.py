@@ -414,9 +414,14 @@ class SettleDetector:
     def _trim(self, now: float) -> None:
         horizon = now - self.criteria.window
         self._kappa_lines.trim(horizon)
-        for _ in range(self._pressure_lines.trim(horizon)):
-            for deviations in self._deviations:
-                deviations.popleft()
+        dropped = self._pressure_lines.trim(horizon)
+        if dropped:
+            d1, d2, d3, d4 = self._deviations
+            for _ in range(dropped):
+                d1.popleft()
+                d2.popleft()
+                d3.popleft()
+                d4.popleft()
 
     def add_curvature(self, stamp: float, kappa_x: float, kappa_y: float) -> None:
         if stamp < self.started_at or not (math.isfinite(kappa_x) and math.isfinite(kappa_y)):
@@ -429,9 +434,12 @@ class SettleDetector:
             return
         values = (pressures[0], pressures[1], pressures[2], pressures[3])
         self._pressure_lines.add(stamp, values)
-        # Four of each, by construction.
-        for deviations, value, target in zip(self._deviations, values, self.target, strict=False):
-            deviations.append(abs(value - target))
+        d1, d2, d3, d4 = self._deviations
+        t1, t2, t3, t4 = self.target
+        d1.append(abs(values[0] - t1))
+        d2.append(abs(values[1] - t2))
+        d3.append(abs(values[2] - t3))
+        d4.append(abs(values[3] - t4))
         self._trim(stamp)
 
     def _covered(self, samples: Sequence[tuple[float, object]]) -> bool:
