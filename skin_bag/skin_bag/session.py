@@ -132,7 +132,8 @@ class Session:
         """
         if not self.clock:
             return [sample.log_time for sample in samples]
-        keys, clock = self._clock_keys, self.clock
+        keys, times = self._clock_keys, self._clock_times
+        count = len(keys)
         out: list[int | None] = []
         index = 0  # /clock messages published at or before the sample
         previous = -1
@@ -141,14 +142,15 @@ class Session:
             if publish_time < previous:
                 index = bisect_right(keys, publish_time)
             else:
-                while index < len(keys) and keys[index] <= publish_time:
+                while index < count and keys[index] <= publish_time:
                     index += 1
             previous = publish_time
-            out.append(clock[index - 1][1] if index > 0 else None)
+            out.append(times[index - 1] if index > 0 else None)
         return out
 
     def __post_init__(self) -> None:
         self._clock_keys = [c[0] for c in self.clock]
+        self._clock_times = [c[1] for c in self.clock]
 
     def node_parameters(self, node: str) -> dict[str, Any]:
         """Return the parameters ``node`` had: its snapshot, then the changes recorded."""

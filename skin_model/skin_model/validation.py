@@ -51,17 +51,18 @@ def vector(
 ) -> tuple[float, ...]:
     """Return ``values`` as a tuple of ``size`` finite floats, else raise ValueError naming it."""
     try:
-        items = [float(v) for v in values]
+        items = tuple(map(float, values))
     except (TypeError, ValueError):
         raise ValueError(
             f'{name} must be a sequence of {size} numbers in {unit}, got {values!r}'
         ) from None
     if len(items) != size:
         raise ValueError(f'{name} must have {size} values in {unit}, got {len(items)}')
-    for index, item in enumerate(items):
-        if not math.isfinite(item):
-            raise ValueError(f'{name}[{index}] must be finite (in {unit}), got {item}')
-    return tuple(items)
+    if not all(map(math.isfinite, items)):
+        for index, item in enumerate(items):
+            if not math.isfinite(item):
+                raise ValueError(f'{name}[{index}] must be finite (in {unit}), got {item}')
+    return items
 
 
 def array(
