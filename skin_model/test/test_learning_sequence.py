@@ -214,6 +214,33 @@ def test_a_line_fit_by_hand():
         fit_line([0.0], [1.0, 2.0])
 
 
+@pytest.mark.parametrize('case', ['creeping', 'oscillating', 'drifting', 'failed sensor'])
+def test_settled_is_exactly_no_problem_on_every_sample(case):
+    # settled judges the criteria cheapest first, problem() in the documented order: the same
+    # verdict on every sample of every kind of stream.
+    rng = np.random.default_rng(7)
+    det = SettleDetector((0.0, TARGET, 0.0, 0.0), SettleCriteria(), started_at=0.0)
+    verdicts = set()
+    for t in np.arange(0.0, 2.5, 0.01):
+        kx, ky = creeping(t)
+        p = filling(t)
+        if case == 'oscillating':
+            kx += 0.2 * math.sin(2 * math.pi * 10.0 * t)
+        elif case == 'drifting':
+            p[1] += 3.0 * PSI * t
+        elif case == 'failed sensor' and 1.0 < t < 1.2:
+            p[3] = math.nan
+        det.add_pressures(t, [v + rng.normal(0.0, 0.05 * PSI) for v in p])
+        det.add_curvature(t, kx + rng.normal(0.0, 0.005), ky)
+        problem = det.problem()
+        assert det.settled == (problem == ''), (t, problem)
+        verdicts.add(' '.join(problem.split()[:3]))
+    # Each stream went through several criteria, and the last one it is judged on.
+    assert {'measured pressures not', 'actuator 2 measured'} <= verdicts
+    assert {'creeping': '', 'oscillating': 'curvature not steady:', 'drifting':
+            'actuator 2 measured', 'failed sensor': 'actuator 4 measured'}[case] in verdicts
+
+
 @pytest.mark.parametrize('clock', [0.0, 1.7e9])  # sim time, and a wall clock's seconds
 def test_a_sliding_window_keeps_the_least_squares_lines(clock):
     # Samples come and go for 3 s; at every step the running sums give numpy's fit of what
