@@ -33,10 +33,10 @@ measured again.
 
 from __future__ import annotations
 
-from bisect import bisect_right
-from collections.abc import Callable, Iterator, Sequence
+from bisect import bisect_left, bisect_right
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-import heapq
+import itertools
 import math
 import time
 from typing import Any
@@ -115,6 +115,9 @@ class EstimatorReplay:
     geometry: tuple[float, float] | None  # replayed (radius, length), m
     recorded_geometry: tuple[float, float] | None
     skipped: int  # raw samples the live estimator never took (not replayed either)
+    #: Each replayed curvature (kappa_x, kappa_y) 1/m with the sample whose times it carries: the
+    #: recorded curvature it matches (when the live estimator published it and when it arrived,
+    #: what the controller and learner saw), or, when none matches, one with its raw sample's.
     output: list[tuple[Sample, tuple[float, float]]] = field(default_factory=list, repr=False)
 
 
@@ -287,12 +290,8 @@ def _pipeline(session: Session, spec: SegmentSpec, params: dict[str, Any]
 
 def _timed(session: Session, samples: Sequence[Sample]) -> list[tuple[int, Sample]]:
     """Return the samples that have a sample time, with it (ns)."""
-    out = []
-    for sample in samples:
-        t = session.time_of(sample.publish_time, sample.log_time)
-        if t is not None:
-            out.append((t, sample))
-    return out
+    return [(t, sample) for t, sample in zip(session.times_of(samples), samples, strict=True)
+            if t is not None]
 
 
 def _same_lengths(estimate: Estimate, recorded: Sample) -> bool:
@@ -375,27 +374,44 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     pipeline, measurements = _pipeline(session, spec, params)
     # Without its start, the recorded geometry from where the estimator published it.
     given = None if aligned or not segment.geometry else _recorded_geometry(segment.geometry[0])
-    pressures = [(t, s) for t, s in _timed(session, segment.pressure) if len(s.values) == 4]
+    measured = [s for s in segment.pressure if len(s.values) == 4]
+    pressure_keys = [s.publish_time for s in measured]
     next_pressure = 0
-    output: list[tuple[Sample, tuple[float, float]]] = []
     geometry = None
+    # Two samples can share a stamp (the driver published one plant time twice): in order.
+    recorded: dict[int, list[Sample]] = {}
+    for item in segment.curvature:
+        recorded.setdefault(item.stamp, []).append(item)
     # Between its first and last recorded curvature the live estimator published one for every
     # raw sample it took: one it has none for it never took (its queue overflowed under load),
     # and neither does the replay, which would otherwise filter in what the node never saw.
-    live: dict[int, int] = {}
-    for item in segment.curvature:
-        live[item.stamp] = live.get(item.stamp, 0) + 1
+    live = {stamp: len(items) for stamp, items in recorded.items()}
     first_live = min(live, default=-1)
     last_live = max(live, default=-1)
     skipped = 0
+    comparison = Comparison()
+    taken: dict[int, int] = {}
+    # Each replayed curvature with the recorded sample it matches (output). Replayed samples
+    # before the first recorded one (published before the recorder matched the estimator) or
+    # after the last (the estimator had stopped) are no difference; those between are samples
+    # the live estimator never took (its queue overflowed under load).
+    timed: list[tuple[Sample, tuple[float, float]]] = []
+    no_match: list[Sample] = []
+    given_at = segment.geometry[0].publish_time if given is not None else 0
+    update, take = pipeline.update, measurements.sample
     for t, raw in raws[start:]:
-        # The pressures the estimator took before this sample (publish order).
-        while (next_pressure < len(pressures)
-               and pressures[next_pressure][1].publish_time < raw.publish_time):
-            measurements.pressures(pressures[next_pressure][1].values)
-            next_pressure += 1
+        running = measurements.running
+        if running is not None:
+            # The pressures the estimator took before this sample (publish order), which only
+            # a rest measurement running takes.
+            while (next_pressure < len(measured)
+                   and pressure_keys[next_pressure] < raw.publish_time):
+                pressure = measured[next_pressure]
+                if session.time_of(pressure.publish_time, pressure.log_time) is not None:
+                    measurements.pressures(pressure.values)
+                next_pressure += 1
         now = t * 1e-9
-        if given is not None and raw.publish_time > segment.geometry[0].publish_time:
+        if given is not None and raw.publish_time > given_at:
             pipeline.geometry = given
             geometry = (given.radius, given.length)
             given = None
@@ -404,39 +420,29 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
                 skipped += 1
                 continue
             live[t] -= 1
-        estimate = pipeline.update(raw.values, now)
-        if estimate.curvature is not None:
-            output.append((Sample(raw.publish_time, raw.log_time, estimate.curvature, t),
-                           estimate.curvature))
-        outcome = measurements.sample(pipeline, estimate, now) if aligned else None
+        estimate = update(raw.values, now)
+        kappa = estimate.curvature
+        if kappa is not None:
+            candidates = recorded.get(t, no_match)
+            index = taken.get(t, 0)
+            if index < len(candidates):
+                taken[t] = index + 1
+                match = candidates[index]
+                values = match.values
+                comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
+                timed.append((match, kappa))
+            else:
+                if first_live <= t <= last_live:
+                    comparison.replayed_only += 1
+                timed.append((Sample(raw.publish_time, raw.log_time, kappa, t), kappa))
+        if not aligned:
+            continue
+        outcome = take(pipeline, estimate, now)
+        if running is None and measurements.running is not None:
+            # A measurement began on this sample: it takes the pressures published from now on.
+            next_pressure = bisect_left(pressure_keys, raw.publish_time)
         if outcome is not None and outcome.geometry is not None and geometry is None:
             geometry = (outcome.geometry.radius, outcome.geometry.length)
-    comparison = Comparison()
-    # Two samples can share a stamp (the driver published one plant time twice): in order.
-    recorded: dict[int, list[Sample]] = {}
-    for item in segment.curvature:
-        recorded.setdefault(item.stamp, []).append(item)
-    taken: dict[int, int] = {}
-    # Each replayed sample carries the times of the recorded one it matches: when the live
-    # estimator published it and when it arrived (what the controller and learner saw).
-    timed: list[tuple[Sample, tuple[float, float]]] = []
-    # Replayed samples before the first recorded one (published before the recorder matched
-    # the estimator) or after the last (the estimator had stopped) are no difference; those
-    # between are samples the live estimator never took (its queue overflowed under load).
-    first, last = min(recorded, default=-1), max(recorded, default=-1)
-    for sample, kappa in output:
-        candidates = recorded.get(sample.stamp, [])
-        index = taken.get(sample.stamp, 0)
-        if index >= len(candidates):
-            if first <= sample.stamp <= last:
-                comparison.replayed_only += 1
-            timed.append((sample, kappa))
-            continue
-        taken[sample.stamp] = index + 1
-        match = candidates[index]
-        values = match.values
-        comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
-        timed.append((Sample(match.publish_time, match.log_time, kappa, sample.stamp), kappa))
     comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
     recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
                          if segment.geometry else None)
@@ -513,9 +519,8 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                                       strict=False)}
     recorded_error = {e.stamp: e.values for e in errors}
     feedforward, feedback, error = Comparison(), Comparison(), Comparison()
-    by_stamp: dict[int, int] = {}
-    for index, (sample, _) in enumerate(curvature):
-        by_stamp.setdefault(sample.stamp, index)
+    # The first sample of each stamp (the last written wins, so they are written from the end).
+    by_stamp = {curvature[index][0].stamp: index for index in range(len(curvature) - 1, -1, -1)}
     # When the node ran each recorded period: (its clock, the publish time of its outputs, the
     # reference it used after clamping).
     ran = {e.stamp: (r.stamp, r.publish_time, r.values)
@@ -536,18 +541,28 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                   hold=_number(params, 'feedback_hold', 0.0))
         schedule = PeriodSchedule(rate)
         model_used: Sample | None = None
-        for sample, kappa in curvature[first:]:
-            if sample.stamp > last_stamp:
+        in_span = []
+        for item in itertools.islice(curvature, first, None):
+            if item[0].stamp > last_stamp:
                 break
+            in_span.append(item)
+        clocks = session.times_of([sample for sample, _ in in_span])
+        for (sample, kappa), clock in zip(in_span, clocks, strict=True):
             period = ran.get(sample.stamp)
             used: tuple[float, ...] | None = None
             if period is not None:
                 now, handled, used = period
             else:
-                clock = session.time_of(sample.publish_time, sample.log_time)
                 if clock is None:
                     continue
                 now, handled = clock, sample.publish_time
+            if bisect_right(reference_keys, handled) == 0:
+                continue  # no reference yet: the node ran nothing (_held_reference)
+            dt = schedule.on_sample(now)
+            if dt is None:
+                continue
+            # The model and reference matter only where a period runs (the model only to that
+            # period's step and reference clamp): looked up there.
             model = _latest(models, model_keys, handled)
             if model is not None and model is not model_used:
                 radius, length, learned = model.values[0], model.values[1], model.values[2]
@@ -556,11 +571,7 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                          spec.skin.actuators)
                 model_used = model
             reference = _held_reference(law, references, reference_keys, handled, used)
-            if reference is None:
-                continue
-            dt = schedule.on_sample(now)
-            if dt is None:
-                continue
+            assert reference is not None
             out = law.step((reference.values[0], reference.values[1]), kappa, dt)
             periods += 1
             replayed.add(sample.stamp)
@@ -612,26 +623,54 @@ def _settings(params: dict[str, Any]) -> SequenceSettings:
 
 def _events(session: Session, segment: SegmentStreams,
             curvature: list[tuple[Sample, tuple[float, float]]], start: int,
-            end: int) -> Iterator[tuple[int, int, str, Any]]:
+            end: int) -> list[tuple[int, int, str, Any]]:
     """
-    Yield the learner's inputs published in [start, end] ns, in publish order, with times.
+    Return the learner's inputs published in [start, end] ns, in publish order, with times.
 
     As the learner times them: a curvature by its stamp (its raw sample's time), a pressure by
-    the last /clock published before it (skin_ros.sample_time).
+    the last /clock published before it (skin_ros.sample_time). The two streams are merged as
+    heapq.merge merges them, a curvature first on a tie.
     """
-    def curvatures() -> Iterator[tuple[int, int, str, Any]]:
-        for sample, kappa in curvature:
-            if start <= sample.publish_time <= end:
-                yield sample.stamp, sample.publish_time, 'curvature', kappa
+    curvatures = [(sample.stamp, sample.publish_time, 'curvature', kappa)
+                  for sample, kappa in curvature if start <= sample.publish_time <= end]
+    measured = segment.pressure  # in publish order
+    first = bisect_left(measured, start, key=lambda s: s.publish_time)
+    last = bisect_right(measured, end, key=lambda s: s.publish_time)
+    span = [s for s in measured[first:last] if len(s.values) == 4]
+    pressures = [(now, sample.publish_time, 'pressures', sample.values)
+                 for now, sample in zip(session.times_of(span), span, strict=True)
+                 if now is not None]
+    merged = []
+    i = j = 0
+    while i < len(curvatures) and j < len(pressures):
+        if pressures[j][1] < curvatures[i][1]:
+            merged.append(pressures[j])
+            j += 1
+        else:
+            merged.append(curvatures[i])
+            i += 1
+    return merged + curvatures[i:] + pressures[j:]
 
-    def pressures() -> Iterator[tuple[int, int, str, Any]]:
-        for sample in segment.pressure:
-            if start <= sample.publish_time <= end and len(sample.values) == 4:
-                now = session.time_of(sample.publish_time, sample.log_time)
-                if now is not None:
-                    yield now, sample.publish_time, 'pressures', sample.values
 
-    return heapq.merge(curvatures(), pressures(), key=lambda e: e[1])
+def _heard_before(session: Session, segment: SegmentStreams,
+                  curvature: list[tuple[Sample, tuple[float, float]]], until: int) -> Readings:
+    """
+    Return what the learner had last heard of each stream by ``until`` ns (publish time).
+
+    The last of each stream that ``_events`` gives up to then: Readings keeps only those.
+    """
+    readings = Readings()
+    heard = [sample.stamp for sample, _ in curvature if sample.publish_time <= until]
+    if heard:
+        readings.note_curvature(heard[-1] * 1e-9)
+    measured = segment.pressure  # in publish order
+    for index in range(bisect_right(measured, until, key=lambda s: s.publish_time) - 1, -1, -1):
+        sample = measured[index]
+        now = session.time_of(sample.publish_time, sample.log_time)
+        if len(sample.values) == 4 and now is not None:
+            readings.note_pressures(now * 1e-9, sample.values)
+            break
+    return readings
 
 
 def replay_learner(session: Session, segment: SegmentStreams,
@@ -653,13 +692,7 @@ def replay_learner(session: Session, segment: SegmentStreams,
         if start is None:
             continue
         steps = plan_steps([], [], session.experiment.max_pressure)
-        readings = Readings()
-        for now, _, kind, values in _events(session, segment, curvature, 0,
-                                            started.publish_time):
-            if kind == 'curvature':
-                readings.note_curvature(now * 1e-9)
-            else:
-                readings.note_pressures(now * 1e-9, values)
+        readings = _heard_before(session, segment, curvature, started.publish_time)
         sequence = LearningSequence(steps, timeout, geometry[0], geometry[1], spec, settings,
                                     readings=readings)
         events = list(sequence.start(start * 1e-9))

@@ -26,6 +26,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,15 +35,15 @@ from skin_model.filters import DEFAULT_ALPHA, ExponentialFilter
 from skin_model.geometry import rest_geometry, RestGeometry
 from skin_model.kinematics import (
     apply_curvature_offset,
+    curvature_from_lengths,
     CurvatureUnobservableError,
-    estimate_curvature,
     slack_curvature_offset,
     smallest_bend,
     STRETCH_THRESHOLD,
 )
 from skin_model.skin import SENSOR_NAMES, SkinSpec
 from skin_model.units import PSI
-from skin_model.validation import finite, in_range, non_negative, positive
+from skin_model.validation import finite, in_range, non_negative, positive, vector
 
 #: Where the curvature offset goes: each single-sensor axis, or the magnitude (2018 Eq 5).
 OFFSET_MODES = ('per_axis', 'magnitude')
@@ -57,6 +58,9 @@ DEFAULT_MIN_GEOMETRY_SAMPLES = 10
 DEFAULT_REST_SPREAD = 0.3e-3
 #: A measured gauge pressure above this (Pa) means an actuator is pressurised: not at rest.
 DEFAULT_REST_PRESSURE = 0.5 * PSI
+#: Estimate.sensor_problems of a sample whose six readings are all sane.
+_NO_PROBLEMS = ('',) * len(SENSOR_NAMES)
+_ALL_VALID = (True, True, True, True)
 
 
 @dataclass(frozen=True)
@@ -69,12 +73,19 @@ class SensorReading:
     problem: str  # why the reading is not sane, naming the unit; '' when sane
 
 
-@dataclass(frozen=True)
-class Estimate:
-    """What one raw sample gives: six filtered lengths and, when it can be told, the curvature."""
+class Estimate(NamedTuple):
+    """
+    What one raw sample gives: six filtered lengths and, when it can be told, the curvature.
+
+    One is built per raw sample: a NamedTuple, as immutable as a frozen dataclass at a third of
+    its construction cost (about 0.3 against 0.9 us, of some 3.5 us per sample).
+    """
 
     stamp: float  # s, the caller's time of the raw sample
-    sensors: tuple[SensorReading, ...]
+    #: m, filtered, v1..v4, h1, h2; NaN where the reading is not sane.
+    lengths: tuple[float, ...]
+    #: Why each reading is not sane, naming the unit ('' where it is), v1..v4, h1, h2.
+    sensor_problems: tuple[str, ...]
     #: (kappa_x, kappa_y) in 1/m after the offset; None when no curvature may be published.
     curvature: tuple[float, float] | None
     #: How each axis was found ('pair', 'sensor N', 'rest'); empty when there is no curvature.
@@ -83,16 +94,21 @@ class Estimate:
     reason: str
 
     @property
-    def lengths(self) -> tuple[float, ...]:
-        return tuple(s.length for s in self.sensors)
+    def sensors(self) -> tuple[SensorReading, ...]:
+        return tuple(
+            SensorReading(name, length, not problem, problem)
+            for name, length, problem in zip(
+                SENSOR_NAMES, self.lengths, self.sensor_problems, strict=True
+            )
+        )
 
     @property
     def all_sane(self) -> bool:
-        return all(s.sane for s in self.sensors)
+        return not any(self.sensor_problems)
 
     @property
     def problems(self) -> tuple[str, ...]:
-        return tuple(s.problem for s in self.sensors if s.problem)
+        return tuple(p for p in self.sensor_problems if p)
 
 
 def check_reading(calibration: SensorCalibration, name: str, counts: float) -> tuple[float, str]:
@@ -143,31 +159,43 @@ class SegmentEstimator:
         stretch_threshold: float = STRETCH_THRESHOLD,
         stale_timeout: float = DEFAULT_STALE_TIMEOUT,
     ) -> None:
-        self.skin = skin
+        self._skin = skin
         self.configured_offset = (
             None if curvature_offset is None
             else finite('curvature_offset', curvature_offset, '1/m')
         )
-        self._filters = [ExponentialFilter(alpha) for _ in SENSOR_NAMES]
-        self._alpha = self._filters[0].alpha
+        self._alpha = ExponentialFilter(alpha).alpha
+        self._new_filters()
         self.offset_mode = offset_mode
         self.stretch_threshold = stretch_threshold
         self.stale_timeout = stale_timeout
         self._geometry: RestGeometry | None = None
+        self._sensor_radius = math.nan  # m, of the geometry set
         self._offset: float | None = self.configured_offset
         self.last_stamp: float | None = None
 
     # --- settings, each validated with its unit ------------------------------------------------
+    @property
+    def skin(self) -> SkinSpec:
+        """The skin estimated (fixed: its calibrations are bound into the per-sample loop)."""
+        return self._skin
+
     @property
     def alpha(self) -> float:
         return self._alpha
 
     @alpha.setter
     def alpha(self, value: float) -> None:
-        filters = [ExponentialFilter(value) for _ in SENSOR_NAMES]
+        self._alpha = ExponentialFilter(value).alpha
         # A new decay rate starts every channel afresh: mixing two rates has no meaning.
-        self._filters = filters
-        self._alpha = filters[0].alpha
+        self._new_filters()
+
+    def _new_filters(self) -> None:
+        """One filter per sensor, each with its name and calibration (the per-sample loop)."""
+        self._channels = tuple(
+            (name, calibration, ExponentialFilter(self._alpha))
+            for name, calibration in zip(SENSOR_NAMES, self.skin.sensors, strict=True)
+        )
 
     @property
     def offset_mode(self) -> str:
@@ -204,6 +232,14 @@ class SegmentEstimator:
 
     @geometry.setter
     def geometry(self, geometry: RestGeometry | None) -> None:
+        if geometry is not None:
+            # Checked once here, not on every sample (curvature_from_lengths checks nothing).
+            vector('rest_lengths', geometry.rest_lengths, 4, 'm')
+            for index, value in enumerate(geometry.rest_lengths):
+                positive(f'rest_lengths[{index}]', value, 'm')
+            self._sensor_radius = positive(
+                'sensor_radius', geometry.radius + self.skin.sensor_standoff, 'm'
+            )
         self._geometry = geometry
         if self.configured_offset is not None:
             self._offset = self.configured_offset
@@ -252,7 +288,7 @@ class SegmentEstimator:
     # --- per sample ------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the filter state (after stale readings): the next sample passes unfiltered."""
-        for channel in self._filters:
+        for _, _, channel in self._channels:
             channel.reset()
 
     def is_stale(self, now: float) -> bool:
@@ -278,43 +314,47 @@ class SegmentEstimator:
         if self.is_stale(stamp):
             self.reset()
         self.last_stamp = stamp
-        sensors = []
-        for index, (name, calibration) in enumerate(
-            zip(SENSOR_NAMES, self.skin.sensors, strict=True)
-        ):
+        lengths = []
+        problems = _NO_PROBLEMS
+        for index, (name, calibration, channel) in enumerate(self._channels):
             length, problem = check_reading(calibration, name, float(counts[index]))
             if problem:
-                self._filters[index].reset()
-                sensors.append(SensorReading(name, math.nan, False, problem))
+                channel.reset()
+                lengths.append(math.nan)
+                problems = (*problems[:index], problem, *problems[index + 1:])
             else:
-                filtered = self._filters[index].update([length])[0]
-                sensors.append(SensorReading(name, filtered, True, ''))
-        readings = tuple(sensors)
-        if self.geometry is None:
-            return Estimate(stamp, readings, None, ('', ''), 'geometry not learned yet')
-        return self._curvature(stamp, readings, self.geometry)
+                lengths.append(channel.smooth(length))
+        geometry = self._geometry
+        if geometry is None:
+            return Estimate(stamp, tuple(lengths), problems, None, ('', ''),
+                            'geometry not learned yet')
+        return self._curvature(stamp, lengths, problems, geometry)
 
     def _curvature(
-        self, stamp: float, readings: tuple[SensorReading, ...], geometry: RestGeometry
+        self, stamp: float, lengths: list[float], problems: tuple[str, ...],
+        geometry: RestGeometry
     ) -> Estimate:
-        vertical = readings[:4]
-        valid = [s.sane for s in vertical]
-        # An insane sensor is flagged invalid and never read; its rest length stands in so the
-        # length vector stays finite.
-        lengths = [
-            s.length if s.sane else rest
-            for s, rest in zip(vertical, geometry.rest_lengths, strict=True)
-        ]
-        radius = geometry.radius + self.skin.sensor_standoff
+        rest = geometry.rest_lengths
+        valid: Sequence[bool]
+        if problems is _NO_PROBLEMS:  # the usual sample: every reading sane
+            vertical, valid = lengths, _ALL_VALID
+        else:
+            vertical = lengths[:4]
+            valid = [not problem for problem in problems[:4]]
+            for index, ok in enumerate(valid):
+                if not ok:
+                    # An insane sensor is flagged invalid and never read; its rest length stands
+                    # in so the length vector stays finite.
+                    vertical[index] = rest[index]
         try:
-            raw = estimate_curvature(
-                lengths, geometry.rest_lengths, radius, valid, self._stretch_threshold
+            kappa_x, kappa_y, method_x, method_y = curvature_from_lengths(
+                vertical, rest, self._sensor_radius, valid, self._stretch_threshold
             )
         except CurvatureUnobservableError as error:
-            problems = '; '.join(s.problem for s in vertical if s.problem)
-            return Estimate(stamp, readings, None, ('', ''), f'{error} ({problems})')
-        kappa = self.apply_offset(raw.kappa_x, raw.kappa_y, raw.method_x, raw.method_y)
-        return Estimate(stamp, readings, kappa, (raw.method_x, raw.method_y), '')
+            why = '; '.join(p for p in problems[:4] if p)
+            return Estimate(stamp, tuple(lengths), problems, None, ('', ''), f'{error} ({why})')
+        kappa = self.apply_offset(kappa_x, kappa_y, method_x, method_y)
+        return Estimate(stamp, tuple(lengths), problems, kappa, (method_x, method_y), '')
 
     def apply_offset(
         self, kappa_x: float, kappa_y: float, method_x: str, method_y: str

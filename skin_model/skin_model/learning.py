@@ -21,8 +21,6 @@ import enum
 import math
 from typing import Protocol
 
-import numpy as np
-
 from skin_model.actuator import ForceSurface
 from skin_model.defaults import LEARNING_PRESSURES
 from skin_model.kinematics import line_lengths, SENSOR_DIRECTIONS
@@ -181,17 +179,121 @@ class LineFit:
         return self.mean + self.slope * (t - self.mean_time)
 
 
+class WindowLines:
+    """
+    A sliding window of samples (t, (v_1, ..., v_k)) and each channel's least-squares line.
+
+    The lines come from running sums: each sample is added once and trimmed once, so keeping a
+    window's lines costs O(1) per sample where a fit from scratch is a pass over the window per
+    check. Times are taken from ``origin`` (s) and channel i's values from ``offsets[i]`` (None:
+    the first sample's, 0 for one not finite): the sums then hold the window's spread rather
+    than the clock's or the values' size (S_tt = sum t^2 - (sum t)^2 / n keeps only the digits
+    t has beyond it). A value that is not finite is counted, not summed: its channel's mean and
+    slope are NaN while it is in the window. The sums restart exactly whenever the window empties.
+    """
+
+    def __init__(self, origin: float, offsets: Sequence[float] | None = None) -> None:
+        self.origin = finite('origin', origin, 's')
+        self.offsets: tuple[float, ...] = (
+            () if offsets is None
+            else tuple(finite(f'offsets[{i}]', v, '') for i, v in enumerate(offsets))
+        )
+        self._from_first = offsets is None
+        #: The samples in the window, oldest first: (t in s, values as given).
+        self.samples: deque[tuple[float, Sequence[float]]] = deque()
+        self._clear()
+
+    def _clear(self) -> None:
+        channels = len(self.offsets)
+        self.count = 0
+        self._t = 0.0  # sum of t - origin
+        self._tt = 0.0  # sum of (t - origin)^2
+        self._v = [0.0] * channels  # sum of v - offset
+        self._tv = [0.0] * channels  # sum of (t - origin) (v - offset)
+        self._bad = [0] * channels  # values that are not finite
+
+    def add(self, t: float, values: Sequence[float]) -> None:
+        """Take the sample (t s, values) into the window (newest last)."""
+        if self._from_first:
+            self.offsets = tuple(v if math.isfinite(v) else 0.0 for v in values)
+            self._from_first = False
+            self._clear()
+        elif len(values) != len(self.offsets):
+            raise ValueError(f'a sample must have {len(self.offsets)} values (one per channel), '
+                             f'got {len(values)}')
+        self.samples.append((t, values))
+        self._change(t, values, 1)
+
+    def trim(self, horizon: float) -> int:
+        """Drop the samples taken before ``horizon`` (s); return how many."""
+        samples = self.samples
+        dropped = 0
+        while samples and samples[0][0] < horizon:
+            t, values = samples.popleft()
+            self._change(t, values, -1)
+            dropped += 1
+        return dropped
+
+    def _change(self, t: float, values: Sequence[float], sign: int) -> None:
+        count = self.count + sign
+        if count == 0:
+            self._clear()
+            return
+        self.count = count
+        tau = t - self.origin
+        weight = float(sign)
+        self._t += weight * tau
+        self._tt += weight * (tau * tau)
+        v, tv, bad = self._v, self._tv, self._bad
+        index = 0
+        for value, offset in zip(values, self.offsets, strict=False):  # sized in add
+            if math.isfinite(value):
+                d = weight * (value - offset)
+                v[index] += d
+                tv[index] += tau * d
+            else:
+                bad[index] += sign
+            index += 1
+
+    def slope(self, channel: int) -> float:
+        """Return the slope (per s) of channel's line; 0 when the times do not spread."""
+        if self._bad[channel]:
+            return math.nan
+        n = self.count
+        spread = self._tt - self._t * self._t / n
+        if not spread > 0.0:
+            return 0.0
+        return (self._tv[channel] - self._t * self._v[channel] / n) / spread
+
+    def mean(self, channel: int) -> float:
+        """Return channel's mean over the window (NaN while a value not finite is in it)."""
+        if self._bad[channel]:
+            return math.nan
+        return self.offsets[channel] + self._v[channel] / self.count
+
+    def mean_offset(self) -> float:
+        """Return the window's mean time, from ``origin`` (s)."""
+        return self._t / self.count
+
+    def line(self, channel: int, band: float = math.nan) -> LineFit:
+        """Channel's line as a LineFit (its band, which the sums cannot give, as given)."""
+        return LineFit(self.origin + self.mean_offset(), self.mean(channel), self.slope(channel),
+                       band)
+
+
 def fit_line(times: Sequence[float], values: Sequence[float]) -> LineFit:
     """Fit a least-squares line: robust to per-sample noise, the band is the worst residual."""
-    t = np.asarray(times, dtype=np.float64)
-    v = np.asarray(values, dtype=np.float64)
-    if t.size == 0 or t.shape != v.shape:
+    if len(times) == 0 or len(times) != len(values):
         raise ValueError('times and values must be equally long and not empty (s, value)')
-    dt = t - t.mean()
-    denominator = float(np.dot(dt, dt))
-    slope = float(np.dot(dt, v - v.mean()) / denominator) if denominator > 0.0 else 0.0
-    residual = v - v.mean() - slope * dt
-    return LineFit(float(t.mean()), float(v.mean()), slope, float(np.max(np.abs(residual))))
+    t = [float(x) for x in times]
+    v = [float(x) for x in values]
+    lines = WindowLines(t[0])
+    for sample_time, value in zip(t, v, strict=True):
+        lines.add(sample_time, (value,))
+    mean, slope, centre = lines.mean(0), lines.slope(0), lines.mean_offset()
+    band = max(abs(value - (mean + slope * (sample_time - t[0] - centre)))
+               for sample_time, value in zip(t, v, strict=True))
+    return lines.line(0, band)
 
 
 @dataclass(frozen=True)
@@ -206,12 +308,16 @@ class Convergence:
     @property
     def remaining(self) -> float:
         """How far (1/m) the bend still is from its extrapolated final value."""
-        return math.hypot(self.final[0] - self.last[0], self.final[1] - self.last[1])
+        return _remaining(self.last, self.final)
 
     @property
     def magnitude(self) -> float:
         """|kappa_final|, 1/m (2019 Eq 2)."""
         return math.hypot(*self.final)
+
+
+def _remaining(last: tuple[float, float], final: tuple[float, float]) -> float:
+    return math.hypot(final[0] - last[0], final[1] - last[1])
 
 
 def creep_convergence(
@@ -225,20 +331,46 @@ def creep_convergence(
     where the line is the curve's mean, so the extrapolation starts there.
     """
     creep_time = positive('creep_time', creep_time, 's')
-    times = [s[0] for s in samples]
-    fit_x = fit_line(times, [s[1] for s in samples])
-    fit_y = fit_line(times, [s[2] for s in samples])
-    last = times[-1]
-    # The band is the residual vector's largest length, sample by sample.
-    band = max(
-        math.hypot(kx - fit_x.at(t), ky - fit_y.at(t)) for t, kx, ky in samples
+    if not samples:
+        raise ValueError('samples must not be empty (s, 1/m, 1/m)')
+    lines = WindowLines(samples[0][0])
+    for t, kx, ky in samples:
+        lines.add(t, (kx, ky))
+    return _window_convergence(lines, creep_time)
+
+
+def _window_convergence(lines: WindowLines, creep_time: float) -> Convergence:
+    """Extrapolate the creep of the (kappa_x, kappa_y) lines of a window."""
+    last, final, slope = _line_ends(lines, lines.samples[-1][0], creep_time)
+    return Convergence(last, final, slope, _band(lines))
+
+
+def _line_ends(
+    lines: WindowLines, last_time: float, creep_time: float
+) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """Return the lines at ``last_time``, their creep extrapolation and slopes (Convergence)."""
+    mean_x, mean_y = lines.mean(0), lines.mean(1)
+    slope_x, slope_y = lines.slope(0), lines.slope(1)
+    last = last_time - lines.origin - lines.mean_offset()
+    return (
+        (mean_x + slope_x * last, mean_y + slope_y * last),
+        (mean_x + creep_time * slope_x, mean_y + creep_time * slope_y),
+        (slope_x, slope_y),
     )
-    return Convergence(
-        last=(fit_x.at(last), fit_y.at(last)),
-        final=(fit_x.mean + creep_time * fit_x.slope, fit_y.mean + creep_time * fit_y.slope),
-        slope=(fit_x.slope, fit_y.slope),
-        band=band,
-    )
+
+
+def _band(lines: WindowLines) -> float:
+    """Return the largest distance (1/m) of a (t, (kappa_x, kappa_y)) sample from its lines."""
+    mean_x, mean_y = lines.mean(0), lines.mean(1)
+    slope_x, slope_y = lines.slope(0), lines.slope(1)
+    origin, centre = lines.origin, lines.mean_offset()
+    band = 0.0
+    for t, (kx, ky) in lines.samples:
+        offset = t - origin - centre
+        distance = math.hypot(kx - (mean_x + slope_x * offset), ky - (mean_y + slope_y * offset))
+        if distance > band:
+            band = distance
+    return band
 
 
 @dataclass(frozen=True)
@@ -270,31 +402,47 @@ class SettleDetector:
         self.target = tuple(finite(f'target[{i}]', p, 'Pa') for i, p in enumerate(target))
         self.criteria = criteria
         self.started_at = finite('started_at', started_at, 's')
-        self._kappa: deque[tuple[float, float, float]] = deque()
-        self._pressure: deque[tuple[float, Pressures]] = deque()
+        # The windows and their lines, kept as samples come and go (a check is then O(1), but
+        # the band): (t, (kappa_x, kappa_y)) and (t, pressures), oldest first.
+        self._kappa_lines = WindowLines(self.started_at)
+        self._pressure_lines = WindowLines(self.started_at, self.target)
+        self._kappa = self._kappa_lines.samples
+        self._pressure = self._pressure_lines.samples
+        #: |measured - target| (Pa) of each actuator over the window, for the largest.
+        self._deviations: tuple[deque[float], ...] = tuple(deque() for _ in range(4))
 
     def _trim(self, now: float) -> None:
         horizon = now - self.criteria.window
-        while self._kappa and self._kappa[0][0] < horizon:
-            self._kappa.popleft()
-        while self._pressure and self._pressure[0][0] < horizon:
-            self._pressure.popleft()
+        self._kappa_lines.trim(horizon)
+        dropped = self._pressure_lines.trim(horizon)
+        if dropped:
+            d1, d2, d3, d4 = self._deviations
+            for _ in range(dropped):
+                d1.popleft()
+                d2.popleft()
+                d3.popleft()
+                d4.popleft()
 
     def add_curvature(self, stamp: float, kappa_x: float, kappa_y: float) -> None:
         if stamp < self.started_at or not (math.isfinite(kappa_x) and math.isfinite(kappa_y)):
             return
-        self._kappa.append((stamp, kappa_x, kappa_y))
+        self._kappa_lines.add(stamp, (kappa_x, kappa_y))
         self._trim(stamp)
 
     def add_pressures(self, stamp: float, pressures: Sequence[float]) -> None:
         if stamp < self.started_at or len(pressures) != 4:
             return
-        self._pressure.append((stamp, (pressures[0], pressures[1], pressures[2], pressures[3])))
+        values = (pressures[0], pressures[1], pressures[2], pressures[3])
+        self._pressure_lines.add(stamp, values)
+        d1, d2, d3, d4 = self._deviations
+        t1, t2, t3, t4 = self.target
+        d1.append(abs(values[0] - t1))
+        d2.append(abs(values[1] - t2))
+        d3.append(abs(values[2] - t3))
+        d4.append(abs(values[3] - t4))
         self._trim(stamp)
 
-    def _covered(
-        self, samples: Sequence[tuple[float, object]] | Sequence[tuple[float, float, float]]
-    ) -> bool:
+    def _covered(self, samples: Sequence[tuple[float, object]]) -> bool:
         """Enough samples spanning most of the window (sample times jitter)."""
         if len(samples) < self.criteria.min_samples:
             return False
@@ -304,26 +452,52 @@ class SettleDetector:
         """Return the window's fit and creep extrapolation (None until the window is covered)."""
         if not self._covered(self._kappa):
             return None
-        return creep_convergence(self._kappa, self.criteria.creep_time)
+        return _window_convergence(self._kappa_lines, self.criteria.creep_time)
+
+    @property
+    def settled(self) -> bool:
+        """
+        Tell whether the state settled, ``problem() == ''``, the cheapest criteria judged first.
+
+        The remaining distance is O(1) from the window's lines and a bend still creeping fails
+        on it; the pressures take a pass over four windows' deviations and the band a pass over
+        the curvature window, so they come after. problem() names the first criterion not met
+        in the documented order.
+        """
+        if not self._covered(self._kappa):
+            return False
+        last, final, _ = _line_ends(self._kappa_lines, self._kappa[-1][0],
+                                    self.criteria.creep_time)
+        if _remaining(last, final) > self._allowed(math.hypot(*final)):
+            return False
+        if self.pressure_problem():
+            return False
+        return not _band(self._kappa_lines) > self.criteria.band
 
     def allowed_remaining(self, convergence: Convergence) -> float:
         """Return the largest remaining distance (1/m) accepted for this bend."""
-        return max(self.criteria.tolerance * convergence.magnitude, self.criteria.floor)
+        return self._allowed(convergence.magnitude)
+
+    def _allowed(self, magnitude: float) -> float:
+        return max(self.criteria.tolerance * magnitude, self.criteria.floor)
 
     def pressure_problem(self) -> str:
         """Why the measured pressures are not steady at their commands ('' when they are)."""
         if not self._covered(self._pressure):
             return 'measured pressures not yet steady over the window'
+        tolerance = self.criteria.pressure_tolerance
         for index in range(4):
             target = self.target[index]
-            values = [p[index] for _, p in self._pressure]
-            worst = max(values, key=lambda v: abs(v - target))
-            if not math.isfinite(worst) or abs(worst - target) > self.criteria.pressure_tolerance:
+            deviations = self._deviations[index]
+            largest = max(deviations)
+            if not largest <= tolerance:  # NaN too: a failed sensor is not within anything
+                # The first sample that deviates most (max picks the first of equals).
+                worst = self._pressure[deviations.index(largest)][1][index]
                 return (
                     f'actuator {index + 1} measured {worst / PSI:.2f} psi, not within '
-                    f'{self.criteria.pressure_tolerance / PSI:.2f} psi of {target / PSI:.2f} psi'
+                    f'{tolerance / PSI:.2f} psi of {target / PSI:.2f} psi'
                 )
-            rate = abs(fit_line([t for t, _ in self._pressure], values).slope)
+            rate = abs(self._pressure_lines.slope(index))
             if rate > self.criteria.pressure_rate:
                 return (
                     f'actuator {index + 1} pressure still changing at {rate / PSI:.2f} psi/s '
@@ -356,10 +530,6 @@ class SettleDetector:
             )
         return ''
 
-    @property
-    def settled(self) -> bool:
-        return self.problem() == ''
-
     def state(self) -> Settled | None:
         """
         Return the curvature the state converges to, and the window's mean pressures.
@@ -374,17 +544,11 @@ class SettleDetector:
             kx, ky = convergence.final
             remaining = convergence.remaining
         else:
-            kx = float(np.mean([k[1] for k in self._kappa]))
-            ky = float(np.mean([k[2] for k in self._kappa]))
+            kx, ky = self._kappa_lines.mean(0), self._kappa_lines.mean(1)
             remaining = math.nan
         if self._pressure:
-            means = np.mean([p for _, p in self._pressure], axis=0)
-            pressures: Pressures = (
-                float(means[0]),
-                float(means[1]),
-                float(means[2]),
-                float(means[3]),
-            )
+            lines = self._pressure_lines
+            pressures: Pressures = (lines.mean(0), lines.mean(1), lines.mean(2), lines.mean(3))
         else:
             pressures = (math.nan, math.nan, math.nan, math.nan)
         return Settled(kx, ky, pressures, remaining)

@@ -20,6 +20,7 @@ from skin_model.learning import (
     step_sample,
     summarize,
     unsettled_sample,
+    WindowLines,
 )
 from skin_model.stiffness import MIN_CURVATURE, second_moment_solid
 from skin_model.units import PSI
@@ -211,6 +212,75 @@ def test_a_line_fit_by_hand():
     assert fit.at(0.0) == pytest.approx(0.8)
     with pytest.raises(ValueError, match='equally long'):
         fit_line([0.0], [1.0, 2.0])
+
+
+@pytest.mark.parametrize('case', ['creeping', 'oscillating', 'drifting', 'failed sensor'])
+def test_settled_is_exactly_no_problem_on_every_sample(case):
+    # settled judges the criteria cheapest first, problem() in the documented order: the same
+    # verdict on every sample of every kind of stream.
+    rng = np.random.default_rng(7)
+    det = SettleDetector((0.0, TARGET, 0.0, 0.0), SettleCriteria(), started_at=0.0)
+    verdicts = set()
+    for t in np.arange(0.0, 2.5, 0.01):
+        kx, ky = creeping(t)
+        p = filling(t)
+        if case == 'oscillating':
+            kx += 0.2 * math.sin(2 * math.pi * 10.0 * t)
+        elif case == 'drifting':
+            p[1] += 3.0 * PSI * t
+        elif case == 'failed sensor' and 1.0 < t < 1.2:
+            p[3] = math.nan
+        det.add_pressures(t, [v + rng.normal(0.0, 0.05 * PSI) for v in p])
+        det.add_curvature(t, kx + rng.normal(0.0, 0.005), ky)
+        problem = det.problem()
+        assert det.settled == (problem == ''), (t, problem)
+        verdicts.add(' '.join(problem.split()[:3]))
+    # Each stream went through several criteria, and the last one it is judged on.
+    assert {'measured pressures not', 'actuator 2 measured'} <= verdicts
+    assert {'creeping': '', 'oscillating': 'curvature not steady:', 'drifting':
+            'actuator 2 measured', 'failed sensor': 'actuator 4 measured'}[case] in verdicts
+
+
+@pytest.mark.parametrize('clock', [0.0, 1.7e9])  # sim time, and a wall clock's seconds
+def test_a_sliding_window_keeps_the_least_squares_lines(clock):
+    # Samples come and go for 3 s; at every step the running sums give numpy's fit of what
+    # is in the window, also on a wall clock, whose t^2 a plain sum would lose in rounding.
+    rng = np.random.default_rng(3)
+    lines = WindowLines(clock, (5.0, -1.0))
+    for k in range(300):
+        t = clock + 0.01 * k + rng.uniform(0.0, 0.004)
+        lines.add(t, (5.0 + 2.0 * (t - clock) + rng.normal(0.0, 0.1), -1.0 + rng.normal(0.0, 0.1)))
+        before = len(lines.samples)
+        dropped = lines.trim(t - 0.3)
+        assert dropped == before - len(lines.samples) and lines.count == len(lines.samples)
+        assert lines.samples[0][0] >= t - 0.3
+        if len(lines.samples) < 3:
+            continue
+        tau = np.array([s[0] - clock for s in lines.samples])
+        for channel in (0, 1):
+            values = np.array([s[1][channel] for s in lines.samples])
+            slope, _ = np.polyfit(tau, values, 1)
+            assert lines.slope(channel) == pytest.approx(slope, rel=1e-9, abs=1e-9)
+            assert lines.mean(channel) == pytest.approx(values.mean(), rel=1e-12)
+        assert lines.mean_offset() == pytest.approx(tau.mean(), rel=1e-12)
+    assert lines.trim(math.inf) > 0 and lines.count == 0  # emptied: the sums restart from zero
+    lines.add(clock + 1.0, (1.0, 2.0))
+    assert (lines.mean(0), lines.mean(1), lines.slope(0)) == (1.0, 2.0, 0.0)
+    with pytest.raises(ValueError, match=r'must have 2 values \(one per channel\), got 1'):
+        lines.add(clock + 2.0, (1.0,))
+
+
+def test_a_value_that_is_not_finite_spoils_its_channel_only_while_in_the_window():
+    lines = WindowLines(0.0)  # offsets from the first sample
+    lines.add(0.0, (1.0, 1.0))
+    lines.add(0.1, (math.nan, 2.0))
+    lines.add(0.2, (3.0, 3.0))
+    lines.add(0.3, (5.0, 4.0))
+    assert lines.offsets == (1.0, 1.0)
+    assert math.isnan(lines.mean(0)) and math.isnan(lines.slope(0))
+    assert lines.slope(1) == pytest.approx(10.0) and lines.mean(1) == pytest.approx(2.5)
+    assert lines.trim(0.15) == 2  # the NaN left with the sample before it
+    assert lines.mean(0) == pytest.approx(4.0) and lines.slope(0) == pytest.approx(20.0)
 
 
 def test_settle_criteria_are_validated():
