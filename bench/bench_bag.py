@@ -19,7 +19,6 @@ skin_bag costs (issue 11, Performance): replay speed, recorder throughput, play 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 import re
 import signal
@@ -31,12 +30,11 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path[:0] = [str(REPO / 'test'), str(REPO / 'skin_bag'), str(REPO / 'skin_model')]
 
-from graph_harness import Graph  # noqa: E402
+from graph_harness import cpu_seconds, Graph  # noqa: E402
 
 BAG = REPO / 'bags' / 'dragon'
 REPLAY_TARGET = 1000.0
 THROUGHPUT_TARGET = 5000.0
-TICKS = os.sysconf('SC_CLK_TCK')
 #: A bare rclpy node taking the same topics raw and doing nothing with them: what rclpy's executor
 #: costs for the traffic alone, whatever a recorder does on top.
 SUBSCRIBER_NODE = (
@@ -50,11 +48,6 @@ SUBSCRIBER_NODE = (
     'try:\n    rclpy.spin(node)\nexcept BaseException:\n    pass\n')
 IDLE_NODE = ('import rclpy\nrclpy.init()\nnode = rclpy.create_node("idle_baseline")\n'
              'try:\n    rclpy.spin(node)\nexcept BaseException:\n    pass\n')
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
 
 
 def bench_replay() -> None:

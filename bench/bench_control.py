@@ -32,7 +32,7 @@ sys.path.insert(0, str(HERE.parent / 'test'))
 
 from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-from graph_harness import Graph  # noqa: E402
+from graph_harness import cpu_seconds, Graph  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
@@ -179,6 +179,16 @@ def cost_per_cycle() -> None:
         ros.close()
 
 
+def _chain_cpu(processes, measure) -> float:
+    """CPU the processes took while ``measure()`` ran, in cores (s of CPU per s)."""
+    def total() -> float:
+        return sum(cpu_seconds(p.pid) or 0.0 for p in processes)
+
+    before, began = total(), time.monotonic()
+    measure()
+    return (total() - before) / (time.monotonic() - began)
+
+
 def latency(seconds: float = 10.0) -> int:
     def percentiles(values):
         values = np.array(values) * 1e3
@@ -188,11 +198,12 @@ def latency(seconds: float = 10.0) -> int:
         graph = Graph(Path(tmp))
         try:
             probe = graph.probe
-            graph.start('skin_driver', 'driver', name='driver', params={'backend': 'sim'})
-            graph.start('skin_estimation', 'estimator', name='estimator',
-                        namespace='/skin/seg0')
-            graph.start('skin_control', 'controller', name='controller',
-                        params={'mode': 'fb', 'rate': 100.0}, namespace='/skin/seg0')
+            chain = [
+                graph.start('skin_driver', 'driver', name='driver', params={'backend': 'sim'}),
+                graph.start('skin_estimation', 'estimator', name='estimator',
+                            namespace='/skin/seg0'),
+                graph.start('skin_control', 'controller', name='controller',
+                            params={'mode': 'fb', 'rate': 100.0}, namespace='/skin/seg0')]
             reference = probe.node.create_publisher(Vector3Stamped,
                                                     '/skin/seg0/curvature/reference', 10)
             # The command has no stamp; the error that follows it in the same period does. Each
@@ -229,7 +240,7 @@ def latency(seconds: float = 10.0) -> int:
                 assert time.monotonic() < deadline, 'the controller never enabled'
                 probe.spin_for(0.5)
             arrivals.clear()
-            probe.spin_for(seconds)
+            ours_cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
             ours = [(arrival[0] - stamp, arrival[1] - stamp)
                     for stamp, arrival in arrivals.items()]
             hop = [estimated[stamp][0] - stamp for stamp in arrivals if stamp in estimated]
@@ -241,8 +252,8 @@ def latency(seconds: float = 10.0) -> int:
         graph = Graph(Path(tmp))
         try:
             probe = graph.probe
-            for role in ('command', 'relay', 'source'):
-                graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100')
+            chain = [graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100')
+                     for role in ('command', 'relay', 'source')]
             arrivals = {}
             probe.node.create_subscription(
                 Vector3Stamped, '/relay/command',
@@ -253,7 +264,7 @@ def latency(seconds: float = 10.0) -> int:
                 lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
             assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
             arrivals.clear()
-            probe.spin_for(seconds)
+            base_cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
             baseline = [(arrival[0] - stamp, arrival[1] - stamp)
                         for stamp, arrival in arrivals.items()]
             base_hop = [relayed[stamp][0] - stamp for stamp in arrivals if stamp in relayed]
@@ -270,6 +281,9 @@ def latency(seconds: float = 10.0) -> int:
     print(f"control.latency_100Hz to the probe's callback (not a hop of the chain): p50 "
           f'{ours_cb[0]:.2f} / p99 {ours_cb[1]:.2f} ms vs relay {base_cb[0]:.2f} / '
           f'{base_cb[1]:.2f} ms')
+    print(f'control.latency_100Hz CPU of the three processes: {ours_cpu * 100:.0f} % of a core '
+          f'(driver with the plant, estimator, controller) vs relay chain '
+          f'{base_cpu * 100:.0f} %')
     ratio = max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
     verdict = 'ok' if ratio <= 1.15 else 'MISSED'
     print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '

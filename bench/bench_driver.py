@@ -5,7 +5,6 @@ same run; the driver may cost at most 1.5x its CPU. Jitter is measured where use
 arrival period of seg0/sensors/raw at a subscriber in this process.
 """
 
-import os
 from pathlib import Path
 import sys
 import tempfile
@@ -16,18 +15,12 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 
-from graph_harness import Graph  # noqa: E402
+from graph_harness import cpu_seconds, Graph  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0
 WINDOW = 10.0
-TICKS = os.sysconf('SC_CLK_TCK')
-
-
-def cpu_seconds(pid):
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
 
 
 def measure(graph, process, rate):

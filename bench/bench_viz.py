@@ -7,7 +7,6 @@ conversion speed is bag time converted per second of wall time, on a bag of the 
 topics written with rosbags.
 """
 
-import os
 from pathlib import Path
 import sys
 import tempfile
@@ -16,19 +15,13 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
 
-from graph_harness import Graph  # noqa: E402
+from graph_harness import cpu_seconds, Graph  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0
 WINDOW = 10.0
-TICKS = os.sysconf('SC_CLK_TCK')
 BASELINE = HERE / 'viz_baseline.py'
-
-
-def cpu_seconds(pid):
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS
 
 
 def run(rate, which):

@@ -288,6 +288,15 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
         pytest.fail('\n\n'.join(problems))
 
 
+def cpu_seconds(pid: int) -> float | None:
+    """User plus system CPU time of a process, s (/proc/<pid>/stat); None once it is gone."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def _socket_inodes(pid: int) -> set[str]:
     inodes = set()
     fd_dir = Path(f'/proc/{pid}/fd')

@@ -18,7 +18,7 @@ from pathlib import Path
 import statistics
 import time
 
-from graph_harness import REPO
+from graph_harness import cpu_seconds, REPO
 import pytest
 import yaml
 
@@ -78,15 +78,6 @@ def rss_mb(pid: int) -> float | None:
     except OSError:
         return None
     return None
-
-
-def cpu_seconds(pid: int) -> float | None:
-    """User plus system CPU time of a process, s (/proc/<pid>/stat)."""
-    try:
-        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def read_mcap(bag: Path, topics: list[str] | None = None):
