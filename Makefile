@@ -53,9 +53,9 @@ bench: setup
 
 # The reliability soak, not part of make test: the two-segment stack on the simulator at 100 Hz for
 # SKIN_SOAK_MINUTES (default 30) minutes; each node's memory, the loop latency and the bag's lost
-# messages become the soak rows of docs/reliability.md.
+# messages become the soak rows of docs/reliability.md. One run counts: no rerun of a failed soak.
 soak: $(VENV)/.stamp install/.stamp
-	$(ENV) pytest -n 0 -s -m soak test/test_reliability_soak.py $(PYTEST_ARGS)
+	$(ENV) pytest -n 0 --reruns 0 -s -m soak test/test_reliability_soak.py $(PYTEST_ARGS)
 
 # The README's quick start: the two-segment stack on the simulator, learned and tracked, with its
 # bag, report and table in a new folder under sessions/; each on a DDS domain of its own. They
