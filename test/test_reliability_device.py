@@ -49,11 +49,32 @@ class Rig:
         self.diagnostics: list[DiagnosticArray] = []
         helper.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 100)
         self.applied: list[list[float]] = []
+        #: When the driver published each of them (DDS source timestamps, ns of system time).
+        self.applied_at: list[int] = []
         helper.create_subscription(Float64MultiArray, f'{NS}/pressure/applied',
-                                   lambda m: self.applied.append(list(m.data)), 1000)
+                                   self._on_applied, 1000)
         self.raw: list[list[float]] = []
-        helper.create_subscription(Float64MultiArray, f'{NS}/sensors/raw',
-                                   lambda m: self.raw.append(list(m.data)), 1000)
+        self.raw_at: list[int] = []
+        helper.create_subscription(Float64MultiArray, f'{NS}/sensors/raw', self._on_raw, 1000)
+
+    def _on_applied(self, msg, info):
+        self.applied.append(list(msg.data))
+        self.applied_at.append(info['source_timestamp'])
+
+    def _on_raw(self, msg, info):
+        self.raw.append(list(msg.data))
+        self.raw_at.append(info['source_timestamp'])
+
+    @staticmethod
+    def published_after(samples, stamps, since):
+        """
+        Return the samples the driver published after ``since`` (ns of system time), but the first.
+
+        Judged by when the driver published each one (its DDS source timestamp), not by when this
+        process took it: under load, samples published before a change are still queued here
+        after it. The first one published after it may come from the device cycle under way.
+        """
+        return [s for s, at in zip(samples, stamps, strict=True) if at > since][1:]
 
     def status(self, subject):
         self.driver.diagnostics.publish()
@@ -188,9 +209,10 @@ def test_a_sensor_reading_out_of_range_is_nan_and_the_segment_held(ros, reliabil
     rig = Rig(ros)
     assert ros.spin_until(rig.following, 5.0)
     rig.plant.inject(SensorStuck(0, 4, 70000.0))  # beyond the boards' u16 counts
-    mark = len(rig.raw)
-    assert ros.spin_until(lambda: len(rig.raw) > mark + 20, 5.0)
-    samples = rig.raw[mark + 5:]
+    injected = time.time_ns()
+    assert ros.spin_until(
+        lambda: len(rig.published_after(rig.raw, rig.raw_at, injected)) > 20, 5.0)
+    samples = rig.published_after(rig.raw, rig.raw_at, injected)
     published = {s[4] for s in samples if not math.isnan(s[4])}
     status = rig.status('seg0')
     reliability.row('device', 'sensor h1 reads 70000 IC, outside the u16 range (sim)',
@@ -235,10 +257,14 @@ def test_max_pressure_lowered_below_a_held_pressure_is_no_regulator_fault(ros, r
     assert ros.spin_until(rig.following, 5.0)
     rig.command = None  # the commander pauses: the held 150 kPa is what is lowered
     result = rig.driver.set_parameters([Parameter('max_pressure', value=80e3)])[0]
+    changed = time.time_ns()
     assert result.successful, result.reason
     rig.command = [0.0, 0.0, 60e3, 75e3]  # and then commands within the new ceiling
-    mark = len(rig.applied)
     ros.spin_for(TRACKING_TIME + 1.0)
+    # The samples of 150 kPa published before the change were still queued here after it under
+    # load: a mark by count took them for the change's own (one fresh-suite run failed so).
+    after = rig.published_after(rig.applied, rig.applied_at, changed)
+    assert after, 'no pressure/applied published after the change'
     status = rig.status('seg0')
     pressure = float(rig.plant.true_pressures(0)[3])
     reliability.row('device', 'max_pressure lowered at run time from 172 to 80 kPa below a '
@@ -246,4 +272,4 @@ def test_max_pressure_lowered_below_a_held_pressure_is_no_regulator_fault(ros, r
                     f'down and holds {pressure / 1e3:.0f} kPa as commanded; nothing latched',
                     pressure, 'Pa', 80e3 + 10.2e3,
                     ok=not error(status) and 'follow' not in status.message
-                    and max(a[3] for a in rig.applied[mark:]) <= 80e3)
+                    and max(a[3] for a in after) <= 80e3)
