@@ -49,21 +49,21 @@ class Rig:
         self.diagnostics: list[DiagnosticArray] = []
         helper.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 100)
         self.applied: list[list[float]] = []
-        #: When the driver published each of them (DDS source timestamps, ns of system time).
-        self.applied_at: list[int] = []
+        self.applied_at: list[int] = []  # when the driver published each
         helper.create_subscription(Float64MultiArray, f'{NS}/pressure/applied',
-                                   self._on_applied, 1000)
+                                   self._keep(self.applied, self.applied_at), 1000)
         self.raw: list[list[float]] = []
         self.raw_at: list[int] = []
-        helper.create_subscription(Float64MultiArray, f'{NS}/sensors/raw', self._on_raw, 1000)
+        helper.create_subscription(Float64MultiArray, f'{NS}/sensors/raw',
+                                   self._keep(self.raw, self.raw_at), 1000)
 
-    def _on_applied(self, msg, info):
-        self.applied.append(list(msg.data))
-        self.applied_at.append(info['source_timestamp'])
-
-    def _on_raw(self, msg, info):
-        self.raw.append(list(msg.data))
-        self.raw_at.append(info['source_timestamp'])
+    @staticmethod
+    def _keep(values, stamps):
+        """A callback keeping each array and its DDS source timestamp (ns of system time)."""
+        def keep(msg, info):
+            values.append(list(msg.data))
+            stamps.append(info['source_timestamp'])
+        return keep
 
     @staticmethod
     def published_after(samples, stamps, since):
