@@ -12,12 +12,13 @@ give with what the nodes published in the session:
   sample (by stamp);
 - controller (per controller node whose outputs are in the bag, while it was enabled): a
   ``CurvatureController`` on the replayed curvature, the recorded curvature/reference and model,
-  periods scheduled by ``PeriodSchedule`` on each curvature sample at the controller's clock; its
-  feedforward and feedback are compared with the recorded ones, period by period (the error
-  output's stamp names the sample). The controller's clock is an input the bag does not hold
-  outright: where the node ran a period on a sample, its clock and the moment it ran are its
-  outputs' stamp and publish time (the reference and model it had are the last published
-  before that moment); on the other samples, the last /clock published before the sample;
+  periods scheduled by ``PeriodSchedule`` on each curvature sample at the controller's clock (a
+  sample after a reference step runs one, unless the node ran none there: then it had not taken
+  the step yet); its feedforward and feedback are compared with the recorded ones, period by
+  period (the error output's stamp names the sample). The controller's clock is an input the
+  bag does not hold outright: where the node ran a period on a sample, its clock and the moment
+  it ran are its outputs' stamp and publish time (the reference and model it had are the last
+  published before that moment); on the other samples, the last /clock published before the sample;
 - learner (per segment, for each time the learner held the actuators, actuation/owner): a
   ``LearningSequence`` with the learner's settings and the default goal, started at its first
   command, on the replayed curvature (timed by its stamps, as the learner times it) and the
@@ -42,6 +43,7 @@ import time
 from typing import Any
 
 from skin_bag.session import NS_PER_S, Sample, SegmentStreams, Session, SessionError
+from skin_model.actuator import ForceSurface
 from skin_model.control import (
     ControlModel,
     CurvatureController,
@@ -496,6 +498,16 @@ def _held_reference(law: CurvatureController, references: Sequence[Sample],
     return references[index]
 
 
+def _take_model(law: CurvatureController, model: Sample | None, current: Sample | None,
+                fixed: float | None, actuators: tuple[ForceSurface, ...]) -> Sample | None:
+    """Give ``law`` the recorded ``model`` (K_b ``fixed`` if given) unless it has it already."""
+    if model is None or model is current:
+        return current
+    radius, length, learned = model.values[0], model.values[1], model.values[2]
+    law.model = ControlModel(radius, length, learned if fixed is None else fixed, actuators)
+    return model
+
+
 def replay_controller(session: Session, segment: SegmentStreams, node: str,
                       outputs: dict[str, list[Sample]],
                       curvature: list[tuple[Sample, tuple[float, float]]]) -> ControllerReplay:
@@ -508,6 +520,7 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
     rate = _number(params, 'rate', DEFAULT_RATE)
     stiffness_source = str(params.get('stiffness_source', 'learned'))
     fixed = _number(params, 'bending_stiffness', math.nan)
+    stiffness = fixed if stiffness_source == 'fixed' else None
     errors = outputs.get('error', [])
     references = segment.reference
     reference_keys = [s.publish_time for s in references]
@@ -547,32 +560,41 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                 break
             in_span.append(item)
         clocks = session.times_of([sample for sample, _ in in_span])
+        taken: Sample | None = None  # the reference the last replayed period used
         for (sample, kappa), clock in zip(in_span, clocks, strict=True):
             period = ran.get(sample.stamp)
-            used: tuple[float, ...] | None = None
             if period is not None:
                 now, handled, used = period
             else:
                 if clock is None:
                     continue
                 now, handled = clock, sample.publish_time
-            if bisect_right(reference_keys, handled) == 0:
+            index = bisect_right(reference_keys, handled)
+            if index == 0:
                 continue  # no reference yet: the node ran nothing (_held_reference)
-            dt = schedule.on_sample(now)
+            # The model matters only where a period runs (to its step and reference clamp): it
+            # is looked up there, and before the reference where that is matched by its clamp.
+            if period is not None:
+                model_used = _take_model(law, _latest(models, model_keys, handled), model_used,
+                                         stiffness, spec.skin.actuators)
+                reference = _held_reference(law, references, reference_keys, handled, used)
+            else:
+                reference = references[index - 1]
+                values = reference.values
+                if taken is not None and schedule.steps((values[0], values[1])):
+                    # A step would have run a period on this sample and the node ran none: it
+                    # had not taken the step yet (its executor ran the curvature first).
+                    reference = taken
+            assert reference is not None
+            kappa_ref = (reference.values[0], reference.values[1])
+            dt = schedule.on_sample(now, kappa_ref)
             if dt is None:
                 continue
-            # The model and reference matter only where a period runs (the model only to that
-            # period's step and reference clamp): looked up there.
-            model = _latest(models, model_keys, handled)
-            if model is not None and model is not model_used:
-                radius, length, learned = model.values[0], model.values[1], model.values[2]
-                law.model = ControlModel(radius, length,
-                                         fixed if stiffness_source == 'fixed' else learned,
-                                         spec.skin.actuators)
-                model_used = model
-            reference = _held_reference(law, references, reference_keys, handled, used)
-            assert reference is not None
-            out = law.step((reference.values[0], reference.values[1]), kappa, dt)
+            if period is None:
+                model_used = _take_model(law, _latest(models, model_keys, handled), model_used,
+                                         stiffness, spec.skin.actuators)
+            taken = reference
+            out = law.step(kappa_ref, kappa, dt)
             periods += 1
             replayed.add(sample.stamp)
             recorded = recorded_fb.get(sample.stamp)

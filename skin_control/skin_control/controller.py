@@ -213,7 +213,7 @@ class Controller(SkinNode):
         now = self.get_clock().now()
         self.curvature_at = now
         if self.enabled:
-            self._step(now, self.schedule.on_sample(now.nanoseconds))
+            self._step(now, self.schedule.on_sample(now.nanoseconds, self.reference))
 
     def _on_reference(self, msg: Vector3Stamped) -> None:
         try:
@@ -282,8 +282,10 @@ class Controller(SkinNode):
 
     # --- the control period -------------------------------------------------------------------
     # A period runs on the curvature sample that makes it due (PeriodSchedule), so a command
-    # follows its sample within the processing time, not a timer's phase; the timer at ``rate``
-    # vents on stale curvature and runs a period itself when samples come slower than the rate.
+    # follows its sample within the processing time, not a timer's phase, and on the first sample
+    # after a step of the reference, so a step waits a sample (10 ms at 100 Hz), not up to a
+    # period; the timer at ``rate`` vents on stale curvature and runs a period itself when
+    # samples come slower than the rate.
     def _tick(self) -> None:
         if not self.enabled:
             return
@@ -300,7 +302,7 @@ class Controller(SkinNode):
             self.schedule.reset()
             return
         now = self.get_clock().now()
-        self._step(now, self.schedule.on_check(now.nanoseconds))
+        self._step(now, self.schedule.on_check(now.nanoseconds, self.reference))
 
     def _step(self, now: Time, dt: float | None) -> None:
         if dt is None:

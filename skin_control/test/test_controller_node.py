@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
@@ -136,6 +137,27 @@ def test_feedforward_commands_the_model_and_outputs_are_published(ros):
     segment.model(stiffness=0.105)
     stiffer = feedforward_pressures(1.2, -0.4, 0.105, R, L, SURFACES)
     assert ros.spin_until(lambda: segment.driver.commands[-1][1] == pytest.approx(stiffer), 3.0)
+
+
+def test_a_reference_step_is_commanded_on_the_next_sample_not_the_next_period(ros):
+    segment, controller = start(ros, mode='ff', rate=1.0)  # a period of 1 s, samples at 100 Hz
+    periods = []  # (monotonic s, feedforward Pa): one per period
+    ros.helper.create_subscription(Float64MultiArray, f'{NS}/controller/feedforward',
+                                   lambda m: periods.append((time.monotonic(), list(m.data))),
+                                   10)
+    ready(ros, segment, controller, reference=(0.5, 0.0))
+    assert segment.enable().success
+    # Two periods on the held reference (the first sample, then half a period early).
+    assert ros.spin_until(lambda: len(periods) >= 2, 3.0)
+    second = periods[1][0]
+    segment.reference(1.0, 0.0)
+    stepped = feedforward_pressures(1.0, 0.0, 0.065, R, L, SURFACES)
+    assert ros.spin_until(lambda: len(periods) >= 3, 3.0)
+    # The grid's next period is a whole period after the second: this one is the step's own.
+    when, feedforward = periods[2]
+    assert feedforward == pytest.approx(stepped)
+    assert when - second < 0.9, f'the step waited {when - second:.2f} s for the grid'
+    assert segment.driver.commands[-1][1] == pytest.approx(stepped)
 
 
 def test_fixed_stiffness_uses_the_generalized_60_by_default(ros):

@@ -55,3 +55,38 @@ def test_a_clock_that_does_not_move_runs_nothing_and_reset_starts_afresh():
 def test_the_rate_is_checked_with_its_unit():
     with pytest.raises(ValueError, match='rate.*Hz'):
         PeriodSchedule(0.0)
+
+
+def test_a_step_of_a_held_reference_runs_a_period_on_the_next_sample_and_keeps_the_grid():
+    schedule = PeriodSchedule(10.0)
+    ran = []
+    for t in range(0, 400, 10):
+        reference = (0.0, 0.0) if t < 170 else (1.0, 0.0)  # steps between two periods
+        if schedule.on_sample(t * MS, reference) is not None:
+            ran.append(t)
+    # 0, 50, 150 on the grid; 170 for the step; then the grid again, not restarted from 170.
+    assert ran == [0, 50, 150, 170, 250, 350]
+
+
+def test_a_reference_that_moves_every_period_is_taken_on_the_grid():
+    schedule = PeriodSchedule(10.0)
+    ran = []
+    for t in range(0, 600, 10):
+        ramp = (t * 1e-3, 0.0)  # a new value on every sample: never held, never a step
+        if schedule.on_sample(t * MS, ramp) is not None:
+            ran.append(t)
+    assert ran == [0, 50, 150, 250, 350, 450, 550]
+
+
+def test_a_step_is_judged_against_the_reference_the_last_two_periods_used():
+    schedule = PeriodSchedule(10.0)
+    assert not schedule.steps((1.0, 0.0))  # nothing ran yet
+    schedule.on_sample(0, (0.0, 0.0))
+    assert not schedule.steps((1.0, 0.0))  # one period is no hold
+    schedule.on_sample(50 * MS, (0.0, 0.0))
+    assert schedule.steps((1.0, 0.0)) and not schedule.steps((0.0, 0.0))
+    assert not schedule.steps(None)
+    assert schedule.on_sample(60 * MS, (1.0, 0.0)) == pytest.approx(0.01)
+    assert not schedule.steps((0.0, 0.0))  # stepping back at once is no step of a held value
+    schedule.reset()
+    assert not schedule.steps((5.0, 0.0))
