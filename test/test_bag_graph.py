@@ -209,6 +209,17 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
     offset = (first.log_time - session.bag.start) / 1e9 - 0.05
     recorded = {s.stamp: s.values for s in segment.curvature}
     live = graph.probe.collect(Vector3Stamped, '/dragon/seg0/curvature', STREAM_QOS)
+    # Judged from the first recorded curvature on: the recorder subscribes to a topic when
+    # discovery shows it, so a bag may lack an estimator's first curvatures (bags/dragon: its
+    # first is 2.5 s after the first raw sample the estimator took; its rest window took 1 s).
+    first_recorded = min(recorded)
+
+    def stamp_ns(msg) -> int:
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    def judged(messages):
+        return [m for m in messages if stamp_ns(m) >= first_recorded]
+
     # The experiment the recorder stored with the bag (the session's own file is gone).
     experiment = graph.log_dir / 'experiment.yaml'
     experiment.write_text(session.bag.custom_data['skin_bag.experiment'])
@@ -219,10 +230,11 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
                          '--start-offset', f'{offset:.3f}', '--wait-for-subscribers',
                          name='play')
     # 8 s of session: rest, then the first learning steps bend the segment to ~2 1/m.
-    assert graph.probe.spin_until(lambda: len(live) >= 800, 40.0), \
+    assert graph.probe.spin_until(lambda: len(judged(live)) >= 800, 40.0), \
         f'{len(live)} curvature samples\n{player.stderr()}'
     player.stop()
-    stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in live]
+    live = judged(live)
+    stamps = [stamp_ns(m) for m in live]
     same = [(m, s) for m, s in zip(live, stamps, strict=True) if s in recorded]
     # A raw sample handled before the /clock played just ahead of it (another topic, so another
     # queue: a loaded machine can take them in either order) is timed by the clock before.

@@ -143,8 +143,10 @@ def test_ff_fb_ties_learned_ff(runs, robot):
     """
     Only half of 2019's "ff_fb beats both" reproduces: it beats fb (above), and ties learned ff.
 
-    The feedback finds nothing left to correct in what the estimator sees (see CALIBRATED). Over
-    repeated runs the ratio ff_fb / ff was 0.79-1.06; the bound is that spread, not a finding.
+    The feedback finds nothing left to correct in what the estimator sees (see CALIBRATED). Since
+    a step runs its own period (PeriodSchedule.steps) the ratio ff_fb / ff was 0.84-1.04 over six
+    runs; before, each run's steps waited one random 0-100 ms for the 10 Hz grid and the ratio
+    was 0.79-1.41 (1.40 failed CI). The bound is that spread, not a finding.
     """
     assert error(runs, robot, 'ff_fb') < 1.25 * error(runs, robot, 'ff')
 

@@ -17,13 +17,13 @@ staircase:
 phases:
 - kind: learning
   segment: seg0
-  start: 4.96
-  end: 15.57
+  start: 0.0
+  end: 11.79
   controller: ''
 - kind: tracking
   segment: seg0
-  start: 15.68
-  end: 30.68
+  start: 11.9
+  end: 26.9
   controller: /dragon/seg0/ff_fb
 metrics:
   tracking:
@@ -32,28 +32,28 @@ metrics:
       estimated:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.1050637050234478
-        rms_error: 0.2908204862508123
-        settling_time: 0.23374999999999954
-        settling_time_median: 0.2199999999999992
-        overshoot: 0.04034267794633739
-        steady_error: 0.0515460978653165
+        error_per_second: 0.08960424722290261
+        rms_error: 0.26493993691107365
+        settling_time: 0.20500000000000027
+        settling_time_median: 0.20000000000000018
+        overshoot: 0.028982203689606023
+        steady_error: 0.04877786493724334
         steps: 8
         settled: 8
       truth:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.12030043201302942
-        rms_error: 0.28145001581952517
-        settling_time: 0.2987499999999995
-        settling_time_median: 0.2999999999999994
-        overshoot: 0.002291449380775634
-        steady_error: 0.04147790403856153
+        error_per_second: 0.10592873035801778
+        rms_error: 0.2560347599994963
+        settling_time: 0.26750000000000046
+        settling_time_median: 0.2700000000000007
+        overshoot: 0.0022834443288879402
+        steady_error: 0.04138689426157576
         steps: 8
         settled: 8
   learned:
     seg0:
-      bending_stiffness: 0.06573005490044695
-      std: 0.0025265547842278297
-      ci95: 0.001605296323278568
+      bending_stiffness: 0.06586948946850858
+      std: 0.0023074072978893547
+      ci95: 0.0014660566534043953
       samples: 12

@@ -6,53 +6,98 @@ rosbag2_bagfile_information:
     skin_bag.drops_by_topic: '{}'
     skin_bag.experiment: "robot: smooth\nsegments:\n- material: smooth_sil_935\n \
       \ name: seg0\n  skin: paper_2019\nsim:\n  segments:\n  - true_material: smooth_sil_935\n"
-    skin_bag.experiment_source: /tmp/skin_bag_smooth_lxrvixzv/smooth.yaml
+    skin_bag.experiment_source: /tmp/skin_bag_smooth_wbgrbchm/smooth.yaml
     skin_bag.parameters: '{"/reference": {"amplitude_x": 1.0, "amplitude_y": 1.0,
-      "autostart": false, "axes": ["x", "y"], "config": "/tmp/skin_bag_smooth_lxrvixzv/smooth.yaml",
+      "autostart": false, "axes": ["x", "y"], "config": "/tmp/skin_bag_smooth_wbgrbchm/smooth.yaml",
       "csv": "", "duration": 30.0, "dwell": 1.5, "interpolate": false, "levels": 1,
       "loop": false, "period": 10.0, "points": [0.0, 0.0, 0.0], "profile": "staircase",
       "rate": 20.0, "scales": [1.0], "segments": [""], "start_type_description_service":
       true, "step": 1.0, "use_sim_time": true}, "/smooth/driver": {"backend": "sim",
-      "baudrate": 115200, "command_timeout": 0.0, "config": "/tmp/skin_bag_smooth_lxrvixzv/smooth.yaml",
+      "baudrate": 115200, "command_timeout": 0.0, "config": "/tmp/skin_bag_smooth_wbgrbchm/smooth.yaml",
       "i2c_bus": "/dev/i2c-1", "max_missed": 3, "max_pressure": 0.0, "port": "/dev/ttyACM0",
       "publish_clock": true, "rate": 100.0, "reconnect_max": 2.0, "reply_timeout":
       0.1, "seed": 7, "start_type_description_service": true, "time_scale": 1.0, "use_sim_time":
-      false}, "/smooth/seg0/estimator": {"alpha": 0.8, "config": "/tmp/skin_bag_smooth_lxrvixzv/smooth.yaml",
+      false}, "/smooth/seg0/estimator": {"alpha": 0.8, "config": "/tmp/skin_bag_smooth_wbgrbchm/smooth.yaml",
       "geometry_duration": 1.0, "min_geometry_samples": 10, "offset_mode": "per_axis",
       "rest_pressure": 3447.3785, "segment": "", "stale_timeout": 0.5, "start_type_description_service":
       true, "stretch_threshold": 0.0015, "use_sim_time": true}, "/smooth/seg0/ff_fb":
-      {"bending_stiffness": 0.06, "config": "/tmp/skin_bag_smooth_lxrvixzv/smooth.yaml",
-      "feedback_hold": 0.4, "kd": 34.473785, "kp": 5171.06775, "mode": "ff_fb", "rate":
-      10.0, "segment": "", "stale_after": 0.3, "start_type_description_service": true,
-      "stiffness_source": "learned", "use_sim_time": true}, "/smooth/seg0/learner":
-      {"check_rate": 10.0, "config": "/tmp/skin_bag_smooth_lxrvixzv/smooth.yaml",
-      "creep_time": 2.0, "pressure_rate": 13789.514, "pressure_tolerance": 13789.514,
-      "rest_timeout": 3.0, "segment": "", "settle_band": 0.1, "settle_floor": 0.02,
-      "settle_timeout": 3.0, "settle_tolerance": 0.03, "settle_window": 0.3, "stale_timeout":
-      0.5, "start_type_description_service": true, "use_sim_time": true, "vent_pressure":
-      3447.3785}, "/test_probe": {"start_type_description_service": true, "use_sim_time":
-      false}}'
+      {"adapt": false, "adapt_forgetting": 0.98, "adapt_max_step": 0.05, "bending_stiffness":
+      0.06, "config": "/tmp/skin_bag_smooth_wbgrbchm/smooth.yaml", "feedback_hold":
+      0.4, "kd": 34.473785, "kp": 5171.06775, "mode": "ff_fb", "rate": 10.0, "segment":
+      "", "stale_after": 0.3, "start_type_description_service": true, "stiffness_source":
+      "learned", "use_sim_time": true}, "/smooth/seg0/learner": {"check_rate": 10.0,
+      "config": "/tmp/skin_bag_smooth_wbgrbchm/smooth.yaml", "creep_time": 2.0, "pressure_rate":
+      13789.514, "pressure_tolerance": 13789.514, "rest_timeout": 3.0, "segment":
+      "", "settle_band": 0.1, "settle_floor": 0.02, "settle_timeout": 3.0, "settle_tolerance":
+      0.03, "settle_window": 0.3, "stale_timeout": 0.5, "start_type_description_service":
+      true, "use_sim_time": true, "vent_pressure": 3447.3785}, "/test_probe": {"start_type_description_service":
+      true, "use_sim_time": false}}'
   duration:
-    nanoseconds: 38454679385
+    nanoseconds: 29999762830
   files:
   - duration:
-      nanoseconds: 38454679385
-    message_count: 16275
+      nanoseconds: 29999762830
+    message_count: 15602
     path: smooth_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797320685221587332
-  message_count: 16275
+      nanoseconds_since_epoch: 1797342369563377448
+  message_count: 15602
   relative_file_paths:
   - smooth_0.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1797320685221587332
+    nanoseconds_since_epoch: 1797342369563377448
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 205
+  - message_count: 175
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
@@ -72,30 +117,30 @@ rosbag2_bagfile_information:
       type: diagnostic_msgs/msg/DiagnosticArray
       type_description_hash: 
         RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-  - message_count: 617
+  - message_count: 5
     topic_metadata:
-      name: /smooth/seg0/curvature/reference
+      name: /smooth/seg0/actuation/owner
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
           sec: 9223372036
         depth: 0
-        durability: volatile
+        durability: transient_local
         history: unknown
         lifespan:
           nsec: 854775807
           sec: 9223372036
-        liveliness: automatic
+        liveliness: manual_by_topic
         liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
+          nsec: 0
+          sec: 1
         reliability: reliable
       serialization_format: cdr
-      type: geometry_msgs/msg/Vector3Stamped
+      type: std_msgs/msg/String
       type_description_hash: 
-        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-  - message_count: 2978
+        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 2853
     topic_metadata:
       name: /clock
       offered_qos_profiles:
@@ -118,7 +163,7 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 2978
+  - message_count: 2853
     topic_metadata:
       name: /smooth/seg0/sensors/raw
       offered_qos_profiles:
@@ -141,7 +186,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 2978
+  - message_count: 2853
     topic_metadata:
       name: /smooth/seg0/pressure/measured
       offered_qos_profiles:
@@ -164,7 +209,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 2978
+  - message_count: 2853
     topic_metadata:
       name: /smooth/seg0/ground_truth/curvature
       offered_qos_profiles:
@@ -187,16 +232,16 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
         RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-  - message_count: 5
+  - message_count: 570
     topic_metadata:
-      name: /smooth/seg0/actuation/owner
+      name: /smooth/seg0/curvature/reference
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
           sec: 9223372036
         depth: 0
-        durability: transient_local
+        durability: volatile
         history: unknown
         lifespan:
           nsec: 854775807
@@ -207,9 +252,9 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: std_msgs/msg/String
+      type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
-        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
   - message_count: 2
     topic_metadata:
       name: /smooth/seg0/model
@@ -229,11 +274,64 @@ rosbag2_bagfile_information:
           nsec: 854775807
           sec: 9223372036
         reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       serialization_format: cdr
       type: skin_interfaces/msg/SegmentModel
       type_description_hash: 
         RIHS01_2d2bd368c77b9a19294d92d2d90a6ec24d06da594789c9503d2d230a556040ef
-  - message_count: 2677
+  - message_count: 250
+    topic_metadata:
+      name: /smooth/seg0/pressure/command
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64MultiArray
+      type_description_hash: 
+        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
+  - message_count: 2547
     topic_metadata:
       name: /smooth/seg0/curvature
       offered_qos_profiles:
@@ -279,45 +377,7 @@ rosbag2_bagfile_information:
       type: skin_interfaces/msg/SegmentGeometry
       type_description_hash: 
         RIHS01_b9f46a126cd5c7fd3f246a7489025d7cf3e7fdf580b8ce3e7b689fe1bf3956c3
-  - message_count: 244
-    topic_metadata:
-      name: /smooth/seg0/pressure/command
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: std_msgs/msg/Float64MultiArray
-      type_description_hash: 
-        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 153
+  - message_count: 160
     topic_metadata:
       name: /smooth/seg0/ff_fb/error
       offered_qos_profiles:
@@ -340,53 +400,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
         RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-  - message_count: 153
-    topic_metadata:
-      name: /smooth/seg0/ff_fb/feedback
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: std_msgs/msg/Float64MultiArray
-      type_description_hash: 
-        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 153
-    topic_metadata:
-      name: /smooth/seg0/ff_fb/feedforward
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: std_msgs/msg/Float64MultiArray
-      type_description_hash: 
-        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 153
+  - message_count: 160
     topic_metadata:
       name: /smooth/seg0/ff_fb/reference
       offered_qos_profiles:
@@ -409,4 +423,50 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
         RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
+  - message_count: 160
+    topic_metadata:
+      name: /smooth/seg0/ff_fb/feedforward
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64MultiArray
+      type_description_hash: 
+        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
+  - message_count: 160
+    topic_metadata:
+      name: /smooth/seg0/ff_fb/feedback
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64MultiArray
+      type_description_hash: 
+        RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
   version: 9

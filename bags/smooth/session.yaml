@@ -17,13 +17,13 @@ staircase:
 phases:
 - kind: learning
   segment: seg0
-  start: 6.06
-  end: 17.05
+  start: 0.0
+  end: 13.34
   controller: ''
 - kind: tracking
   segment: seg0
-  start: 17.15
-  end: 32.15
+  start: 13.44
+  end: 28.44
   controller: /smooth/seg0/ff_fb
 metrics:
   tracking:
@@ -32,28 +32,28 @@ metrics:
       estimated:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.12962558641635843
-        rms_error: 0.3276252626403893
-        settling_time: 0.28125000000000044
-        settling_time_median: 0.2700000000000006
-        overshoot: 0.033127931432051616
-        steady_error: 0.04741853525309292
+        error_per_second: 0.09465700541156462
+        rms_error: 0.26857837301352355
+        settling_time: 0.2112499999999999
+        settling_time_median: 0.2050000000000004
+        overshoot: 0.04395146935361072
+        steady_error: 0.05184265014002121
         steps: 8
         settled: 8
       truth:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.14181506571491914
-        rms_error: 0.31671976931258633
-        settling_time: 0.34875000000000056
-        settling_time_median: 0.3450000000000015
-        overshoot: 0.0017800294397658512
-        steady_error: 0.04018528746209308
+        error_per_second: 0.10807921524961972
+        rms_error: 0.2576879739165937
+        settling_time: 0.28375000000000006
+        settling_time_median: 0.2800000000000006
+        overshoot: 0.0017492579498916694
+        steady_error: 0.03984270082965568
         steps: 8
         settled: 8
   learned:
     seg0:
-      bending_stiffness: 0.1049940059893127
-      std: 0.0038326748290706814
-      ci95: 0.0024351654077866517
+      bending_stiffness: 0.1052820248417889
+      std: 0.004001218916803733
+      ci95: 0.0025422532121110284
       samples: 12

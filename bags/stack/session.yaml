@@ -19,23 +19,23 @@ staircase:
 phases:
 - kind: learning
   segment: seg0
-  start: 3.57
-  end: 13.21
+  start: 7.42
+  end: 17.69
   controller: ''
 - kind: learning
   segment: seg1
-  start: 13.21
-  end: 23.34
+  start: 17.69
+  end: 28.56
   controller: ''
 - kind: tracking
   segment: seg0
-  start: 23.48
-  end: 38.48
+  start: 28.68
+  end: 43.68
   controller: /stack/seg0/ff_fb
 - kind: tracking
   segment: seg1
-  start: 23.48
-  end: 38.48
+  start: 28.68
+  end: 43.68
   controller: /stack/seg1/ff_fb
 metrics:
   tracking:
@@ -44,23 +44,23 @@ metrics:
       estimated:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.07963948958963712
-        rms_error: 0.22298814080136434
-        settling_time: 0.20374999999999968
-        settling_time_median: 0.20999999999999908
-        overshoot: 0.05350369171460523
-        steady_error: 0.044247321020452146
+        error_per_second: 0.06708711454838542
+        rms_error: 0.20039934312260582
+        settling_time: 0.16999999999999973
+        settling_time_median: 0.16000000000000025
+        overshoot: 0.06545677132229644
+        steady_error: 0.03952345186887607
         steps: 8
         settled: 8
       truth:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.08388450975761261
-        rms_error: 0.20931811957097818
-        settling_time: 0.2674999999999998
-        settling_time_median: 0.2450000000000001
-        overshoot: 0.0014402120068745343
-        steady_error: 0.035452660819979956
+        error_per_second: 0.07170875969095035
+        rms_error: 0.1864718227673685
+        settling_time: 0.23374999999999968
+        settling_time_median: 0.22999999999999932
+        overshoot: 0.001450128084965474
+        steady_error: 0.03495559509083255
         steps: 8
         settled: 8
     seg1:
@@ -68,33 +68,33 @@ metrics:
       estimated:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.0706048735497166
-        rms_error: 0.2038669477824408
-        settling_time: 0.17624999999999996
-        settling_time_median: 0.17999999999999972
-        overshoot: 0.057916492797506436
-        steady_error: 0.05399902736973761
+        error_per_second: 0.06979034187365575
+        rms_error: 0.20145100081561831
+        settling_time: 0.16749999999999993
+        settling_time_median: 0.15500000000000003
+        overshoot: 0.06216344616433419
+        steady_error: 0.054968232056822
         steps: 8
         settled: 8
       truth:
         duration: 15.000000000000002
         samples: 1501
-        error_per_second: 0.0849269405564091
-        rms_error: 0.19183242903738476
-        settling_time: 0.25749999999999973
-        settling_time_median: 0.255
-        overshoot: 0.002281631114056548
-        steady_error: 0.048450396949804735
+        error_per_second: 0.0840649032498631
+        rms_error: 0.18892516136777127
+        settling_time: 0.24374999999999952
+        settling_time_median: 0.23999999999999932
+        overshoot: 0.002315306241904421
+        steady_error: 0.04874073640478113
         steps: 8
         settled: 8
   learned:
     seg0:
-      bending_stiffness: 0.11702226407003341
-      std: 0.005529410151803407
-      ci95: 0.003513219599274195
+      bending_stiffness: 0.1170504905202188
+      std: 0.003584310610682235
+      ci95: 0.0022773623120050657
       samples: 12
     seg1:
-      bending_stiffness: 0.06555063238093374
-      std: 0.0025572339073550404
-      ci95: 0.001624788908147482
+      bending_stiffness: 0.0652558813301966
+      std: 0.0024958358399181854
+      ci95: 0.0015857784372374218
       samples: 12

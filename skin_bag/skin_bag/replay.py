@@ -559,7 +559,11 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
             if item[0].stamp > last_stamp:
                 break
             in_span.append(item)
-        clocks = session.times_of([sample for sample, _ in in_span])
+        # On a sample the node ran no period on, its clock was the last /clock published before
+        # the sample or, when it had not taken that one yet (another topic, another queue), the
+        # one before: the replay takes the earlier, so it runs a period the node did not only
+        # where the node would have had to either way.
+        clocks = session.times_of([sample for sample, _ in in_span], lag=1)
         taken: Sample | None = None  # the reference the last replayed period used
         for (sample, kappa), clock in zip(in_span, clocks, strict=True):
             period = ran.get(sample.stamp)

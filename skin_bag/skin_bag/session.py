@@ -124,11 +124,12 @@ class Session:
         index = bisect_right(self._clock_keys, publish_time) - 1
         return self.clock[index][1] if index >= 0 else None
 
-    def times_of(self, samples: Iterable[Sample]) -> list[int | None]:
+    def times_of(self, samples: Iterable[Sample], lag: int = 0) -> list[int | None]:
         """
         Return ``time_of`` of each sample, in one pass over /clock for samples in publish order.
 
-        A sample published before the one before it is looked up on its own.
+        A sample published before the one before it is looked up on its own. ``lag`` > 0: the
+        /clock that many ticks before that one (a node may not have taken the last yet).
         """
         if not self.clock:
             return [sample.log_time for sample in samples]
@@ -145,7 +146,7 @@ class Session:
                 while index < count and keys[index] <= publish_time:
                     index += 1
             previous = publish_time
-            out.append(times[index - 1] if index > 0 else None)
+            out.append(times[index - 1 - lag] if index > lag else None)
         return out
 
     def __post_init__(self) -> None:
