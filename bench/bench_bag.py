@@ -2,8 +2,10 @@
 skin_bag costs (issue 11, Performance): replay speed, recorder throughput, play timing, record CPU.
 
 1. ``replay`` speed as a multiple of real time on bags/dragon (a 100 Hz one-segment session:
-   learning, then ff_fb tracking), best of 5 runs by this process's CPU time; target >= 1000x.
-   Reading the bag (Session.load) is reported apart.
+   learning, then ff_fb tracking): the seconds of session sampled (its first raw sample to its
+   last, not the bag's duration, which counts a recorder started early) per second of this
+   process's CPU, best of 10 runs; target >= 1000x. Reading the bag (Session.load) is reported
+   apart.
 2. Recorder throughput: ``record`` as a process takes small messages (Float64MultiArray of 4
    values, 52 bytes of CDR) from a reliable publisher in this process; a run counts only with
    zero drops (every message sent is in the bag, no sequence gap, none lost). Target >= 5,000/s
@@ -57,12 +59,12 @@ def bench_replay() -> None:
     started = time.process_time()
     session = Session.load(BAG)
     load = time.process_time() - started
-    results = [replay(session) for _ in range(5)]
+    results = [replay(session) for _ in range(10)]
     best = min(results, key=lambda r: r.elapsed)
     duration = best.duration
     verdict = 'ok' if best.speed >= REPLAY_TARGET else 'BELOW TARGET'
     print(f'replay.speed {best.speed:8.0f}x real time  (target >= {REPLAY_TARGET:.0f}x) '
-          f'{verdict}  [{duration:.1f} s session in {best.elapsed * 1e3:.0f} ms CPU]')
+          f'{verdict}  [{duration:.1f} s of samples in {best.elapsed * 1e3:.1f} ms CPU]')
     print(f'replay.with_reading {duration / (best.elapsed + load):8.0f}x real time  '
           f'[reading the bag: {load * 1e3:.0f} ms CPU]')
     if best.failures():

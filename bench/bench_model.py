@@ -89,11 +89,11 @@ def pd_step_path() -> Callable[[], object]:
 
 def filter_path() -> Callable[[], object]:
     """The exponential filter of 2019 §III-B on the six sensor lengths (not a required path)."""
-    smoother = ExponentialFilter()
+    smoothers = [ExponentialFilter() for _ in range(6)]
     sample = [0.1035, 0.1017, 0.0965, 0.0983, 0.0825, 0.0826]
 
     def run() -> list[float]:
-        return smoother.update(sample)
+        return [f.smooth(v) for f, v in zip(smoothers, sample, strict=True)]
 
     run()
     return run
@@ -124,7 +124,7 @@ PATHS = (
     ('model.curvature_from_counts', curvature_from_counts_path, True),
     ('model.feedforward_pressures', feedforward_path, True),
     ('model.IncrementalPD.step', pd_step_path, True),
-    ('model.ExponentialFilter.update', filter_path, False),
+    ('model.ExponentialFilter.smooth x6', filter_path, False),
     ('model.SegmentEstimator.update', estimator_path, False),
 )
 

@@ -154,7 +154,7 @@ class LearnerReplay:
 @dataclass
 class ReplayResult:
     bag: str
-    duration: float  # s of session
+    duration: float  # s of session sampled: its first raw sample to its last
     elapsed: float  # s of CPU time the replay took
     estimators: list[EstimatorReplay]
     controllers: list[ControllerReplay]
@@ -226,7 +226,7 @@ class ReplayResult:
         }
 
     def describe(self) -> str:
-        lines = [f'replay of {self.bag}: {self.duration:.1f} s of session in {self.elapsed:.2f} s '
+        lines = [f'replay of {self.bag}: {self.duration:.1f} s of samples in {self.elapsed:.2f} s '
                  f'of CPU ({self.speed:.0f}x real time)']
         for e in self.estimators:
             c = e.curvature
@@ -401,8 +401,12 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     no_match: list[Sample] = []
     given_at = segment.geometry[0].publish_time if given is not None else 0
     update, take = pipeline.update, measurements.sample
+    matched, worst = 0, 0.0
+    # What the loop asks on every sample, kept here: only the pipeline's set-up (given geometry)
+    # and RestMeasurements.sample change them.
+    running = measurements.running
+    has_geometry = pipeline.geometry is not None
     for t, raw in raws[start:]:
-        running = measurements.running
         if running is not None:
             # The pressures the estimator took before this sample (publish order), which only
             # a rest measurement running takes.
@@ -417,7 +421,8 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
             pipeline.geometry = given
             geometry = (given.radius, given.length)
             given = None
-        if first_live <= t <= last_live and pipeline.geometry is not None:
+            has_geometry = True
+        if has_geometry and first_live <= t <= last_live:
             if not live.get(t):
                 skipped += 1
                 continue
@@ -431,20 +436,27 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
                 taken[t] = index + 1
                 match = candidates[index]
                 values = match.values
-                comparison.add(max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1])))
+                # Comparison.add, inlined: one per sample.
+                difference = max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1]))
+                matched += 1
+                if not difference <= worst:  # larger, or NaN
+                    worst = difference if math.isfinite(difference) else math.inf
                 timed.append((match, kappa))
             else:
                 if first_live <= t <= last_live:
                     comparison.replayed_only += 1
                 timed.append((Sample(raw.publish_time, raw.log_time, kappa, t), kappa))
-        if not aligned:
-            continue
+        if not aligned or (running is None and has_geometry):
+            continue  # RestMeasurements.sample would do nothing: no measurement, none to begin
         outcome = take(pipeline, estimate, now)
+        has_geometry = pipeline.geometry is not None
         if running is None and measurements.running is not None:
             # A measurement began on this sample: it takes the pressures published from now on.
             next_pressure = bisect_left(pressure_keys, raw.publish_time)
+        running = measurements.running
         if outcome is not None and outcome.geometry is not None and geometry is None:
             geometry = (outcome.geometry.radius, outcome.geometry.length)
+    comparison.matched, comparison.max_difference = matched, worst
     comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
     recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
                          if segment.geometry else None)
@@ -785,6 +797,10 @@ def replay(session: Session, progress: Callable[[str], None] | None = None) -> R
         geometry = estimator.geometry or estimator.recorded_geometry
         learners += replay_learner(session, segment, estimator.output, geometry)
     elapsed = time.process_time() - started
-    duration = session.bag.duration / NS_PER_S
+    # The session's sampled span (the first raw sample to the last), not the bag's duration: a
+    # recorder started before the driver adds seconds in which there is nothing to replay.
+    raws = [segment.raw for segment in session.segments.values() if segment.raw]
+    duration = ((max(r[-1].publish_time for r in raws) - min(r[0].publish_time for r in raws))
+                / NS_PER_S if raws else 0.0)
     return ReplayResult(str(session.bag.path), duration, elapsed, estimators, controllers,
                         learners, notes)

@@ -193,7 +193,8 @@ class SegmentEstimator:
     def _new_filters(self) -> None:
         """One filter per sensor, each with its name and calibration (the per-sample loop)."""
         self._channels = tuple(
-            (name, calibration, ExponentialFilter(self._alpha))
+            (name, calibration, ExponentialFilter(self._alpha), calibration.a1, calibration.a0,
+             calibration.linear_min, calibration.linear_max)
             for name, calibration in zip(SENSOR_NAMES, self.skin.sensors, strict=True)
         )
 
@@ -288,8 +289,8 @@ class SegmentEstimator:
     # --- per sample ------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the filter state (after stale readings): the next sample passes unfiltered."""
-        for _, _, channel in self._channels:
-            channel.reset()
+        for channel in self._channels:
+            channel[2].reset()
 
     def is_stale(self, now: float) -> bool:
         """Tell whether no sample arrived within ``stale_timeout`` of ``now`` (or none ever)."""
@@ -311,13 +312,21 @@ class SegmentEstimator:
                 f'in IC, got {len(counts)}'
             )
         stamp = finite('stamp', stamp, 's')
-        if self.is_stale(stamp):
+        last = self.last_stamp
+        if last is None or stamp - last > self._stale_timeout:  # is_stale, on the hot path
             self.reset()
         self.last_stamp = stamp
         lengths = []
         problems = _NO_PROBLEMS
-        for index, (name, calibration, channel) in enumerate(self._channels):
-            length, problem = check_reading(calibration, name, float(counts[index]))
+        for index, (name, calibration, channel, a1, a0, low, high) in enumerate(self._channels):
+            reading = float(counts[index])
+            # The usual reading, inlined (check_reading: SensorCalibration.length, in range; NaN
+            # and inf fail the comparison): the estimator's per-sample hot path.
+            length = (reading - a1) / a0
+            if low <= length <= high:
+                lengths.append(channel.smooth(length))
+                continue
+            length, problem = check_reading(calibration, name, reading)
             if problem:
                 channel.reset()
                 lengths.append(math.nan)

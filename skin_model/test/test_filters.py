@@ -1,3 +1,5 @@
+"""The exponential filter of 2019 §III-B, one channel."""
+
 import math
 
 import pytest
@@ -13,52 +15,37 @@ def test_paper_alpha():
 
 def test_step_response_by_hand():
     f = ExponentialFilter()
-    assert f.update([0.0, 10.0]) == [0.0, 10.0]  # the first sample passes
-    out = [f.update([1.0, 0.0]) for _ in range(4)]
-    # Channel 0: 1 - 0.2^n; channel 1: 10 * 0.2^n.
-    for n, (a, b) in enumerate(out, start=1):
-        assert a == pytest.approx(1.0 - 0.2**n, abs=1e-15)
-        assert b == pytest.approx(10.0 * 0.2**n, abs=1e-14)
+    assert f.smooth(0.0) == 0.0  # the first sample passes
+    out = [f.smooth(1.0) for _ in range(4)]
+    for n, value in enumerate(out, start=1):
+        assert value == pytest.approx(1.0 - 0.2**n, abs=1e-15)
 
 
-def test_one_update_is_the_papers_formula():
+def test_one_sample_is_the_papers_formula():
     f = ExponentialFilter(alpha=0.8)
-    f.update([0.100, 0.090])
-    assert f.update([0.110, 0.080]) == pytest.approx(
-        [0.8 * 0.110 + 0.2 * 0.100, 0.8 * 0.080 + 0.2 * 0.090], abs=1e-15
-    )
+    f.smooth(0.100)
+    assert f.smooth(0.110) == 0.8 * 0.110 + (1.0 - 0.8) * 0.100  # bit for bit
 
 
-def test_reset_and_channel_change_restart():
+def test_reset_restarts():
     f = ExponentialFilter(alpha=0.5)
-    f.update([1.0])
+    f.smooth(1.0)
     f.reset()
-    assert f.update([3.0]) == [3.0]
-    assert f.update([1.0, 2.0]) == [1.0, 2.0]
-    assert f.update([3.0, 4.0]) == [2.0, 3.0]
-    assert ExponentialFilter(alpha=1.0).update([5.0]) == [5.0]
+    assert f.smooth(3.0) == 3.0
+    assert f.smooth(1.0) == 2.0
+    assert ExponentialFilter(alpha=1.0).smooth(5.0) == 5.0
 
 
-def test_non_finite_samples_are_refused_and_leave_the_state():
-    f = ExponentialFilter()
-    f.update([1.0, 1.0])
-    with pytest.raises(ValueError, match=r'values\[1\] must be finite'):
-        f.update([2.0, math.nan])
-    assert f.update([1.0, 1.0]) == [1.0, 1.0]
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -math.inf])
+def test_non_finite_samples_are_refused_and_leave_the_state(bad):
+    f = ExponentialFilter(alpha=0.5)
+    f.smooth(1.0)
+    with pytest.raises(ValueError, match='value must be finite'):
+        f.smooth(bad)
+    assert f.smooth(3.0) == 2.0
 
 
 @pytest.mark.parametrize('alpha', [0.0, -0.1, 1.1, math.nan])
 def test_bad_alpha(alpha):
     with pytest.raises(ValueError, match='alpha'):
         ExponentialFilter(alpha=alpha)
-
-
-def test_smooth_is_update_of_one_channel():
-    f, g = ExponentialFilter(alpha=0.7), ExponentialFilter(alpha=0.7)
-    for value in (0.1, 0.13, 0.09, 0.2):
-        assert f.smooth(value) == g.update([value])[0]  # bit for bit
-    f.reset()
-    assert f.smooth(0.5) == 0.5  # restarted: the sample passes
-    with pytest.raises(ValueError, match=r'values\[0\] must be finite'):
-        f.smooth(math.inf)
-    assert f.smooth(0.5) == 0.5  # the refused sample left the state alone

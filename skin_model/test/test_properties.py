@@ -182,11 +182,10 @@ def test_radius_round_trip(r, c, ratio, reference):
     assert geometry.radius_from_horizontal([lh, lh], c, stretch) == pytest.approx(r, rel=1e-9)
 
 
-@given(st.lists(st.lists(reals(-1e3, 1e3), min_size=3, max_size=3), min_size=1, max_size=20))
+@given(st.lists(reals(-1e3, 1e3), min_size=1, max_size=20))
 def test_filter_never_nan(samples):
     f = ExponentialFilter()
-    for sample in samples:
-        assert all_finite(f.update(sample))
+    assert all_finite([f.smooth(sample) for sample in samples])
 
 
 @given(reals(1e3, 1e6), reals(-1e5, 1e5), reals(0.05, 0.15))
