@@ -2,10 +2,12 @@
 Control benchmarks (issue 9): the 2019 comparison beside Table II, cost per cycle, latency.
 
 1. Each controller (generalized ff, learned ff, fb, ff_fb, and ff_fb with 2019 Eq 8 as printed)
-   tracks the same staircase on Dragon Skin and Smooth-Sil after learning; error/s and settling
+   tracks the same staircase on Dragon Skin and Smooth-Sil (one preset, one graph, at a time)
+   after learning; error/s and settling
    time print beside the paper's Table II, and beside the open-loop plant's own settling measured
-   in the same run: the learned feedforward pressures commanded as steps, straight to the driver
-   (the physical floor; goal for ff_fb: at most 1.25x it).
+   in the same run: the learned feedforward pressures as steps on the same simulated plant and
+   estimator, in-process in simulated time (the physical floor; goal for ff_fb: at most 1.25x
+   it).
 2. The controller's cost per cycle: the law alone, and the node's whole control period.
 3. At 100 Hz, the latency from a sensors/raw sample to the command it causes (the controller's
    error message, published right after the command, carries the stamp of the curvature it used,
@@ -37,12 +39,16 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
 from skin_model import defaults, metrics  # noqa: E402
+from skin_model.config import load_experiment  # noqa: E402
 from skin_model.control import feedforward_pressures  # noqa: E402
+from skin_model.estimation import RestSampler, SegmentEstimator  # noqa: E402
 from skin_model.reference import staircase  # noqa: E402
+from skin_sim.plant import Plant  # noqa: E402
 
 PRESETS = {'dragon': 'dragon_skin_10_slow', 'smooth': 'smooth_sil_935'}
 STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 4.0, 'axes': ['x', 'y']}
 DURATION = 10 * STAIRCASE['dwell']
+DRIVER_RATE = 100.0  # Hz, the driver's cycle (its default rate)
 #: 2019 Table II settling times, s (mean +/- std over trials).
 TABLE_II = {'ff': '0.4 +/- 0.5 (Dragon) 0.4 +/- 0.6 (Smooth)',
             'fb': '1.9 +/- 0.6 (Dragon) 2.1 +/- 1.1 (Smooth)',
@@ -60,34 +66,29 @@ def _arrival(info) -> tuple[float, float]:
 
 
 def comparison() -> int:
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            stacks = [ControlStack(graph, write_stack(Path(tmp), robot, [
-                {'name': 'seg0', 'material': material}]), robot, ['seg0'], reference=STAIRCASE,
-                controllers=BENCH_CONTROLLERS) for robot, material in PRESETS.items()]
-            futures = [stack.begin_learning('seg0') for stack in stacks]
-            assert graph.probe.spin_until(lambda: all(f.done() for f in futures), 90.0)
-            learned = {s.robot: f.result().result.bending_stiffness for s, f in
-                       zip(stacks, futures, strict=True)}
-            rows = {}
-            for controller in BENCH_CONTROLLERS:
-                for stack in stacks:
+    learned, rows, floors = {}, {}, {}
+    # One preset at a time: both at once (two plants, twelve controller processes on two cores)
+    # slowed every step by the machine's load (ff_fb 0.26 s against 0.19-0.20 s alone).
+    for robot, material in PRESETS.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            graph = Graph(Path(tmp))
+            try:
+                config = write_stack(Path(tmp), robot, [{'name': 'seg0', 'material': material}])
+                stack = ControlStack(graph, config, robot, ['seg0'], reference=STAIRCASE,
+                                     controllers=BENCH_CONTROLLERS)
+                learned[robot] = stack.learn('seg0').bending_stiffness
+                for controller in BENCH_CONTROLLERS:
                     assert stack.enable(controller, 'seg0').success
-                started = {stack.robot: stack.start_reference() for stack in stacks}
-                graph.probe.spin_for(DURATION + 0.5)
-                for stack in stacks:
+                    t0 = stack.start_reference()
+                    graph.probe.spin_for(DURATION + 0.5)
                     stack.stop_reference()
                     assert stack.enable(controller, 'seg0', on=False).success
-                    t0 = started[stack.robot]
-                    rows[(stack.robot, controller)] = judge(stack.records['seg0'], t0,
-                                                            t0 + DURATION)
-            floors = {stack.robot: open_loop(graph, stack, learned[stack.robot])
-                      for stack in stacks}
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems))
+                    rows[(robot, controller)] = judge(stack.records['seg0'], t0, t0 + DURATION)
+                floors[robot] = open_loop(config, learned[robot])
+            finally:
+                problems = graph.close()
+                if problems:
+                    print('\n'.join(problems))
     print('settling: the time after a step from which the estimated curvature stays within 10 %'
           ' of the step (>= 0.05 1/m) of where it settles; error/s: time average of |error|')
     for robot, stiffness in learned.items():
@@ -110,29 +111,48 @@ def comparison() -> int:
     return 0 if worst <= 1.25 else 1
 
 
-def open_loop(graph, stack, stiffness) -> metrics.ControlMetrics:
-    """The learned feedforward pressures as steps, commanded straight, at 100 Hz: the floor."""
-    probe = graph.probe
+def open_loop(config: Path, stiffness: float, seed: int = 7) -> metrics.ControlMetrics:
+    """
+    The physical floor: the learned feedforward pressures as steps, without a controller.
+
+    The graph's plant (its experiment file and the driver's seed) and estimator, run in-process
+    in simulated time: each step's pressures are set in the driver cycle the staircase steps in,
+    and the estimator sees the samples as the node does. A floor measured through the graph, by
+    this process publishing commands at 100 Hz, lagged with this process's load (once 0.88 s,
+    once no steps settled at all); the plant and estimator themselves do not.
+    """
+    experiment = load_experiment(config)
+    spec = experiment.segments[0]
+    plant = Plant.from_experiment(experiment, seed=seed)
+    estimator = SegmentEstimator(spec.skin, spec.curvature_offset)
     profile = staircase(STAIRCASE['step'], STAIRCASE['levels'], STAIRCASE['dwell'],
                         STAIRCASE['axes'])
-    surfaces = defaults.paper_skin().actuators
-    publisher = probe.node.create_publisher(Float64MultiArray,
-                                            f'/{stack.robot}/seg0/pressure/command', 10)
-    record = stack.records['seg0']
-    references = []
-    started = time.time()
-    while (elapsed := time.time() - started) < DURATION:
-        kx, ky = profile.at(elapsed)
-        references.append((time.time(), kx, ky))
-        publisher.publish(Float64MultiArray(
-            data=list(feedforward_pressures(kx, ky, stiffness, 0.0175, 0.1, surfaces))))
-        probe.spin_for(0.01)  # the command period
-    measured = [m for m in record.curvature if started <= _stamp(m) <= started + DURATION]
-    t = np.array([_stamp(m) for m in measured])
-    rows = np.array([(m.vector.x, m.vector.y) for m in measured])
-    ref = np.array(references)
-    held = metrics.hold(ref[:, 0], ref[:, 1:], t)
-    return metrics.control_metrics(t - t[0], held, rows)
+    cycle = 1.0 / DRIVER_RATE
+    now = 0.0
+
+    def run(pressures) -> object:
+        nonlocal now
+        plant.set_setpoints(0, pressures)
+        plant.step(cycle)
+        now += cycle
+        return estimator.update(plant.sensor_counts(0), now)
+
+    sampler = RestSampler(spec.skin, 1.0, now)  # the estimator's start-up rest window
+    while not sampler.done(now):
+        sampler.add_pressures(list(plant.measured_pressures(0)))
+        sampler.add(run((0.0,) * 4))
+    geometry = sampler.result()
+    estimator.geometry = geometry
+    t, references, measured = [], [], []
+    for k in range(round(DURATION * DRIVER_RATE)):
+        kx, ky = profile.at(k * cycle)
+        estimate = run(feedforward_pressures(kx, ky, stiffness, geometry.radius, geometry.length,
+                                             spec.skin.actuators))
+        if estimate.curvature is not None:
+            t.append(k * cycle)
+            references.append((kx, ky))
+            measured.append(estimate.curvature)
+    return metrics.control_metrics(np.array(t), np.array(references), np.array(measured))
 
 
 def cost_per_cycle() -> None:
