@@ -199,14 +199,15 @@ def cost_per_cycle() -> None:
         ros.close()
 
 
-def _chain_cpu(processes, measure) -> float:
-    """CPU the processes took while ``measure()`` ran, in cores (s of CPU per s)."""
-    def total() -> float:
-        return sum(cpu_seconds(p.pid) or 0.0 for p in processes)
+def _chain_cpu(processes, measure) -> list[float]:
+    """CPU each process took while ``measure()`` ran, in cores (s of CPU per s)."""
+    def each() -> list[float]:
+        return [cpu_seconds(p.pid) or 0.0 for p in processes]
 
-    before, began = total(), time.monotonic()
+    before, began = each(), time.monotonic()
     measure()
-    return (total() - before) / (time.monotonic() - began)
+    elapsed = time.monotonic() - began
+    return [(after - b) / elapsed for after, b in zip(each(), before, strict=True)]
 
 
 def latency(seconds: float = 10.0) -> int:
@@ -301,9 +302,11 @@ def latency(seconds: float = 10.0) -> int:
     print(f"control.latency_100Hz to the probe's callback (not a hop of the chain): p50 "
           f'{ours_cb[0]:.2f} / p99 {ours_cb[1]:.2f} ms vs relay {base_cb[0]:.2f} / '
           f'{base_cb[1]:.2f} ms')
-    print(f'control.latency_100Hz CPU of the three processes: {ours_cpu * 100:.0f} % of a core '
-          f'(driver with the plant, estimator, controller) vs relay chain '
-          f'{base_cpu * 100:.0f} %')
+    print(f'control.latency_100Hz CPU of the three processes: {sum(ours_cpu) * 100:.0f} % of a '
+          'core (driver with the plant, estimator, controller: '
+          f'{", ".join(f"{c * 100:.0f}" for c in ours_cpu)} %) vs relay chain '
+          f'{sum(base_cpu) * 100:.0f} % (command, relay, source: '
+          f'{", ".join(f"{c * 100:.0f}" for c in base_cpu)} %)')
     ratio = max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
     verdict = 'ok' if ratio <= 1.15 else 'MISSED'
     print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '
