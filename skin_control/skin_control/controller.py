@@ -187,6 +187,22 @@ class Controller(SkinNode):
                 f'bending_stiffness ({msg.bending_stiffness} N m^2) must be finite, > 0')
             return
         previous = self.model_msg
+        if (msg.stiffness_source == SegmentModel.CONFIGURED and previous is not None
+                and previous.stiffness_source == SegmentModel.LEARNED):
+            # A learner restarted after learning publishes the configured K_b again: the
+            # learned one stays ("the configured one until learning"); the geometry is new.
+            kept = SegmentModel(
+                header=msg.header, radius=msg.radius, length=msg.length,
+                rest_lengths=list(msg.rest_lengths), curvature_offset=msg.curvature_offset,
+                bending_stiffness=previous.bending_stiffness,
+                bending_stiffness_std=previous.bending_stiffness_std,
+                stiffness_samples=previous.stiffness_samples,
+                stiffness_source=SegmentModel.LEARNED)
+            self.get_logger().info(
+                f'model: the configured K_b {msg.bending_stiffness * 1e3:.1f} kN mm^2 (a '
+                'restarted learner) does not replace the learned '
+                f'{previous.bending_stiffness * 1e3:.1f}; learn again to change it')
+            msg = kept
         self.model_msg = msg
         try:
             self.law.model = self._control_model(self.settings.values)

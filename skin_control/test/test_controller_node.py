@@ -160,6 +160,34 @@ def test_a_reference_step_is_commanded_on_the_next_sample_not_the_next_period(ro
     assert segment.driver.commands[-1][1] == pytest.approx(stepped)
 
 
+def test_a_restarted_learners_configured_model_does_not_replace_the_learned_stiffness(ros):
+    """
+    Regression: a learner restarted after learning republishes the configured K_b, and the
+    controller took it: ff_fb's pressure fell ~1 psi and its error rose past 0.15 1/m
+    (test_reliability_process_graph's reference-kill row, which failed on it now and then).
+    """
+    segment, controller = start(ros, mode='ff')
+    ready(ros, segment, controller)
+
+    def publish(stiffness, source, radius=R):
+        segment.model_pub.publish(SegmentModel(
+            radius=radius, length=L, rest_lengths=[L] * 4, bending_stiffness=stiffness,
+            stiffness_source=source))
+
+    def held(stiffness, radius=R):
+        model = controller.law.model
+        return model is not None and model.bending_stiffness == pytest.approx(stiffness) \
+            and model.radius == pytest.approx(radius)
+
+    publish(0.066, SegmentModel.LEARNED)
+    assert ros.spin_until(lambda: held(0.066), 5.0)
+    publish(0.060, SegmentModel.CONFIGURED, radius=0.018)  # the restarted learner's
+    assert ros.spin_until(lambda: held(0.066, radius=0.018), 5.0)  # its geometry, learned K_b
+    assert controller.model_msg.stiffness_source == SegmentModel.LEARNED
+    publish(0.070, SegmentModel.LEARNED)  # learning again changes it
+    assert ros.spin_until(lambda: held(0.070), 5.0)
+
+
 def test_fixed_stiffness_uses_the_generalized_60_by_default(ros):
     segment, controller = start(ros, mode='ff', stiffness_source='fixed')
     ready(ros, segment, controller)
