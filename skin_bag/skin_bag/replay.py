@@ -18,7 +18,8 @@ give with what the nodes published in the session:
   period (the error output's stamp names the sample). The controller's clock is an input the
   bag does not hold outright: where the node ran a period on a sample, its clock and the moment
   it ran are its outputs' stamp and publish time (the reference and model it had are the last
-  published before that moment); on the other samples, the last /clock published before the sample;
+  published before that moment); on the other samples, the /clock before the last one
+  published before the sample (the node may not have taken the last yet);
 - learner (per segment, for each time the learner held the actuators, actuation/owner): a
   ``LearningSequence`` with the learner's settings and the default goal, started at its first
   command, on the replayed curvature (timed by its stamps, as the learner times it) and the
