@@ -4,7 +4,7 @@ Reliability, recording: a recorder the machine starves for a moment loses no mes
 On two loaded cores a process can get no CPU for a good part of a second. Its DDS socket keeps
 taking datagrams until its buffer is full; what overflows is asked for again, and a reliable
 publisher can only send again what its history still holds. The 100 Hz streams' publishers keep
-a second of samples (skin_ros.qos.PUBLISHER_DEPTH): a recorder stopped (SIGSTOP) for 0.8 s
+five seconds of samples (skin_ros.qos.PUBLISHER_DEPTH): a recorder stopped (SIGSTOP) for 2 s
 beside the two-segment driver must still have every message, by sequence number.
 """
 
@@ -16,10 +16,11 @@ from graph_harness import REPO
 import pytest
 from test_reliability_soak import read_mcap, sequence_gaps
 
-#: s. Publishers keep 1 s of samples (STREAM_PUBLISHER_QOS, depth 100 at 100 Hz): a stall of
-#: half that leaves the other half for a loaded machine to give the recorder its CPU back (at
-#: 0.8 s a fresh-clone run under two test workers lost exactly one sample per topic).
-STALL = 0.5
+#: s. Publishers keep 5 s of samples (STREAM_PUBLISHER_QOS, depth 500 at 100 Hz): a stall of
+#: 2 s leaves 3 s for a loaded machine to give the recorder its CPU back. With a second of
+#: history (depth 100) this stall lost 80 of each topic's 200 samples; at 0.8 s a fresh-clone
+#: run under two test workers lost exactly one sample per topic.
+STALL = 2.0
 TOPICS = ('sensors/raw', 'pressure/measured', 'pressure/applied', 'ground_truth/curvature')
 
 
