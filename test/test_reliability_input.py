@@ -231,14 +231,19 @@ def record(reliability, node_label, topic, missed, seed=SEED, extra='', cases=CA
 
 # --- the controller -----------------------------------------------------------------------------
 def test_controller_refuses_bad_input_and_its_commands_do_not_move(ros, reliability):
-    """Enabled ff_fb at rest on its reference: no bad input may change what it commands."""
+    """
+    Enabled ff_fb at rest on its reference: no bad input may change what it commands.
+
+    Adapting, so that it takes pressure/measured too (only adaptation reads it).
+    """
     watch = Watch(ros)
     driver = StandInDriver(ros)
     helper = ros.helper
     curvature = helper.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
     reference = helper.create_publisher(Vector3Stamped, f'{NS}/curvature/reference', 10)
     models = helper.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS)
-    controller = ros.make(Controller, {'mode': 'ff_fb', 'rate': 50.0}, namespace=NS)
+    controller = ros.make(Controller, {'mode': 'ff_fb', 'rate': 50.0, 'adapt': True},
+                          namespace=NS)
     helper.create_timer(0.01, lambda: curvature.publish(vector(1.0, 0.0)))
     models.publish(model())
     reference.publish(vector(1.0, 0.0))
@@ -266,7 +271,7 @@ def test_controller_refuses_bad_input_and_its_commands_do_not_move(ros, reliabil
     ]
     for source, topic, qos, make_bad in inputs:
         missed = fuzz_topic(ros, watch, controller, topic, qos, make_bad, source, check=unmoved)
-        record(reliability, 'controller (ff_fb, enabled)', topic, missed,
+        record(reliability, 'controller (ff_fb adapting, enabled)', topic, missed,
                extra='; its commands did not move')
     commands = [p for _, c in driver.commands for p in c]
     reliability.row('input', 'every command of the controller during its bad input',

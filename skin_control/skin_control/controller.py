@@ -7,6 +7,7 @@ import math
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.subscription import Subscription
 from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
@@ -103,8 +104,11 @@ class Controller(SkinNode):
         self.create_subscription(SegmentModel, topic('model'), self._on_model, LATCHED_QOS)
         # The adapted model goes out on the same latched topic: readers take the newest stamp.
         self.model_pub = self.create_publisher(SegmentModel, topic('model'), LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, topic('pressure/measured'),
-                                 self._on_pressure, STREAM_QOS)
+        # Only adaptation reads the measured pressures: without it their 100 Hz stream would
+        # wake the node between its curvature samples for nothing, and delay the next command.
+        self.pressures: list[float] | None = None  # measured, Pa
+        self._pressure_subscription: Subscription | None = None
+        self._follow_pressures(params.adapt)
         # Outputs for bags and plots under the node's own name: with the default name,
         # /<robot>/<segment>/controller/{error,feedforward,feedback,reference} and .../enable.
         own = self.get_name()
@@ -124,7 +128,6 @@ class Controller(SkinNode):
         self.enabled = False
         self.model_msg: SegmentModel | None = None
         self.adaptive: AdaptiveStiffness | None = None
-        self.pressures: list[float] | None = None  # measured, Pa
         self.curvature: tuple[float, float] | None = None
         self.curvature_at: Time | None = None  # ROS time of arrival
         self.curvature_stamp: object = None  # header stamp of that curvature
@@ -151,6 +154,7 @@ class Controller(SkinNode):
         self.law = self._make_law(params)
         self.law.model = self._control_model(params) if self.model_msg is not None else model
         self._restart_adaptation()
+        self._follow_pressures(params.adapt)
         self.schedule.rate = params.rate
         self._timer.timer_period_ns = round(1e9 * _timer_period(params.rate))
 
@@ -170,6 +174,17 @@ class Controller(SkinNode):
             model.bending_stiffness, model.radius, model.length, model.surfaces,
             self.segment.max_pressure,
             AdaptiveSettings(forgetting=params.adapt_forgetting, max_step=params.adapt_max_step))
+
+    def _follow_pressures(self, adapt: bool) -> None:
+        """Subscribe to pressure/measured while adapting, and only then."""
+        if adapt and self._pressure_subscription is None:
+            self._pressure_subscription = self.create_subscription(
+                Float64MultiArray, self.segment.topic('pressure/measured'), self._on_pressure,
+                STREAM_QOS)
+        elif not adapt and self._pressure_subscription is not None:
+            self.destroy_subscription(self._pressure_subscription)
+            self._pressure_subscription = None
+            self.pressures = None  # adapting again waits for fresh ones
 
     def _on_pressure(self, msg: Float64MultiArray) -> None:
         try:

@@ -277,3 +277,23 @@ def test_parameters_are_checked_and_mode_changes_at_run_time(ros):
     assert controller.law.mode == 'fb'
     result = set_parameter(controller, 'rate', 0.0)
     assert not result.successful and 'rate' in result.reason
+
+
+def test_measured_pressures_are_taken_only_while_adapting(ros):
+    """Only adaptation reads pressure/measured: the node subscribes while adapt is on."""
+    segment, controller = start(ros, mode='ff_fb')
+    topic = f'{NS}/pressure/measured'
+    measured = ros.helper.create_publisher(Float64MultiArray, topic, 10)
+
+    def own():
+        return [s for s in controller.subscriptions if s.topic_name == topic]
+
+    assert own() == []
+    assert set_parameter(controller, 'adapt', True).successful
+    assert len(own()) == 1
+    assert ros.spin_until(lambda: measured.get_subscription_count() == 1, 5.0)
+    measured.publish(Float64MultiArray(data=[1000.0, 2000.0, 3000.0, 4000.0]))
+    assert ros.spin_until(lambda: controller.pressures == [1000.0, 2000.0, 3000.0, 4000.0], 5.0)
+    assert set_parameter(controller, 'adapt', False).successful
+    assert own() == [] and controller.pressures is None
+    assert ros.spin_until(lambda: measured.get_subscription_count() == 0, 5.0)
