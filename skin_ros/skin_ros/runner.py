@@ -21,15 +21,20 @@ from collections.abc import Awaitable, Callable
 import functools
 import threading
 import traceback
-from typing import ParamSpec, TypeVar
+from typing import Any, ParamSpec, TypeVar
 
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.callback_groups import CallbackGroup
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 
 from skin_model.config import ConfigError
@@ -63,6 +68,29 @@ class SkinNode(Node):
         self._failure_lock = threading.Lock()
         self._failure: str | None = None
         self.refusals = Refusals(self)
+
+    def create_publisher(
+        self, msg_type: Any, topic: str, qos_profile: QoSProfile | int, *,
+        callback_group: CallbackGroup | None = None,
+        event_callbacks: PublisherEventCallbacks | None = None,
+        qos_overriding_options: QoSOverridingOptions | None = None,
+        publisher_class: type[Publisher] = Publisher,
+    ) -> Publisher:
+        """
+        rclpy's, without its default QoS-event handlers unless ``event_callbacks`` are given.
+
+        rclpy gives every publisher two handlers (incompatible QoS, incompatible type) that log a
+        warning, each a waitable its executor walks in Python on every wake-up: the controller's
+        eight publishers made 16 of its 41 wait-set entries, and building the wait set was 65 %
+        of its CPU at 100 Hz. The subscribing side reports both incompatibilities (our
+        subscriptions keep rclpy's defaults, as do other tools' nodes), so nothing goes unsaid.
+        """
+        if event_callbacks is None:
+            event_callbacks = PublisherEventCallbacks(use_default_callbacks=False)
+        return super().create_publisher(
+            msg_type, topic, qos_profile, callback_group=callback_group,
+            event_callbacks=event_callbacks, qos_overriding_options=qos_overriding_options,
+            publisher_class=publisher_class)
 
     def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
         """Set each parameter in turn (rclpy's), naming and reporting every refusal."""
