@@ -33,8 +33,12 @@ from typing import Any
 
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
-from rclpy.qos import qos_profile_parameter_events, QoSProfile
+from rclpy.event_handler import (
+    QoSMessageLostInfo,
+    QoSRequestedIncompatibleQoSInfo,
+    SubscriptionEventCallbacks,
+)
+from rclpy.qos import qos_policy_name_from_kind, qos_profile_parameter_events, QoSProfile
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 
@@ -268,11 +272,21 @@ class Recorder(SkinNode):
         def on_message(data: bytes, info: Mapping[str, Any]) -> None:
             self._on_message(topic, data, info)
 
-        # rclpy's annotation omits the (message, info) callback it supports.
+        def on_incompatible(info: QoSRequestedIncompatibleQoSInfo) -> None:
+            self.get_logger().warning(
+                f'{name}: a publisher offers a QoS this recorder cannot match '
+                f'({qos_policy_name_from_kind(info.last_policy_kind)}); it is not recorded')
+
+        # rclpy's annotation omits the (message, info) callback it supports. Its default event
+        # handlers are not made: each is a waitable the executor walks in Python on every
+        # wake-up, and the recorder has dozens of subscriptions. An incompatible QoS is still
+        # said (above); several types on one topic are said where it subscribes.
         topic.subscription = self.create_subscription(
             msg_class, name, on_message,  # type: ignore[arg-type]
             subscription_profile(offered, self.settings.values.depth), raw=True,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
+            event_callbacks=SubscriptionEventCallbacks(
+                message_lost=on_lost, incompatible_qos=on_incompatible,
+                use_default_callbacks=False))
         self.topics[name] = topic
 
     # --- messages -----------------------------------------------------------------------------
