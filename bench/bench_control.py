@@ -16,7 +16,8 @@ Control benchmarks (issue 9): the 2019 comparison beside Table II, cost per cycl
    1.15x. Driver, estimator and fb controller (no model needed) against source, relay, relay.
    A command arrives when the middleware hands it to the probe's reader (its reception stamp):
    when the probe's own executor got round to the callback is printed beside it, but is not a
-   hop of either chain (the probe takes three streams of ours to two of the relay's).
+   hop of either chain (the probe takes three streams of ours to two of the relay's). The two
+   chains run in alternating windows (three of each), the order swapped every round.
 """
 
 from __future__ import annotations
@@ -210,11 +211,8 @@ def _chain_cpu(processes, measure) -> list[float]:
     return [(after - b) / elapsed for after, b in zip(each(), before, strict=True)]
 
 
-def latency(seconds: float = 10.0) -> int:
-    def percentiles(values):
-        values = np.array(values) * 1e3
-        return float(np.percentile(values, 50)), float(np.percentile(values, 99))
-
+def _our_chain(seconds: float) -> dict[str, list]:
+    """Driver, estimator and fb controller at 100 Hz: latencies (s) and CPU over ``seconds``."""
     with tempfile.TemporaryDirectory() as tmp:
         graph = Graph(Path(tmp))
         try:
@@ -261,21 +259,27 @@ def latency(seconds: float = 10.0) -> int:
                 assert time.monotonic() < deadline, 'the controller never enabled'
                 probe.spin_for(0.5)
             arrivals.clear()
-            ours_cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
-            ours = [(arrival[0] - stamp, arrival[1] - stamp)
-                    for stamp, arrival in arrivals.items()]
-            hop = [estimated[stamp][0] - stamp for stamp in arrivals if stamp in estimated]
+            cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
+            return {'latency': [(arrival[0] - stamp, arrival[1] - stamp)
+                                for stamp, arrival in arrivals.items()],
+                    'hop': [estimated[stamp][0] - stamp for stamp in arrivals
+                            if stamp in estimated],
+                    'cpu': cpu}
         finally:
             problems = graph.close()
             if problems:
                 print('\n'.join(problems))
+
+
+def _relay_chain(seconds: float) -> dict[str, list]:
+    """The bare rclpy relay chain of the same hops and processes, as ``_our_chain`` measures."""
     with tempfile.TemporaryDirectory() as tmp:
         graph = Graph(Path(tmp))
         try:
             probe = graph.probe
             chain = [graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100')
                      for role in ('command', 'relay', 'source')]
-            arrivals = {}
+            arrivals: dict[float, tuple[float, float]] = {}
             probe.node.create_subscription(
                 Vector3Stamped, '/relay/command',
                 lambda m, info: arrivals.setdefault(_stamp(m), _arrival(info)), 100)
@@ -285,20 +289,59 @@ def latency(seconds: float = 10.0) -> int:
                 lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
             assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
             arrivals.clear()
-            base_cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
-            baseline = [(arrival[0] - stamp, arrival[1] - stamp)
-                        for stamp, arrival in arrivals.items()]
-            base_hop = [relayed[stamp][0] - stamp for stamp in arrivals if stamp in relayed]
+            cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
+            return {'latency': [(arrival[0] - stamp, arrival[1] - stamp)
+                                for stamp, arrival in arrivals.items()],
+                    'hop': [relayed[stamp][0] - stamp for stamp in arrivals if stamp in relayed],
+                    'cpu': cpu}
         finally:
             problems = graph.close()
             if problems:
                 print('\n'.join(problems))
+
+
+def latency(seconds: float = 10.0, rounds: int = 3) -> int:
+    """
+    Our chain against the relay chain, alternately (ABBAAB...), ``rounds`` windows each.
+
+    One window of each (the relay chain's own p50 moved 0.59-1.28 ms between runs on this
+    machine) put the machine's drift between them on one side; alternating windows, the order
+    swapped every round, spread it over both. The figure is of the pooled samples; each round's
+    ratio prints too.
+    """
+    def percentiles(values):
+        values = np.array(values) * 1e3
+        return float(np.percentile(values, 50)), float(np.percentile(values, 99))
+
+    def ratio(a, b) -> float:
+        ours_p, base_p = percentiles(a), percentiles(b)
+        return max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
+
+    runs: dict[str, list[dict[str, list]]] = {'ours': [], 'relay': []}
+    measure = {'ours': _our_chain, 'relay': _relay_chain}
+    for index in range(rounds):
+        order = ('ours', 'relay') if index % 2 == 0 else ('relay', 'ours')
+        for name in order:
+            runs[name].append(measure[name](seconds))
+        mine, theirs = runs['ours'][-1]['latency'], runs['relay'][-1]['latency']
+        print(f'control.latency_100Hz round {index + 1} ({" then ".join(order)}): p50 '
+              f'{percentiles([r for r, _ in mine])[0]:.2f} vs '
+              f'{percentiles([r for r, _ in theirs])[0]:.2f} ms; ratio '
+              f'{ratio([r for r, _ in mine], [r for r, _ in theirs]):.2f}x')
+
+    def pooled(name: str, key: str) -> list:
+        return [value for run in runs[name] for value in run[key]]
+
+    ours, baseline = pooled('ours', 'latency'), pooled('relay', 'latency')
+    ours_cpu = np.mean([run['cpu'] for run in runs['ours']], axis=0)
+    base_cpu = np.mean([run['cpu'] for run in runs['relay']], axis=0)
     ours_p = percentiles([received for received, _ in ours])
     base_p = percentiles([received for received, _ in baseline])
     ours_cb = percentiles([handled for _, handled in ours])
     base_cb = percentiles([handled for _, handled in baseline])
     print(f'control.latency_100Hz first hop (estimator vs relay, to the probe): p50 '
-          f'{percentiles(hop)[0]:.2f} vs {percentiles(base_hop)[0]:.2f} ms')
+          f"{percentiles(pooled('ours', 'hop'))[0]:.2f} vs "
+          f"{percentiles(pooled('relay', 'hop'))[0]:.2f} ms")
     print(f"control.latency_100Hz to the probe's callback (not a hop of the chain): p50 "
           f'{ours_cb[0]:.2f} / p99 {ours_cb[1]:.2f} ms vs relay {base_cb[0]:.2f} / '
           f'{base_cb[1]:.2f} ms')
@@ -307,12 +350,13 @@ def latency(seconds: float = 10.0) -> int:
           f'{", ".join(f"{c * 100:.0f}" for c in ours_cpu)} %) vs relay chain '
           f'{sum(base_cpu) * 100:.0f} % (command, relay, source: '
           f'{", ".join(f"{c * 100:.0f}" for c in base_cpu)} %)')
-    ratio = max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
-    verdict = 'ok' if ratio <= 1.15 else 'MISSED'
+    figure = ratio([received for received, _ in ours], [received for received, _ in baseline])
+    verdict = 'ok' if figure <= 1.15 else 'MISSED'
     print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '
           f'ms over {len(ours)} samples; relay chain p50 {base_p[0]:.2f} ms p99 {base_p[1]:.2f} '
-          f'ms over {len(baseline)}; ratio {ratio:.2f}x (target <= 1.15x) {verdict}')
-    return 0 if ratio <= 1.15 else 1
+          f'ms over {len(baseline)} ({rounds} alternating windows of {seconds:g} s each); '
+          f'ratio {figure:.2f}x (target <= 1.15x) {verdict}')
+    return 0 if figure <= 1.15 else 1
 
 
 def main() -> int:
