@@ -37,6 +37,7 @@ from skin_model.kinematics import (
     apply_curvature_offset,
     curvature_from_lengths,
     CurvatureUnobservableError,
+    grown_axis,
     slack_curvature_offset,
     smallest_bend,
     STRETCH_THRESHOLD,
@@ -60,6 +61,7 @@ DEFAULT_REST_SPREAD = 0.3e-3
 DEFAULT_REST_PRESSURE = 0.5 * PSI
 #: Estimate.sensor_problems of a sample whose six readings are all sane.
 _NO_PROBLEMS = ('',) * len(SENSOR_NAMES)
+_INF = math.inf
 _ALL_VALID = (True, True, True, True)
 
 
@@ -311,7 +313,8 @@ class SegmentEstimator:
                 f'sensors/raw must have {len(SENSOR_NAMES)} values [v1, v2, v3, v4, h1, h2] '
                 f'in IC, got {len(counts)}'
             )
-        stamp = finite('stamp', stamp, 's')
+        if stamp.__class__ is not float or not -_INF < stamp < _INF:
+            stamp = finite('stamp', stamp, 's')  # finite(), on the hot path only when needed
         last = self.last_stamp
         if last is None or stamp - last > self._stale_timeout:  # is_stale, on the hot path
             self.reset()
@@ -385,9 +388,8 @@ class SegmentEstimator:
             if single_x or single_y:
                 return apply_curvature_offset(kappa_x, kappa_y, offset, per_axis=False)
             return kappa_x, kappa_y
-        kx = apply_curvature_offset(kappa_x, 0.0, offset)[0] if single_x else kappa_x
-        ky = apply_curvature_offset(0.0, kappa_y, offset)[1] if single_y else kappa_y
-        return kx, ky
+        return (grown_axis(kappa_x, offset) if single_x else kappa_x,
+                grown_axis(kappa_y, offset) if single_y else kappa_y)
 
 
 class GeometryError(ValueError):

@@ -200,16 +200,22 @@ def apply_curvature_offset(
     """
     offset = finite('offset', offset, '1/m')
     if per_axis:
-        return (
-            math.copysign(abs(kappa_x) + offset, kappa_x) if kappa_x != 0.0 else 0.0,
-            math.copysign(abs(kappa_y) + offset, kappa_y) if kappa_y != 0.0 else 0.0,
-        )
+        return grown_axis(kappa_x, offset), grown_axis(kappa_y, offset)
     magnitude = math.hypot(kappa_x, kappa_y)
     if magnitude == 0.0:
         return 0.0, 0.0
     # Direction first: (magnitude + offset) / magnitude overflows for a subnormal magnitude.
     grown = magnitude + offset
     return kappa_x / magnitude * grown, kappa_y / magnitude * grown
+
+
+def grown_axis(kappa: float, offset: float) -> float:
+    """
+    One axis of ``apply_curvature_offset`` per axis: |kappa| + offset with kappa's sign, 0 kept.
+
+    No checks: the estimator's per-sample path, whose offset is checked when it is set.
+    """
+    return math.copysign(abs(kappa) + offset, kappa) if kappa != 0.0 else 0.0
 
 
 def slack_curvature_offset(slack: float, length: float, sensor_radius: float) -> float:
