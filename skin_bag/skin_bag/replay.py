@@ -36,6 +36,7 @@ measured again.
 from __future__ import annotations
 
 from bisect import bisect_left, bisect_right
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import itertools
@@ -391,15 +392,19 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
     live = {stamp: len(items) for stamp, items in recorded.items()}
     first_live = min(live, default=-1)
     last_live = max(live, default=-1)
+    # Only at a stamp with more raw samples in the bag than curvatures recorded can a sample be
+    # one the node never took: the per-sample bookkeeping is needed there alone.
+    raw_counts = Counter(t for t, _ in raws[start:] if first_live <= t <= last_live)
+    partial = {t for t, count in raw_counts.items() if count > live.get(t, 0)}
     skipped = 0
     comparison = Comparison()
-    taken: dict[int, int] = {}
+    # The recorded curvatures of each stamp not matched yet, the next last (popped in order).
+    pending = {stamp: items[::-1] for stamp, items in recorded.items()}
     # Each replayed curvature with the recorded sample it matches (output). Replayed samples
     # before the first recorded one (published before the recorder matched the estimator) or
     # after the last (the estimator had stopped) are no difference; those between are samples
     # the live estimator never took (its queue overflowed under load).
     timed: list[tuple[Sample, tuple[float, float]]] = []
-    no_match: list[Sample] = []
     given_at = segment.geometry[0].publish_time if given is not None else 0
     update, take = pipeline.update, measurements.sample
     matched, worst = 0, 0.0
@@ -423,7 +428,7 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
             geometry = (given.radius, given.length)
             given = None
             has_geometry = True
-        if has_geometry and first_live <= t <= last_live:
+        if has_geometry and t in partial:
             if not live.get(t):
                 skipped += 1
                 continue
@@ -431,11 +436,9 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
         estimate = update(raw.values, now)
         kappa = estimate.curvature
         if kappa is not None:
-            candidates = recorded.get(t, no_match)
-            index = taken.get(t, 0)
-            if index < len(candidates):
-                taken[t] = index + 1
-                match = candidates[index]
+            queue = pending.get(t)
+            if queue:
+                match = queue.pop()
                 values = match.values
                 # Comparison.add, inlined: one per sample.
                 difference = max(abs(kappa[0] - values[0]), abs(kappa[1] - values[1]))
@@ -458,7 +461,7 @@ def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorRepl
         if outcome is not None and outcome.geometry is not None and geometry is None:
             geometry = (outcome.geometry.radius, outcome.geometry.length)
     comparison.matched, comparison.max_difference = matched, worst
-    comparison.recorded_only = sum(len(v) - taken.get(stamp, 0) for stamp, v in recorded.items())
+    comparison.recorded_only = sum(len(queue) for queue in pending.values())
     recorded_geometry = ((segment.geometry[0].values[0], segment.geometry[0].values[1])
                          if segment.geometry else None)
     return EstimatorReplay(segment.name, start, aligned, len(raws) - start - skipped, comparison,
