@@ -30,8 +30,13 @@ ROBOT = 'rel'
 SEGMENT = 'seg0'
 #: Held for the whole test: a bend the ff_fb controller reaches well inside max_pressure.
 REFERENCE = (1.5, 0.0)
-#: Tracking counts as resumed when the estimate is this close to the reference, 1/m.
+#: Tracking counts as resumed when the estimate is this close to the reference, 1/m, on average
+#: over the last TRACKING_WINDOW samples. Not one sample: the regulator's bang-bang band (1.47 psi
+#: each side, DESIGN §5) holds its pressure until the command leaves it, so ff_fb's integral part
+#: hunts between two levels about 0.2 1/m apart at this bend (measured: truth 1.37 and 1.57 1/m,
+#: a few seconds each), and one noisy sample of the low level read 0.158 1/m off.
 TRACKING_TOLERANCE = 0.15
+TRACKING_WINDOW = 50  # samples: 0.5 s at the driver's 100 Hz
 #: The driver's defaults (DESIGN §3) and cycle period, s.
 COMMAND_TIMEOUT = 0.5
 PERIOD = 0.01
@@ -50,6 +55,10 @@ SAFE_WINDOW = 3.0
 #: Longest time from re-established control (enable, or fresh curvature) to tracking, s: a few
 #: times the 2019 Table II settling time of ff_fb, on a loaded 2-core machine.
 RESUME_BOUND = 3.0
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
 
 
 def _vented(values) -> bool:
@@ -83,10 +92,19 @@ class Tracking:
                     if p.name.startswith(wanted) and p.alive())
 
     def error(self) -> float:
-        if not self.record.curvature:
+        """
+        Mean distance (1/m) of the last TRACKING_WINDOW estimates from the reference.
+
+        Infinite unless they are one unbroken stretch (by their stamps): after the estimator's
+        restart, estimates from before its kill must not count.
+        """
+        recent = self.record.curvature[-TRACKING_WINDOW:]
+        if len(recent) < TRACKING_WINDOW or (
+                _seconds(recent[-1].header.stamp) - _seconds(recent[0].header.stamp)
+                > 1.2 * TRACKING_WINDOW * PERIOD):
             return math.inf
-        latest = self.record.curvature[-1].vector
-        return math.hypot(latest.x - REFERENCE[0], latest.y - REFERENCE[1])
+        return sum(math.hypot(c.vector.x - REFERENCE[0], c.vector.y - REFERENCE[1])
+                   for c in recent) / len(recent)
 
     def tracking(self) -> bool:
         return self.error() < TRACKING_TOLERANCE and bool(self.record.applied) and \
@@ -198,7 +216,7 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
         if interrupted:
             reliability.row('process', f'{role} restarted after SIGKILL ({where}): control '
                             'resumed', f'{how}; within {TRACKING_TOLERANCE} 1/m of the '
-                            'reference', took, 's', RESUME_BOUND)
+                            'reference (mean of 0.5 s)', took, 's', RESUME_BOUND)
 
     # --- the controller: the driver's watchdog vents, the claim lapses ------------------------
     last_safe = run.last_safe()
