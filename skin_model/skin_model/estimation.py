@@ -61,7 +61,6 @@ DEFAULT_REST_SPREAD = 0.3e-3
 DEFAULT_REST_PRESSURE = 0.5 * PSI
 #: Estimate.sensor_problems of a sample whose six readings are all sane.
 _NO_PROBLEMS = ('',) * len(SENSOR_NAMES)
-_INF = math.inf
 _ALL_VALID = (True, True, True, True)
 
 
@@ -313,8 +312,7 @@ class SegmentEstimator:
                 f'sensors/raw must have {len(SENSOR_NAMES)} values [v1, v2, v3, v4, h1, h2] '
                 f'in IC, got {len(counts)}'
             )
-        if stamp.__class__ is not float or not -_INF < stamp < _INF:
-            stamp = finite('stamp', stamp, 's')  # finite(), on the hot path only when needed
+        stamp = finite('stamp', stamp, 's')
         last = self.last_stamp
         if last is None or stamp - last > self._stale_timeout:  # is_stale, on the hot path
             self.reset()

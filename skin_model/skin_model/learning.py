@@ -241,32 +241,19 @@ class WindowLines:
             return
         self.count = count
         tau = t - self.origin
+        weight = float(sign)
+        self._t += weight * tau
+        self._tt += weight * (tau * tau)
         v, tv, bad = self._v, self._tv, self._bad
         index = 0
-        # Adding and taking away as two loops, not one with a weight of +-1: the per-sample path
-        # of every settle check (a - b is a + (-b) exactly, so the sums are the same to the bit).
-        if sign > 0:
-            self._t += tau
-            self._tt += tau * tau
-            for value, offset in zip(values, self.offsets, strict=False):  # sized in add
-                if math.isfinite(value):
-                    d = value - offset
-                    v[index] += d
-                    tv[index] += tau * d
-                else:
-                    bad[index] += 1
-                index += 1
-        else:
-            self._t -= tau
-            self._tt -= tau * tau
-            for value, offset in zip(values, self.offsets, strict=False):
-                if math.isfinite(value):
-                    d = value - offset
-                    v[index] -= d
-                    tv[index] -= tau * d
-                else:
-                    bad[index] -= 1
-                index += 1
+        for value, offset in zip(values, self.offsets, strict=False):  # sized in add
+            if math.isfinite(value):
+                d = weight * (value - offset)
+                v[index] += d
+                tv[index] += tau * d
+            else:
+                bad[index] += sign
+            index += 1
 
     def slope(self, channel: int) -> float:
         """Return the slope (per s) of channel's line; 0 when the times do not spread."""
