@@ -387,7 +387,10 @@ class Session:
             return bool(found)
 
         try:
-            self.ros.spin_until(logged, CALL_TIMEOUT, 'the web view')
+            # Part of the start-up, so its timeout: the viz node is not among the nodes waited
+            # for on /diagnostics, and loading the viewer SDK and starting its server took it
+            # 24 s on a loaded machine (the log line came 12 s after the others were up).
+            self.ros.spin_until(logged, self.config.startup_timeout, 'the web view')
         except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             self.display.warn(f'the viz node never said where its web view is (log: '
                               f'{viz.log_path})')
