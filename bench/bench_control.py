@@ -42,7 +42,7 @@ from std_srvs.srv import SetBool  # noqa: E402
 from skin_model import defaults, metrics  # noqa: E402
 from skin_model.config import load_experiment  # noqa: E402
 from skin_model.control import feedforward_pressures  # noqa: E402
-from skin_model.estimation import RestSampler, SegmentEstimator  # noqa: E402
+from skin_model.estimation import RestMeasurements, SegmentEstimator  # noqa: E402
 from skin_model.reference import staircase  # noqa: E402
 from skin_sim.plant import Plant  # noqa: E402
 
@@ -138,12 +138,12 @@ def open_loop(config: Path, stiffness: float, seed: int = 7) -> metrics.ControlM
         now += cycle
         return estimator.update(plant.sensor_counts(0), now)
 
-    sampler = RestSampler(spec.skin, 1.0, now)  # the estimator's start-up rest window
-    while not sampler.done(now):
-        sampler.add_pressures(list(plant.measured_pressures(0)))
-        sampler.add(run((0.0,) * 4))
-    geometry = sampler.result()
-    estimator.geometry = geometry
+    # The estimator node's own start-up rest measurement, which sets the geometry it measures.
+    measurements = RestMeasurements(spec.skin)
+    while estimator.geometry is None:
+        measurements.pressures(list(plant.measured_pressures(0)))
+        measurements.sample(estimator, run((0.0,) * 4), now)
+    geometry = estimator.geometry
     t, references, measured = [], [], []
     for k in range(round(DURATION * DRIVER_RATE)):
         kx, ky = profile.at(k * cycle)
