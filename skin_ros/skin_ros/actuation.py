@@ -33,6 +33,7 @@ from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import printable
 from skin_ros.qos import COMMAND_PUBLISHER_QOS, OWNER_LEASE, OWNER_QOS
 from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC, SegmentContext
+from skin_ros.timing import bounded, yield_to_readers
 
 #: Re-send the last command when nothing was sent for this long, s: well inside the driver's
 #: default 0.5 s command_timeout, on wall time like the driver's watchdog.
@@ -121,8 +122,8 @@ class ActuationClient:
         future = self._claim_client.call_async(
             ClaimActuation.Request(claimant=self.me, claim=True)
         )
-        response = await self._bounded(future, timeout)
-        if response is None:
+        response = await bounded(self._node, future, timeout)
+        if not isinstance(response, ClaimActuation.Response):
             # The grant may still come after we gave up: give it straight back.
             self._send_release()
             return ClaimResult(
@@ -162,8 +163,8 @@ class ActuationClient:
         future = self._send_release()
         if future is None:
             return False
-        response = await self._bounded(future, timeout)
-        return response is not None and bool(response.success)
+        response = await bounded(self._node, future, timeout)
+        return isinstance(response, ClaimActuation.Response) and bool(response.success)
 
     def _send_release(self) -> Future | None:
         if not self._claim_client.service_is_ready():
@@ -172,18 +173,6 @@ class ActuationClient:
         future: Future = self._claim_client.call_async(
             ClaimActuation.Request(claimant=self.me, claim=False))
         return future
-
-    async def _bounded(self, future: Future, timeout: float) -> ClaimActuation.Response | None:
-        def expire() -> None:
-            timer.cancel()
-            future.cancel()
-
-        timer = self._node.create_timer(timeout, expire, clock=self._steady)
-        try:
-            response: ClaimActuation.Response | None = await future
-            return response
-        finally:
-            self._node.destroy_timer(timer)
 
     # --- commands -------------------------------------------------------------------------
     def command(self, pressures: Sequence[float]) -> Pressures:
@@ -212,6 +201,8 @@ class ActuationClient:
 
     def _publish(self, pressures: Pressures) -> None:
         self._publisher.publish(array_message(pressures, ACTUATOR_LABEL))
+        # The driver applies it at once: it runs before the rest of the caller's period.
+        yield_to_readers()
         self._sent_at = time.monotonic()
         self.commands_sent += 1
 
