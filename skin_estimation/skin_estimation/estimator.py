@@ -8,6 +8,7 @@ import math
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.subscription import Subscription
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
@@ -35,9 +36,12 @@ from skin_ros.qos import LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.sample_time import SampleTime
 from skin_ros.segment import segment_context, SegmentParameters
+from skin_ros.timing import bounded, yield_to_readers
 
 #: Longest geometry window a learn_geometry request may ask for (s).
 MAX_GEOMETRY_DURATION = 60.0
+#: How long learn_geometry waits for the first measured pressures of a new subscription, s.
+PRESSURE_WAIT = 1.0
 
 
 @dataclass(frozen=True)
@@ -103,8 +107,14 @@ class Estimator(SkinNode):
         # rclpy's annotation omits the (message, info) callback it supports.
         self.create_subscription(Float64MultiArray, topic('sensors/raw'),
                                  self._on_raw, STREAM_QOS)  # type: ignore[arg-type]
-        self.create_subscription(Float64MultiArray, topic('pressure/measured'),
-                                 self._on_pressure, STREAM_QOS)
+        # Only a rest measurement reads the measured pressures (an actuated segment fails it): a
+        # subscription beside it would wake the node again right after each curvature, when
+        # the controller waits for a core.
+        self._pressure_subscription: Subscription | None = None
+        self._pressures_seen = False  # by the subscription there is now
+        self._pressure_arrived: Future | None = None  # resolved by its first sample
+        self._requests = 0  # learn_geometry calls not yet begun
+        self._follow_pressures()
         # The service is a coroutine that awaits samples: its group must not exclude the
         # subscriptions (a mutually exclusive group stays held while a coroutine waits).
         self.create_service(LearnGeometry, topic('learn_geometry'), self._learn_geometry,
@@ -167,6 +177,7 @@ class Estimator(SkinNode):
             msg_out.header.frame_id = self.segment.frame_id
             msg_out.vector.x, msg_out.vector.y = estimate.curvature
             self.curvature_pub.publish(msg_out)
+            yield_to_readers()
             self._published += 1
         else:
             self._withheld += 1
@@ -174,6 +185,7 @@ class Estimator(SkinNode):
         outcome = self.measurements.sample(self.pipeline, estimate, now)
         if outcome is not None:
             self._measurement_ended(outcome)
+        self._follow_pressures()
 
     def _on_pressure(self, msg: Float64MultiArray) -> None:
         try:
@@ -181,7 +193,29 @@ class Estimator(SkinNode):
         except ValueError as error:
             self.refusals.refuse('pressure/measured', str(error))
             return
-        self.measurements.pressures(values)  # used only while a measurement runs
+        self.measurements.pressures(values)
+        self._pressures_seen = True
+        arrived = self._pressure_arrived
+        if arrived is not None and not arrived.done():
+            arrived.set_result(True)
+
+    def _follow_pressures(self) -> None:
+        """
+        Subscribe to pressure/measured while a rest measurement runs or is to come; else not.
+
+        One is to come while there is no geometry (the start-up measurement, begun by the first
+        sample and begun again until one succeeds) and while a learn_geometry call waits.
+        """
+        wanted = (self.pipeline.geometry is None or self.measurements.running is not None
+                  or self._requests > 0)
+        if wanted and self._pressure_subscription is None:
+            self._pressure_subscription = self.create_subscription(
+                Float64MultiArray, self.segment.topic('pressure/measured'), self._on_pressure,
+                STREAM_QOS)
+            self._pressures_seen = False
+        elif not wanted and self._pressure_subscription is not None:
+            self.destroy_subscription(self._pressure_subscription)
+            self._pressure_subscription = None
 
     # --- geometry -------------------------------------------------------------------------
     def _measurement_ended(self, outcome: MeasurementOutcome) -> None:
@@ -237,9 +271,21 @@ class Estimator(SkinNode):
         duration = duration or self.settings.values.geometry_duration
         # One measurement at a time: wait for a running one (the start-up one, or another
         # caller's), then measure this caller's own window.
-        while self.measurements.running is not None:
-            await self._measurement_future()
-        self.measurements.begin(self._now(), duration)
+        self._requests += 1
+        try:
+            self._follow_pressures()
+            if not self._pressures_seen:
+                # A new subscription: a window opened before its first sample would not see an
+                # actuated segment. A driver publishes them at its rate, so none within
+                # PRESSURE_WAIT means there are none to wait for (as without a driver's).
+                if self._pressure_arrived is None or self._pressure_arrived.done():
+                    self._pressure_arrived = Future()
+                await bounded(self, self._pressure_arrived, PRESSURE_WAIT)
+            while self.measurements.running is not None:
+                await self._measurement_future()
+            self.measurements.begin(self._now(), duration)
+        finally:
+            self._requests -= 1
         outcome: MeasurementOutcome = await self._measurement_future()
         geometry = outcome.geometry
         if geometry is not None:

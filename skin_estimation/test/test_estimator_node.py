@@ -1,6 +1,7 @@
 """Tier 2: the estimator node in this process, fed synthetic sensors/raw on a private domain."""
 
 import math
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -14,7 +15,8 @@ from skin_interfaces.msg import SegmentGeometry
 from skin_interfaces.srv import LearnGeometry
 from skin_model import defaults
 from skin_model.geometry import horizontal_length
-from skin_ros.arrays import array_message
+from skin_model.units import PSI
+from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.params import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
@@ -223,6 +225,68 @@ def test_learn_geometry_service(ros):
     assert not response.success
     assert 'h2' in response.message and 'above the calibrated range' in response.message
     assert 'previous one stands' in response.message
+
+
+def test_measured_pressures_are_taken_only_while_measuring(ros):
+    """pressure/measured: subscribed while a rest measurement runs or waits, and only then."""
+    from skin_estimation.estimator import PRESSURE_WAIT
+    node = ros.make(Estimator, FAST)
+    feed = Feed(ros)
+    topic = f'{NS}/pressure/measured'
+    pressures = ros.helper.create_publisher(Float64MultiArray, topic, 10)
+    client = ros.helper.create_client(LearnGeometry, f'{NS}/learn_geometry')
+
+    def own():
+        return [s for s in node.subscriptions if s.topic_name == topic]
+
+    assert len(own()) == 1, 'the start-up measurement is to come'
+    assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
+    assert own() == [], 'still taking pressures with the geometry measured'
+    assert ros.spin_until(lambda: pressures.get_subscription_count() == 0, 5.0)
+    assert ros.spin_until(client.service_is_ready, 5.0)
+
+    def call(pressure, condition=None):
+        """learn_geometry while the rest lengths and ``pressure`` (Pa, or None) are fed."""
+        future = client.call_async(LearnGeometry.Request(duration=0.3))
+        for _ in range(500):
+            if future.done():
+                break
+            if condition is not None and condition():
+                return future
+            feed.raw_pub.publish(raw_message(rest_lengths()))
+            if pressure is not None:
+                pressures.publish(array_message([0.0, 0.0, pressure, 0.0], ACTUATOR_LABEL))
+            ros.spin_for(0.01)
+        return future
+
+    # Asked for, the window waits for the new subscription's first sample: an actuated segment
+    # fails it however late the subscription matched.
+    waiting = call(None, lambda: ros.spin_for(0.5) or True)
+    assert len(own()) == 1 and node.measurements.running is None, 'began without pressures'
+    started = False
+    for _ in range(500):
+        if waiting.done():
+            break
+        feed.raw_pub.publish(raw_message(rest_lengths()))
+        pressures.publish(array_message([0.0, 0.0, 5.0 * PSI, 0.0], ACTUATOR_LABEL))
+        ros.spin_for(0.01)
+        started = started or node.measurements.running is not None
+    assert waiting.done() and started
+    response = waiting.result()
+    assert not response.success
+    assert 'actuator 3 measured 5.00 psi' in response.message, response.message
+    assert own() == []
+
+    response = call(0.0).result()
+    assert response.success, response.message
+    assert own() == []
+
+    # No driver's pressures at all: measured after PRESSURE_WAIT, as without the check.
+    began = time.monotonic()
+    response = call(None).result()
+    assert response.success, response.message
+    assert time.monotonic() - began >= PRESSURE_WAIT
+    assert own() == []
 
 
 def test_namespace_gives_relative_names_and_the_segment(ros, tmp_path):
