@@ -25,7 +25,10 @@ pub = node.create_publisher(Float64MultiArray, '/skin/seg0/pressure/command', 10
 values = [float(v) for v in sys.argv[1:]]
 node.create_timer(0.1, lambda: pub.publish(Float64MultiArray(data=values)))
 print('commanding', flush=True)
-rclpy.spin(node)
+try:
+    rclpy.spin(node)
+except KeyboardInterrupt:
+    pass  # the graph's close: a test that failed before the kill leaves it running
 """
 
 
@@ -150,8 +153,10 @@ def test_watchdog_vents_when_the_commanding_process_dies(graph):
     commander.wait_for_output('commanding')
     assert graph.probe.spin_until(
         lambda: bool(streams.applied) and streams.applied[-1].data[1] == target, 15.0)
+    # The measured stream matches the probe on its own: applied can be there before it.
     assert graph.probe.spin_until(
-        lambda: abs(streams.measured[-1].data[1] - target) < 1.6 * PSI, 5.0)
+        lambda: bool(streams.measured)
+        and abs(streams.measured[-1].data[1] - target) < 1.6 * PSI, 5.0)
     killed_at = time.monotonic()
     commander.kill()
     assert graph.probe.spin_until(lambda: streams.applied[-1].data[1] == 0.0, 2.0)
