@@ -142,6 +142,7 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
     target_pub = probe.node.create_publisher(PointStamped, '/arm/tip/target', 10)
     distances = probe.collect(Float64, '/arm/tip/distance', 100)
     figures = []
+    previous = [np.array([0.0, 0.0, 0.2])]  # the straight stack's tip
 
     def go(target, first=False):
         msg = PointStamped()
@@ -149,6 +150,15 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
         mark = len(distances)
         target_pub.publish(msg)
+        # Until the node takes the target its distances are to the last one, where the tip
+        # has settled (about 0): the first to the new one is about the jump between them.
+        jump = float(np.linalg.norm(np.asarray(target) - previous[0]))
+        previous[0] = np.asarray(target)
+        if jump > 5e-3:
+            assert probe.spin_until(
+                lambda: any(d.data > jump / 2.0 for d in distances[mark:]), 10.0), \
+                f'the tip node never took the target {target}'
+            mark = next(i for i in range(mark, len(distances)) if distances[i].data > jump / 2)
         if first:  # the first target gives the controllers their first references
             assert probe.spin_until(lambda: all(stack.records[s].reference
                                                 for s in stack.segments), 10.0)
