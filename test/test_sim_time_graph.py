@@ -147,9 +147,11 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
         assert probe.spin_until(lambda n=answered: len(replayed_lengths) >= n, 5.0), answered
     probe.spin_for(0.2)
 
-    # The probe may have missed the first live estimates too: line the two up by the first one.
+    # The probe may have missed the first live estimates too (32 of them once, under two test
+    # workers): line the two up by the first one it has. Every live estimate is compared below,
+    # however many the probe missed.
     offset = next((i for i, c in enumerate(replayed) if _stamp(c) == _stamp(live[0])), None)
-    assert offset is not None and offset < 30, f'no replayed estimate at {_stamp(live[0])} ns'
+    assert offset is not None, f'no replayed estimate at {_stamp(live[0])} ns'
     pairs = list(zip(live, replayed[offset:], strict=False))
     assert len(pairs) == len(live) > 50
     for index, (a, b) in enumerate(pairs):
