@@ -16,12 +16,14 @@ Control benchmarks (issue 9): the 2019 comparison beside Table II, cost per cycl
    1.15x. Driver, estimator and fb controller (no model needed) against source, relay, relay.
    A command arrives when the middleware hands it to the probe's reader (its reception stamp):
    when the probe's own executor got round to the callback is printed beside it, but is not a
-   hop of either chain (the probe takes three streams of ours to two of the relay's). The two
-   chains run in alternating windows (three of each), the order swapped every round.
+   hop of either chain (the probe takes two streams of ours, command and error, to one of the
+   relay's). The two chains run in alternating windows (three of each), the order swapped every
+   round; the first hop (sample -> curvature) in a window of each of its own.
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 import sys
 import tempfile
@@ -211,8 +213,12 @@ def _chain_cpu(processes, measure) -> list[float]:
     return [(after - b) / elapsed for after, b in zip(each(), before, strict=True)]
 
 
-def _our_chain(seconds: float) -> dict[str, list]:
-    """Driver, estimator and fb controller at 100 Hz: latencies (s) and CPU over ``seconds``."""
+def _our_chain(seconds: float, first_hop: bool = False) -> dict[str, list]:
+    """
+    Driver, estimator and fb controller at 100 Hz: latencies (s) and CPU over ``seconds``.
+
+    ``first_hop``: the probe takes the curvature too (sample -> curvature), as a third stream.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         graph = Graph(Path(tmp))
         try:
@@ -237,9 +243,10 @@ def _our_chain(seconds: float) -> dict[str, list]:
             probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
                                            lambda _, info: commands.append(_arrival(info)), 100)
             estimated: dict[float, tuple[float, float]] = {}
-            probe.node.create_subscription(
-                Vector3Stamped, '/skin/seg0/curvature',
-                lambda m, info: estimated.setdefault(_stamp(m), _arrival(info)), 100)
+            if first_hop:
+                probe.node.create_subscription(
+                    Vector3Stamped, '/skin/seg0/curvature',
+                    lambda m, info: estimated.setdefault(_stamp(m), _arrival(info)), 100)
             probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
                                            on_error, 100)
             client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
@@ -271,22 +278,25 @@ def _our_chain(seconds: float) -> dict[str, list]:
                 print('\n'.join(problems))
 
 
-def _relay_chain(seconds: float) -> dict[str, list]:
+def _relay_chain(seconds: float, first_hop: bool = False,
+                 yielding: bool = False) -> dict[str, list]:
     """The bare rclpy relay chain of the same hops and processes, as ``_our_chain`` measures."""
     with tempfile.TemporaryDirectory() as tmp:
         graph = Graph(Path(tmp))
         try:
             probe = graph.probe
-            chain = [graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100')
+            chain = [graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100',
+                                        'yield' if yielding else 'bare')
                      for role in ('command', 'relay', 'source')]
             arrivals: dict[float, tuple[float, float]] = {}
             probe.node.create_subscription(
                 Vector3Stamped, '/relay/command',
                 lambda m, info: arrivals.setdefault(_stamp(m), _arrival(info)), 100)
             relayed: dict[float, tuple[float, float]] = {}
-            probe.node.create_subscription(
-                Vector3Stamped, '/relay/curvature',
-                lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
+            if first_hop:
+                probe.node.create_subscription(
+                    Vector3Stamped, '/relay/curvature',
+                    lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
             assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
             arrivals.clear()
             cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
@@ -308,6 +318,17 @@ def latency(seconds: float = 10.0, rounds: int = 3) -> int:
     machine) put the machine's drift between them on one side; alternating windows, the order
     swapped every round, spread it over both. The figure is of the pooled samples; each round's
     ratio prints too.
+
+    The probe takes only what the figure needs in those windows. Taking the middle hop's stream
+    as well (for the first-hop figure) made it a fourth busy process on two cores at the moment
+    the last node of the chain wakes: both chains slowed (relay p50 0.93 -> 1.19 ms), ours more
+    (1.25 -> 1.71 ms), for its estimator is still at work then. The first hop is measured in a
+    window of its own after the rounds.
+
+    Our estimator and controller give up the CPU right after their latency-critical publishes
+    (skin_ros.timing.yield_to_readers); the bare relay chain, the target's baseline, does not.
+    A relay chain that yields as well runs in the same rounds, and its ratio prints beside: what
+    the yield alone is worth, and how far our nodes' own work is from a relay's.
     """
     def percentiles(values):
         values = np.array(values) * 1e3
@@ -317,16 +338,18 @@ def latency(seconds: float = 10.0, rounds: int = 3) -> int:
         ours_p, base_p = percentiles(a), percentiles(b)
         return max(ours_p[0] / base_p[0], ours_p[1] / base_p[1])
 
-    runs: dict[str, list[dict[str, list]]] = {'ours': [], 'relay': []}
-    measure = {'ours': _our_chain, 'relay': _relay_chain}
+    runs: dict[str, list[dict[str, list]]] = {'ours': [], 'relay': [], 'yielding': []}
+    measure = {'ours': _our_chain, 'relay': _relay_chain,
+               'yielding': functools.partial(_relay_chain, yielding=True)}
     for index in range(rounds):
-        order = ('ours', 'relay') if index % 2 == 0 else ('relay', 'ours')
+        order = ('ours', 'relay', 'yielding') if index % 2 == 0 else ('yielding', 'relay', 'ours')
         for name in order:
             runs[name].append(measure[name](seconds))
         mine, theirs = runs['ours'][-1]['latency'], runs['relay'][-1]['latency']
         print(f'control.latency_100Hz round {index + 1} ({" then ".join(order)}): p50 '
               f'{percentiles([r for r, _ in mine])[0]:.2f} vs '
-              f'{percentiles([r for r, _ in theirs])[0]:.2f} ms; ratio '
+              f'{percentiles([r for r, _ in theirs])[0]:.2f} ms (yielding relay '
+              f"{percentiles([r for r, _ in runs['yielding'][-1]['latency']])[0]:.2f}); ratio "
               f'{ratio([r for r, _ in mine], [r for r, _ in theirs]):.2f}x')
 
     def pooled(name: str, key: str) -> list:
@@ -339,9 +362,11 @@ def latency(seconds: float = 10.0, rounds: int = 3) -> int:
     base_p = percentiles([received for received, _ in baseline])
     ours_cb = percentiles([handled for _, handled in ours])
     base_cb = percentiles([handled for _, handled in baseline])
-    print(f'control.latency_100Hz first hop (estimator vs relay, to the probe): p50 '
-          f"{percentiles(pooled('ours', 'hop'))[0]:.2f} vs "
-          f"{percentiles(pooled('relay', 'hop'))[0]:.2f} ms")
+    hops = {name: measure[name](seconds / 2.0, first_hop=True)['hop']
+            for name in ('ours', 'relay')}
+    print(f'control.latency_100Hz first hop (estimator vs relay, to the probe; a window of '
+          f"each with the probe taking it): p50 {percentiles(hops['ours'])[0]:.2f} vs "
+          f"{percentiles(hops['relay'])[0]:.2f} ms")
     print(f"control.latency_100Hz to the probe's callback (not a hop of the chain): p50 "
           f'{ours_cb[0]:.2f} / p99 {ours_cb[1]:.2f} ms vs relay {base_cb[0]:.2f} / '
           f'{base_cb[1]:.2f} ms')
@@ -350,6 +375,12 @@ def latency(seconds: float = 10.0, rounds: int = 3) -> int:
           f'{", ".join(f"{c * 100:.0f}" for c in ours_cpu)} %) vs relay chain '
           f'{sum(base_cpu) * 100:.0f} % (command, relay, source: '
           f'{", ".join(f"{c * 100:.0f}" for c in base_cpu)} %)')
+    yielding = [received for received, _ in pooled('yielding', 'latency')]
+    yielding_p = percentiles(yielding)
+    print(f'control.latency_100Hz beside a relay chain that yields after each publish as ours '
+          f'do (not the baseline of the target): p50 {yielding_p[0]:.2f} ms p99 '
+          f'{yielding_p[1]:.2f} ms; ratio '
+          f'{ratio([received for received, _ in ours], yielding):.2f}x')
     figure = ratio([received for received, _ in ours], [received for received, _ in baseline])
     verdict = 'ok' if figure <= 1.15 else 'MISSED'
     print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '

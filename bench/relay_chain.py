@@ -3,9 +3,11 @@
 ``source``: 100 Hz of sensors/raw-sized arrays, as the driver publishes; ``relay``: each one
 republished at once as a stamped vector (stamp = its arrival), as the estimator does; ``command``:
 each vector republished at once, as the controller runs a period on the sample that makes it due.
-Nothing else.
+Nothing else; with a third argument ``yield``, each node gives up the CPU after publishing, as
+ours do after their latency-critical publishes (skin_ros.timing.yield_to_readers).
 """
 
+import os
 import sys
 
 from geometry_msgs.msg import Vector3Stamped
@@ -17,6 +19,7 @@ from std_msgs.msg import Float64MultiArray
 def main():
     role = sys.argv[1]
     rate = float(sys.argv[2]) if len(sys.argv) > 2 else 100.0
+    yielding = len(sys.argv) > 3 and sys.argv[3] == 'yield'
     rclpy.init()
     node = rclpy.create_node(f'relay_{role}')
     if role == 'source':
@@ -31,13 +34,21 @@ def main():
             out.header.stamp = node.get_clock().now().to_msg()
             out.vector.x = msg.data[0]
             publisher.publish(out)
+            if yielding:
+                os.sched_yield()
 
         node.create_subscription(Float64MultiArray, '/relay/raw', relay, 10)
     else:
         # As the controller: a period runs on the sample that makes it due (every sample at
         # the source's rate), the result published at once.
         publisher = node.create_publisher(Vector3Stamped, '/relay/command', 10)
-        node.create_subscription(Vector3Stamped, '/relay/curvature', publisher.publish, 10)
+
+        def command(msg):
+            publisher.publish(msg)
+            if yielding:
+                os.sched_yield()
+
+        node.create_subscription(Vector3Stamped, '/relay/curvature', command, 10)
     print('relaying', flush=True)
     try:
         rclpy.spin(node)
