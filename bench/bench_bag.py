@@ -32,7 +32,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path[:0] = [str(REPO / 'test'), str(REPO / 'skin_bag'), str(REPO / 'skin_model')]
 
-from graph_harness import cpu_seconds, Graph  # noqa: E402
+from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 
 BAG = REPO / 'bags' / 'dragon'
 REPLAY_TARGET = 1000.0
@@ -104,32 +104,28 @@ def recorder_run(rate: float | None, count: int) -> dict[str, float]:
 
     from skin_bag.reader import open_bag
 
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        bag = Path(tmp) / 'bench'
-        try:
-            recorder = graph.start('skin_bag', 'record', '/bench/data', '-o', str(bag),
-                                   name='record')
-            publisher = graph.probe.node.create_publisher(
-                Float64MultiArray, '/bench/data',
-                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-            if not graph.probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0):
-                raise RuntimeError('the recorder never subscribed')
-            graph.probe.spin_for(0.5)
-            msg = Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0])
-            started = time.perf_counter()
-            for i in range(count):
-                if rate is not None:
-                    due = started + i / rate
-                    while time.perf_counter() < due:
-                        pass  # pacing by the clock: a sleep is far coarser than 200 us
-                publisher.publish(msg)
-            sent_in = time.perf_counter() - started
-            publisher.wait_for_all_acked(Duration(seconds=30.0))
-            if recorder.stop(signal.SIGINT) != 0:
-                raise RuntimeError(recorder.stderr())
-        finally:
-            graph.close()
+    with bench_graph() as graph:
+        bag = graph.directory / 'bench'
+        recorder = graph.start('skin_bag', 'record', '/bench/data', '-o', str(bag),
+                               name='record')
+        publisher = graph.probe.node.create_publisher(
+            Float64MultiArray, '/bench/data',
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        if not graph.probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0):
+            raise RuntimeError('the recorder never subscribed')
+        graph.probe.spin_for(0.5)
+        msg = Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0])
+        started = time.perf_counter()
+        for i in range(count):
+            if rate is not None:
+                due = started + i / rate
+                while time.perf_counter() < due:
+                    pass  # pacing by the clock: a sleep is far coarser than 200 us
+            publisher.publish(msg)
+        sent_in = time.perf_counter() - started
+        publisher.wait_for_all_acked(Duration(seconds=30.0))
+        if recorder.stop(signal.SIGINT) != 0:
+            raise RuntimeError(recorder.stderr())
         opened = open_bag(bag)
         times = [m.log_time for m in opened.messages(['/bench/data'])]
         recorded = len(times)
@@ -155,30 +151,26 @@ def bench_recorder() -> None:
 
 
 def bench_play_and_recorder_cpu() -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            idle = graph.start_python('idle', '-c', IDLE_NODE)
-            bare = graph.start_python('bare', '-c', SUBSCRIBER_NODE, str(BAG))
-            recorder = graph.start('skin_bag', 'record', '-o', str(Path(tmp) / 'copy'),
-                                   name='record', params={'robot': 'dragon'})
-            deadline = time.monotonic() + 20.0
-            while 'recording' not in recorder.stderr() and time.monotonic() < deadline:
-                time.sleep(0.05)  # polling a log file: there is no event to wait on
-            # Both processes past their start-up work (imports, discovery) when the window opens.
-            time.sleep(2.0)
-            idle0, rec0, t0 = cpu_seconds(idle.pid), cpu_seconds(recorder.pid), time.monotonic()
-            bare0 = cpu_seconds(bare.pid)
-            player = graph.start('skin_bag', 'play', str(BAG), name='play')
-            code = player.popen.wait(120.0)
-            idle1, rec1, t1 = cpu_seconds(idle.pid), cpu_seconds(recorder.pid), time.monotonic()
-            bare1 = cpu_seconds(bare.pid)
-            if code != 0:
-                raise RuntimeError(player.stderr())
-            recorder.stop(signal.SIGINT)
-            log = player.stderr()
-        finally:
-            graph.close()
+    with bench_graph() as graph:
+        idle = graph.start_python('idle', '-c', IDLE_NODE)
+        bare = graph.start_python('bare', '-c', SUBSCRIBER_NODE, str(BAG))
+        recorder = graph.start('skin_bag', 'record', '-o', str(graph.directory / 'copy'),
+                               name='record', params={'robot': 'dragon'})
+        deadline = time.monotonic() + 20.0
+        while 'recording' not in recorder.stderr() and time.monotonic() < deadline:
+            time.sleep(0.05)  # polling a log file: there is no event to wait on
+        # Both processes past their start-up work (imports, discovery) when the window opens.
+        time.sleep(2.0)
+        idle0, rec0, t0 = cpu_seconds(idle.pid), cpu_seconds(recorder.pid), time.monotonic()
+        bare0 = cpu_seconds(bare.pid)
+        player = graph.start('skin_bag', 'play', str(BAG), name='play')
+        code = player.popen.wait(120.0)
+        idle1, rec1, t1 = cpu_seconds(idle.pid), cpu_seconds(recorder.pid), time.monotonic()
+        bare1 = cpu_seconds(bare.pid)
+        if code != 0:
+            raise RuntimeError(player.stderr())
+        recorder.stop(signal.SIGINT)
+        log = player.stderr()
     match = re.search(r'played (\d+) messages: .*p50 (\d+) us, p99 (\d+) us, max (\d+) us', log)
     if match is None:
         raise RuntimeError(f'no timing summary in the player log:\n{log}')

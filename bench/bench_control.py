@@ -26,7 +26,6 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 import sys
-import tempfile
 import time
 import timeit
 
@@ -37,7 +36,7 @@ sys.path.insert(0, str(HERE.parent / 'test'))
 
 from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-from graph_harness import cpu_seconds, Graph  # noqa: E402
+from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
@@ -73,25 +72,19 @@ def comparison() -> int:
     # One preset at a time: both at once (two plants, twelve controller processes on two cores)
     # slowed every step by the machine's load (ff_fb 0.26 s against 0.19-0.20 s alone).
     for robot, material in PRESETS.items():
-        with tempfile.TemporaryDirectory() as tmp:
-            graph = Graph(Path(tmp))
-            try:
-                config = write_stack(Path(tmp), robot, [{'name': 'seg0', 'material': material}])
-                stack = ControlStack(graph, config, robot, ['seg0'], reference=STAIRCASE,
-                                     controllers=BENCH_CONTROLLERS)
-                learned[robot] = stack.learn('seg0').bending_stiffness
-                for controller in BENCH_CONTROLLERS:
-                    assert stack.enable(controller, 'seg0').success
-                    t0 = stack.start_reference()
-                    graph.probe.spin_for(DURATION + 0.5)
-                    stack.stop_reference()
-                    assert stack.enable(controller, 'seg0', on=False).success
-                    rows[(robot, controller)] = judge(stack.records['seg0'], t0, t0 + DURATION)
-                floors[robot] = open_loop(config, learned[robot])
-            finally:
-                problems = graph.close()
-                if problems:
-                    print('\n'.join(problems))
+        with bench_graph() as graph:
+            config = write_stack(graph.directory, robot, [{'name': 'seg0', 'material': material}])
+            stack = ControlStack(graph, config, robot, ['seg0'], reference=STAIRCASE,
+                                 controllers=BENCH_CONTROLLERS)
+            learned[robot] = stack.learn('seg0').bending_stiffness
+            for controller in BENCH_CONTROLLERS:
+                assert stack.enable(controller, 'seg0').success
+                t0 = stack.start_reference()
+                graph.probe.spin_for(DURATION + 0.5)
+                stack.stop_reference()
+                assert stack.enable(controller, 'seg0', on=False).success
+                rows[(robot, controller)] = judge(stack.records['seg0'], t0, t0 + DURATION)
+            floors[robot] = open_loop(config, learned[robot])
     print('settling: the time after a step from which the estimated curvature stays within 10 %'
           ' of the step (>= 0.05 1/m) of where it settles; error/s: time average of |error|')
     for robot, stiffness in learned.items():
@@ -219,95 +212,83 @@ def _our_chain(seconds: float, first_hop: bool = False) -> dict[str, list]:
 
     ``first_hop``: the probe takes the curvature too (sample -> curvature), as a third stream.
     """
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            probe = graph.probe
-            chain = [
-                graph.start('skin_driver', 'driver', name='driver', params={'backend': 'sim'}),
-                graph.start('skin_estimation', 'estimator', name='estimator',
-                            namespace='/skin/seg0'),
-                graph.start('skin_control', 'controller', name='controller',
-                            params={'mode': 'fb', 'rate': 100.0}, namespace='/skin/seg0')]
-            reference = probe.node.create_publisher(Vector3Stamped,
-                                                    '/skin/seg0/curvature/reference', 10)
-            # The command has no stamp; the error that follows it in the same period does. Each
-            # sample's latency is that of the last command received before its error.
-            commands: list[tuple[float, float]] = []
-            arrivals: dict[float, tuple[float, float]] = {}
+    with bench_graph() as graph:
+        probe = graph.probe
+        chain = [
+            graph.start('skin_driver', 'driver', name='driver', params={'backend': 'sim'}),
+            graph.start('skin_estimation', 'estimator', name='estimator',
+                        namespace='/skin/seg0'),
+            graph.start('skin_control', 'controller', name='controller',
+                        params={'mode': 'fb', 'rate': 100.0}, namespace='/skin/seg0')]
+        reference = probe.node.create_publisher(Vector3Stamped,
+                                                '/skin/seg0/curvature/reference', 10)
+        # The command has no stamp; the error that follows it in the same period does. Each
+        # sample's latency is that of the last command received before its error.
+        commands: list[tuple[float, float]] = []
+        arrivals: dict[float, tuple[float, float]] = {}
 
-            def on_error(msg):
-                if commands:
-                    arrivals.setdefault(_stamp(msg), commands[-1])
+        def on_error(msg):
+            if commands:
+                arrivals.setdefault(_stamp(msg), commands[-1])
 
-            probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
-                                           lambda _, info: commands.append(_arrival(info)), 100)
-            estimated: dict[float, tuple[float, float]] = {}
-            if first_hop:
-                probe.node.create_subscription(
-                    Vector3Stamped, '/skin/seg0/curvature',
-                    lambda m, info: estimated.setdefault(_stamp(m), _arrival(info)), 100)
-            probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
-                                           on_error, 100)
-            client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
+        probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
+                                       lambda _, info: commands.append(_arrival(info)), 100)
+        estimated: dict[float, tuple[float, float]] = {}
+        if first_hop:
+            probe.node.create_subscription(
+                Vector3Stamped, '/skin/seg0/curvature',
+                lambda m, info: estimated.setdefault(_stamp(m), _arrival(info)), 100)
+        probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
+                                       on_error, 100)
+        client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
 
-            def enabled() -> bool:
-                msg = Vector3Stamped()
-                msg.vector.x = 0.5
-                reference.publish(msg)
-                if not client.service_is_ready():
-                    return False
-                future = client.call_async(SetBool.Request(data=True))
-                probe.spin_until(future.done, 2.0)
-                return future.done() and future.result().success
+        def enabled() -> bool:
+            msg = Vector3Stamped()
+            msg.vector.x = 0.5
+            reference.publish(msg)
+            if not client.service_is_ready():
+                return False
+            future = client.call_async(SetBool.Request(data=True))
+            probe.spin_until(future.done, 2.0)
+            return future.done() and future.result().success
 
-            deadline = time.monotonic() + 60.0
-            while not enabled():
-                assert time.monotonic() < deadline, 'the controller never enabled'
-                probe.spin_for(0.5)
-            arrivals.clear()
-            cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
-            return {'latency': [(arrival[0] - stamp, arrival[1] - stamp)
-                                for stamp, arrival in arrivals.items()],
-                    'hop': [estimated[stamp][0] - stamp for stamp in arrivals
-                            if stamp in estimated],
-                    'cpu': cpu}
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems))
+        deadline = time.monotonic() + 60.0
+        while not enabled():
+            assert time.monotonic() < deadline, 'the controller never enabled'
+            probe.spin_for(0.5)
+        arrivals.clear()
+        cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
+        return {'latency': [(arrival[0] - stamp, arrival[1] - stamp)
+                            for stamp, arrival in arrivals.items()],
+                'hop': [estimated[stamp][0] - stamp for stamp in arrivals
+                        if stamp in estimated],
+                'cpu': cpu}
 
 
 def _relay_chain(seconds: float, first_hop: bool = False,
                  yielding: bool = False) -> dict[str, list]:
     """The bare rclpy relay chain of the same hops and processes, as ``_our_chain`` measures."""
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            probe = graph.probe
-            chain = [graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100',
-                                        'yield' if yielding else 'bare')
-                     for role in ('command', 'relay', 'source')]
-            arrivals: dict[float, tuple[float, float]] = {}
+    with bench_graph() as graph:
+        probe = graph.probe
+        chain = [graph.start_python(f'relay_{role}', str(HERE / 'relay_chain.py'), role, '100',
+                                    'yield' if yielding else 'bare')
+                 for role in ('command', 'relay', 'source')]
+        arrivals: dict[float, tuple[float, float]] = {}
+        probe.node.create_subscription(
+            Vector3Stamped, '/relay/command',
+            lambda m, info: arrivals.setdefault(_stamp(m), _arrival(info)), 100)
+        relayed: dict[float, tuple[float, float]] = {}
+        if first_hop:
             probe.node.create_subscription(
-                Vector3Stamped, '/relay/command',
-                lambda m, info: arrivals.setdefault(_stamp(m), _arrival(info)), 100)
-            relayed: dict[float, tuple[float, float]] = {}
-            if first_hop:
-                probe.node.create_subscription(
-                    Vector3Stamped, '/relay/curvature',
-                    lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
-            assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
-            arrivals.clear()
-            cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
-            return {'latency': [(arrival[0] - stamp, arrival[1] - stamp)
-                                for stamp, arrival in arrivals.items()],
-                    'hop': [relayed[stamp][0] - stamp for stamp in arrivals if stamp in relayed],
-                    'cpu': cpu}
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems))
+                Vector3Stamped, '/relay/curvature',
+                lambda m, info: relayed.setdefault(_stamp(m), _arrival(info)), 100)
+        assert probe.spin_until(lambda: len(arrivals) > 50, 30.0), 'no relayed commands'
+        arrivals.clear()
+        cpu = _chain_cpu(chain, lambda: probe.spin_for(seconds))
+        return {'latency': [(arrival[0] - stamp, arrival[1] - stamp)
+                            for stamp, arrival in arrivals.items()],
+                'hop': [relayed[stamp][0] - stamp for stamp in arrivals if stamp in relayed],
+                'cpu': cpu}
 
 
 def latency(seconds: float = 10.0, rounds: int = 3) -> int:

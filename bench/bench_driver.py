@@ -7,7 +7,6 @@ arrival period of seg0/sensors/raw at a subscriber in this process.
 
 from pathlib import Path
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -15,7 +14,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 
-from graph_harness import cpu_seconds, Graph  # noqa: E402
+from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
@@ -46,20 +45,14 @@ def measure(graph, process, rate):
 
 
 def run(rate, which):
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            if which == 'driver':
-                process = graph.start('skin_driver', 'driver', name='driver', params={
-                    'backend': 'sim', 'config': str(STACK), 'rate': rate})
-            else:
-                process = graph.start_python('baseline', str(HERE / 'baseline_publisher.py'),
-                                             str(rate), '2')
-            return measure(graph, process, rate)
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems))
+    with bench_graph() as graph:
+        if which == 'driver':
+            process = graph.start('skin_driver', 'driver', name='driver', params={
+                'backend': 'sim', 'config': str(STACK), 'rate': rate})
+        else:
+            process = graph.start_python('baseline', str(HERE / 'baseline_publisher.py'),
+                                         str(rate), '2')
+        return measure(graph, process, rate)
 
 
 def main():

@@ -15,14 +15,13 @@ Estimation costs (issue 5, Performance): learning sequence wall time, estimator 
 from pathlib import Path
 import statistics
 import sys
-import tempfile
 import time
 import timeit
 
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent / 'test'), str(HERE.parent / 'skin_model')]
 
-from graph_harness import Graph, next_domain_id, PROFILE  # noqa: E402
+from graph_harness import bench_graph, next_domain_id, PROFILE  # noqa: E402
 
 TARGET_S = 12.0
 PSI = 6894.757
@@ -37,59 +36,53 @@ def learning_time() -> tuple[float, str]:
     from skin_interfaces.msg import SegmentGeometry
     from skin_ros.diagnostics import READY_KEY, status_values
 
-    with tempfile.TemporaryDirectory() as directory:
-        graph = Graph(Path(directory))
-        try:
-            params = {'backend': 'sim', 'time_scale': 1.0, 'seed': 5}
-            graph.start('skin_driver', 'driver', params=params, name='driver')
-            graph.start('skin_estimation', 'estimator', name='estimator')
-            graph.start('skin_estimation', 'learner', name='learner')
-            probe = graph.probe
-            geometry = probe.collect(SegmentGeometry, '/skin/seg0/geometry', latched_qos())
-            if not probe.spin_until(lambda: bool(geometry), 40.0):
-                raise RuntimeError('no geometry from the estimator')
-            client = ActionClient(probe.node, LearnStiffness, '/skin/seg0/learn_stiffness')
-            if not probe.spin_until(client.server_is_ready, 15.0):
-                raise RuntimeError('no learn_stiffness server')
-            # Ask once the learner says a goal would run (geometry, fresh pressures, curvature).
-            diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    with bench_graph() as graph:
+        params = {'backend': 'sim', 'time_scale': 1.0, 'seed': 5}
+        graph.start('skin_driver', 'driver', params=params, name='driver')
+        graph.start('skin_estimation', 'estimator', name='estimator')
+        graph.start('skin_estimation', 'learner', name='learner')
+        probe = graph.probe
+        geometry = probe.collect(SegmentGeometry, '/skin/seg0/geometry', latched_qos())
+        if not probe.spin_until(lambda: bool(geometry), 40.0):
+            raise RuntimeError('no geometry from the estimator')
+        client = ActionClient(probe.node, LearnStiffness, '/skin/seg0/learn_stiffness')
+        if not probe.spin_until(client.server_is_ready, 15.0):
+            raise RuntimeError('no learn_stiffness server')
+        # Ask once the learner says a goal would run (geometry, fresh pressures, curvature).
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
 
-            def ready() -> bool:
-                return any(s.name == 'learner: skin/seg0'
-                           and status_values(s).get(READY_KEY) == 'true'
-                           for a in diagnostics[-3:] for s in a.status)
+        def ready() -> bool:
+            return any(s.name == 'learner: skin/seg0'
+                       and status_values(s).get(READY_KEY) == 'true'
+                       for a in diagnostics[-3:] for s in a.status)
 
-            if not probe.spin_until(ready, 20.0):
-                raise RuntimeError('the learner never became ready')
-            steps = []
-            goal = client.send_goal_async(
-                LearnStiffness.Goal(),
-                feedback_callback=lambda f: steps.append((time.monotonic(), f.feedback)))
-            if not probe.spin_until(goal.done, 10.0) or not goal.result().accepted:
-                raise RuntimeError('goal not accepted')
-            started = time.monotonic()
-            result = goal.result().get_result_async()
-            if not probe.spin_until(result.done, 90.0):
-                raise RuntimeError('no result within 90 s')
-            elapsed = time.monotonic() - started
-            outcome = result.result().result
-            previous = started
-            lines = []
-            for stamp, step in steps:
-                lines.append(f'    step {step.step:2d}: actuator {step.actuator} at '
-                             f'{step.pressure / PSI:4.1f} psi, {stamp - previous:.2f} s, kappa '
-                             f'{step.curvature:.2f} 1/m, '
-                             + (f'K_b {step.sample * 1e3:.1f} kN mm^2' if step.accepted
-                                else f'excluded ({step.note})'))
-                previous = stamp
-            truth = _true_stiffness()
-            lines.append(f"    {outcome.message}; the sim's truth {truth * 1e3:.1f} kN mm^2 "
-                         f'({outcome.bending_stiffness / truth - 1.0:+.1%})')
-            return elapsed, '\n'.join(lines)
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems), file=sys.stderr)
+        if not probe.spin_until(ready, 20.0):
+            raise RuntimeError('the learner never became ready')
+        steps = []
+        goal = client.send_goal_async(
+            LearnStiffness.Goal(),
+            feedback_callback=lambda f: steps.append((time.monotonic(), f.feedback)))
+        if not probe.spin_until(goal.done, 10.0) or not goal.result().accepted:
+            raise RuntimeError('goal not accepted')
+        started = time.monotonic()
+        result = goal.result().get_result_async()
+        if not probe.spin_until(result.done, 90.0):
+            raise RuntimeError('no result within 90 s')
+        elapsed = time.monotonic() - started
+        outcome = result.result().result
+        previous = started
+        lines = []
+        for stamp, step in steps:
+            lines.append(f'    step {step.step:2d}: actuator {step.actuator} at '
+                         f'{step.pressure / PSI:4.1f} psi, {stamp - previous:.2f} s, kappa '
+                         f'{step.curvature:.2f} 1/m, '
+                         + (f'K_b {step.sample * 1e3:.1f} kN mm^2' if step.accepted
+                            else f'excluded ({step.note})'))
+            previous = stamp
+        truth = _true_stiffness()
+        lines.append(f"    {outcome.message}; the sim's truth {truth * 1e3:.1f} kN mm^2 "
+                     f'({outcome.bending_stiffness / truth - 1.0:+.1%})')
+        return elapsed, '\n'.join(lines)
 
 
 def _true_stiffness() -> float:

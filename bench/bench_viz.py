@@ -15,7 +15,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
 
-from graph_harness import cpu_seconds, Graph  # noqa: E402
+from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
@@ -25,33 +25,27 @@ BASELINE = HERE / 'viz_baseline.py'
 
 
 def run(rate, which):
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            graph.start('skin_driver', 'driver', name='driver',
-                        params={'config': str(STACK), 'backend': 'sim'})
-            for s in ('seg0', 'seg1'):
-                graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
-                            params={'config': str(STACK)}, namespace=f'/skin/{s}')
-            if which == 'viz':
-                process = graph.start('skin_viz', 'viz', name='viz',
-                                      params={'config': str(STACK), 'rate': rate})
-            else:
-                process = graph.start_python('baseline', str(BASELINE), str(rate))
-            arrays = graph.probe.collect(MarkerArray, '/skin/markers', 10)
-            if not graph.probe.spin_until(
-                    lambda: any(len(a.markers) >= 12 for a in arrays), 40.0):
-                raise RuntimeError(f'{which}: no full MarkerArray on /skin/markers')
-            graph.probe.spin_for(WARMUP)
-            arrays.clear()
-            cpu0 = cpu_seconds(process.pid)
-            graph.probe.spin_for(WINDOW)
-            cpu1 = cpu_seconds(process.pid)
-            return {'cpu': 100.0 * (cpu1 - cpu0) / WINDOW, 'rate': len(arrays) / WINDOW}
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems))
+    with bench_graph() as graph:
+        graph.start('skin_driver', 'driver', name='driver',
+                    params={'config': str(STACK), 'backend': 'sim'})
+        for s in ('seg0', 'seg1'):
+            graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
+                        params={'config': str(STACK)}, namespace=f'/skin/{s}')
+        if which == 'viz':
+            process = graph.start('skin_viz', 'viz', name='viz',
+                                  params={'config': str(STACK), 'rate': rate})
+        else:
+            process = graph.start_python('baseline', str(BASELINE), str(rate))
+        arrays = graph.probe.collect(MarkerArray, '/skin/markers', 10)
+        if not graph.probe.spin_until(
+                lambda: any(len(a.markers) >= 12 for a in arrays), 40.0):
+            raise RuntimeError(f'{which}: no full MarkerArray on /skin/markers')
+        graph.probe.spin_for(WARMUP)
+        arrays.clear()
+        cpu0 = cpu_seconds(process.pid)
+        graph.probe.spin_for(WINDOW)
+        cpu1 = cpu_seconds(process.pid)
+        return {'cpu': 100.0 * (cpu1 - cpu0) / WINDOW, 'rate': len(arrays) / WINDOW}
 
 
 def conversion_speed():

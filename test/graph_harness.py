@@ -9,12 +9,14 @@ teardown every process gets SIGINT and must exit 0 without a traceback on stderr
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+import contextlib
 import itertools
 import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from typing import Any
 
@@ -127,6 +129,8 @@ class Graph:
     """The processes of one test on one private domain, plus an in-process probe node."""
 
     def __init__(self, tmp_path: Path) -> None:
+        #: The graph's own directory (its logs under graph/), for files the test writes.
+        self.directory = tmp_path
         self.domain_id = next_domain_id()
         self.log_dir = tmp_path / 'graph'
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -201,6 +205,19 @@ class Graph:
             if 'Traceback' in stderr:
                 problems.append(f'{process.name} printed a traceback:\n{stderr}')
         return problems
+
+
+@contextlib.contextmanager
+def bench_graph() -> Iterator[Graph]:
+    """A graph in a directory of its own, for a benchmark: closed on the way out, problems said."""
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = Graph(Path(tmp))
+        try:
+            yield graph
+        finally:
+            problems = graph.close()
+            if problems:
+                print('\n'.join(problems), file=sys.stderr)
 
 
 def _param_text(value: Any, quote: bool = False) -> str:
