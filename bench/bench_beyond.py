@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from pathlib import Path
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -28,7 +27,7 @@ sys.path.insert(0, str(HERE.parent / 'skin_model'))
 
 from control_graph_support import ControlStack, write_stack  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
-from graph_harness import Graph  # noqa: E402
+from graph_harness import bench_graph  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from skin_interfaces.msg import SegmentModel  # noqa: E402
@@ -63,49 +62,43 @@ def solve_times() -> int:
         verdict = 'ok' if median < target_ms else 'MISSED'
         print(f'beyond.solve_tip.{count}_segments median {median:.2f} ms p99 {p99:.2f} ms, worst '
               f'reach {worst * 1e3:.4f} mm over 200 targets (target < {target_ms:g} ms) {verdict}')
-        status |= median >= target_ms
+        status |= int(median >= target_ms)  # a numpy bool would reach sys.exit as "0", exit 1
     return status
 
 
 def stack_run() -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        graph = Graph(Path(tmp))
-        try:
-            probe = graph.probe
-            config = write_stack(Path(tmp), 'arm', [
-                {'name': 'seg0', 'material': 'smooth_sil_935'},
-                {'name': 'seg1', 'material': 'dragon_skin_10_slow'}])
-            stack = ControlStack(graph, config, 'arm', ['seg0', 'seg1'], reference=STAIRCASE,
-                                 controllers={
-                                     'adaptive': {'mode': 'ff', 'stiffness_source': 'fixed',
-                                                  'adapt': True},
-                                     'controller': {'mode': 'ff_fb'}})
-            learned = {s: stack.learn(s).bending_stiffness for s in ('seg0', 'seg1')}
-            for segment in stack.segments:
-                assert stack.enable('adaptive', segment).success
-            started = stack.start_reference()
-            probe.spin_for(60.0)
-            stack.stop_reference()
-            for segment in stack.segments:
-                assert stack.enable('adaptive', segment, on=False).success
-                history = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec - started,
-                            m.bending_stiffness) for m in stack.models[segment]
-                           if m.stiffness_source == SegmentModel.ADAPTED]
-                target = learned[segment]
-                inside = [abs(k - target) <= 0.1 * target for _, k in history]
-                first = next((t for (t, _), ok in zip(history, inside, strict=True) if ok), None)
-                stays = next((history[i][0] for i in range(len(history))
-                              if all(inside[i:])), None)
-                final = history[-1][1] if history else float('nan')
-                print(f'beyond.adaptive.{segment}: from 60.0 to learned {target * 1e3:.1f} kN '
-                      f'mm^2: within 10 % after {first if first is not None else float("nan"):.1f}'
-                      f' s, for good after {stays if stays is not None else float("nan"):.1f} s,'
-                      f' {final * 1e3:.1f} after 60 s ({len(history)} updates)')
-            tip_error(graph, stack, Path(tmp) / 'arm.yaml')
-        finally:
-            problems = graph.close()
-            if problems:
-                print('\n'.join(problems))
+    with bench_graph() as graph:
+        probe = graph.probe
+        config = write_stack(graph.directory, 'arm', [
+            {'name': 'seg0', 'material': 'smooth_sil_935'},
+            {'name': 'seg1', 'material': 'dragon_skin_10_slow'}])
+        stack = ControlStack(graph, config, 'arm', ['seg0', 'seg1'], reference=STAIRCASE,
+                             controllers={
+                                 'adaptive': {'mode': 'ff', 'stiffness_source': 'fixed',
+                                              'adapt': True},
+                                 'controller': {'mode': 'ff_fb'}})
+        learned = {s: stack.learn(s).bending_stiffness for s in ('seg0', 'seg1')}
+        for segment in stack.segments:
+            assert stack.enable('adaptive', segment).success
+        started = stack.start_reference()
+        probe.spin_for(60.0)
+        stack.stop_reference()
+        for segment in stack.segments:
+            assert stack.enable('adaptive', segment, on=False).success
+            history = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec - started,
+                        m.bending_stiffness) for m in stack.models[segment]
+                       if m.stiffness_source == SegmentModel.ADAPTED]
+            target = learned[segment]
+            inside = [abs(k - target) <= 0.1 * target for _, k in history]
+            first = next((t for (t, _), ok in zip(history, inside, strict=True) if ok), None)
+            stays = next((history[i][0] for i in range(len(history))
+                          if all(inside[i:])), None)
+            final = history[-1][1] if history else float('nan')
+            print(f'beyond.adaptive.{segment}: from 60.0 to learned {target * 1e3:.1f} kN '
+                  f'mm^2: within 10 % after {first if first is not None else float("nan"):.1f}'
+                  f' s, for good after {stays if stays is not None else float("nan"):.1f} s,'
+                  f' {final * 1e3:.1f} after 60 s ({len(history)} updates)')
+        tip_error(graph, stack, graph.directory / 'arm.yaml')
 
 
 def tip_error(graph, stack, config) -> None:
