@@ -34,6 +34,7 @@ from skin_interfaces.msg import SegmentModel  # noqa: E402
 from skin_model import defaults  # noqa: E402
 from skin_model.control import ControlModel, reachable_set  # noqa: E402
 from skin_model.stack import Bounds, solve_tip, tip_position  # noqa: E402
+from skin_ros.arrays import nanoseconds_of  # noqa: E402
 
 STAIRCASE = {'profile': 'staircase', 'step': 1.25, 'levels': 1, 'dwell': 3.0, 'axes': ['x', 'y'],
              'loop': True}
@@ -85,7 +86,7 @@ def stack_run() -> None:
         stack.stop_reference()
         for segment in stack.segments:
             assert stack.enable('adaptive', segment, on=False).success
-            history = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec - started,
+            history = [(nanoseconds_of(m.header.stamp) * 1e-9 - started,
                         m.bending_stiffness) for m in stack.models[segment]
                        if m.stiffness_source == SegmentModel.ADAPTED]
             target = learned[segment]

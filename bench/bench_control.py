@@ -45,6 +45,7 @@ from skin_model.config import load_experiment  # noqa: E402
 from skin_model.control import feedforward_pressures  # noqa: E402
 from skin_model.estimation import RestMeasurements, SegmentEstimator  # noqa: E402
 from skin_model.reference import staircase  # noqa: E402
+from skin_ros.arrays import nanoseconds_of  # noqa: E402
 from skin_sim.plant import Plant  # noqa: E402
 
 PRESETS = {'dragon': 'dragon_skin_10_slow', 'smooth': 'smooth_sil_935'}
@@ -59,7 +60,7 @@ BENCH_CONTROLLERS = {**CONTROLLERS, 'ff_fb_paper': {'mode': 'ff_fb', 'feedback_h
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return nanoseconds_of(msg.header.stamp) * 1e-9
 
 
 def _arrival(info) -> tuple[float, float]:

@@ -26,6 +26,7 @@ import yaml
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
 from skin_model import metrics
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
 
 #: Controllers per segment: (node name, parameters). ``ff_generalized`` is 2019 §V-B's
@@ -39,7 +40,7 @@ CONTROLLERS = {
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return nanoseconds_of(msg.header.stamp) * 1e-9
 
 
 def write_stack(directory: Path, robot: str, segments: list[dict[str, Any]],

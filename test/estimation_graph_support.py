@@ -25,6 +25,7 @@ from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model import defaults
 from skin_model.config import load_yaml, skin_to_dict
 from skin_model.geometry import horizontal_length
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
 from skin_sim.presets import load_material_preset, SKIN_DIR
 
@@ -277,7 +278,7 @@ def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return nanoseconds_of(msg.header.stamp) * 1e-9
 
 
 def curvature_errors(estimates, truths) -> list[float]:

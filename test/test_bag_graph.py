@@ -20,6 +20,7 @@ from skin_bag.reader import open_bag
 from skin_bag.recover import recover
 from skin_bag.replay import replay
 from skin_bag.session import Session
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import status_values
 from skin_ros.qos import CLOCK_QOS, STREAM_QOS
 
@@ -59,7 +60,7 @@ def test_play_gives_every_message_of_a_rosbags_bag_in_order(graph, tmp_path):
     assert player.popen.wait(15.0) == 0, player.stderr()
     assert f'played {count} messages' in player.stderr()
     # --clock: the bag's timeline (1 s from t = 1 s) at 50 Hz, for use_sim_time nodes.
-    times = [m.clock.sec + m.clock.nanosec * 1e-9 for m in clock]
+    times = [nanoseconds_of(m.clock) * 1e-9 for m in clock]
     assert len(times) >= 40 and times == sorted(times)
     assert 1.0 <= times[0] < 1.05 and 1.9 < times[-1] <= 2.0
 
@@ -215,7 +216,7 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
     first_recorded = min(recorded)
 
     def stamp_ns(msg) -> int:
-        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        return nanoseconds_of(msg.header.stamp)
 
     def judged(messages):
         return [m for m in messages if stamp_ns(m) >= first_recorded]

@@ -20,6 +20,7 @@ from std_msgs.msg import Float64
 
 from skin_interfaces.msg import SegmentModel
 from skin_model.stack import tip_position
+from skin_ros.arrays import nanoseconds_of
 
 pytestmark = pytest.mark.graph
 
@@ -31,9 +32,9 @@ GENERALIZED = {'mode': 'ff', 'stiffness_source': 'fixed'}
 
 def adapted(models, since):
     """(wall stamp, K_b) of the ADAPTED models published after ``since``."""
-    return [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.bending_stiffness)
+    return [(nanoseconds_of(m.header.stamp) * 1e-9, m.bending_stiffness)
             for m in models if m.stiffness_source == SegmentModel.ADAPTED
-            and m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec >= since]
+            and nanoseconds_of(m.header.stamp) * 1e-9 >= since]
 
 
 @pytest.fixture(scope='module')

@@ -21,6 +21,7 @@ from std_msgs.msg import Float64MultiArray
 
 from skin_model.defaults import MAX_PRESSURE
 from skin_model.units import PSI
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
 from skin_ros.qos import OWNER_LEASE
 
@@ -58,7 +59,7 @@ RESUME_BOUND = 3.0
 
 
 def _seconds(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
+    return nanoseconds_of(stamp) * 1e-9
 
 
 def _vented(values) -> bool:

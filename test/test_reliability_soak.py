@@ -22,6 +22,8 @@ from graph_harness import cpu_seconds, REPO
 import pytest
 import yaml
 
+from skin_ros.arrays import nanoseconds_of
+
 MINUTES = float(os.environ.get('SKIN_SOAK_MINUTES', '30'))
 RATE = 100.0  # Hz: the driver's cycle and the controllers' rate
 MEMORY_GROWTH = 10.0  # MB
@@ -93,7 +95,7 @@ def read_mcap(bag: Path, topics: list[str] | None = None):
 
 
 def stamp_of(msg) -> int:
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return nanoseconds_of(msg.header.stamp)
 
 
 def sequence_gaps(sequences: list[int]) -> int:

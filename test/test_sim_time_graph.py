@@ -17,6 +17,7 @@ from skin_model.estimation import (
     RestMeasurements,
     SegmentEstimator,
 )
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.qos import LATCHED_QOS
 
 PSI = 6894.757
@@ -24,7 +25,7 @@ NS = '/skin/seg0'
 
 
 def _stamp(msg) -> int:
-    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    return nanoseconds_of(msg.header.stamp)
 
 
 def startup_geometry(events, start: int):

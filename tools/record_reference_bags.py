@@ -40,8 +40,10 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 import yaml  # noqa: E402
 
 from skin_bag.report import Figures, Phase, tracking_metrics  # noqa: E402
-from skin_bag.session import NS_PER_S, Sample  # noqa: E402
+from skin_bag.session import Sample  # noqa: E402
 from skin_interfaces.action import LearnStiffness  # noqa: E402
+from skin_model.scheduling import NS_PER_S  # noqa: E402
+from skin_ros.arrays import nanoseconds_of  # noqa: E402
 from skin_ros.diagnostics import READY_KEY, status_values  # noqa: E402
 
 #: The staircase tracked (2019 Fig 5, short): each axis to +1 1/m, back through 0 to -1 1/m.
@@ -82,7 +84,7 @@ class Probe:
 
 
 def _sample(msg: Vector3Stamped) -> Sample:
-    stamp = msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
+    stamp = nanoseconds_of(msg.header.stamp)
     return Sample(0, 0, (msg.vector.x, msg.vector.y), stamp)
 
 
@@ -96,7 +98,7 @@ def record_session(name: str, output: Path, seed: int, work: Path) -> dict[str, 
     heard = Probe()
 
     def on_clock(msg: Clock) -> None:
-        heard.now = msg.clock.sec * NS_PER_S + msg.clock.nanosec
+        heard.now = nanoseconds_of(msg.clock)
 
     probe.node.create_subscription(Clock, '/clock', on_clock, 100)
     for segment in segments:

@@ -5,8 +5,7 @@ from __future__ import annotations
 from datetime import datetime, UTC
 
 from skin_bag.reader import Bag
-
-NS_PER_S = 1_000_000_000
+from skin_model.scheduling import NS_PER_S
 
 
 def _size(size: int) -> str:

@@ -25,10 +25,10 @@ from rosbags.interfaces import (
 from rosbags.rosbag2.metadata import dump_qos_v9
 from ruamel.yaml import YAML
 
+from skin_model.scheduling import NS_PER_S
+
 if TYPE_CHECKING:
     from rosbags.rosbag2.metadata import QosDict
-
-NS_PER_S = 1_000_000_000
 
 
 def _time(duration: Duration) -> QosTime:

@@ -44,7 +44,7 @@ import math
 import time
 from typing import Any
 
-from skin_bag.session import NS_PER_S, Sample, SegmentStreams, Session, SessionError
+from skin_bag.session import Sample, SegmentStreams, Session, SessionError
 from skin_model.actuator import ForceSurface
 from skin_model.control import (
     ControlModel,
@@ -76,7 +76,7 @@ from skin_model.learning import (
     SettleCriteria,
     StepStarted,
 )
-from skin_model.scheduling import PeriodSchedule
+from skin_model.scheduling import NS_PER_S, PeriodSchedule
 from skin_model.skin import SegmentSpec
 
 #: The stated tolerances of a replay against its session (README, CI).

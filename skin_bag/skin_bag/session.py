@@ -26,8 +26,8 @@ import yaml
 
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_model.config import ConfigError, ExperimentConfig, parse_experiment
+from skin_ros.arrays import nanoseconds_of
 
-NS_PER_S = 1_000_000_000
 CLOCK_TOPIC = '/clock'
 PARAMETER_EVENTS = '/parameter_events'
 EXPERIMENT_KEY = 'skin_bag.experiment'
@@ -74,10 +74,6 @@ class SegmentStreams:
 
 class SessionError(BagError):
     """A bag whose session cannot be replayed or reported; the message says why."""
-
-
-def _stamp(header: Any) -> int:
-    return int(header.stamp.sec) * NS_PER_S + int(header.stamp.nanosec)
 
 
 def parameter_value(value: Any) -> Any:
@@ -187,7 +183,7 @@ class Session:
             msg = _decode(store, message, types[topic])
             if topic == CLOCK_TOPIC:
                 clock.append((message.publish_time,
-                              int(msg.clock.sec) * NS_PER_S + int(msg.clock.nanosec)))
+                              nanoseconds_of(msg.clock)))
             elif topic == PARAMETER_EVENTS:
                 node = str(msg.node)
                 values = parameters.setdefault(node, {})
@@ -265,7 +261,8 @@ def _array(target: list[Sample]) -> Handler:
 def _vector(target: list[Sample]) -> Handler:
     def handle(message: BagMessage, msg: Any) -> None:
         target.append(Sample(message.publish_time, message.log_time,
-                             (float(msg.vector.x), float(msg.vector.y)), _stamp(msg.header)))
+                             (float(msg.vector.x), float(msg.vector.y)),
+                             nanoseconds_of(msg.header.stamp)))
     return handle
 
 
@@ -286,12 +283,12 @@ def _handlers(robot: str, segments: dict[str, SegmentStreams], bag: Bag) -> dict
             s.model.append(Sample(message.publish_time, message.log_time, (
                 float(msg.radius), float(msg.length), float(msg.bending_stiffness),
                 float(msg.bending_stiffness_std), float(msg.stiffness_samples),
-                float(msg.stiffness_source)), _stamp(msg.header)))
+                float(msg.stiffness_source)), nanoseconds_of(msg.header.stamp)))
 
         def geometry(message: BagMessage, msg: Any, s: SegmentStreams = streams) -> None:
             s.geometry.append(Sample(message.publish_time, message.log_time, (
                 float(msg.radius), float(msg.length), *(float(x) for x in msg.rest_lengths),
-                float(msg.curvature_offset)), _stamp(msg.header)))
+                float(msg.curvature_offset)), nanoseconds_of(msg.header.stamp)))
 
         def owner(message: BagMessage, msg: Any, s: SegmentStreams = streams) -> None:
             s.owner.append((message.publish_time, str(msg.data)))

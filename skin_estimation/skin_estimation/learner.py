@@ -48,7 +48,7 @@ from skin_model.learning import (
 )
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_values, curvature_values
+from skin_ros.arrays import ACTUATOR_LABEL, array_values, curvature_values, nanoseconds_of
 from skin_ros.diagnostics import (
     DiagnosticsPublisher,
     Level,
@@ -241,7 +241,7 @@ class Learner(SkinNode):
             self.refusals.refuse('curvature', str(error))
             return
         # The estimator stamps each curvature with its raw sample's time; unstamped, the clock.
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = nanoseconds_of(msg.header.stamp)
         now = stamp * 1e-9 if stamp else self._now()
         self.readings.note_curvature(now)
         if self._goal is not None:

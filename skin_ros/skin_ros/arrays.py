@@ -1,12 +1,15 @@
-"""DESIGN §3 messages of values: labelled arrays built and read back checked, and curvatures."""
+"""DESIGN §3 messages: labelled arrays built and read back checked, curvatures, header stamps."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 import math
+from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from skin_model.scheduling import NS_PER_S
 
 #: The dimension label of each array topic (DESIGN §3).
 SENSOR_LABEL = 'sensor'
@@ -57,3 +60,14 @@ def curvature_values(msg: Vector3Stamped, radius: float) -> tuple[float, float]:
         raise ValueError(f'({kx:g}, {ky:g}) 1/m bends tighter than the segment is thick '
                          f'(|kappa| <= 1/r = {limit:.1f} 1/m)')
     return float(kx), float(ky)
+
+
+def nanoseconds_of(stamp: Any) -> int:
+    """
+    Return a builtin_interfaces/Time (a header's stamp) in integer nanoseconds.
+
+    Any message with ``sec`` and ``nanosec`` will do: rclpy's, or one rosbags decoded from a bag.
+    It is rclpy's ``Time.from_msg(stamp).nanoseconds`` without building a Time, on paths that
+    take every 100 Hz sample.
+    """
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)

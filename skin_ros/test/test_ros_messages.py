@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 import pytest
+from rclpy.time import Time as RclpyTime
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from skin_ros.arrays import array_message, array_values, curvature_values
+from skin_ros.arrays import array_message, array_values, curvature_values, nanoseconds_of
 from skin_ros.diagnostics import (
     format_value,
     Level,
@@ -96,6 +98,14 @@ def test_curvature_values_take_a_bend_up_to_one_over_r():
     msg = Vector3Stamped()
     msg.vector.x, msg.vector.y = -57.0, 3.0
     assert curvature_values(msg, 0.0175) == (-57.0, 3.0)
+
+
+@pytest.mark.parametrize('sec, nanosec', [(0, 0), (12, 250_000_000), (1_766_000_000, 999_999_999),
+                                          (2**31 - 1, 1)])
+def test_a_stamp_in_nanoseconds_is_rclpy_time_exactly(sec, nanosec):
+    stamp = Time(sec=sec, nanosec=nanosec)
+    assert nanoseconds_of(stamp) == RclpyTime.from_msg(stamp).nanoseconds
+    assert isinstance(nanoseconds_of(stamp), int)
 
 
 class _Logger:

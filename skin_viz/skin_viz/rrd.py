@@ -21,6 +21,7 @@ import time
 from typing import Any
 
 from skin_model.config import ConfigError, load_experiment
+from skin_ros.arrays import nanoseconds_of
 from skin_viz.scene import ESTIMATED, Scene, TRUE
 
 #: The stack topics a bag may hold, per segment: what each one feeds.
@@ -76,10 +77,6 @@ def _register_bag_types(reader: Any) -> None:
         missing.update(get_types_from_msg(text, connection.msgtype))
     if missing:
         reader.typestore.register(missing)
-
-
-def _stamp(msg: Any) -> int:
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
 def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RATE,
@@ -168,13 +165,16 @@ def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RAT
 
 def _feed(scene: Scene, view: Any, segment: str, what: str, msg: Any, now: float) -> None:
     if what == 'curvature':
-        scene.set_curvature(segment, ESTIMATED, msg.vector.x, msg.vector.y, _stamp(msg), now)
+        scene.set_curvature(segment, ESTIMATED, msg.vector.x, msg.vector.y,
+                            nanoseconds_of(msg.header.stamp), now)
         view.curvature(segment, ESTIMATED, msg.vector.x, msg.vector.y)
     elif what == 'ground_truth/curvature':
-        scene.set_curvature(segment, TRUE, msg.vector.x, msg.vector.y, _stamp(msg), now)
+        scene.set_curvature(segment, TRUE, msg.vector.x, msg.vector.y,
+                            nanoseconds_of(msg.header.stamp), now)
         view.curvature(segment, TRUE, msg.vector.x, msg.vector.y)
     elif what == 'curvature/reference':
-        scene.set_reference(segment, msg.vector.x, msg.vector.y, _stamp(msg), now)
+        scene.set_reference(segment, msg.vector.x, msg.vector.y, nanoseconds_of(msg.header.stamp),
+                            now)
         view.curvature(segment, 'reference', msg.vector.x, msg.vector.y)
     elif what == 'pressure/measured':
         values = [float(v) for v in msg.data]

@@ -12,7 +12,7 @@ from visualization_msgs.msg import MarkerArray
 
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model.config import load_experiment
-from skin_ros.arrays import ACTUATOR_LABEL, array_values
+from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
@@ -142,7 +142,7 @@ class Viz(SkinNode):
 
     def _curvature(self, name: str, kind: str) -> Callable[[Vector3Stamped, float], None]:
         def on_curvature(msg: Vector3Stamped, now: float) -> None:
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            stamp = nanoseconds_of(msg.header.stamp)
             try:
                 self.scene.set_curvature(name, kind, msg.vector.x, msg.vector.y, stamp, now)
             except ValueError as error:
@@ -151,7 +151,7 @@ class Viz(SkinNode):
 
     def _reference(self, name: str) -> Callable[[Vector3Stamped, float], None]:
         def on_reference(msg: Vector3Stamped, now: float) -> None:
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            stamp = nanoseconds_of(msg.header.stamp)
             try:
                 self.scene.set_reference(name, msg.vector.x, msg.vector.y, stamp, now)
             except ValueError as error:
