@@ -20,6 +20,7 @@ from std_msgs.msg import Float64
 
 from skin_interfaces.msg import SegmentModel
 from skin_model.stack import tip_position
+from skin_model.units import PSI
 from skin_ros.arrays import nanoseconds_of
 
 pytestmark = pytest.mark.graph
@@ -131,6 +132,27 @@ def tip_stack(tmp_path_factory):
         pytest.fail('\n\n'.join(problems))
 
 
+def segment_states(stack) -> str:
+    """Each segment's last reference, estimate, truth (1/m) and applied pressure (psi), and their
+    ages at the probe: which side was wrong, when a tip is off."""
+    now = stack.probe.node.get_clock().now().nanoseconds
+
+    def last(samples, values) -> str:
+        if not samples:
+            return 'none'
+        age = (now - nanoseconds_of(samples[-1].header.stamp)) * 1e-9
+        return f'{np.round(values(samples[-1]), 2).tolist()} ({age:.2f} s old)'
+
+    def vector(msg):
+        return (msg.vector.x, msg.vector.y)
+
+    return '; '.join(
+        f'{s}: reference {last(r.reference, vector)}, estimate {last(r.curvature, vector)}, '
+        f'truth {last(r.truth, vector)}, applied '
+        f'{np.round(np.asarray(r.applied[-1][1]) / PSI, 1).tolist() if r.applied else None}'
+        for s, r in ((s, stack.records[s]) for s in stack.segments))
+
+
 def true_tip(stack, lengths=(0.1, 0.1)):
     curvatures = [(stack.records[s].truth[-1].vector.x, stack.records[s].truth[-1].vector.y)
                   for s in stack.segments]
@@ -190,7 +212,7 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
         error = float(np.linalg.norm(true_tip(stack) - target))
         figures.append(f'target {np.round(target * 1e3, 1)} mm: true tip {error * 1e3:.2f} mm '
                        f'away, estimated {distances[-1].data * 1e3:.2f} mm')
-        assert error <= 5e-3, figures[-1]
+        assert error <= 5e-3, f'{figures[-1]}; {segment_states(stack)}'
     print('\n'.join(figures))
 
 

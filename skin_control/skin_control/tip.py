@@ -7,13 +7,14 @@ from dataclasses import dataclass
 import math
 
 from geometry_msgs.msg import PointStamped, Vector3Stamped
+from rclpy.time import Time
 from std_msgs.msg import Float64
 
 from skin_interfaces.msg import SegmentModel
 from skin_model.config import load_experiment
 from skin_model.control import ControlModel, reachable_set
 from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
-from skin_ros.arrays import curvature_values
+from skin_ros.arrays import curvature_values, nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.params import parameter, ParameterTable
 from skin_ros.qos import (
@@ -31,6 +32,10 @@ from skin_ros.segment import ExperimentParameters
 class TipParameters(ExperimentParameters):
     rate: float = parameter(10.0, 'publish rate of the references, the tip position and its '
                             'distance to the target', unit='Hz', low=1.0, high=200.0)
+    stale_after: float = parameter(
+        0.3, "a segment's curvature older than this (ROS time) is not where its tip is: no tip "
+        'position or distance is published until it is fresh again', unit='s', low=0.02,
+        high=5.0)
 
 
 @dataclass
@@ -40,6 +45,7 @@ class _Segment:
     bounds: Bounds | None = None
     model_stamp: float = -math.inf
     curvature: tuple[float, float] | None = None
+    curvature_at: Time | None = None  # ROS time of arrival
 
 
 class Tip(SkinNode):
@@ -71,6 +77,8 @@ class Tip(SkinNode):
         self.target: tuple[float, float, float] | None = None
         self.solution: TipSolution | None = None
         self.position: tuple[float, float, float] | None = None
+        #: Why no position is published now ('' while one is): a segment without a fresh bend.
+        self.unknown = 'no curvature of every segment yet'
         self.get_logger().info(
             f'tip of {robot} ({len(self.segments)} segments): targets on /{robot}/tip/target '
             f'in frame {self.frame}')
@@ -84,7 +92,7 @@ class Tip(SkinNode):
 
     def _on_model(self, index: int, msg: SegmentModel) -> None:
         segment = self.segments[index]
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp = nanoseconds_of(msg.header.stamp) * 1e-9
         if stamp < segment.model_stamp:
             return  # an older model (two latched writers: learner and an adapting controller)
         spec = self.experiment.segments[index]
@@ -103,10 +111,14 @@ class Tip(SkinNode):
 
     def _on_curvature(self, index: int, msg: Vector3Stamped) -> None:
         spec = self.experiment.segments[index]
+        segment = self.segments[index]
         try:
-            self.segments[index].curvature = curvature_values(msg, spec.radius)
+            segment.curvature = curvature_values(msg, spec.radius)
         except ValueError as error:
+            # Refused whole: the last good sample ages, and a stale one gives no position.
             self.refusals.refuse(f'/{self.experiment.robot}/{spec.name}/curvature', str(error))
+            return
+        segment.curvature_at = self.get_clock().now()
 
     def _on_target(self, msg: PointStamped) -> None:
         point = (msg.point.x, msg.point.y, msg.point.z)
@@ -155,10 +167,13 @@ class Tip(SkinNode):
                 msg.header.frame_id = f'{self.experiment.robot}/{segment.name}/base'
                 msg.vector.x, msg.vector.y = kx, ky
                 publisher.publish(msg)
-        curvatures = [s.curvature for s in self.segments]
-        if any(c is None for c in curvatures):
+        self.unknown = self._unknown()
+        if self.unknown:
+            # The last bend heard of is not where a segment is once its estimator has stopped
+            # (or its controller vented on the same stale stream): no position beats a wrong one.
+            self.position = None
             return
-        tip = tip_position([c for c in curvatures if c is not None],
+        tip = tip_position([s.curvature for s in self.segments if s.curvature is not None],
                            [s.length for s in self.segments])
         self.position = (float(tip[0]), float(tip[1]), float(tip[2]))
         point = PointStamped()
@@ -168,6 +183,19 @@ class Tip(SkinNode):
         self.position_pub.publish(point)
         if self.target is not None:
             self.distance_pub.publish(Float64(data=math.dist(self.position, self.target)))
+
+    def _unknown(self) -> str:
+        """Say why the tip's position is not known now ('' when it is)."""
+        now = self.get_clock().now()
+        limit = self.settings.values.stale_after
+        for segment in self.segments:
+            if segment.curvature is None or segment.curvature_at is None:
+                return f'no curvature of {segment.name} yet'
+            age = float((now - segment.curvature_at).nanoseconds) * 1e-9
+            if age > limit:
+                return (f'curvature of {segment.name} stale ({age:.2f} s > stale_after '
+                        f'{limit:g} s): no tip position')
+        return ''
 
     def _diagnose(self) -> list[Status]:
         status = Status(subject_name(self, f'{self.experiment.robot}/tip'), self.experiment.robot)
@@ -181,6 +209,8 @@ class Tip(SkinNode):
                                       f'{solution.distance * 1e3:.1f} mm from it')
         else:
             status.message = 'target reachable'
+        if self.unknown and self.target is not None:
+            status.report(Level.WARN, self.unknown)
         status.set(
             target=' '.join(f'{v:.4f}' for v in self.target) if self.target else '',
             position=' '.join(f'{v:.4f}' for v in self.position) if self.position else '',

@@ -1,12 +1,13 @@
-"""Tier 2: the tip node in this process: targets refused with a reason, references from models."""
+"""Tier 2: the tip node in this process: refused targets, references from models, stale bends."""
 
 from __future__ import annotations
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import pytest
+from rclpy.time import Time
 from ros_fixtures import open_ros
 
 from skin_control.tip import Tip
@@ -63,3 +64,39 @@ def test_a_target_becomes_references_once_the_model_is_known(ros, rig):
     assert ros.spin_until(lambda: len(references) > 2, 3.0)
     assert (references[-1].vector.x, references[-1].vector.y) == pytest.approx((1.0, 0.0),
                                                                                 abs=1e-4)
+
+
+def test_a_stale_curvature_gives_no_tip_position(ros, rig):
+    node, _, diagnostics, targets, model = rig
+    helper = ros.helper
+    positions = []
+    helper.create_subscription(PointStamped, '/skin/tip/position', positions.append, 10)
+    curvature = helper.create_publisher(Vector3Stamped, '/skin/seg0/curvature', 10)
+    model.publish(SegmentModel(radius=0.0175, length=0.1, rest_lengths=[0.1] * 4,
+                               bending_stiffness=0.065))
+    targets.publish(target((0.0, 0.0, 0.1)))
+    sample = Vector3Stamped()
+    sample.vector.x = 0.5
+    publishing = [True]
+    helper.create_timer(0.02, lambda: publishing[0] and curvature.publish(sample))
+    assert ros.spin_until(lambda: len(positions) > 3, 5.0)
+
+    publishing[0] = False  # the estimator stops
+    limit = node.settings.values.stale_after
+    assert ros.spin_until(lambda: 'stale' in node.unknown, 3.0 + limit)
+    last_heard = node.segments[0].curvature_at
+    count = len(positions)
+    ros.spin_for(3.0 / node.settings.values.rate)  # three ticks: none may publish a position
+    # Every position is from a tick within stale_after of the last curvature the node heard.
+    for position in positions:
+        age = (Time.from_msg(position.header.stamp) - last_heard).nanoseconds * 1e-9
+        assert age <= limit, f'a position {age:.2f} s after the last curvature'
+    assert len(positions) == count and node.position is None
+
+    def warned() -> bool:
+        return any(s.level == DiagnosticStatus.WARN and 'curvature of seg0 stale' in s.message
+                   for array in diagnostics for s in array.status)
+
+    assert ros.spin_until(warned, 3.0), [s.message for a in diagnostics for s in a.status]
+    publishing[0] = True  # fresh again: the position is back
+    assert ros.spin_until(lambda: len(positions) > count, 3.0) and node.unknown == ''
