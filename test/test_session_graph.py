@@ -30,6 +30,16 @@ SHORT = ['control=[{name: ff_fb, mode: ff_fb}]', 'learn.actuators=[1, 4]',
 SESSION_TIMEOUT = 240.0  # s; the demo takes about a minute
 
 
+def stop_group(process: subprocess.Popen, timeout: float = 30.0) -> None:
+    """SIGINT to ``process``'s process group, as Ctrl-C in a terminal; SIGKILL after timeout."""
+    os.killpg(process.pid, signal.SIGINT)
+    try:
+        process.wait(timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+
+
 def start_session(graph, tmp_path: Path, *args: str, name: str = 'session'):
     output = tmp_path / 'sessions'
     process = graph.start('skin_bringup', 'session', *args, '--output', str(output), name=name)
@@ -74,13 +84,21 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
     output = tmp_path / 'sessions'
     log = tmp_path / 'make_demo.log'
     with log.open('wb') as sink:
-        done = subprocess.run(
+        # make in a process group of its own: on a timeout the whole group gets what Ctrl-C in
+        # a terminal sends, so the session make started vents and ends rather than living on
+        # (subprocess.run's timeout kills make alone: its session ran on beside the rerun).
+        make = subprocess.Popen(
             ['make', '-s', 'demo', f'DEMO_DOMAIN={graph.domain_id}',
              f'DEMO_ARGS=--output {output}'], cwd=REPO, env=graph.env, stdout=sink,
-            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=SESSION_TIMEOUT,
-            check=False)
+            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+        try:
+            code = make.wait(SESSION_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            stop_group(make)
+            raise AssertionError(f'make demo did not end within {SESSION_TIMEOUT:g} s:\n'
+                                 + log.read_text(errors='replace')) from None
     out = log.read_text(errors='replace')
-    assert done.returncode == 0, out
+    assert code == 0, out
     assert 'session completed' in out and 'learned model' in out and 'tracking' in out
     summary = summary_of(output)
     assert summary['outcome'] == 'completed' and not summary['problems']
