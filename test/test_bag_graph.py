@@ -151,12 +151,11 @@ def test_a_killed_recorder_loses_at_most_the_last_second(graph, tmp_path):
     publisher = graph.probe.node.create_publisher(Float64MultiArray, '/bench/data', RELIABLE)
     _wait_for_recorder(graph, publisher)
     sent = []  # (monotonic time, index)
-    start = time.monotonic()
-    index = 0
-    while time.monotonic() - start < 3.0:
+    # 300 messages, about 3 s at 100 Hz: counted, not timed, so a loaded machine that paces
+    # them slower still sends more than a second's worth before the last second.
+    for index in range(300):
         publisher.publish(Float64MultiArray(data=[float(index)]))
         sent.append((time.monotonic(), index))
-        index += 1
         graph.probe.spin_for(0.01)  # 100 Hz
     killed = time.monotonic()
     recorder.kill()

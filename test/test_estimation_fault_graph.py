@@ -15,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from estimation_graph_support import (
     curvature_errors,
     hold,
+    hold_for_estimates,
     mean_truth,
     settle,
     Stack,
@@ -77,7 +78,10 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path, reliabilit
         settle([(faulty, state)], probe)
         mark_estimates, mark_truth, mark_diag = (len(faulty.curvature), len(faulty.truth),
                                                  len(diagnostics))
-        hold([(faulty, state)], 1.2, probe)
+        if observable:  # judged over 100 estimates, however long a loaded machine takes
+            hold_for_estimates([(faulty, state)], 100, probe)
+        else:  # none may come: held for 1.2 s
+            hold([(faulty, state)], 1.2, probe)
         estimates = faulty.curvature[mark_estimates:]
         truths = faulty.truth[mark_truth:]
         truth = mean_truth(truths)
@@ -85,7 +89,6 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path, reliabilit
             errors = curvature_errors(estimates, truths)
             figures.append(f'v2 dead, {state} psi: truth ({truth[0]:+.2f}, {truth[1]:+.2f}), '
                            f'max error {max(errors):.3f} 1/m over {len(estimates)} estimates')
-            assert len(estimates) >= 80, figures[-1]
             worst = max(worst, max(errors))
         else:
             status = faulty.status(diagnostics[mark_diag:], 'estimator')

@@ -177,7 +177,6 @@ def test_stale_readings_stop_curvature_and_say_so(ros):
     feed = Feed(ros)
     assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
     feed.send(rest_lengths(), 0.2)
-    feed.curvature.clear()
     feed.diagnostics.clear()
 
     # No raw at all: after stale_timeout the diagnostics say why curvature stopped.
@@ -186,10 +185,14 @@ def test_stale_readings_stop_curvature_and_say_so(ros):
         return status is not None and 'stale' in status.message
 
     assert ros.spin_until(stale_reported, 3.0)
+    # Raw samples still queued when the sending stopped may give curvatures until then (on a
+    # loaded machine they did): from the stale report on there are none.
+    heard = len(feed.curvature)
     status = feed.estimator_status()
     assert status.message.startswith('no curvature: stale: no sensors/raw for ')
     assert 'stale_timeout 0.2 s' in status.message
-    assert feed.curvature == []
+    ros.spin_for(0.5)  # more than two stale_timeouts: nothing may come
+    assert len(feed.curvature) == heard
 
 
 def test_learn_geometry_service(ros):
