@@ -43,7 +43,7 @@ class _Segment:
     name: str
     length: float  # m: the configured one until a model gives the learned one
     bounds: Bounds | None = None
-    model_stamp: float = -math.inf
+    model_stamp: float = -math.inf  # ns of the model taken (-inf: none yet)
     curvature: tuple[float, float] | None = None
     curvature_at: Time | None = None  # ROS time of arrival
 
@@ -92,7 +92,7 @@ class Tip(SkinNode):
 
     def _on_model(self, index: int, msg: SegmentModel) -> None:
         segment = self.segments[index]
-        stamp = nanoseconds_of(msg.header.stamp) * 1e-9
+        stamp = nanoseconds_of(msg.header.stamp)
         if stamp < segment.model_stamp:
             return  # an older model (two latched writers: learner and an adapting controller)
         spec = self.experiment.segments[index]
