@@ -236,17 +236,23 @@ def hold(stacks_and_states, duration: float, probe) -> None:
         probe.spin_for(0.1)  # the command period
 
 
-def hold_for_estimates(stacks_and_states, count: int, probe, timeout: float = 20.0) -> None:
-    """Command each stack's state at 10 Hz until ``count`` new estimates came from each."""
-    marks = {id(stack): len(stack.curvature) for stack, _ in stacks_and_states}
+def hold_until(stacks_and_states, condition, probe, timeout: float, what: str) -> None:
+    """Command each stack's state at 10 Hz until ``condition()``; fail naming ``what`` if not."""
     deadline = time.monotonic() + timeout
-    while not all(len(stack.curvature) - marks[id(stack)] >= count
-                  for stack, _ in stacks_and_states):
+    while not condition():
         if time.monotonic() > deadline:
-            raise AssertionError(f'fewer than {count} estimates within {timeout} s')
+            raise AssertionError(f'{what} within {timeout} s')
         for stack, state in stacks_and_states:
             stack.command(state)
         probe.spin_for(0.1)  # the command period
+
+
+def hold_for_estimates(stacks_and_states, count: int, probe, timeout: float = 20.0) -> None:
+    """Command each stack's state at 10 Hz until ``count`` new estimates came from each."""
+    marks = {id(stack): len(stack.curvature) for stack, _ in stacks_and_states}
+    hold_until(stacks_and_states, lambda: all(len(stack.curvature) - marks[id(stack)] >= count
+                                              for stack, _ in stacks_and_states),
+               probe, timeout, f'fewer than {count} estimates')
 
 
 def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,

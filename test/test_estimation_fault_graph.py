@@ -16,6 +16,7 @@ from estimation_graph_support import (
     curvature_errors,
     hold,
     hold_for_estimates,
+    hold_until,
     mean_truth,
     settle,
     Stack,
@@ -80,7 +81,16 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path, reliabilit
                                                  len(diagnostics))
         if observable:  # judged over 100 estimates, however long a loaded machine takes
             hold_for_estimates([(faulty, state)], 100, probe)
-        else:  # none may come: held for 1.2 s
+        else:
+            # Once the estimator says why it withholds the curvature none may come (before,
+            # an estimator lagging behind the settled truth still gives the last state's).
+            def withheld(since=mark_diag):
+                status = faulty.status(diagnostics[since:], 'estimator')
+                return status is not None and 'unobservable' in status.message
+
+            hold_until([(faulty, state)], withheld, probe, 10.0,
+                       f'the estimator never said {state} psi is unobservable')
+            mark_estimates, mark_diag = len(faulty.curvature), len(diagnostics)
             hold([(faulty, state)], 1.2, probe)
         estimates = faulty.curvature[mark_estimates:]
         truths = faulty.truth[mark_truth:]
