@@ -182,17 +182,18 @@ class Watch:
                           if s.name.startswith(prefix))
 
 
-def refused_count(node) -> int:
-    return node.refusals.total
-
-
 def fuzz_topic(ros, watch, node, topic, qos, make_bad, source, cases=CASES, *,
-               refused=refused_count, check=None, seed=SEED):
+               refused=None, check=None, seed=SEED):
     """
     Publish ``cases`` random bad messages on ``topic``; each must be refused naming ``source``.
 
-    Returns the outcome text and the number of cases that were not refused as they must be.
+    A case counts as refused by a new refusal of ``source`` itself (``refused(node)``, by default
+    the node's count of that input's refusals): another input's refusal meanwhile is not its.
+    Returns the cases that were not refused as they must be.
     """
+    if refused is None:
+        def refused(node):
+            return node.refusals.count(source)
     rng = random.Random(f'{seed}:{topic}:{node.get_name()}')
     publisher = ros.helper.create_publisher(type(make_bad(random.Random(0))[1]), topic, qos)
     assert ros.spin_until(lambda: publisher.get_subscription_count() > 0, 5.0)

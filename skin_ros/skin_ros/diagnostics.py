@@ -151,6 +151,7 @@ class _Refused:
     at: float  # monotonic s of the latest refusal
     logged_at: float = -math.inf
     unlogged: int = 0  # refusals since the last log line
+    count: int = 0  # refusals of this input in all
 
 
 class Refusals:
@@ -182,6 +183,7 @@ class Refusals:
         with self._lock:
             entry = self._by_source.setdefault(source, _Refused(reason, now))
             entry.reason, entry.at = reason, now
+            entry.count += 1
             self.total += 1
             self.last = f'{source} refused: {reason}'
             if now - entry.logged_at < REFUSAL_LOG_PERIOD:
@@ -190,6 +192,12 @@ class Refusals:
             more = f' ({entry.unlogged} more since the last report)' if entry.unlogged else ''
             entry.logged_at, entry.unlogged = now, 0
         self._node.get_logger().warning(f'{source} refused: {reason}{more}')
+
+    def count(self, source: str) -> int:
+        """Return how many times ``source`` (as given to refuse) was refused (0: never)."""
+        with self._lock:
+            entry = self._by_source.get(printable(source, 80))
+            return entry.count if entry is not None else 0
 
     def report(self, status: Status) -> None:
         """Add the refusals of the last REFUSAL_HOLD s to ``status`` (WARN), and the total."""

@@ -140,3 +140,6 @@ def test_refusals_log_each_input_at_once_then_once_a_second_and_report_every_inp
     assert status.values['inputs_refused'] == 6
     assert status.values['refused curvature'] == '(nan, 0) is not finite (1/m)'
     assert refusals.last.startswith('model refused: ')
+    # Each input's own count: a wait for one input's refusal is not met by another's.
+    assert (refusals.count('curvature'), refusals.count('model'),
+            refusals.count('curvature/reference')) == (5, 1, 0)
