@@ -10,10 +10,10 @@ Control benchmarks (issue 9): the 2019 comparison beside Table II, cost per cycl
    it).
 2. The controller's cost per cycle: the law alone, and the node's whole control period.
 3. At 100 Hz, the latency from a sensors/raw sample to the command it causes (the controller's
-   error message, published right after the command, carries the stamp of the curvature it used,
-   stamped on the sample's arrival at the estimator), p50 and p99, beside a bare rclpy relay
-   chain of the same hops and processes (bench/relay_chain.py) in the same run; target at most
-   1.15x. Driver, estimator and fb controller (no model needed) against source, relay, relay.
+   error message, published right after the command, carries the stamp of the curvature it used:
+   the sample's reception by the estimator's middleware), p50 and p99, beside a bare rclpy
+   relay chain of the same hops and processes (bench/relay_chain.py) in the same run; target at
+   most 1.15x. Driver, estimator and fb controller (no model needed) against source, relay, relay.
    A command arrives when the middleware hands it to the probe's reader (its reception stamp):
    when the probe's own executor got round to the callback is printed beside it, but is not a
    hop of either chain (the probe takes two streams of ours, command and error, to one of the

@@ -1,8 +1,9 @@
 """The latency baseline: bare rclpy nodes relaying along the controller's hops, one per process.
 
 ``source``: 100 Hz of sensors/raw-sized arrays, as the driver publishes; ``relay``: each one
-republished at once as a stamped vector (stamp = its arrival), as the estimator does; ``command``:
-each vector republished at once, as the controller runs a period on the sample that makes it due.
+republished at once as a stamped vector (stamp = its reception by the middleware, as the estimator
+times a sample: skin_ros.sample_time); ``command``: each vector republished at once, as the
+controller runs a period on the sample that makes it due.
 Nothing else; with a third argument ``yield``, each node gives up the CPU after publishing, as
 ours do after their latency-critical publishes (skin_ros.timing.yield_to_readers).
 """
@@ -13,6 +14,7 @@ import sys
 from geometry_msgs.msg import Vector3Stamped
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.time import Time
 from std_msgs.msg import Float64MultiArray
 
 
@@ -29,9 +31,9 @@ def main():
     elif role == 'relay':
         publisher = node.create_publisher(Vector3Stamped, '/relay/curvature', 10)
 
-        def relay(msg):
+        def relay(msg, info):
             out = Vector3Stamped()
-            out.header.stamp = node.get_clock().now().to_msg()
+            out.header.stamp = Time(nanoseconds=info['received_timestamp']).to_msg()
             out.vector.x = msg.data[0]
             publisher.publish(out)
             if yielding:

@@ -29,7 +29,11 @@ class SampleTime:
     the stream by the source timestamps DDS gives every message: its time is that of the last
     /clock published before it. The simulator and the bag player publish a cycle's /clock before
     its data, from one process, so that /clock has arrived whenever the sample has; the queue is
-    drained before a sample is timed. Off ``use_sim_time`` a sample's time is the node's clock.
+    drained before a sample is timed. Off ``use_sim_time`` a sample's time is when the middleware
+    received it (its reception timestamp, on the system clock as the node's ROS clock is), not
+    when the executor got round to it: samples queued behind a slow callback or a request keep
+    their own times (measured here: a callback 50-100 ms after reception), so a rest window opened
+    meanwhile does not take in readings from before it.
     """
 
     def __init__(self, node: Node) -> None:
@@ -68,7 +72,10 @@ class SampleTime:
         None on ``use_sim_time`` before the first /clock: such a sample must not be used.
         """
         if not self._sim:
-            return self._node.get_clock().now()
+            # 0 where the middleware gives no reception time: then the moment it is handled.
+            received = int(info.get('received_timestamp') or 0)
+            return (Time(nanoseconds=received, clock_type=self._clock_type) if received
+                    else self._node.get_clock().now())
         self._drain()
         source = int(info['source_timestamp'])
         for published, time in reversed(self._history):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import time
 
 import pytest
 from rclpy.event_handler import EventHandler, PublisherEventCallbacks
@@ -31,3 +32,25 @@ def test_publishers_carry_no_default_qos_event_handlers_but_subscriptions_keep_t
     node.create_publisher(Float64MultiArray, 'watched', STREAM_PUBLISHER_QOS,
                           event_callbacks=PublisherEventCallbacks(matched=lambda _: None))
     assert handlers(node) == 5  # matched, and the defaults an explicit set keeps
+
+
+def test_off_sim_time_a_sample_is_timed_when_it_arrived_not_when_it_was_handled(ros):
+    """A sample queued behind a busy executor keeps the time the middleware received it."""
+    from skin_ros.sample_time import SampleTime
+
+    node = ros.make(functools.partial(SkinNode, 'subject'))
+    sample_time = SampleTime(node)
+    timed = []
+    node.create_subscription(
+        Float64MultiArray, 'raw',
+        lambda _, info: timed.append((sample_time.of(info), node.get_clock().now())), STREAM_QOS)
+    publisher = ros.helper.create_publisher(Float64MultiArray, 'raw', STREAM_PUBLISHER_QOS)
+    assert ros.spin_until(lambda: publisher.get_subscription_count() > 0, 5.0)
+    sent = node.get_clock().now()
+    publisher.publish(Float64MultiArray(data=[1.0]))
+    # The executor is busy elsewhere for 0.3 s: the sample waits in the reader's queue.
+    time.sleep(0.3)
+    assert ros.spin_until(lambda: timed, 5.0)
+    (arrival, handled), = timed
+    assert (handled - sent).nanoseconds >= 0.3e9
+    assert 0 <= (arrival - sent).nanoseconds < 0.1e9, 'timed at handling, not at arrival'
