@@ -348,12 +348,14 @@ def test_estimator_refuses_bad_input_and_publishes_only_finite_curvature(ros, re
     assert ros.spin_until(client.service_is_ready, 5.0)
     wrong = []
     for duration in (math.nan, math.inf, -math.inf, -1.0, 61.0, 1e308):
-        before = estimator.refusals.total
+        # Its own input's count: a late refusal of another input is not this request's.
+        before = estimator.refusals.count('learn_geometry')
         future = client.call_async(LearnGeometry.Request(duration=duration))
         assert ros.spin_until(future.done, 5.0)
         response = future.result()
         if response.success or 'duration' not in response.message \
-                or estimator.refusals.total != before + 1 or 'learn_geometry' not in \
+                or estimator.refusals.count('learn_geometry') != before + 1 \
+                or 'learn_geometry' not in \
                 watch.report(estimator):
             wrong.append(f'{duration}: {response.message}')
     reliability.row('input', 'learn_geometry with duration NaN, inf, -inf, -1, 61 s, 1e308 s',
@@ -528,12 +530,13 @@ def test_driver_refuses_bad_commands_and_claims_and_nothing_leaves_the_bounds(ro
     assert ros.spin_until(claim.service_is_ready, 5.0)
     wrong = []
     for claimant in ('', 'controller', '/x\n[FATAL] forged', '/' + 'x' * 100_000, '\x1b[2J'):
-        before = driver.refusals.total
+        before = driver.refusals.count(f'{NS}/actuation/claim')
         future = claim.call_async(ClaimActuation.Request(claimant=claimant, claim=True))
         assert ros.spin_until(future.done, 5.0)
         response = future.result()
         if response.success or 'claimant' not in response.message \
-                or driver.refusals.total != before + 1 or len(response.message) > 400:
+                or driver.refusals.count(f'{NS}/actuation/claim') != before + 1 \
+                or len(response.message) > 400:
             wrong.append(f'{claimant[:12]!r}: {response.message[:80]}')
     assert 'actuation/claim' in watch.report(driver)
     reliability.row('input', 'actuation/claim with claimant empty, relative, with a newline, '
