@@ -132,7 +132,7 @@ def test_a_bag_converts_to_an_rrd_with_the_stack_series_and_time_range(bag, tmp_
     for index, s in enumerate(SEGMENTS):
         _, points = strips[f'/skin/stack/estimated/{s}']
         np.testing.assert_allclose(points[-1], tips[index][:3, 3], atol=1e-6)
-    assert result.speed > 1.0
+    # How fast it converts is bench_viz's figure (make bench), not a timed assertion here.
 
 
 def test_the_installed_rrd_executable_converts_and_refuses_a_non_bag(bag, tmp_path):
