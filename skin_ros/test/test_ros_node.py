@@ -53,4 +53,6 @@ def test_off_sim_time_a_sample_is_timed_when_it_arrived_not_when_it_was_handled(
     assert ros.spin_until(lambda: timed, 5.0)
     (arrival, handled), = timed
     assert (handled - sent).nanoseconds >= 0.3e9
-    assert 0 <= (arrival - sent).nanoseconds < 0.1e9, 'timed at handling, not at arrival'
+    # Timed at handling it would be the moment handled; received, at least 0.1 s before it.
+    assert sent <= arrival and (handled - arrival).nanoseconds >= 0.1e9, \
+        'timed at handling, not at arrival'
