@@ -44,6 +44,7 @@ from skin_ros.diagnostics import DiagnosticsPublisher
 from skin_ros.params import _fields
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
+from skin_ros.segment import CLAIM_SERVICE
 from skin_viz.viz import Viz
 
 ros = pytest.fixture(open_ros, name='ros')
@@ -526,16 +527,18 @@ def test_driver_refuses_bad_commands_and_claims_and_nothing_leaves_the_bounds(ro
     missed = fuzz_topic(ros, watch, driver, NS + '/pressure/command', 10, bad_command,
                         'pressure/command', cases=3 * CASES, refused=rejected)
     record(reliability, 'driver', NS + '/pressure/command', missed, cases=3 * CASES)
-    claim = ros.helper.create_client(ClaimActuation, f'{NS}/actuation/claim')
+    # The service's full name is also the source the driver's refusals of it are counted under.
+    claim_service = f'{NS}/{CLAIM_SERVICE}'
+    claim = ros.helper.create_client(ClaimActuation, claim_service)
     assert ros.spin_until(claim.service_is_ready, 5.0)
     wrong = []
     for claimant in ('', 'controller', '/x\n[FATAL] forged', '/' + 'x' * 100_000, '\x1b[2J'):
-        before = driver.refusals.count(f'{NS}/actuation/claim')
+        before = driver.refusals.count(claim_service)
         future = claim.call_async(ClaimActuation.Request(claimant=claimant, claim=True))
         assert ros.spin_until(future.done, 5.0)
         response = future.result()
         if response.success or 'claimant' not in response.message \
-                or driver.refusals.count(f'{NS}/actuation/claim') != before + 1 \
+                or driver.refusals.count(claim_service) != before + 1 \
                 or len(response.message) > 400:
             wrong.append(f'{claimant[:12]!r}: {response.message[:80]}')
     assert 'actuation/claim' in watch.report(driver)
