@@ -42,6 +42,9 @@ RATE_WINDOW = 1.0
 #: A fault stays ERROR on /diagnostics at least this long, so a device that faults and recovers
 #: between two reports is still seen to have faulted.
 FAULT_HOLD = 2.0
+#: Most device time one late cycle gives a plant that keeps wall time, s: a longer stall (a
+#: stopped process) is lost rather than simulated at once.
+MAX_CATCH_UP = 1.0
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,8 @@ class DriverParameters(ExperimentParameters):
                           "-1 = the experiment's sim.seed (default 0)",
                           low=-1, high=2**31 - 1, read_only=True)
     time_scale: float = parameter(
-        1.0, 'simulated seconds per second of cycle period (sim): 1 = in step with wall time',
+        1.0, 'simulated seconds per second of wall time (sim; with publish_clock, per period '
+        'of the cycle): 1 = in step with wall time',
         low=0.01, high=100.0, read_only=True)
     publish_clock: bool = parameter(
         False, "sim backend: publish the plant's time on /clock, for nodes on use_sim_time",
@@ -346,7 +350,14 @@ class Driver(SkinNode):
     def _run_cycles(self) -> None:
         """Cycle until stopped; a device fault or any other error leaves by an exception."""
         next_cycle = time.monotonic()
+        stepped_at = next_cycle - self.period  # the first cycle gives the device one period
         owed = 0.0  # simulated time already given to an early watchdog cycle
+        # Off /clock the stack runs on wall time, and a device's time passes with it however
+        # late the host's cycle is: a real one's does, and a simulated plant that got one period
+        # per late cycle ran at 75 % of wall time on a loaded machine (measured), its settling
+        # a third longer than the one the nodes are tuned to. On /clock the plant's own time is
+        # the stack's, so it gets whole periods and a late cycle slows every node alike.
+        wall_time = not self.settings.values.publish_clock
         while not self._stop.is_set():
             period = self.period
             deadline = self.gate.next_deadline()
@@ -356,11 +367,16 @@ class Driver(SkinNode):
                 return
             now = time.monotonic()
             early = wake < next_cycle
-            step = (now - (next_cycle - period) - owed) if early else period - owed
+            if wall_time:
+                step = min(now - stepped_at, MAX_CATCH_UP)
+            else:
+                step = (now - (next_cycle - period) - owed) if early else period - owed
+            stepped_at = now
             setpoints = self.gate.setpoints(now)
             reading = self.backend.cycle(setpoints, max(step, 0.0))
-            # The time the device has been given: a simulated plant's own time (it falls behind
-            # wall time when the cycle does), the wall time of a real one.
+            # The time the device has been given: wall time (times time_scale for a simulated
+            # plant), or on /clock the plant's own, which falls behind wall time when the cycle
+            # does.
             self._device_time += max(step, 0.0) * self.settings.values.time_scale
             self._handle(reading)
             if early:

@@ -20,7 +20,10 @@ from skin_sim.plant import Plant
 
 class SimBackend:
     """
-    Steps the plant by ``period * time_scale`` per cycle: 1.0 keeps it in step with ROS time.
+    Steps the plant by the time each cycle gives it (``period``) times ``time_scale``.
+
+    The driver gives the wall time since the last cycle, or one period when the plant is the
+    clock (publish_clock).
 
     It reports what a device could tell: SENSOR_FAULT for a NaN count, REGULATOR_FAULT for a
     pressure that is not a number; ground truth only in ``true_curvature``. The plant has no

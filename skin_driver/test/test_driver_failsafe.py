@@ -300,6 +300,20 @@ def test_a_slow_device_is_an_error_on_diagnostics(ros, reliability):
                     'skin/device', time.monotonic() - fast, 's', 6.0)
 
 
+def test_a_late_cycle_does_not_slow_the_simulated_plant(ros):
+    # A busy host runs the cycle late; a real device's physics go on meanwhile, and so must the
+    # plant's: one period per late cycle ran it at 75 % of wall time on a loaded machine.
+    rig = Rig(ros, rate=50.0)
+    rig.wait_device(lambda s: level_of(s) is Level.OK)
+    rig.backend.delay = 0.03  # every cycle starts 10 ms after its period is over
+    plant, wall = rig.plant.time, time.monotonic()
+    ros.spin_for(2.0)  # the window measured
+    plant, wall = rig.plant.time - plant, time.monotonic() - wall
+    # A period per cycle would give 0.67 of the wall time, less under load; the slack is a cycle
+    # or two at either end of the window.
+    assert plant >= 0.9 * wall, f'the plant got {plant:.2f} s in {wall:.2f} s of wall time'
+
+
 def test_claims_are_granted_refused_released_and_lapse(ros):
     rig = Rig(ros)
     first = rig.claim('/skin/seg0/learner')
