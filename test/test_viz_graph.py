@@ -32,6 +32,10 @@ CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic'
                  '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
                  # Any host but this one is unknown, so nothing the page asks for leaves it.
                  '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1, EXCLUDE localhost']
+#: The browser's page, px. Chromium renders WebGL in software here (SwiftShader), at a cost that
+#: grows with the area: at 960 x 600 a frame of the viewer took 0.5-0.8 s and its start-up held
+#: the page 19 s, at 640 x 400 0.1-0.5 s and 12-14 s (measured on a 2-core machine).
+VIEWPORT = {'width': 640, 'height': 400}
 #: Where the browser test also writes its screenshot when asked (the README's docs/viz.png).
 SCREENSHOT_ENV = 'SKIN_VIZ_SCREENSHOT'
 
@@ -224,17 +228,20 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     with tempfile.TemporaryDirectory() as profile, sync_playwright() as playwright:
         browser = playwright.chromium.launch_persistent_context(
             profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
-            viewport={'width': 960, 'height': 600})
+            viewport=VIEWPORT)
         try:
             page = browser.new_page()
             page.on('request', lambda request: requested.append(request.url))
             page.goto(page_url)
-            deadline = time.monotonic() + 120.0
+            deadline = time.monotonic() + 150.0
             png = b''
-            # The viewer is a canvas: the stack has arrived when its colour is on the screen.
+            # The viewer is a canvas: the stack has arrived when its colour is on the screen. A
+            # screenshot waits for the page's next frame, which the viewer's start-up holds back
+            # (12-60 s measured here), so each may take what is left of the one deadline.
             while time.monotonic() < deadline:
                 probe.spin_for(2.0)  # the page loads and renders meanwhile
-                png = page.screenshot(timeout=90_000)
+                left = deadline - time.monotonic()
+                png = page.screenshot(timeout=1e3 * max(left, 1.0))
                 if _colour_pixels(png, blue) > 400:
                     break
             screenshot.write_bytes(png)
