@@ -42,9 +42,10 @@ RATE_WINDOW = 1.0
 #: A fault stays ERROR on /diagnostics at least this long, so a device that faults and recovers
 #: between two reports is still seen to have faulted.
 FAULT_HOLD = 2.0
-#: Most device time one late cycle gives a plant that keeps wall time, s: a longer stall (a
-#: stopped process) is lost rather than simulated at once.
-MAX_CATCH_UP = 1.0
+#: Most device time one late cycle gives a plant that keeps wall time, s: after a longer stall (a
+#: descheduled process) the plant lags rather than the cycle spending seconds catching up, as the
+#: bridge firmware's simulated plant does (device.Firmware.max_catch_up).
+MAX_CATCH_UP = 0.5
 
 
 @dataclass(frozen=True)
