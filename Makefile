@@ -43,8 +43,12 @@ lint: $(VENV)/.stamp
 typecheck: $(VENV)/.stamp
 	$(ENV) mypy
 
+# The browser test runs alone, after the rest: Chromium renders the viewer's WebGL in software,
+# whose start-up needs tens of CPU seconds; beside the graph tests of the other worker it took
+# over 150 s (and slowed their real-time plants), alone 17-47 s.
 unit: setup
-	$(ENV) pytest $(PYTEST_ARGS)
+	$(ENV) pytest -m 'not soak and not browser' $(PYTEST_ARGS)
+	$(ENV) pytest -n 0 -m browser $(PYTEST_ARGS)
 
 test: setup lint typecheck unit
 

@@ -186,6 +186,7 @@ def _distinct_from_background(png: bytes) -> float:
 
 
 @pytest.mark.graph
+@pytest.mark.browser
 @pytest.mark.skipif(_chromium_skip_reason() is not None, reason=str(_chromium_skip_reason()))
 def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     from playwright.sync_api import sync_playwright
