@@ -25,6 +25,7 @@ from skin_driver.safety import TRACKING_TIME
 from skin_model import defaults
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_sim.faults import DeviceSilent, RegulatorLeak, RegulatorStuck, SensorStuck
+from skin_sim.regulator import FILL_VALVE
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'
@@ -129,8 +130,11 @@ def test_a_regulator_stuck_open_is_an_error_and_its_segment_vented(ros, reliabil
     rig = Rig(ros)
     assert ros.spin_until(rig.following, 5.0)
     rig.command = [0.0, 0.0, 60e3, MAX]
-    ros.spin_for(0.05)
-    rig.plant.inject(RegulatorStuck(0, 3))  # frozen with its fill valve open
+    # Frozen with its fill valve open: once the command has opened it (a fixed 50 ms lost that
+    # race under load, and the regulator froze closed at the old set point).
+    regulator = rig.plant.regulator(0, 3)
+    assert ros.spin_until(lambda: regulator.valves & FILL_VALVE, 5.0), 'a4 never filled'
+    rig.plant.inject(RegulatorStuck(0, 3))
     status, seconds = rig.wait('seg0', error, 10.0)
     assert 'a4 measured' in status.message and 'above max_pressure' in status.message, \
         status.message
