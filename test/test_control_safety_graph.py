@@ -53,12 +53,15 @@ def test_bad_references_are_refused_and_nothing_leaves_the_bounds(graph, stack):
     assert 'curvature/reference refused' in stack.status('controller', 'seg0').message
     # The last good reference stays: actuator 4 still bends towards +0.8 1/m.
     assert record.applied[-1][1][3] > 0.0 and record.applied[-1][1][1] == 0.0
+    flipping = len(record.applied)
     for index in range(60):  # flipping sign every cycle, and beyond reach
         sign = 1.0 if index % 2 else -1.0
         reference(sign * 4.0, -sign * 4.0)
         probe.spin_for(0.1)
+    # The bounds are checked on what the flips made: at least a sample of the driver's applied
+    # pressures per flip (it publishes 10 a flip; once a loaded probe took 224 in the whole test).
+    assert len(record.applied) - flipping >= 60, len(record.applied) - flipping
     values = [p for _, applied in record.applied for p in applied]
-    assert len(values) > 1000
     assert all(math.isfinite(p) and 0.0 <= p <= MAX_PRESSURE for p in values)
     assert stack.enable('controller', 'seg0', on=False).success
 
