@@ -104,6 +104,10 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
     reliability.row('device', 'the serial line clean again', 'reconnected; the actuator back at '
                     'its command', time.monotonic() - clean, 's', 3.0)
     assert probe.spin_until(lambda: device_statuses()[-1].level == DiagnosticStatus.OK, 5.0)
+    # The recorder takes /diagnostics beside the probe and may lag it under load: one more
+    # report after the OK (the driver's next, a second later) gives it the OK's time to arrive.
+    since = len(diagnostics)
+    assert probe.spin_until(lambda: bool(device_statuses(since)), 5.0)
 
     # --- the fault is in the bag -----------------------------------------------------------------
     assert recorder.stop() == 0, recorder.stderr()[-2000:]
