@@ -53,14 +53,17 @@ def test_bad_references_are_refused_and_nothing_leaves_the_bounds(graph, stack):
     assert 'curvature/reference refused' in stack.status('controller', 'seg0').message
     # The last good reference stays: actuator 4 still bends towards +0.8 1/m.
     assert record.applied[-1][1][3] > 0.0 and record.applied[-1][1][1] == 0.0
-    flipping = len(record.applied)
-    for index in range(60):  # flipping sign every cycle, and beyond reach
+    # Flipping sign every cycle, and beyond reach: at least 60 flips, and until the probe has
+    # taken 250 of the driver's applied samples meanwhile (1000 values), so the bounds below are
+    # checked on what the flips made. The driver publishes 10 a flip, but a loaded probe once
+    # took 224 in the whole test: a count of flips is not a count of samples.
+    flipping, index = len(record.applied), 0
+    while index < 60 or len(record.applied) - flipping < 250:
+        assert index < 600, f'{len(record.applied) - flipping} applied samples in {index} flips'
         sign = 1.0 if index % 2 else -1.0
         reference(sign * 4.0, -sign * 4.0)
         probe.spin_for(0.1)
-    # The bounds are checked on what the flips made: at least a sample of the driver's applied
-    # pressures per flip (it publishes 10 a flip; once a loaded probe took 224 in the whole test).
-    assert len(record.applied) - flipping >= 60, len(record.applied) - flipping
+        index += 1
     values = [p for _, applied in record.applied for p in applied]
     assert all(math.isfinite(p) and 0.0 <= p <= MAX_PRESSURE for p in values)
     assert stack.enable('controller', 'seg0', on=False).success
