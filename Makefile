@@ -45,7 +45,7 @@ typecheck: $(VENV)/.stamp
 
 # The browser test runs alone, after the rest: Chromium renders the viewer's WebGL in software,
 # whose start-up needs tens of CPU seconds; beside the graph tests of the other worker it took
-# over 150 s (and slowed their real-time plants), alone 17-47 s.
+# over 150 s (and slowed their real-time plants), alone 17-65 s.
 unit: setup
 	$(ENV) pytest -m 'not soak and not browser' $(PYTEST_ARGS)
 	$(ENV) pytest -n 0 -m browser $(PYTEST_ARGS)
