@@ -7,10 +7,16 @@ curvature with ff_fb. Each node is killed, the time to the safe state is measure
 of its watchdog vent), the node is started again with the same command line, and control must
 resume with no pressure above the commands applied just before the fault (within the
 regulator's half band).
+
+Every pressure is judged by the driver's own stamp of it (the DDS source timestamp, wall time)
+against the wall time of the kill or restart, never by when the probe got to it: on a loaded
+machine the probe takes the stack's messages late, and a pressure the killed driver applied before
+its kill, taken by the probe after the restart, is not one the new driver applied.
 """
 
 from __future__ import annotations
 
+from itertools import pairwise
 import math
 import re
 import time
@@ -38,6 +44,11 @@ REFERENCE = (1.5, 0.0)
 #: a few seconds each), and one noisy sample of the low level read 0.158 1/m off.
 TRACKING_TOLERANCE = 0.15
 TRACKING_WINDOW = 50  # samples: 0.5 s at the driver's 100 Hz
+#: The window's estimates must be one unbroken stretch: no two consecutive ones further apart than
+#: this (by their stamps, s), so estimates from before the estimator's kill (a restart takes
+#: seconds) never count. Ten periods: a driver late on a loaded machine samples less often than
+#: 100 Hz without anything having been restarted.
+TRACKING_GAP = 0.1
 #: The driver's defaults (DESIGN §3) and cycle period, s.
 COMMAND_TIMEOUT = 0.5
 PERIOD = 0.01
@@ -56,6 +67,9 @@ SAFE_WINDOW = 3.0
 #: Longest time from re-established control (enable, or fresh curvature) to tracking, s: a few
 #: times the 2019 Table II settling time of ff_fb, on a loaded 2-core machine.
 RESUME_BOUND = 3.0
+#: What the controller's claim says while a driver started again is still being discovered
+#: (skin_ros.actuation.Actuation.claim).
+DISCOVERING = ('no driver serves', 'did not answer')
 
 
 def _seconds(stamp) -> float:
@@ -74,17 +88,21 @@ class Tracking:
         self.stack = stack
         self.probe = graph.probe
         self.record: Record = stack.records[SEGMENT]
+        #: pressure/measured and pressure/applied with the driver's own stamp of each (the DDS
+        #: source timestamp, wall s): each is timed where it happened, not when the probe got to
+        #: it; ``lag`` is how far behind the probe took them (s), for the failure messages.
         self.measured: list[tuple[float, list[float]]] = []
-        self.probe.node.create_subscription(
-            Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/measured',
-            lambda m: self.measured.append((time.monotonic(), list(m.data))), 100)
-        #: pressure/applied with the driver's own stamp of each (the DDS source timestamp,
-        #: wall s): a vent is timed where it happened, not when the probe got to it.
         self.applied: list[tuple[float, list[float]]] = []
-        self.probe.node.create_subscription(
-            Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/applied',
-            lambda m, info: self.applied.append((info['source_timestamp'] * 1e-9,
-                                                 list(m.data))), 100)
+        self.lag = 0.0
+        for name, into in (('measured', self.measured), ('applied', self.applied)):
+            self.probe.node.create_subscription(
+                Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/{name}',
+                lambda m, info, i=into: self._take(i, m, info), 100)
+
+    def _take(self, into: list, msg: Float64MultiArray, info) -> None:
+        stamp = info['source_timestamp'] * 1e-9
+        self.lag = max(self.lag, time.time() - stamp)
+        into.append((stamp, list(msg.data)))
 
     def process(self, role: str):
         wanted = {'driver': f'{ROBOT}_driver', 'reference': f'{ROBOT}_reference'}.get(
@@ -96,27 +114,27 @@ class Tracking:
         """
         Mean distance (1/m) of the last TRACKING_WINDOW estimates from the reference.
 
-        Infinite unless they are one unbroken stretch (by their stamps): after the estimator's
+        Infinite unless they are one unbroken stretch (TRACKING_GAP): after the estimator's
         restart, estimates from before its kill must not count.
         """
         recent = self.record.curvature[-TRACKING_WINDOW:]
-        if len(recent) < TRACKING_WINDOW or (
-                _seconds(recent[-1].header.stamp) - _seconds(recent[0].header.stamp)
-                > 1.2 * TRACKING_WINDOW * PERIOD):
+        stamps = [_seconds(c.header.stamp) for c in recent]
+        if len(recent) < TRACKING_WINDOW or any(
+                b - a > TRACKING_GAP for a, b in pairwise(stamps)):
             return math.inf
         return sum(math.hypot(c.vector.x - REFERENCE[0], c.vector.y - REFERENCE[1])
                    for c in recent) / len(recent)
 
     def tracking(self) -> bool:
-        return self.error() < TRACKING_TOLERANCE and bool(self.record.applied) and \
-            not _vented(self.record.applied[-1][1])
+        return self.error() < TRACKING_TOLERANCE and bool(self.applied) and \
+            not _vented(self.applied[-1][1])
 
     def wait_tracking(self, timeout: float) -> float:
         """Spin until the segment tracks; return how long it took (s)."""
         start = time.monotonic()
         assert self.probe.spin_until(self.tracking, timeout), (
             f'not tracking {REFERENCE} within {timeout} s: error {self.error():.3f} 1/m, '
-            f'applied {self.record.applied[-1:]}')
+            f'applied {self.applied[-1:]} (the probe up to {self.lag:.2f} s behind)')
         return time.monotonic() - start
 
     def last_safe(self) -> float:
@@ -126,8 +144,8 @@ class Tracking:
         ff_fb holding a constant reference still moves its command with the estimate's noise;
         a spike is a pressure above that envelope, not above one sample of it.
         """
-        end = self.record.applied[-1][0]
-        return max(max(v) for t, v in self.record.applied if t >= end - SAFE_WINDOW)
+        end = self.applied[-1][0]
+        return max(max(v) for t, v in self.applied if t >= end - SAFE_WINDOW)
 
     def wait_vented(self, since: float, timeout: float = 3.0) -> float:
         """
@@ -141,7 +159,8 @@ class Tracking:
         return next(t for t, v in self.applied if t >= since and _vented(v)) - since
 
     def peak_since(self, since: float) -> float:
-        return max((max(v) for t, v in self.record.applied if t >= since), default=0.0)
+        """The highest pressure the driver applied from ``since`` (wall s) on (Pa)."""
+        return max((max(v) for t, v in self.applied if t >= since), default=0.0)
 
     def status(self, node: str, since: int = 0):
         """The newest status of ``node`` among /diagnostics arrays from index ``since`` on."""
@@ -158,7 +177,7 @@ class Tracking:
 
     def enable(self, since: int = 0, timeout: float = 30.0) -> float:
         """
-        Enable the controller once it says it is ready; return the monotonic time of that.
+        Enable the controller once it says it is ready; return the wall time of that.
 
         ``since``: the index of /diagnostics from which on its statuses count (a restarted
         controller's, not those its killed predecessor sent).
@@ -166,13 +185,14 @@ class Tracking:
         assert self.probe.spin_until(lambda: self.ready('ff_fb', since), timeout), \
             f'controller never ready: {self.status("ff_fb", since)}'
         deadline = time.monotonic() + timeout
-        # A driver started again is still being discovered: a claim sent to the name before its
-        # service matched goes unanswered (the controller says so), and is asked again.
+        # A driver started again is still being discovered: the controller has not matched its
+        # claim service yet ('no driver serves'), or a claim sent before the service matched went
+        # unanswered ('did not answer'); either way it is asked again.
         while not (response := self.stack.enable('ff_fb', SEGMENT)).success:
-            assert 'did not answer' in response.message and time.monotonic() < deadline, \
-                response.message
+            assert any(s in response.message for s in DISCOVERING) and \
+                time.monotonic() < deadline, response.message
             self.probe.spin_for(0.2)
-        return time.monotonic()
+        return time.time()
 
 
 def start_stack(graph, tmp_path, backend: str):
@@ -190,6 +210,12 @@ def start_stack(graph, tmp_path, backend: str):
                                     'points': [0.0, *REFERENCE]},
                          controllers={'ff_fb': {'mode': 'ff_fb'}}, driver=driver)
     return Tracking(graph, stack), twin
+
+
+def _stale(controller) -> str:
+    """The controller's own warnings of stale curvature (it vents on them), or 'nothing'."""
+    said = [line for line in controller.stderr().splitlines() if 'curvature stale' in line]
+    return '; '.join(said[-3:]) or 'nothing'
 
 
 def twin_vents(twin) -> list[float]:
@@ -249,7 +275,7 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     graph.restart(estimator)
     assert probe.spin_until(lambda: len(run.record.curvature) > count, 30.0), \
         'the restarted estimator publishes no curvature'
-    resumed('the estimator', time.monotonic(), last_safe,
+    resumed('the estimator', time.time(), last_safe,
             'rest geometry measured again, the controller resumed by itself')
 
     # --- the learner and the reference: nothing commands through them while tracking (on
@@ -257,19 +283,27 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     for role in ('learner', 'reference') if backend == 'sim' else ():
         last_safe = run.last_safe()
         process = run.process(role)
-        killed = time.monotonic()
+        killed = time.time()
         process.kill()
-        probe.spin_for(COMMAND_TIMEOUT + 0.5)  # longer than any vent would take
-        held = [v for t, v in run.record.applied if t >= killed]
+        # Longer than any vent would take, and until the driver's pressures of that time are in.
+        probe.spin_for(COMMAND_TIMEOUT + 0.5)
+        end = killed + COMMAND_TIMEOUT + 0.5
+        assert probe.spin_until(lambda e=end: run.applied[-1][0] >= e, 10.0), \
+            f'no pressure/applied after the {role} was killed'
+        held = [v for t, v in run.applied if killed <= t <= end]
+        vents = sum(_vented(v) for v in held)
+        assert not vents, (f'{vents} of {len(held)} pressures vented after the {role} was '
+                           f'killed; the controller said: {_stale(run.process("ff_fb"))}')
+        # And tracking with the node still dead, within the bound a resumption has: at one
+        # instant the error is the phase of the integral's hunt (TRACKING_TOLERANCE), not a fault.
+        run.wait_tracking(RESUME_BOUND)
         peak = max(max(v) for v in held)
         reliability.row('process', f'SIGKILL the {role} during ff_fb tracking ({where})',
                         'tracking went on: the controller keeps its model and last reference',
-                        (peak - last_safe) / PSI, 'psi', HALF_BAND / PSI,
-                        ok=bool(held) and not any(_vented(v) for v in held)
-                        and peak - last_safe <= HALF_BAND and run.tracking())
+                        (peak - last_safe) / PSI, 'psi', HALF_BAND / PSI)
         stream = run.stack.models[SEGMENT] if role == 'learner' else run.record.reference
         count = len(stream)
-        restarted = time.monotonic()
+        restarted = time.time()
         graph.restart(process)
         assert probe.spin_until(lambda s=stream, n=count: len(s) > n, 30.0), \
             f'the restarted {role} publishes nothing'
@@ -280,7 +314,7 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     last_safe = run.last_safe()
     driver = run.process('driver')
     since = len(run.stack.diagnostics)
-    killed, killed_wall = time.monotonic(), time.time()
+    killed = time.time()
     driver.kill()
     if twin is not None:
         assert probe.spin_until(lambda: bool(twin_vents(twin)), 3.0), twin.stderr()
@@ -303,21 +337,21 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     reliability.row('process', f'SIGKILL the driver during ff_fb tracking ({where}): the '
                     'controller', "disabled itself: the driver's lease on actuation/owner was "
                     'lost (bound: two leases, as DDS checks a lease once per lease)',
-                    released() - killed_wall, 's', 2.0 * OWNER_LEASE)
-    restarted = time.monotonic()
-    applied = len(run.record.applied)
+                    released() - killed, 's', 2.0 * OWNER_LEASE)
+    restarted = time.time()
     graph.restart(driver)
-    assert probe.spin_until(lambda: len(run.record.applied) > applied + 20, 30.0), \
+    assert probe.spin_until(lambda: sum(t > restarted for t, _ in run.applied[-30:]) > 20
+                            and any(t > restarted for t, _ in run.measured[-30:]), 30.0), \
         'the restarted driver publishes nothing'
     first_measured = next(v for t, v in run.measured if t > restarted)
     since = len(run.stack.diagnostics)
-    before_enable = time.monotonic()
+    before_enable = time.time()
     enabled = run.enable(since)
-    applied_before = [v for t, v in run.record.applied if restarted < t < before_enable]
+    applied_before = [v for t, v in run.applied if restarted < t < before_enable]
     reliability.row(
         'process', f'SIGKILL the driver during ff_fb tracking ({where}), restarted',
         'the plant came back vented; the new driver applied nothing until the controller was '
         'enabled again', max(max(v) for v in [first_measured, *applied_before]) / PSI, 'psi',
         HALF_BAND / PSI)
     resumed('the driver', enabled, last_safe, 'enabled again')
-    assert all(0.0 <= p <= MAX_PRESSURE for _, v in run.record.applied for p in v)
+    assert all(0.0 <= p <= MAX_PRESSURE for _, v in run.applied for p in v)
