@@ -36,7 +36,8 @@ def _inject(owner: type, name: str, calls: int) -> None:
         count += 1
         if count != calls + 1:
             return False
-        print(f'injected {time.monotonic():.6f} into {where}', flush=True)
+        # Wall time: the probe times the vent that follows by the driver's DDS source stamp.
+        print(f'injected {time.time():.6f} into {where}', flush=True)
         return True
 
     if inspect.iscoroutinefunction(original):

@@ -175,7 +175,7 @@ def test_cancel_mid_sequence_vents_within_one_control_period(presets):
     assert probe.spin_until(lambda: max(stack.measured[-1].data) > 10.0 * PSI, 5.0)
     at_cancel = list(stack.measured[-1].data)
     assert max(at_cancel) > 10.0 * PSI, at_cancel
-    asked = time.monotonic()
+    asked = time.time()
     cancel = handle.cancel_goal_async()
     assert probe.spin_until(cancel.done, 5.0)
     result = handle.get_result_async()
@@ -245,7 +245,7 @@ def test_learner_vents_and_releases_on_the_way_out(presets):
     assert probe.spin_until(lambda: owner and owner[-1].data == f'{stack.ns}/learner', 5.0), \
         [m.data for m in owner]
     assert max(stack.commands[-1][1]) > 0.0
-    stopped = time.monotonic()
+    stopped = time.time()
     stack.learner.send_signal(signal.SIGINT)
     assert probe.spin_until(lambda: stack.commands[-1][1] == [0.0] * 4, 3.0), \
         'no vent from the stopping learner'

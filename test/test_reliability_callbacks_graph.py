@@ -69,7 +69,7 @@ class Injected:
 
     def wait_down(self, timeout: float = 30.0) -> str:
         """Wait for the node to exit 1 loudly; return its stderr. It leaves the graph's list."""
-        # Spinning meanwhile: the probe stamps what the driver applies as it arrives.
+        # Spinning meanwhile: the probe takes what the driver applies (its queue is bounded).
         assert self.graph.probe.spin_until(lambda: not self.process.alive(), timeout), \
             f'{self.target}: the node ran on'
         code = self.process.popen.wait()
@@ -97,9 +97,12 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     reference = {'config': config, 'profile': 'steps', 'points': [0.0, 1.0, 0.0],
                  'autostart': True}
     graph.start('skin_control', 'reference', name='reference', params=reference)
+    # Each with the driver's own stamp (the DDS source timestamp, wall s): a vent is timed where
+    # it happened, not when a probe behind a loaded machine got to it.
     applied: list[tuple[float, list[float]]] = []
-    probe.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
-                                   lambda m: applied.append((time.monotonic(), list(m.data))), 100)
+    probe.node.create_subscription(
+        Float64MultiArray, f'{ns}/pressure/applied',
+        lambda m, info: applied.append((info['source_timestamp'] * 1e-9, list(m.data))), 100)
 
     # Nodes that hold no actuators: each dies on its own a moment after it starts.
     alone = [

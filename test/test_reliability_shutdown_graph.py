@@ -40,7 +40,7 @@ HELD = [0.0, 0.0, 0.0, 103421.0]  # 15 psi in whole Pa, as the serial line carri
 def stop(process, sig, probe) -> str:
     """Signal ``process``; assert it exits 0 without a traceback; return its stderr."""
     process.send_signal(sig)
-    # Spinning meanwhile: the probe stamps what the driver applies as it arrives.
+    # Spinning meanwhile: the probe takes what the driver applies (its queue is bounded).
     probe.spin_until(lambda: not process.alive(), 15.0)
     code = process.stop(sig)  # only collects the exit code when the process is gone
     stderr = process.stderr()
@@ -85,11 +85,14 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
         'tip': graph.start('skin_control', 'tip', name='tip', params={'config': configs['iic']}),
         'viz': graph.start('skin_viz', 'viz', name='viz', params=sim),
     }
+    # Each with the driver's own stamp (the DDS source timestamp, wall s): a vent is timed where
+    # it happened, not when a probe behind a loaded machine got to it.
     applied: dict[str, list[tuple[float, list[float]]]] = {'sim': [], 'ser': []}
     for robot, stream in applied.items():
         probe.node.create_subscription(
             Float64MultiArray, f'/{robot}/seg0/pressure/applied',
-            lambda m, s=stream: s.append((time.monotonic(), list(m.data))), 100)
+            lambda m, info, s=stream: s.append((info['source_timestamp'] * 1e-9, list(m.data))),
+            100)
     models = probe.collect(SegmentModel, f'{ns}/model', LATCHED_QOS)
 
     def vented_since(stream, since: float) -> float:
@@ -101,7 +104,7 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
         return f'release by {ns}/{who}: released' in driver.stdout() + driver.stderr()
 
     def vents_itself(process, who: str) -> None:
-        signalled = time.monotonic()
+        signalled = time.time()
         stop(process, sig, probe)
         vented = vented_since(applied['sim'], signalled)
         assert probe.spin_until(lambda: released(who), 5.0), drivers['sim'].stderr()
