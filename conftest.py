@@ -15,7 +15,9 @@ def pytest_runtest_logreport(report: pytest.TestReport) -> None:
     if report.outcome == 'rerun':
         lines = report.longreprtext.strip().splitlines()
         errors = [line[1:].strip() for line in lines if line.startswith('E ')]
-        _RERUNS.append((report.nodeid, ' | '.join(errors[:8] or lines[-3:])))
+        if len(errors) > 8:  # a long message (a log): its head says what, its tail where
+            errors = [*errors[:3], '...', *errors[-5:]]
+        _RERUNS.append((report.nodeid, ' | '.join(errors or lines[-3:])))
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
