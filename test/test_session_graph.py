@@ -27,7 +27,11 @@ DRAGON = REPO / 'skin_bringup' / 'config' / 'paper' / 'dragon.yaml'
 SHORT = ['control=[{name: ff_fb, mode: ff_fb}]', 'learn.actuators=[1, 4]',
          f'learn.pressures=[{15 * PSI:.0f}, {22 * PSI:.0f}]', 'reference.dwell=1.5',
          'reference.axes=[x]']
-SESSION_TIMEOUT = 240.0  # s; the demo takes about a minute
+#: A hang guard, s. The demo takes about a minute here (58 s, its nodes up after 6 s beside
+#: three CPU hogs), but it runs on the plant's /clock, so its wall time grows with the machine's
+#: load: on a loaded CI machine its nodes took 44 s to come up, seven times as long, and the
+#: whole demo did not end within the 240 s this was (its rerun passed).
+SESSION_TIMEOUT = 600.0
 
 
 def stop_group(process: subprocess.Popen, timeout: float = 30.0) -> None:
