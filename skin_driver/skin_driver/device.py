@@ -45,6 +45,7 @@ from skin_driver.protocol import (
 from skin_model import defaults
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.signals import STOP
+from skin_sim.plant import MAX_CATCH_UP
 
 #: The firmware's default set-point limit: 25 psi in whole Pa (172369).
 DEFAULT_MAX_PRESSURE = round(defaults.MAX_PRESSURE)
@@ -85,9 +86,8 @@ class Firmware:
     host_timeout: float = DEFAULT_HOST_TIMEOUT
     #: Longest single plant step (s): the physics integrates short intervals faithfully.
     max_step: float = 0.05
-    #: Longest wall interval (s) made up in one go after the process was descheduled; the
-    #: plant then lags wall time rather than spending seconds catching up while the host waits.
-    max_catch_up: float = 0.5
+    #: Longest wall interval (s) made up in one go after the process was descheduled.
+    max_catch_up: float = MAX_CATCH_UP
 
     def __post_init__(self) -> None:
         if not 0 < self.max_pressure <= 0xFFFFFFFF:

@@ -32,6 +32,7 @@ from skin_ros.qos import (
 )
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
+from skin_sim.plant import MAX_CATCH_UP
 
 BACKENDS = ('sim', 'serial', 'i2c')
 #: First wait before reopening a device after a fault, s (doubles up to reconnect_max).
@@ -42,10 +43,6 @@ RATE_WINDOW = 1.0
 #: A fault stays ERROR on /diagnostics at least this long, so a device that faults and recovers
 #: between two reports is still seen to have faulted.
 FAULT_HOLD = 2.0
-#: Most device time one late cycle gives a plant that keeps wall time, s: after a longer stall (a
-#: descheduled process) the plant lags rather than the cycle spending seconds catching up, as the
-#: bridge firmware's simulated plant does (device.Firmware.max_catch_up).
-MAX_CATCH_UP = 0.5
 
 
 @dataclass(frozen=True)

@@ -51,8 +51,8 @@ stands still return the same counts, as boards that have not finished a new meas
 Every transfer to an address nobody answers raises OSError(ENXIO), as Linux i2c-dev does for a
 NACK in the address phase; while the plant is not responsive (a DeviceSilent fault) every
 transfer raises OSError(EREMOTEIO). With a ``clock``, the bus steps the plant to the clock's time
-before each transfer, so a device driven in real time sees time pass as hardware does; without
-one, whoever owns the plant steps it.
+before each transfer, so a device driven in real time sees time pass as hardware does (after a
+stall of the host, at most MAX_CATCH_UP of it); without one, whoever owns the plant steps it.
 """
 
 from __future__ import annotations
@@ -69,6 +69,7 @@ from numpy.typing import NDArray
 from skin_model.config import ExperimentConfig
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
+from skin_sim.plant import MAX_CATCH_UP
 
 # Firmware array indices.
 REGISTER_COUNT = 32
@@ -324,7 +325,7 @@ class SimulatedI2cBus:
         if self._clock is not None:
             now = self._clock()
             if now > self._time:
-                self.plant.step(now - self._time)
+                self.plant.step(min(now - self._time, MAX_CATCH_UP))
                 self._time = now
         self.transfers += 1
         if not self.plant.responsive:

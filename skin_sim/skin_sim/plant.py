@@ -41,6 +41,11 @@ from skin_sim.mechanics import discretise, SegmentBody, stack_matrices, state_sp
 from skin_sim.regulator import CROSSED, Regulator
 from skin_sim.sensors import sensor_lengths, SkinReader
 
+#: Most wall time (s) a plant that keeps wall time makes up in one go after its host stalled
+#: (a descheduled process): after a longer stall it lags wall time rather than the host spending
+#: seconds on physics while its cycle, or the bus transfer that stepped it, waits. Every wall-time
+#: owner of a plant uses it: the driver's sim backend, the bridge firmware twin, the I2C bus model.
+MAX_CATCH_UP = 0.5
 #: How close to equilibrium (1/m) the mechanics must be before the plant stops stepping them.
 CONVERGENCE_TOLERANCE = 1e-7
 #: Floor of the per-step change test: float round-off of the state update itself.

@@ -15,7 +15,7 @@ from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
 from skin_sim.faults import DeviceSilent, SensorDead, SensorNaN, SensorStuck
 from skin_sim.i2c_devices import SimulatedI2cBus
-from skin_sim.plant import Plant
+from skin_sim.plant import MAX_CATCH_UP, Plant
 
 SENSORS = (0x10, 0x11, 0x12, 0x13, 0x14, 0x15)
 REGULATORS = (0x20, 0x21, 0x22, 0x23)
@@ -286,6 +286,17 @@ def test_clock_advances_the_plant_before_each_transfer(plant):
     bus.write_byte_data(REGULATORS[0], 16, 0)
     assert plant.stepped == pytest.approx([0.25, 0.25])
     assert bus.transfers == 4
+
+
+def test_after_a_stall_of_the_host_the_plant_makes_up_at_most_max_catch_up(plant):
+    now = [10.0]
+    bus = SimulatedI2cBus(plant, [ADDRESSES], clock=lambda: now[0])
+    bus.read_i2c_block_data(SENSORS[0], 0, 2)
+    now[0] = 13.0  # a host descheduled for 3 s
+    bus.read_i2c_block_data(SENSORS[0], 0, 2)
+    now[0] = 13.01  # then it follows the clock again, from where the clock is
+    bus.read_i2c_block_data(SENSORS[0], 0, 2)
+    assert plant.stepped == pytest.approx([MAX_CATCH_UP, 0.01])
 
 
 # On the real plant: registers drive its regulators, boards read its sensors.
