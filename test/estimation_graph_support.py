@@ -265,7 +265,9 @@ def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
     Command each stack's state at 10 Hz until its true curvature has stopped moving.
 
     Settled: over the last ``window`` s of ground truth (driver stamps) both axes moved less than
-    ``tolerance`` 1/m. Fails the test if any stack is still moving after ``timeout`` s.
+    ``tolerance`` 1/m. The last truth from before the window counts too: a driver late on a
+    loaded machine may have sampled the window once or not at all, and the plant moved meanwhile.
+    Fails the test if any stack is still moving after ``timeout`` s.
     """
     marks = {id(stack): len(stack.truth) for stack, _ in stacks_and_states}
 
@@ -273,7 +275,9 @@ def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
         truths = stack.truth[marks[id(stack)]:]
         if len(truths) < 2 or _stamp(truths[-1]) - _stamp(truths[0]) < window:
             return False
-        recent = [t for t in truths if _stamp(t) >= _stamp(truths[-1]) - window]
+        start = _stamp(truths[-1]) - window
+        first = max(i for i, t in enumerate(truths) if _stamp(t) <= start)
+        recent = truths[first:]
         return all(max(v) - min(v) < tolerance for v in (
             [t.vector.x for t in recent], [t.vector.y for t in recent]))
 
