@@ -207,7 +207,10 @@ def test_bad_references_are_refused_and_the_last_good_one_kept(ros, bad):
     expected = feedforward_pressures(0.8, 0.0, 0.065, R, L, SURFACES)
     mark = len(segment.driver.commands)
     assert ros.spin_until(lambda: len(segment.commands_after(mark)) > 2, 2.0)
-    assert all(c == pytest.approx(expected) for c in segment.commands_after(mark))
+    commands = segment.commands_after(mark)
+    assert all(c == pytest.approx(expected) for c in commands), \
+        (f'expected {expected}, got {[c for c in commands if c != pytest.approx(expected)][:3]}'
+         f' (stale: {controller.stale})')
 
 
 def test_references_flipping_sign_every_cycle_stay_in_bounds(ros):
