@@ -291,6 +291,7 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
         assert probe.spin_until(lambda e=end: run.applied[-1][0] >= e, 10.0), \
             f'no pressure/applied after the {role} was killed'
         held = [v for t, v in run.applied if killed <= t <= end]
+        assert held, f'the driver applied nothing in the {end - killed:g} s after the kill'
         vents = sum(_vented(v) for v in held)
         assert not vents, (f'{vents} of {len(held)} pressures vented after the {role} was '
                            f'killed; the controller said: {_stale(run.process("ff_fb"))}')
