@@ -182,6 +182,10 @@ def test_cancel_mid_sequence_vents_within_one_control_period(presets):
     assert probe.spin_until(result.done, 5.0)
     assert result.result().status == GoalStatus.STATUS_CANCELED
     assert 'canceled after 2 of 12 steps' in result.result().result.message
+    # The result can reach the probe before the vent command does (two topics): wait for it.
+    assert probe.spin_until(lambda: any(t >= asked and v == [0.0] * 4
+                                        for t, v in stack.commands[-20:]), 3.0), \
+        'no vent command after the cancel'
     commands = [(t, v) for t, v in stack.commands if t >= asked]
     vents = [t for t, v in commands if v == [0.0] * 4]
     # One control period (0.1 s), plus a stated margin of 0.1 s for the cancel request's and the
