@@ -12,6 +12,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from skin_driver.i2c_backend import SETPOINT_UNIT
+from skin_ros.arrays import nanoseconds_of
 
 PSI = 6894.757
 NS = '/skin/seg0'
@@ -37,13 +38,33 @@ class Streams:
 
     def __init__(self, probe, truth=False):
         self.probe = probe
-        self.raw = probe.collect(Float64MultiArray, f'{NS}/sensors/raw')
+        #: sensors/raw, and the driver's own stamp of each (the DDS source timestamp, wall s):
+        #: what the driver sent after an event is told by that, not by when the probe took it.
+        self.raw: list[Float64MultiArray] = []
+        self.raw_stamps: list[float] = []
+        probe.node.create_subscription(Float64MultiArray, f'{NS}/sensors/raw', self._on_raw, 10)
         self.measured = probe.collect(Float64MultiArray, f'{NS}/pressure/measured')
         self.applied = probe.collect(Float64MultiArray, f'{NS}/pressure/applied')
         self.truth = probe.collect(Vector3Stamped, f'{NS}/ground_truth/curvature') if truth else []
         self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
         self.command_pub = probe.node.create_publisher(
             Float64MultiArray, f'{NS}/pressure/command', 10)
+
+    def _on_raw(self, msg: Float64MultiArray, info) -> None:
+        self.raw.append(msg)
+        self.raw_stamps.append(info['source_timestamp'] * 1e-9)
+
+    def raw_after(self, wall: float) -> int:
+        """How many readings the driver sent after ``wall`` (s)."""
+        return sum(t > wall for t in self.raw_stamps)
+
+    def device_report(self):
+        """The newest device status and the driver's stamp of its array (wall s)."""
+        for array in reversed(self.diagnostics):
+            for status in array.status:
+                if status.name.endswith('/device'):
+                    return status, nanoseconds_of(array.header.stamp) * 1e-9
+        return None, math.nan
 
     def command_for(self, values, duration):
         """Publish ``values`` at 10 Hz for ``duration`` s, as a controller would."""
@@ -61,11 +82,7 @@ class Streams:
         return False
 
     def device_status(self):
-        for array in reversed(self.diagnostics):
-            for status in array.status:
-                if status.name.endswith('/device'):
-                    return status
-        return None
+        return self.device_report()[0]
 
 
 def values_of(status):
@@ -214,18 +231,20 @@ def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_p
 
     # Unplug: the device vanishes. Diagnostics go to ERROR and the driver stays alive.
     first.stop()
-    unplugged_at = len(streams.raw)
-    unplugged = time.monotonic()
+    unplugged = time.time()
     assert graph.probe.spin_until(
         lambda: (s := streams.device_status()) is not None and s.level == DiagnosticStatus.ERROR,
         5.0), 'diagnostics never reported the lost device'
-    reported_after = time.monotonic() - unplugged
+    _, reported = streams.device_report()  # the driver's stamp of the ERROR
+    reported_after = reported - unplugged
     driver = next(p for p in graph.processes if p.name == 'driver')
     assert driver.alive()
-    stalled = len(streams.raw)
     graph.probe.spin_for(0.5)
-    assert len(streams.raw) == stalled, 'readings kept coming from an unplugged device'
-    assert stalled - unplugged_at < 10
+    # Judged by the driver's stamps: a probe behind a loaded machine takes readings sent before
+    # the loss after the ERROR (measured: one, beside a starved probe).
+    assert streams.raw_after(reported) == 0, 'readings kept coming from an unplugged device'
+    assert streams.raw_after(unplugged) < 10
+    stalled = len(streams.raw)
     reliability.row('device', 'the serial device twin unplugged (the device stops answering)',
                     'ERROR on driver: skin/device; driver alive; no readings from it',
                     reported_after, 's', 5.0)
