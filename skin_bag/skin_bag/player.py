@@ -21,11 +21,10 @@ import time
 from typing import Any
 
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from skin_bag.definitions import DefinitionError, message_class
-from skin_bag.qos import to_rclpy
+from skin_bag.qos import play_profile
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_bag.selection import check_topic_name, compile_pattern
 from skin_model.scheduling import NS_PER_S
@@ -176,9 +175,8 @@ class Player(SkinNode):
         self.played: dict[str, _Played] = {}
         for source, target in self.plan.topics.items():
             info = self.bag.topics[source]
-            profile = to_rclpy(info.profiles[0], min_depth=10) if info.profiles else \
-                QoSProfile(depth=10)
-            publisher = self.create_publisher(message_class(info.msgtype), target, profile)
+            publisher = self.create_publisher(message_class(info.msgtype), target,
+                                              play_profile(info.profiles))
             self.played[source] = _Played(source, target, publisher)
         self.clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
                           if params.clock else None)

@@ -74,6 +74,25 @@ def to_rclpy(qos: Qos, min_depth: int = 1) -> QoSProfile:
     return profile
 
 
+#: Least history of a played topic that was not recorded transient local. A reader that matched
+#: the player's writer late on its own side (discovery is not symmetric: the writer may see the
+#: reader first, and --wait-for-subscribers stop waiting) is sent again what is still in the
+#: writer's history, so the first messages of a play are lost only past this many (measured: a
+#: starved subscriber lost the first 2 of 200 at depth 10). A latched topic keeps at least
+#: LATCHED_PLAY_DEPTH: a late subscriber gets its last few values, not a backlog.
+PLAY_DEPTH = 100
+LATCHED_PLAY_DEPTH = 10
+
+
+def play_profile(recorded: Sequence[Qos]) -> QoSProfile:
+    """Return the profile a player offers a topic with, from the profiles it was recorded with."""
+    profile = (to_rclpy(recorded[0], min_depth=LATCHED_PLAY_DEPTH) if recorded
+               else QoSProfile(depth=PLAY_DEPTH))
+    if profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+        profile.depth = max(profile.depth, PLAY_DEPTH)
+    return profile
+
+
 def subscription_profile(offered: Sequence[QoSProfile], depth: int) -> QoSProfile:
     """
     Return the profile a recorder subscribes with, matching every offered profile (rosbag2's).

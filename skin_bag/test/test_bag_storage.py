@@ -18,7 +18,14 @@ from std_msgs.msg import Float64MultiArray
 
 from skin_bag.definitions import DefinitionError, SEPARATOR, TypeLibrary
 from skin_bag.info import describe
-from skin_bag.qos import from_rclpy, subscription_profile, to_rclpy
+from skin_bag.qos import (
+    from_rclpy,
+    LATCHED_PLAY_DEPTH,
+    PLAY_DEPTH,
+    play_profile,
+    subscription_profile,
+    to_rclpy,
+)
 from skin_bag.reader import BagError, open_bag
 from skin_bag.recover import recover
 from skin_bag.selection import TopicSelection
@@ -264,6 +271,17 @@ def test_qos_round_trip_and_the_recorders_matching_profile():
     latched = subscription_profile([LATCHED, LATCHED], 5)
     assert latched.reliability == ReliabilityPolicy.RELIABLE
     assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL and latched.depth == 5
+
+
+def test_a_played_stream_keeps_a_history_for_late_readers_and_a_latched_topic_a_short_one():
+    stream = play_profile([from_rclpy(STREAM)])
+    assert (stream.reliability, stream.depth) == (ReliabilityPolicy.BEST_EFFORT, PLAY_DEPTH)
+    assert play_profile([]).depth == PLAY_DEPTH
+    latched = play_profile([from_rclpy(LATCHED)])
+    assert (latched.durability, latched.depth) == (DurabilityPolicy.TRANSIENT_LOCAL,
+                                                   LATCHED_PLAY_DEPTH)
+    deep = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+    assert play_profile([from_rclpy(deep)]).depth == 500
 
 
 def test_topic_selection():
