@@ -38,21 +38,27 @@ class Streams:
 
     def __init__(self, probe, truth=False):
         self.probe = probe
-        #: sensors/raw, and the driver's own stamp of each (the DDS source timestamp, wall s):
-        #: what the driver sent after an event is told by that, not by when the probe took it.
-        self.raw: list[Float64MultiArray] = []
-        self.raw_stamps: list[float] = []
-        probe.node.create_subscription(Float64MultiArray, f'{NS}/sensors/raw', self._on_raw, 10)
+        #: sensors/raw and pressure/applied, and the driver's own stamp of each (the DDS source
+        #: timestamp, wall s): what the driver sent after an event is told by that, not by when
+        #: the probe took it.
+        self.raw, self.raw_stamps = self._stamped(f'{NS}/sensors/raw')
         self.measured = probe.collect(Float64MultiArray, f'{NS}/pressure/measured')
-        self.applied = probe.collect(Float64MultiArray, f'{NS}/pressure/applied')
+        self.applied, self.applied_stamps = self._stamped(f'{NS}/pressure/applied')
         self.truth = probe.collect(Vector3Stamped, f'{NS}/ground_truth/curvature') if truth else []
         self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
         self.command_pub = probe.node.create_publisher(
             Float64MultiArray, f'{NS}/pressure/command', 10)
 
-    def _on_raw(self, msg: Float64MultiArray, info) -> None:
-        self.raw.append(msg)
-        self.raw_stamps.append(info['source_timestamp'] * 1e-9)
+    def _stamped(self, topic: str) -> tuple[list[Float64MultiArray], list[float]]:
+        messages: list[Float64MultiArray] = []
+        stamps: list[float] = []
+
+        def take(msg: Float64MultiArray, info) -> None:
+            messages.append(msg)
+            stamps.append(info['source_timestamp'] * 1e-9)
+
+        self.probe.node.create_subscription(Float64MultiArray, topic, take, 10)
+        return messages, stamps
 
     def raw_after(self, wall: float) -> int:
         """How many readings the driver sent after ``wall`` (s)."""
@@ -174,12 +180,14 @@ def test_watchdog_vents_when_the_commanding_process_dies(graph):
     assert graph.probe.spin_until(
         lambda: bool(streams.measured)
         and abs(streams.measured[-1].data[1] - target) < 1.6 * PSI, 5.0)
-    killed_at = time.monotonic()
+    killed_at = time.time()
     commander.kill()
     assert graph.probe.spin_until(lambda: streams.applied[-1].data[1] == 0.0, 2.0)
-    vented_after = time.monotonic() - killed_at
-    # command_timeout 0.5 s plus one 10 ms period, plus a stated margin of 0.1 s for the DDS hop
-    # to the probe and the scheduling of three processes on a loaded 2-core machine.
+    # By the driver's stamp of its first vented pressure, not when the probe took it.
+    vented_after = next(t for t, m in zip(streams.applied_stamps, streams.applied, strict=True)
+                        if t > killed_at and m.data[1] == 0.0) - killed_at
+    # command_timeout 0.5 s plus one 10 ms period, plus a stated margin of 0.1 s for the
+    # scheduling of three processes on a loaded 2-core machine.
     assert vented_after <= 0.5 + 0.01 + 0.1, f'vented {vented_after:.3f} s after the kill'
     assert graph.probe.spin_until(lambda: streams.measured[-1].data[1] < 0.5 * PSI, 2.0)
     assert graph.probe.spin_until(
