@@ -22,7 +22,7 @@ from skin_bag.replay import replay
 from skin_bag.session import Session
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import status_values
-from skin_ros.qos import CLOCK_QOS, STREAM_QOS
+from skin_ros.qos import STREAM_QOS
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 EXIT_CONFIGURATION = 2  # skin_ros.runner: refused at start-up
@@ -51,7 +51,9 @@ def test_play_gives_every_message_of_a_rosbags_bag_in_order(graph, tmp_path):
             writer.write(chatter, 1_000_000_000 + i * 5_000_000,
                          store.serialize_cdr(msg, 'std_msgs/msg/String'))
     received = graph.probe.collect(String, '/chatter', RELIABLE)
-    clock = graph.probe.collect(Clock, '/clock', CLOCK_QOS)
+    # 1000 deep: a probe behind must not lose /clock messages from its own queue (10 deep: 28 of
+    # the 50 were left once with the test process's Python starved).
+    clock = graph.probe.collect(Clock, '/clock', RELIABLE)
     player = graph.start('skin_bag', 'play', str(bag), '--wait-for-subscribers', '--clock',
                          '50', name='play')
     assert graph.probe.spin_until(lambda: len(received) == count or not player.alive(), 30.0)
