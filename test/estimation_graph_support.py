@@ -175,25 +175,14 @@ class Stack:
         self.probe = probe
         self.curvature = probe.collect(Vector3Stamped, f'{self.ns}/curvature')
         self.truth = probe.collect(Vector3Stamped, f'{self.ns}/ground_truth/curvature')
-        # Measured pressures and commands with their sender's own stamp of each (the DDS source
-        # timestamp, wall s): timed where they happened, not when a probe behind a loaded
-        # machine got to them.
-        self.measured: list[Float64MultiArray] = []
-        self.measured_at: list[float] = []  # one per measured message
-
-        def on_measured(msg: Float64MultiArray, info) -> None:
-            self.measured.append(msg)
-            self.measured_at.append(info['source_timestamp'] * 1e-9)
-
-        probe.node.create_subscription(Float64MultiArray, f'{self.ns}/pressure/measured',
-                                       on_measured, 10)
+        # Measured pressures (Pa) and commands with their sender's stamp of each (wall s): timed
+        # where they happened, not when a probe behind a loaded machine got to them.
+        self.measured = probe.collect_stamped(Float64MultiArray, f'{self.ns}/pressure/measured',
+                                              10, lambda m: list(m.data))
         self.geometry = probe.collect(SegmentGeometry, f'{self.ns}/geometry', latched_qos())
         self.model = probe.collect(SegmentModel, f'{self.ns}/model', latched_qos())
-        self.commands: list[tuple[float, list[float]]] = []
-        probe.node.create_subscription(
-            Float64MultiArray, f'{self.ns}/pressure/command',
-            lambda m, info: self.commands.append((info['source_timestamp'] * 1e-9,
-                                                  list(m.data))), 10)
+        self.commands = probe.collect_stamped(Float64MultiArray, f'{self.ns}/pressure/command',
+                                              10, lambda m: list(m.data))
         self.command_pub = probe.node.create_publisher(Float64MultiArray,
                                                        f'{self.ns}/pressure/command', 10)
 

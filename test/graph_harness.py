@@ -268,6 +268,21 @@ class Probe:
         self.node.create_subscription(msg_type, topic, received.append, qos)
         return received
 
+    def collect_stamped(self, msg_type: Any, topic: str, qos: Any = 10,
+                        value: Callable[[Any], Any] = lambda m: m) -> list[tuple[float, Any]]:
+        """
+        Subscribe and return the list of (sender's stamp, ``value(message)``) for ``topic``.
+
+        The stamp is the DDS source timestamp (wall s): when the sender published it. Tests judge
+        what the stack did around an event by it, not by when the probe got to the message: a
+        probe behind a loaded machine takes messages late, and out of order across topics.
+        """
+        received: list[tuple[float, Any]] = []
+        self.node.create_subscription(
+            msg_type, topic,
+            lambda m, info: received.append((info['source_timestamp'] * 1e-9, value(m))), qos)
+        return received
+
     def wait_for_message(self, msg_type: Any, topic: str, timeout: float = 15.0,
                          qos: Any = 10) -> Any:
         received = self.collect(msg_type, topic, qos)

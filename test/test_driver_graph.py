@@ -33,36 +33,29 @@ except KeyboardInterrupt:
 """
 
 
+def _values(msg: Float64MultiArray) -> list[float]:
+    return list(msg.data)
+
+
 class Streams:
     """The driver's outputs for seg0, collected by the probe."""
 
     def __init__(self, probe, truth=False):
         self.probe = probe
-        #: sensors/raw and pressure/applied, and the driver's own stamp of each (the DDS source
-        #: timestamp, wall s): what the driver sent after an event is told by that, not by when
-        #: the probe took it.
-        self.raw, self.raw_stamps = self._stamped(f'{NS}/sensors/raw')
+        #: sensors/raw (messages) and pressure/applied (values) with the driver's stamp of each:
+        #: what the driver sent after an event is told by its stamps, not by when the probe got it.
+        self.raw = probe.collect_stamped(Float64MultiArray, f'{NS}/sensors/raw')
         self.measured = probe.collect(Float64MultiArray, f'{NS}/pressure/measured')
-        self.applied, self.applied_stamps = self._stamped(f'{NS}/pressure/applied')
+        self.applied = probe.collect_stamped(Float64MultiArray, f'{NS}/pressure/applied', 10,
+                                             _values)
         self.truth = probe.collect(Vector3Stamped, f'{NS}/ground_truth/curvature') if truth else []
         self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
         self.command_pub = probe.node.create_publisher(
             Float64MultiArray, f'{NS}/pressure/command', 10)
 
-    def _stamped(self, topic: str) -> tuple[list[Float64MultiArray], list[float]]:
-        messages: list[Float64MultiArray] = []
-        stamps: list[float] = []
-
-        def take(msg: Float64MultiArray, info) -> None:
-            messages.append(msg)
-            stamps.append(info['source_timestamp'] * 1e-9)
-
-        self.probe.node.create_subscription(Float64MultiArray, topic, take, 10)
-        return messages, stamps
-
     def raw_after(self, wall: float) -> int:
         """How many readings the driver sent after ``wall`` (s)."""
-        return sum(t > wall for t in self.raw_stamps)
+        return sum(t > wall for t, _ in self.raw)
 
     def device_report(self):
         """The newest device status and the driver's stamp of its array (wall s)."""
@@ -109,7 +102,7 @@ def assert_readings_and_actuation(streams, tolerance, resolution=0.0):
     ``resolution`` (Pa) of the backend.
     """
     assert streams.probe.spin_until(lambda: len(streams.raw) > 5, 20.0), 'no sensors/raw'
-    raw = streams.raw[-1]
+    raw = streams.raw[-1][1]
     assert raw.layout.dim[0].label == 'sensor' and raw.layout.dim[0].size == 6
     assert len(raw.data) == 6
     # Instruction cycles of the paper's sensors at their installed lengths: about 2e4.
@@ -125,10 +118,10 @@ def assert_readings_and_actuation(streams, tolerance, resolution=0.0):
     assert measured.layout.dim[0].label == 'actuator' and len(measured.data) == 4
     assert all(abs(p) < tolerance for p in measured.data[:3])
     streams.command_for([0.0, 0.0, 0.0, target], 0.8)
-    applied = list(streams.applied[-1].data)
+    applied = streams.applied[-1][1]
     assert applied[:3] == [0.0, 0.0, 0.0] and abs(applied[3] - target) <= resolution, applied
     # Actuator 4 bends to +kappa_x (2019 Eq 7b), which stretches sensor 2 (2019 Eq 1a).
-    assert streams.raw[-1].data[1] > rest_v2 + 50.0, (rest_v2, streams.raw[-1].data)
+    assert streams.raw[-1][1].data[1] > rest_v2 + 50.0, (rest_v2, streams.raw[-1][1].data)
     return rest_v2
 
 
@@ -147,8 +140,8 @@ def test_sim_backend_serves_sensors_actuators_truth_and_safety(graph):
         streams.command_pub.publish(Float64MultiArray(data=bad))
         streams.command_for(held, 0.1)
     streams.command_for(held, 0.3)
-    assert list(streams.applied[-1].data) == held
-    assert all(0.0 <= p <= 25.0 * PSI for msg in streams.applied for p in msg.data)
+    assert streams.applied[-1][1] == held
+    assert all(0.0 <= p <= 25.0 * PSI for _, values in streams.applied for p in values)
     assert graph.probe.spin_until(
         lambda: any(values_of(s).get('rejected_commands') == '5'
                     for a in streams.diagnostics[-1:] for s in a.status), 3.0)
@@ -157,14 +150,14 @@ def test_sim_backend_serves_sensors_actuators_truth_and_safety(graph):
     estop = graph.probe.wait_for_service(Trigger, '/skin/estop')
     assert graph.probe.call(estop, Trigger.Request()).success
     streams.command_for(held, 0.5)
-    assert list(streams.applied[-1].data) == [0.0] * 4
+    assert streams.applied[-1][1] == [0.0] * 4
     assert streams.measured[-1].data[3] < 2.0 * PSI, 'estop did not vent'
     assert graph.probe.spin_until(
         lambda: streams.device_status().level == DiagnosticStatus.WARN, 2.5)
     reset = graph.probe.wait_for_service(Trigger, '/skin/reset')
     assert graph.probe.call(reset, Trigger.Request()).success
     streams.command_for(held, 0.3)
-    assert list(streams.applied[-1].data) == held
+    assert streams.applied[-1][1] == held
 
 
 @pytest.mark.graph
@@ -175,17 +168,17 @@ def test_watchdog_vents_when_the_commanding_process_dies(graph):
     commander = graph.start_python('commander', '-c', COMMANDER, '0', str(target), '0', '0')
     commander.wait_for_output('commanding')
     assert graph.probe.spin_until(
-        lambda: bool(streams.applied) and streams.applied[-1].data[1] == target, 15.0)
+        lambda: bool(streams.applied) and streams.applied[-1][1][1] == target, 15.0)
     # The measured stream matches the probe on its own: applied can be there before it.
     assert graph.probe.spin_until(
         lambda: bool(streams.measured)
         and abs(streams.measured[-1].data[1] - target) < 1.6 * PSI, 5.0)
     killed_at = time.time()
     commander.kill()
-    assert graph.probe.spin_until(lambda: streams.applied[-1].data[1] == 0.0, 2.0)
+    assert graph.probe.spin_until(lambda: streams.applied[-1][1][1] == 0.0, 2.0)
     # By the driver's stamp of its first vented pressure, not when the probe took it.
-    vented_after = next(t for t, m in zip(streams.applied_stamps, streams.applied, strict=True)
-                        if t > killed_at and m.data[1] == 0.0) - killed_at
+    vented_after = next(t for t, values in streams.applied
+                        if t > killed_at and values[1] == 0.0) - killed_at
     # command_timeout 0.5 s plus one 10 ms period, plus a stated margin of 0.1 s for the
     # scheduling of three processes on a loaded 2-core machine.
     assert vented_after <= 0.5 + 0.01 + 0.1, f'vented {vented_after:.3f} s after the kill'
@@ -304,9 +297,9 @@ def test_a_bridge_with_a_lower_limit_lowers_max_pressure(graph, tmp_path):
         and values_of(s).get('max_pressure_pa') == '100000', 15.0), 'PONG limit not adopted'
     # Above the bridge's limit: refused by the driver, never sent for the bridge to clamp.
     streams.command_for([0.0, 0.0, 0.0, 120e3], 0.5)
-    assert all(msg.data[3] == 0.0 for msg in streams.applied)
+    assert all(values[3] == 0.0 for _, values in streams.applied)
     assert streams.command_until([0.0, 0.0, 0.0, 90e3],
-                                 lambda: streams.applied and streams.applied[-1].data[3] == 90e3,
+                                 lambda: streams.applied and streams.applied[-1][1][3] == 90e3,
                                  5.0)
     assert graph.probe.spin_until(
         lambda: any(values_of(s).get('rejected_commands', '0') != '0'

@@ -172,8 +172,8 @@ def test_cancel_mid_sequence_vents_within_one_control_period(presets):
     assert handle.accepted
     assert probe.spin_until(lambda: len(feedback) >= 2, 30.0), 'no second step'
     # Mid-step: the third pressure (22 psi) is being held.
-    assert probe.spin_until(lambda: max(stack.measured[-1].data) > 10.0 * PSI, 5.0)
-    at_cancel = list(stack.measured[-1].data)
+    assert probe.spin_until(lambda: max(stack.measured[-1][1]) > 10.0 * PSI, 5.0)
+    at_cancel = stack.measured[-1][1]
     assert max(at_cancel) > 10.0 * PSI, at_cancel
     asked = time.time()
     cancel = handle.cancel_goal_async()
@@ -194,9 +194,8 @@ def test_cancel_mid_sequence_vents_within_one_control_period(presets):
     first_vent = next(i for i, (_, v) in enumerate(commands) if v == [0.0] * 4)
     assert all(v == [0.0] * 4 for _, v in commands[first_vent:])
     # The regulators open their vents at once; the air takes its time (the sim's vent_time).
-    assert probe.spin_until(lambda: max(stack.measured[-1].data) < 0.5 * PSI, 3.0)
-    after = [(t, max(m.data)) for t, m in zip(stack.measured_at, stack.measured, strict=True)
-             if t >= asked]
+    assert probe.spin_until(lambda: max(stack.measured[-1][1]) < 0.5 * PSI, 3.0)
+    after = [(t, max(v)) for t, v in stack.measured if t >= asked]
     vented_at = next(t for t, p in after if p < 0.5 * PSI)
     falling = [p for t, p in after if t >= asked + 0.1]
     print(f'cancel: commanded 0 Pa {1e3 * (vents[0] - asked):.0f} ms after the request, '

@@ -97,12 +97,9 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     reference = {'config': config, 'profile': 'steps', 'points': [0.0, 1.0, 0.0],
                  'autostart': True}
     graph.start('skin_control', 'reference', name='reference', params=reference)
-    # Each with the driver's own stamp (the DDS source timestamp, wall s): a vent is timed where
-    # it happened, not when a probe behind a loaded machine got to it.
-    applied: list[tuple[float, list[float]]] = []
-    probe.node.create_subscription(
-        Float64MultiArray, f'{ns}/pressure/applied',
-        lambda m, info: applied.append((info['source_timestamp'] * 1e-9, list(m.data))), 100)
+    # By the driver's stamps: a vent is timed where it happened.
+    applied = probe.collect_stamped(Float64MultiArray, f'{ns}/pressure/applied', 100,
+                                    lambda m: list(m.data))
 
     # Nodes that hold no actuators: each dies on its own a moment after it starts.
     alone = [

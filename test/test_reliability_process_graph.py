@@ -88,21 +88,12 @@ class Tracking:
         self.stack = stack
         self.probe = graph.probe
         self.record: Record = stack.records[SEGMENT]
-        #: pressure/measured and pressure/applied with the driver's own stamp of each (the DDS
-        #: source timestamp, wall s): each is timed where it happened, not when the probe got to
-        #: it; ``lag`` is how far behind the probe took them (s), for the failure messages.
-        self.measured: list[tuple[float, list[float]]] = []
-        self.applied: list[tuple[float, list[float]]] = []
-        self.lag = 0.0
-        for name, into in (('measured', self.measured), ('applied', self.applied)):
-            self.probe.node.create_subscription(
-                Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/{name}',
-                lambda m, info, i=into: self._take(i, m, info), 100)
-
-    def _take(self, into: list, msg: Float64MultiArray, info) -> None:
-        stamp = info['source_timestamp'] * 1e-9
-        self.lag = max(self.lag, time.time() - stamp)
-        into.append((stamp, list(msg.data)))
+        #: pressure/measured and pressure/applied with the driver's own stamp of each (wall s):
+        #: each is timed where it happened, not when the probe got to it.
+        self.measured, self.applied = (
+            self.probe.collect_stamped(Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/{name}',
+                                       100, lambda m: list(m.data))
+            for name in ('measured', 'applied'))
 
     def process(self, role: str):
         wanted = {'driver': f'{ROBOT}_driver', 'reference': f'{ROBOT}_reference'}.get(
@@ -134,8 +125,12 @@ class Tracking:
         start = time.monotonic()
         assert self.probe.spin_until(self.tracking, timeout), (
             f'not tracking {REFERENCE} within {timeout} s: error {self.error():.3f} 1/m, '
-            f'applied {self.applied[-1:]} (the probe up to {self.lag:.2f} s behind)')
+            f'applied {self.applied[-1:]} (the newest {self.age():.2f} s old at the probe)')
         return time.monotonic() - start
+
+    def age(self) -> float:
+        """How old the newest pressure the probe has taken is (s): how far behind it is."""
+        return time.time() - self.applied[-1][0] if self.applied else math.inf
 
     def last_safe(self) -> float:
         """

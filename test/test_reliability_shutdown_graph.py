@@ -85,14 +85,10 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
         'tip': graph.start('skin_control', 'tip', name='tip', params={'config': configs['iic']}),
         'viz': graph.start('skin_viz', 'viz', name='viz', params=sim),
     }
-    # Each with the driver's own stamp (the DDS source timestamp, wall s): a vent is timed where
-    # it happened, not when a probe behind a loaded machine got to it.
-    applied: dict[str, list[tuple[float, list[float]]]] = {'sim': [], 'ser': []}
-    for robot, stream in applied.items():
-        probe.node.create_subscription(
-            Float64MultiArray, f'/{robot}/seg0/pressure/applied',
-            lambda m, info, s=stream: s.append((info['source_timestamp'] * 1e-9, list(m.data))),
-            100)
+    # By the driver's stamps: a vent is timed where it happened.
+    applied = {robot: probe.collect_stamped(Float64MultiArray, f'/{robot}/seg0/pressure/applied',
+                                            100, lambda m: list(m.data))
+               for robot in ('sim', 'ser')}
     models = probe.collect(SegmentModel, f'{ns}/model', LATCHED_QOS)
 
     def vented_since(stream, since: float) -> float:

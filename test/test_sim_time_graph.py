@@ -73,13 +73,11 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     # stamp of it (the DDS source timestamp): put in the order the driver published them below,
     # not the order the probe took them in (an executor takes one message per ready subscription
     # in turn, so a probe behind interleaves the topics its own way).
-    stamped: list[tuple[int, str, object]] = []
-    for kind, msg_type, topic in (('clock', Clock, '/clock'),
-                                  ('raw', Float64MultiArray, f'{NS}/sensors/raw'),
-                                  ('pressure', Float64MultiArray, f'{NS}/pressure/measured')):
-        probe.node.create_subscription(
-            msg_type, topic,
-            lambda m, info, k=kind: stamped.append((info['source_timestamp'], k, m)), 100)
+    inputs = [probe.collect_stamped(msg_type, topic, 100, lambda m, k=kind: (k, m))
+              for kind, msg_type, topic in (
+                  ('clock', Clock, '/clock'),
+                  ('raw', Float64MultiArray, f'{NS}/sensors/raw'),
+                  ('pressure', Float64MultiArray, f'{NS}/pressure/measured'))]
     live_lengths = probe.collect(Float64MultiArray, f'{NS}/sensors/length', 100)
     live = probe.collect(Vector3Stamped, f'{NS}/curvature', 100)
     live_geometry = probe.collect(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
@@ -90,7 +88,8 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     driver = graph.start('skin_driver', 'driver', name='driver',
                          params={'backend': 'sim', 'seed': 4, 'publish_clock': True,
                                  'rate': 20.0})
-    assert probe.spin_until(lambda: len(stamped) > 20, 20.0), 'no /clock or sensors/raw'
+    assert probe.spin_until(lambda: len(inputs[0]) + len(inputs[1]) > 20, 20.0), \
+        'no /clock or sensors/raw'
     estimator = graph.start('skin_estimation', 'estimator', name='estimator_live',
                             params={'use_sim_time': True})
     assert probe.spin_until(lambda: len(live) > 20, 20.0), 'no live curvature'
@@ -103,7 +102,8 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     driver.stop()
     probe.spin_for(0.2)
     live, live_lengths = list(live), list(live_lengths)  # the replay publishes on them too
-    events = [(kind, msg) for _, kind, msg in sorted(stamped, key=lambda e: e[0])]
+    events = [event for _, event in sorted((e for stream in inputs for e in stream),
+                                           key=lambda e: e[0])]
     assert len(live) > 50 and max(abs(c.vector.x) for c in live) > 1.0
 
     # Where the live estimator began. The probe may have missed its first outputs while they
