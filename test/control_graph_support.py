@@ -54,6 +54,10 @@ def write_stack(directory: Path, robot: str, segments: list[dict[str, Any]],
     return path
 
 
+#: Queue depth of the probe's recordings of a run: 10 s of a 100 Hz stream.
+RECORD_DEPTH = 1000
+
+
 @dataclass
 class Record:
     """What one segment did during one run, on the probe's side."""
@@ -101,15 +105,17 @@ class ControlStack:
         for segment in segments:
             ns = f'/{robot}/{segment}'
             record = self.records[segment]
+            # RECORD_DEPTH deep: the probe records the run, and a probe behind a loaded machine
+            # must not lose samples from its own queue (a gap in the truth loses a step).
             probe.node.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
-                                           record.reference.append, 100)
+                                           record.reference.append, RECORD_DEPTH)
             probe.node.create_subscription(Vector3Stamped, f'{ns}/curvature',
-                                           record.curvature.append, 100)
+                                           record.curvature.append, RECORD_DEPTH)
             probe.node.create_subscription(Vector3Stamped, f'{ns}/ground_truth/curvature',
-                                           record.truth.append, 100)
+                                           record.truth.append, RECORD_DEPTH)
             probe.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
                                            lambda m, r=record: r.applied.append(
-                                               (time.monotonic(), list(m.data))), 100)
+                                               (time.monotonic(), list(m.data))), RECORD_DEPTH)
             self.models[segment] = probe.collect(SegmentModel, f'{ns}/model', latched_qos())
         self.start_client = probe.node.create_client(Trigger, f'/{robot}/reference/start')
         self.stop_client = probe.node.create_client(Trigger, f'/{robot}/reference/stop')

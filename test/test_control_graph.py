@@ -162,7 +162,9 @@ def test_ff_and_ff_fb_settle_faster_than_fb(runs, robot):
 def test_ff_fb_holds_every_step_near_the_truth_and_settles_within_a_second(runs, robot):
     estimated, truth = runs['results'][(robot, 'ff_fb')]
     # 2019 §V-B: the combined controller settled in 1.0 s (Table II); the issue: 0.3 1/m.
-    assert len(truth.steps) == 8 and truth.steady_error <= 0.3
+    assert len(truth.steps) == 8 and truth.steady_error <= 0.3, \
+        (f'{len(truth.steps)} steps of the truth, at {[round(s.start, 2) for s in truth.steps]} s '
+         f'to {[s.target for s in truth.steps]} 1/m, over {truth.duration:.2f} s')
     assert len(estimated.settled) >= 7 and estimated.settling_time < 1.0
 
 
