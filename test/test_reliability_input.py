@@ -41,7 +41,7 @@ from skin_model import defaults
 from skin_model.config import load_experiment
 from skin_ros.arrays import array_message
 from skin_ros.diagnostics import DiagnosticsPublisher
-from skin_ros.params import _fields
+from skin_ros.parameters import fields as declared_fields
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
 from skin_ros.segment import CLAIM_SERVICE
@@ -613,7 +613,7 @@ def test_every_parameter_set_at_run_time_to_a_bad_value_is_refused_by_name(ros, 
                     **kwargs)
     table = next(v for v in vars(node).values() if type(v).__name__ == 'ParameterTable')
     rng = random.Random(f'{SEED}:{name} parameters')
-    fields = dict(_fields(table._schema))
+    fields = dict(declared_fields(table._schema))
     before = {key: node.get_parameter(key).value for key in fields}
     wrong, tried = [], 0
     log_mark = len(watch.logs)

@@ -28,7 +28,8 @@ from skin_bag.qos import play_profile
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_bag.selection import check_topic_name, compile_pattern
 from skin_model.scheduling import NS_PER_S
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.signals import STOP

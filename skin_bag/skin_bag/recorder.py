@@ -49,7 +49,8 @@ from skin_bag.session import EXPERIMENT_KEY, EXPERIMENT_SOURCE_KEY, parameter_va
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import ExperimentParameters

@@ -153,7 +153,7 @@ def node_checkers() -> dict[str, Checker]:
     from skin_driver.driver import DriverParameters
     from skin_estimation.estimator import EstimatorParameters
     from skin_estimation.learner import LearnerParameters
-    from skin_ros.params import check_values
+    from skin_ros.parameters import check_values
     from skin_viz.viz import VizParameters
 
     def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
@@ -176,7 +176,7 @@ def node_checkers() -> dict[str, Checker]:
 def profile_duration(config: SessionConfig) -> float:
     """Return the reference profile's length, s (what each controller tracks)."""
     from skin_control.reference import build_profile, ReferenceParameters
-    from skin_ros.params import check_values
+    from skin_ros.parameters import check_values
 
     if config.reference is None:
         return 0.0

@@ -29,7 +29,8 @@ from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, curvature_values
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import segment_context, SegmentParameters

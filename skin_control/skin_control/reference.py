@@ -16,7 +16,8 @@ from skin_model.config import load_experiment
 from skin_model.control import ControlModel, reachable_set, ReachableSet
 from skin_model.reference import Profile
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import COMMAND_PUBLISHER_QOS, LATCHED_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import ExperimentParameters

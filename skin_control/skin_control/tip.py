@@ -16,7 +16,8 @@ from skin_model.control import ControlModel, reachable_set
 from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
 from skin_ros.arrays import curvature_values, nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import (
     COMMAND_PUBLISHER_QOS,
     COMMAND_QOS,

@@ -17,7 +17,7 @@ from skin_interfaces.msg import SegmentModel
 from skin_model import defaults
 from skin_model.control import feedforward_pressures
 from skin_ros.diagnostics import Level, level_of, status_values
-from skin_ros.params import ParameterError
+from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')

@@ -11,7 +11,7 @@ from std_srvs.srv import Trigger
 from skin_control.reference import Reference
 from skin_interfaces.msg import SegmentModel
 from skin_ros.diagnostics import status_values
-from skin_ros.params import ParameterError
+from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')

@@ -23,7 +23,8 @@ from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import (
     CLOCK_QOS,
     COMMAND_QOS,

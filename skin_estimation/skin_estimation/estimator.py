@@ -31,7 +31,8 @@ from skin_model.kinematics import STRETCH_THRESHOLD
 from skin_model.skin import SENSOR_NAMES
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.sample_time import SampleTime

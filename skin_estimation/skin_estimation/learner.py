@@ -57,7 +57,8 @@ from skin_ros.diagnostics import (
     Status,
     subject_name,
 )
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.sample_time import SampleTime

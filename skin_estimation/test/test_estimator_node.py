@@ -17,7 +17,7 @@ from skin_model import defaults
 from skin_model.geometry import horizontal_length
 from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
-from skin_ros.params import ParameterError
+from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
 SKIN = defaults.paper_skin()

@@ -8,7 +8,7 @@ from rclpy.node import Node
 
 from skin_model.config import ExperimentConfig, load_experiment
 from skin_model.skin import SegmentSpec
-from skin_ros.params import parameter
+from skin_ros.parameters import parameter
 
 #: Topic of the node that commands a segment's actuators ('' = nobody); written by the driver.
 OWNER_TOPIC = 'actuation/owner'

@@ -8,7 +8,8 @@ import pytest
 from rclpy.parameter import Parameter
 from ros_fixtures import open_ros
 
-from skin_ros.params import check_values, parameter, ParameterError, ParameterTable
+from skin_ros.parameters import check_values, parameter, ParameterError
+from skin_ros.params import ParameterTable
 
 ros = pytest.fixture(open_ros, name='ros')
 

@@ -14,7 +14,8 @@ from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model.config import load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
-from skin_ros.params import parameter, ParameterTable
+from skin_ros.parameters import parameter
+from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import ExperimentParameters
