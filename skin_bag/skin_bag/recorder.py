@@ -48,12 +48,12 @@ from skin_bag.selection import check_topic_name, compile_pattern, known_topics, 
 from skin_bag.session import EXPERIMENT_KEY, EXPERIMENT_SOURCE_KEY, parameter_value, PARAMETERS_KEY
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
+from skin_ros.declarations.experiment import ExperimentParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
-from skin_ros.segment import ExperimentParameters
 from skin_ros.signals import STOP
 
 #: Messages taken from one subscription's queue per executor wake-up (a flood cannot starve

@@ -148,13 +148,13 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
 def node_checkers() -> dict[str, Checker]:
     """Each node's own parameter checks, so that a wrong value fails before anything starts."""
     from skin_bag.recorder import RecorderParameters
-    from skin_control.controller import ControllerParameters
-    from skin_control.reference import build_profile, ReferenceParameters
-    from skin_driver.driver import DriverParameters
-    from skin_estimation.estimator import EstimatorParameters
-    from skin_estimation.learner import LearnerParameters
+    from skin_ros.declarations.controller import ControllerParameters
+    from skin_ros.declarations.driver import DriverParameters
+    from skin_ros.declarations.estimator import EstimatorParameters
+    from skin_ros.declarations.learner import LearnerParameters
+    from skin_ros.declarations.reference import build_profile, ReferenceParameters
+    from skin_ros.declarations.viz import VizParameters
     from skin_ros.parameters import check_values
-    from skin_viz.viz import VizParameters
 
     def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
         def check(values: Mapping[str, Any]) -> object:
@@ -175,7 +175,7 @@ def node_checkers() -> dict[str, Checker]:
 
 def profile_duration(config: SessionConfig) -> float:
     """Return the reference profile's length, s (what each controller tracks)."""
-    from skin_control.reference import build_profile, ReferenceParameters
+    from skin_ros.declarations.reference import build_profile, ReferenceParameters
     from skin_ros.parameters import check_values
 
     if config.reference is None:

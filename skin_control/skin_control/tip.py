@@ -15,8 +15,8 @@ from skin_model.config import load_experiment
 from skin_model.control import ControlModel, reachable_set
 from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
 from skin_ros.arrays import curvature_values, nanoseconds_of
+from skin_ros.declarations.tip import TipParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
-from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import (
     COMMAND_PUBLISHER_QOS,
@@ -26,17 +26,6 @@ from skin_ros.qos import (
     STREAM_QOS,
 )
 from skin_ros.runner import run, SkinNode
-from skin_ros.segment import ExperimentParameters
-
-
-@dataclass(frozen=True)
-class TipParameters(ExperimentParameters):
-    rate: float = parameter(10.0, 'publish rate of the references, the tip position and its '
-                            'distance to the target', unit='Hz', low=1.0, high=200.0)
-    stale_after: float = parameter(
-        0.3, "a segment's curvature older than this (ROS time) is not where its tip is: no tip "
-        'position or distance is published until it is fresh again', unit='s', low=0.02,
-        high=5.0)
 
 
 @dataclass

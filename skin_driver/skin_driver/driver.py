@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 import threading
 import time
 import traceback
@@ -22,8 +21,8 @@ from skin_driver.safety import check_reading, CommandGate, SetpointTracking, TRA
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
+from skin_ros.declarations.driver import DriverParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
-from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import (
     CLOCK_QOS,
@@ -32,10 +31,9 @@ from skin_ros.qos import (
     STREAM_PUBLISHER_QOS,
 )
 from skin_ros.runner import run, SkinNode
-from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
+from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC
 from skin_sim.plant import MAX_CATCH_UP
 
-BACKENDS = ('sim', 'serial', 'i2c')
 #: First wait before reopening a device after a fault, s (doubles up to reconnect_max).
 FIRST_BACKOFF = 0.05
 #: The cycle rate counts as too slow below this fraction of the target, over RATE_WINDOW s.
@@ -44,53 +42,6 @@ RATE_WINDOW = 1.0
 #: A fault stays ERROR on /diagnostics at least this long, so a device that faults and recovers
 #: between two reports is still seen to have faulted.
 FAULT_HOLD = 2.0
-
-
-@dataclass(frozen=True)
-class DriverParameters(ExperimentParameters):
-    backend: str = parameter('sim', 'device backend', choices=BACKENDS, read_only=True)
-    rate: float = parameter(100.0, 'device cycle and sensors/raw publish rate', unit='Hz',
-                            low=1.0, high=1000.0)
-    max_pressure: float = parameter(
-        0.0, "highest gauge pressure ever sent; 0 = the experiment file's (default 25 psi = "
-        '172369 Pa); may only be lowered below it', unit='Pa', low=0.0, high=700e3)
-    command_timeout: float = parameter(
-        0.0, 'vent a segment whose pressure/command stops for this long; 0 = the experiment '
-        "file's (default 0.5 s)", unit='s', low=0.0, high=10.0)
-    seed: int = parameter(-1, "random seed of the simulated plant (sim backend, i2c_bus sim); "
-                          "-1 = the experiment's sim.seed (default 0)",
-                          low=-1, high=2**31 - 1, read_only=True)
-    time_scale: float = parameter(
-        1.0, 'simulated seconds per second of wall time (sim; with publish_clock, per period '
-        'of the cycle): 1 = in step with wall time',
-        low=0.01, high=100.0, read_only=True)
-    publish_clock: bool = parameter(
-        False, "sim backend: publish the plant's time on /clock, for nodes on use_sim_time",
-        read_only=True)
-    port: str = parameter('/dev/ttyACM0', 'serial port of the Arduino bridge (serial backend)',
-                          read_only=True)
-    baudrate: int = parameter(115200, 'serial baud rate (serial backend)', unit='bit/s',
-                              low=9600, high=4000000, read_only=True)
-    reply_timeout: float = parameter(
-        0.1, 'serial backend: longest wait for the answer to one request', unit='s',
-        low=0.001, high=5.0, read_only=True)
-    max_missed: int = parameter(
-        3, 'serial backend: consecutive unanswered requests after which the device is lost',
-        low=1, high=100, read_only=True)
-    i2c_bus: str = parameter('/dev/i2c-1', 'I2C bus device (i2c backend), or "sim" for the '
-                             'register-level model', read_only=True)
-    reconnect_max: float = parameter(2.0, 'longest wait between reconnection attempts (the '
-                                     'back-off doubles up to it)', unit='s', low=0.05, high=60.0)
-
-    @property
-    def plant_seed(self) -> int | None:
-        """Return the simulated plant's seed: the parameter's, or None for the experiment's."""
-        return None if self.seed < 0 else self.seed
-
-    def __post_init__(self) -> None:
-        if self.publish_clock and self.backend != 'sim':
-            raise ValueError(
-                f'publish_clock: only the sim backend has a clock of its own, not {self.backend}')
 
 
 BackendFactory = Callable[[DriverParameters, ExperimentConfig], Backend]

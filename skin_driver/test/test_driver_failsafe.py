@@ -13,9 +13,10 @@ from std_msgs.msg import Float64MultiArray, String
 import yaml
 
 from skin_driver.backend import Condition, DeviceLimits, Reading
-from skin_driver.driver import Driver, DriverParameters, make_backend
+from skin_driver.driver import Driver, make_backend
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig
+from skin_ros.declarations.driver import DriverParameters
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS

@@ -63,8 +63,9 @@ def test_shutdown_vents_the_plant(driver):
 def test_the_experiments_sim_seed_is_used_unless_the_seed_parameter_is_given(tmp_path):
     import numpy as np
 
-    from skin_driver.driver import DriverParameters, make_backend
+    from skin_driver.driver import make_backend
     from skin_model.config import load_experiment
+    from skin_ros.declarations.driver import DriverParameters
     from skin_sim.plant import Plant
 
     path = tmp_path / 'seeded.yaml'

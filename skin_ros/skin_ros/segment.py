@@ -8,34 +8,12 @@ from rclpy.node import Node
 
 from skin_model.config import ExperimentConfig, load_experiment
 from skin_model.skin import SegmentSpec
-from skin_ros.parameters import parameter
+from skin_ros.declarations.experiment import SegmentParameters
 
 #: Topic of the node that commands a segment's actuators ('' = nobody); written by the driver.
 OWNER_TOPIC = 'actuation/owner'
 #: Service through which the driver grants and takes back a segment's actuators.
 CLAIM_SERVICE = 'actuation/claim'
-
-
-@dataclass(frozen=True)
-class ExperimentParameters:
-    """The parameters every node of the stack has: which experiment it belongs to."""
-
-    config: str = parameter(
-        '', 'experiment YAML (robot, segments, skins); empty = the packaged default',
-        read_only=True,
-    )
-
-
-@dataclass(frozen=True)
-class SegmentParameters(ExperimentParameters):
-    """The parameters of a node that serves one segment (estimator, learner, controller)."""
-
-    segment: str = parameter(
-        '',
-        "segment to serve, as named in the experiment; empty = the namespace's last component, "
-        'or the base segment outside a namespace',
-        read_only=True,
-    )
 
 
 @dataclass(frozen=True)

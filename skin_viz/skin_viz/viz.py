@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, TYPE_CHECKING
 
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
@@ -13,12 +12,11 @@ from visualization_msgs.msg import MarkerArray
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model.config import load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
+from skin_ros.declarations.viz import VizParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
-from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
-from skin_ros.segment import ExperimentParameters
 from skin_viz.markers import base_frame, MarkerBuilder, tip_pose
 from skin_viz.scene import ESTIMATED, Scene, TRUE
 
@@ -28,25 +26,6 @@ if TYPE_CHECKING:
 #: Topics of the viz node's tip poses, relative to ``/<robot>/<segment>``.
 TIP_POSE_TOPIC = 'tip/pose'
 TRUE_TIP_POSE_TOPIC = 'ground_truth/tip/pose'
-
-
-@dataclass(frozen=True)
-class VizParameters(ExperimentParameters):
-    rate: float = parameter(10.0, 'update rate of the markers, tip poses and web view', unit='Hz',
-                            low=0.5, high=60.0, read_only=True)
-    samples: int = parameter(16, "points along each segment's arc", unit='points', low=2,
-                             high=200, read_only=True)
-    stale_after: float = parameter(
-        0.5, 'a segment whose curvature is older than this is taken away (its markers deleted, '
-        'and those of the segments above it)', unit='s', low=0.05, high=60.0, read_only=True)
-    truth: bool = parameter(True, "draw the simulator's ground truth when it is published",
-                            read_only=True)
-    web: bool = parameter(False, 'serve the Rerun web viewer on 127.0.0.1 and stream to it',
-                          read_only=True)
-    web_port: int = parameter(9090, 'HTTP port of the web viewer on 127.0.0.1 (0 = any free)',
-                              unit='port', low=0, high=65535, read_only=True)
-    grpc_port: int = parameter(9876, 'gRPC port of the Rerun server on 127.0.0.1 (0 = any free)',
-                               unit='port', low=0, high=65535, read_only=True)
 
 
 class Viz(SkinNode):
