@@ -77,9 +77,9 @@ def to_rclpy(qos: Qos, min_depth: int = 1) -> QoSProfile:
 #: Least history of a played topic that was not recorded transient local. A reader that matched
 #: the player's writer late on its own side (discovery is not symmetric: the writer may see the
 #: reader first, and --wait-for-subscribers stop waiting) is sent again what is still in the
-#: writer's history, so the first messages of a play are lost only past this many (measured: a
-#: starved subscriber lost the first 2 of 200 at depth 10). A latched topic keeps at least
-#: LATCHED_PLAY_DEPTH: a late subscriber gets its last few values, not a backlog.
+#: writer's history, so the first messages of a play are lost only past this many (why:
+#: docs/decisions.md#play-depth). A latched topic keeps at least LATCHED_PLAY_DEPTH: a late
+#: subscriber gets its last few values, not a backlog.
 PLAY_DEPTH = 100
 LATCHED_PLAY_DEPTH = 10
 

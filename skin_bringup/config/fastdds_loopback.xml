@@ -5,9 +5,8 @@
   whitelisted to 127.0.0.1, and discovery is unicast to 127.0.0.1 only (no multicast sockets).
   maxInitialPeersRange bounds how many participants per domain find each other: 32 processes.
   A joining participant announces itself 20 times, 100 ms apart (Fast DDS's default is 5): with
-  several processes starting at once on two cores the first five were often left unanswered, and
-  discovery then waited for the next periodic announcement, 3 s later (a session's estimators met
-  the driver 3.0 s after starting in every run; with 2 s of announcements, 0.1-0.3 s).
+  several processes starting at once the first five can go unanswered, and discovery then waits
+  for the next periodic announcement, 3 s later (why: docs/decisions.md#discovery-announcements).
   Use: FASTRTPS_DEFAULT_PROFILES_FILE=<this file> plus a private ROS_DOMAIN_ID per graph.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

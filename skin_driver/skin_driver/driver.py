@@ -352,9 +352,8 @@ class Driver(SkinNode):
         stepped_at = next_cycle - self.period  # the first cycle gives the device one period
         owed = 0.0  # simulated time already given to an early watchdog cycle
         # Off /clock the stack runs on wall time, and a device's time passes with it however
-        # late the host's cycle is: a real one's does, and a simulated plant that got one period
-        # per late cycle ran at 75 % of wall time on a loaded machine (measured), its settling
-        # a third longer than the one the nodes are tuned to. On /clock the plant's own time is
+        # late the host's cycle is: a real one's does, and the nodes are tuned to a plant that
+        # keeps it (why: docs/decisions.md#plant-wall-time). On /clock the plant's own time is
         # the stack's, so it gets whole periods and a late cycle slows every node alike.
         wall_time = not self.settings.values.publish_clock
         while not self._stop.is_set():

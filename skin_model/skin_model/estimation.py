@@ -78,8 +78,8 @@ class Estimate(NamedTuple):
     """
     What one raw sample gives: six filtered lengths and, when it can be told, the curvature.
 
-    One is built per raw sample: a NamedTuple, as immutable as a frozen dataclass at a third of
-    its construction cost (about 0.3 against 0.9 us, of some 3.5 us per sample).
+    One is built per raw sample: a NamedTuple, as immutable as a frozen dataclass and cheaper to
+    build (why: docs/decisions.md#estimate-as-a-namedtuple).
     """
 
     stamp: float  # s, the caller's time of the raw sample

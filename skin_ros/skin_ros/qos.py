@@ -23,10 +23,8 @@ COMMAND_QOS = QoSProfile(
 #: Writer history of the stream and command publishers, samples: five seconds at 100 Hz. A reliable
 #: KEEP_LAST writer can send again only what its history still holds, so a reader the machine
 #: starved for longer than that (a recorder on two loaded cores: its socket overflows) would lose
-#: the rest for good. A second (100) was not enough: the 30-minute two-segment soak, its two cores
-#: saturated, lost 1-3 samples of every driver stream at two moments, and a recorder stopped for
-#: 2 s lost 80 of each topic's 200. Subscribers keep the depth of their own profile: no controller
-#: ever works through a backlog.
+#: the rest for good. Subscribers keep the depth of their own profile: no controller ever works
+#: through a backlog. Why: docs/decisions.md#publisher-depth
 PUBLISHER_DEPTH = 500
 #: What the publishers of STREAM_QOS and COMMAND_QOS topics offer: the same, PUBLISHER_DEPTH deep.
 STREAM_PUBLISHER_QOS = QoSProfile(

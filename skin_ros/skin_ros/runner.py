@@ -80,10 +80,10 @@ class SkinNode(Node):
         rclpy's, without its default QoS-event handlers unless ``event_callbacks`` are given.
 
         rclpy gives every publisher two handlers (incompatible QoS, incompatible type) that log a
-        warning, each a waitable its executor walks in Python on every wake-up: the controller's
-        eight publishers made 16 of its 41 wait-set entries, and building the wait set was 65 %
-        of its CPU at 100 Hz. The subscribing side reports both incompatibilities (our
-        subscriptions keep rclpy's defaults, as do other tools' nodes), so nothing goes unsaid.
+        warning, each a waitable its executor walks in Python on every wake-up (why:
+        docs/decisions.md#publisher-event-handlers). The subscribing side reports both
+        incompatibilities (our subscriptions keep rclpy's defaults, as do other tools' nodes), so
+        nothing goes unsaid.
         """
         if event_callbacks is None:
             event_callbacks = PublisherEventCallbacks(use_default_callbacks=False)

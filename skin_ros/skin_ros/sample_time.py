@@ -32,8 +32,8 @@ class SampleTime:
     drained before a sample is timed. Off ``use_sim_time`` a sample's time is when the middleware
     received it (its reception timestamp, on the system clock as the node's ROS clock is), not
     when the executor got round to it: samples queued behind a slow callback or a request keep
-    their own times (measured here: a callback 50-100 ms after reception), so a rest window opened
-    meanwhile does not take in readings from before it.
+    their own times, so a rest window opened meanwhile does not take in readings from before it
+    (why: docs/decisions.md#reception-time).
     """
 
     def __init__(self, node: Node) -> None:

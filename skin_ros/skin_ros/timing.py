@@ -34,12 +34,9 @@ def yield_to_readers() -> None:
     Give up the CPU for a moment, right after publishing a message another node waits on.
 
     On loopback the kernel wakes a message's readers on the core that sent it, and there they
-    wait behind whatever the publisher does next, however idle the other core is. Measured at
-    100 Hz on two cores (bench_control ``latency``): in the slowest 3 % of samples the
-    controller's wake-up waited about 1 ms behind the rest of the estimator's callback while the
-    other core sat idle, the p99 of sample -> command 2.8 ms against 1.9 ms of a relay chain
-    whose nodes have nothing to do after publishing. A yield lets the readers run first; the
-    publisher's own remaining work (records, diagnostics outputs) waits for them instead.
+    wait behind whatever the publisher does next, however idle the other core is (why:
+    docs/decisions.md#yield-to-readers). A yield lets the readers run first; the publisher's own
+    remaining work (records, diagnostics outputs) waits for them instead.
     """
     if _sched_yield is not None:
         _sched_yield()
