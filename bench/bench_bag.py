@@ -21,6 +21,7 @@ skin_bag costs (issue 11, Performance): replay speed, recorder throughput, play 
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 import re
 import signal
@@ -32,6 +33,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path[:0] = [str(REPO / 'test'), str(REPO / 'skin_bag'), str(REPO / 'skin_model')]
 
+from figures import exit_status, report  # noqa: E402
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 
 BAG = REPO / 'bags' / 'dragon'
@@ -62,13 +64,13 @@ def bench_replay() -> None:
     results = [replay(session) for _ in range(10)]
     best = min(results, key=lambda r: r.elapsed)
     duration = best.duration
-    verdict = 'ok' if best.speed >= REPLAY_TARGET else 'BELOW TARGET'
-    print(f'replay.speed {best.speed:8.0f}x real time  (target >= {REPLAY_TARGET:.0f}x) '
-          f'{verdict}  [{duration:.1f} s of samples in {best.elapsed * 1e3:.1f} ms CPU]')
-    print(f'replay.with_reading {duration / (best.elapsed + load):8.0f}x real time  '
-          f'[reading the bag: {load * 1e3:.0f} ms CPU]')
-    if best.failures():
-        print('replay: OUTSIDE its tolerances:', '; '.join(best.failures()))
+    report('bag.replay.speed', best.speed, 'x real time', REPLAY_TARGET, 'higher',
+           detail=f'{duration:.1f} s of samples in {best.elapsed * 1e3:.1f} ms CPU, best of 10')
+    report('bag.replay.with_reading', duration / (best.elapsed + load), 'x real time',
+           detail=f'reading the bag: {load * 1e3:.0f} ms CPU')
+    failures = best.failures()
+    report('bag.replay.outside_tolerances', len(failures), 'comparisons', 0,
+           detail='; '.join(failures) or 'every replayed stream within its tolerances')
 
 
 def _small_message() -> tuple[object, bytes]:
@@ -137,17 +139,23 @@ def recorder_run(rate: float | None, count: int) -> dict[str, float]:
 
 def bench_recorder() -> None:
     raw = raw_write_speed()
+    report('bag.mcap_raw_write', raw, 'msg/s', detail="the mcap library's Writer, zstd chunks, "
+           'in this process: the baseline')
+    # Sustained: every message of each run paced up to that rate is in the bag.
+    sustained, dropped = 0.0, False
     for rate in (5000.0, 10000.0, 20000.0):
         count = int(4 * rate)
-        label = f'paced {rate:.0f}/s for 4 s'
-        figures = recorder_run(rate, count)
-        # Sustained: every message of a run paced at >= the target rate is in the bag.
-        verdict = ('DROPS' if figures['drops'] else
-                   'ok' if rate >= THROUGHPUT_TARGET else 'BELOW TARGET')
-        print(f'record.throughput[{label}] {figures["rate"]:8.0f} msg/s, '
-              f'{figures["drops"]} drops of {count}  (target >= {THROUGHPUT_TARGET:.0f}/s, '
-              f'0 drops) {verdict}  [published at {figures["sent_rate"]:.0f}/s; '
-              f'mcap raw write {raw:.0f} msg/s, recorder/raw {figures["rate"] / raw:.3f}]')
+        run = recorder_run(rate, count)
+        report(f'bag.record.drops[paced {rate:.0f}/s for 4 s]', run['drops'],
+               f'of {count} messages',
+               detail=f'recorded at {run["rate"]:.0f} msg/s, published at '
+                      f'{run["sent_rate"]:.0f}/s; recorder/raw write '
+                      f'{run["rate"] / raw:.3f}')
+        dropped = dropped or run['drops'] > 0
+        if not dropped:
+            sustained = rate
+    report('bag.record.sustained', sustained, 'msg/s', THROUGHPUT_TARGET, 'higher',
+           detail='the highest paced rate with zero drops in its run and every slower one')
 
 
 def bench_play_and_recorder_cpu() -> None:
@@ -175,24 +183,29 @@ def bench_play_and_recorder_cpu() -> None:
     if match is None:
         raise RuntimeError(f'no timing summary in the player log:\n{log}')
     count, p50, p99, worst = (int(g) for g in match.groups())
-    print(f'play.timing_error p50 {p50} us, p99 {p99} us, max {worst} us over {count} messages '
-          f'(actual minus scheduled publish time, rate 1)')
+    played = (f'actual minus scheduled publish time over {count} messages of bags/dragon played '
+              'at rate 1')
+    report('bag.play.timing_error.p50', p50, 'us', detail=played)
+    report('bag.play.timing_error.p99', p99, 'us')
+    report('bag.play.timing_error.max', worst, 'us')
     window = t1 - t0
     recorder_cpu = 100.0 * (rec1 - rec0) / window
     idle_cpu = 100.0 * (idle1 - idle0) / window
-    ratio = recorder_cpu / idle_cpu if idle_cpu > 0 else float('inf')
     bare_cpu = 100.0 * (bare1 - bare0) / window
-    print(f'record.cpu {recorder_cpu:5.1f} % of a core at {count / window:.0f} msg/s (the dragon '
-          f'session played at rate 1)  vs idle rclpy node {idle_cpu:4.1f} % (ratio {ratio:.0f}x), '
-          f'vs a bare rclpy node subscribed to the same topics {bare_cpu:4.1f} % (ratio '
-          f'{recorder_cpu / bare_cpu if bare_cpu > 0 else float("inf"):.1f}x)')
+    report('bag.record.cpu', recorder_cpu, '% of a core',
+           detail=f'at {count / window:.0f} msg/s, the dragon session played at rate 1')
+    report('bag.record.cpu_vs_idle_node', recorder_cpu / idle_cpu if idle_cpu > 0 else math.inf,
+           'x', detail=f'an idle rclpy node: {idle_cpu:.1f} % of a core')
+    report('bag.record.cpu_vs_bare_subscriber',
+           recorder_cpu / bare_cpu if bare_cpu > 0 else math.inf, 'x',
+           detail=f'a bare rclpy node subscribed to the same topics: {bare_cpu:.1f} % of a core')
 
 
 def main() -> int:
     bench_replay()
     bench_recorder()
     bench_play_and_recorder_cpu()
-    return 0
+    return exit_status()
 
 
 if __name__ == '__main__':

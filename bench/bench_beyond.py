@@ -15,6 +15,7 @@ the two-segment stack, and the tip error at steady state.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 import sys
 import time
@@ -26,6 +27,7 @@ sys.path.insert(0, str(HERE.parent / 'test'))
 sys.path.insert(0, str(HERE.parent / 'skin_model'))
 
 from control_graph_support import ControlStack, write_stack  # noqa: E402
+from figures import exit_status, report  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from graph_harness import bench_graph  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -40,8 +42,7 @@ STAIRCASE = {'profile': 'staircase', 'step': 1.25, 'levels': 1, 'dwell': 3.0, 'a
              'loop': True}
 
 
-def solve_times() -> int:
-    status = 0
+def solve_times() -> None:
     surfaces = defaults.paper_skin().actuators
     for count, target_ms in ((2, 2.0), (5, 10.0)):
         bounds = []
@@ -59,12 +60,11 @@ def solve_times() -> int:
             solution = solve_tip(target, [0.1] * count, bounds, [(0.0, 0.0)] * count)
             times.append(time.perf_counter() - started)
             worst = max(worst, solution.distance)
-        median, p99 = np.median(times) * 1e3, np.percentile(times, 99) * 1e3
-        verdict = 'ok' if median < target_ms else 'MISSED'
-        print(f'beyond.solve_tip.{count}_segments median {median:.2f} ms p99 {p99:.2f} ms, worst '
-              f'reach {worst * 1e3:.4f} mm over 200 targets (target < {target_ms:g} ms) {verdict}')
-        status |= int(median >= target_ms)  # a numpy bool would reach sys.exit as "0", exit 1
-    return status
+        report(f'beyond.solve_tip.{count}_segments.median', float(np.median(times)) * 1e3, 'ms',
+               target_ms, strict=True, detail='200 random reachable targets from the straight '
+               f'stack; worst reach {worst * 1e3:.4f} mm')
+        report(f'beyond.solve_tip.{count}_segments.p99', float(np.percentile(times, 99)) * 1e3,
+               'ms')
 
 
 def stack_run() -> None:
@@ -95,10 +95,12 @@ def stack_run() -> None:
             stays = next((history[i][0] for i in range(len(history))
                           if all(inside[i:])), None)
             final = history[-1][1] if history else float('nan')
-            print(f'beyond.adaptive.{segment}: from 60.0 to learned {target * 1e3:.1f} kN '
-                  f'mm^2: within 10 % after {first if first is not None else float("nan"):.1f}'
-                  f' s, for good after {stays if stays is not None else float("nan"):.1f} s,'
-                  f' {final * 1e3:.1f} after 60 s ({len(history)} updates)')
+            adapting = (f'from 60.0 kN mm^2 to the learned {target * 1e3:.1f}; '
+                        f'{final * 1e3:.1f} after 60 s ({len(history)} updates)')
+            report(f'beyond.adaptive.{segment}.within_10_percent',
+                   first if first is not None else math.nan, 's', detail=adapting)
+            report(f'beyond.adaptive.{segment}.within_10_percent_for_good',
+                   stays if stays is not None else math.nan, 's')
         tip_error(graph, stack, graph.directory / 'arm.yaml')
 
 
@@ -132,16 +134,18 @@ def tip_error(graph, stack, config) -> None:
         truth = [(stack.records[s].truth[-1].vector.x, stack.records[s].truth[-1].vector.y)
                  for s in stack.segments]
         error = float(np.linalg.norm(tip_position(truth, [0.1, 0.1]) - target))
-        print(f'beyond.tip target {np.round(target * 1e3, 1)} mm: true tip {error * 1e3:.2f} mm '
-              f'away at steady state, estimated {distances[-1].data * 1e3:.2f} mm')
+        report(f'beyond.tip.error[target {np.round(target * 1e3, 1)} mm]', error * 1e3, 'mm',
+               detail="the true tip's distance at steady state; estimated "
+                      f'{distances[-1].data * 1e3:.2f} mm')
 
 
 def main() -> int:
     parts = sys.argv[1:] or ['solve', 'stack']
-    status = solve_times() if 'solve' in parts else 0
+    if 'solve' in parts:
+        solve_times()
     if 'stack' in parts:
         stack_run()
-    return status
+    return exit_status()
 
 
 if __name__ == '__main__':

@@ -35,6 +35,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 
 from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack  # noqa: E402
+from figures import exit_status, report  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -68,7 +69,7 @@ def _arrival(info) -> tuple[float, float]:
     return info['received_timestamp'] * 1e-9, time.time()
 
 
-def comparison() -> int:
+def comparison() -> None:
     learned, rows, floors = {}, {}, {}
     # One preset at a time: both at once (two plants, twelve controller processes on two cores)
     # slowed every step by the machine's load (ff_fb 0.26 s against 0.19-0.20 s alone).
@@ -90,22 +91,25 @@ def comparison() -> int:
           ' of the step (>= 0.05 1/m) of where it settles; error/s: time average of |error|')
     for robot, stiffness in learned.items():
         floor = floors[robot]
-        print(f'control.{robot}: learned K_b {stiffness * 1e3:.1f} kN mm^2; open-loop plant '
-              f'(learned ff pressures as steps): settling {floor.settling_time:.2f} s, error/s '
-              f'{floor.error_per_second:.3f} 1/m')
+        report(f'control.{robot}.learned_stiffness', stiffness * 1e3, 'kN mm^2')
+        report(f'control.{robot}.open_loop.settling', floor.settling_time, 's',
+               detail=f'the plant alone, learned ff pressures as steps; error/s '
+                      f'{floor.error_per_second:.3f} 1/m')
         for controller in BENCH_CONTROLLERS:
             row = rows[(robot, controller)]
             paper = TABLE_II.get(controller.split('_generalized')[0].replace('_paper', ''), '')
-            print(f'control.{robot}.{controller:15s} error/s {row.error_per_second:.3f} 1/m  '
-                  f'settling {row.settling_time:.2f} +/- {row.settling_time_std:.2f} s (median '
-                  f'{row.settling_time_median:.2f}, {row.settling_time / floor.settling_time:.2f}x'
-                  f' the plant)  '
-                  f'overshoot {row.overshoot:.2f}  (2019 Table II: {paper} s)')
+            name = f'control.{robot}.{controller}'
+            report(f'{name}.error_per_second', row.error_per_second, '1/m')
+            report(f'{name}.settling', row.settling_time, 's',
+                   detail=f'+/- {row.settling_time_std:.2f} s, median '
+                          f'{row.settling_time_median:.2f} s, '
+                          f'{row.settling_time / floor.settling_time:.2f}x the plant; 2019 Table '
+                          f'II: {paper or "none"} s')
+            report(f'{name}.overshoot', row.overshoot, '')
     worst = max(rows[(robot, 'ff_fb')].settling_time / floors[robot].settling_time
                 for robot in PRESETS)
-    verdict = 'ok' if worst <= 1.25 else 'MISSED'
-    print(f'control.ff_fb_settling_vs_plant {worst:.2f}x (goal <= 1.25x) {verdict}')
-    return 0 if worst <= 1.25 else 1
+    report('control.ff_fb_settling_vs_plant', worst, 'x', 1.25,
+           detail="the worse preset: ff_fb settling over the open-loop plant's")
 
 
 def open_loop(config: Path, stiffness: float, seed: int = 7) -> metrics.ControlMetrics:
@@ -165,7 +169,8 @@ def cost_per_cycle() -> None:
     number = 5000
     best = min(timeit.repeat(lambda: law.step((1.0, -0.5), (0.9, -0.45), 0.1), number=number,
                              repeat=5)) / number * 1e6
-    print(f'control.law_step (ff_fb, skin_model.control.CurvatureController.step): {best:.1f} us')
+    report('control.law_step', best, 'us',
+           detail='ff_fb, skin_model.control.CurvatureController.step')
     ros = Ros()
     try:
         StandInDriver(ros)
@@ -190,8 +195,8 @@ def cost_per_cycle() -> None:
         node.enabled = True
         number = 2000
         best = min(timeit.repeat(node._tick, number=number, repeat=5)) / number * 1e6
-        print(f'control.node_period (Controller._tick: law, command through the actuation '
-              f'client, four outputs published): {best:.1f} us')
+        report('control.node_period', best, 'us', detail='Controller._tick: law, command '
+               'through the actuation client, four outputs published')
     finally:
         ros.close()
 
@@ -292,7 +297,7 @@ def _relay_chain(seconds: float, first_hop: bool = False,
                 'cpu': cpu}
 
 
-def latency(seconds: float = 10.0, rounds: int = 3) -> int:
+def latency(seconds: float = 10.0, rounds: int = 3) -> None:
     """
     Our chain against the relay chain, alternately (ABBAAB...), ``rounds`` windows each.
 
@@ -328,11 +333,11 @@ def latency(seconds: float = 10.0, rounds: int = 3) -> int:
         for name in order:
             runs[name].append(measure[name](seconds))
         mine, theirs = runs['ours'][-1]['latency'], runs['relay'][-1]['latency']
-        print(f'control.latency_100Hz round {index + 1} ({" then ".join(order)}): p50 '
-              f'{percentiles([r for r, _ in mine])[0]:.2f} vs '
-              f'{percentiles([r for r, _ in theirs])[0]:.2f} ms (yielding relay '
-              f"{percentiles([r for r, _ in runs['yielding'][-1]['latency']])[0]:.2f}); ratio "
-              f'{ratio([r for r, _ in mine], [r for r, _ in theirs]):.2f}x')
+        report(f'control.latency_100Hz.round_{index + 1}.ratio',
+               ratio([r for r, _ in mine], [r for r, _ in theirs]), 'x',
+               detail=f'{" then ".join(order)}: p50 {percentiles([r for r, _ in mine])[0]:.2f} '
+                      f'vs {percentiles([r for r, _ in theirs])[0]:.2f} ms (yielding relay '
+                      f"{percentiles([r for r, _ in runs['yielding'][-1]['latency']])[0]:.2f})")
 
     def pooled(name: str, key: str) -> list:
         return [value for run in runs[name] for value in run[key]]
@@ -346,42 +351,45 @@ def latency(seconds: float = 10.0, rounds: int = 3) -> int:
     base_cb = percentiles([handled for _, handled in baseline])
     hops = {name: measure[name](seconds / 2.0, first_hop=True)['hop']
             for name in ('ours', 'relay')}
-    print(f'control.latency_100Hz first hop (estimator vs relay, to the probe; a window of '
-          f"each with the probe taking it): p50 {percentiles(hops['ours'])[0]:.2f} vs "
-          f"{percentiles(hops['relay'])[0]:.2f} ms")
-    print(f"control.latency_100Hz to the probe's callback (not a hop of the chain): p50 "
-          f'{ours_cb[0]:.2f} / p99 {ours_cb[1]:.2f} ms vs relay {base_cb[0]:.2f} / '
-          f'{base_cb[1]:.2f} ms')
-    print(f'control.latency_100Hz CPU of the three processes: {sum(ours_cpu) * 100:.0f} % of a '
-          'core (driver with the plant, estimator, controller: '
-          f'{", ".join(f"{c * 100:.0f}" for c in ours_cpu)} %) vs relay chain '
-          f'{sum(base_cpu) * 100:.0f} % (command, relay, source: '
-          f'{", ".join(f"{c * 100:.0f}" for c in base_cpu)} %)')
+    report('control.latency_100Hz.first_hop.p50', percentiles(hops['ours'])[0], 'ms',
+           detail=f"estimator, to the probe; relay {percentiles(hops['relay'])[0]:.2f} ms, a "
+                  'window of each with the probe taking it')
+    report('control.latency_100Hz.to_callback.p50', ours_cb[0], 'ms',
+           detail="to the probe's callback, not a hop of the chain; relay "
+                  f'{base_cb[0]:.2f} ms')
+    report('control.latency_100Hz.to_callback.p99', ours_cb[1], 'ms',
+           detail=f'relay {base_cb[1]:.2f} ms')
+    report('control.latency_100Hz.cpu', sum(ours_cpu) * 100, '% of a core',
+           detail=f'driver with the plant, estimator, controller: '
+                  f'{", ".join(f"{c * 100:.0f}" for c in ours_cpu)} %; relay chain '
+                  f'{sum(base_cpu) * 100:.0f} % (command, relay, source: '
+                  f'{", ".join(f"{c * 100:.0f}" for c in base_cpu)} %)')
     yielding = [received for received, _ in pooled('yielding', 'latency')]
     yielding_p = percentiles(yielding)
-    print(f'control.latency_100Hz beside a relay chain that yields after each publish as ours '
-          f'do (not the baseline of the target): p50 {yielding_p[0]:.2f} ms p99 '
-          f'{yielding_p[1]:.2f} ms; ratio '
-          f'{ratio([received for received, _ in ours], yielding):.2f}x')
-    figure = ratio([received for received, _ in ours], [received for received, _ in baseline])
-    verdict = 'ok' if figure <= 1.15 else 'MISSED'
-    print(f'control.latency_100Hz sample -> command: p50 {ours_p[0]:.2f} ms p99 {ours_p[1]:.2f} '
-          f'ms over {len(ours)} samples; relay chain p50 {base_p[0]:.2f} ms p99 {base_p[1]:.2f} '
-          f'ms over {len(baseline)} ({rounds} alternating windows of {seconds:g} s each); '
-          f'ratio {figure:.2f}x (target <= 1.15x) {verdict}')
-    return 0 if figure <= 1.15 else 1
+    report('control.latency_100Hz.vs_yielding_relay',
+           ratio([received for received, _ in ours], yielding), 'x',
+           detail='beside a relay chain that yields after each publish as ours do (not the '
+                  f'baseline of the target): p50 {yielding_p[0]:.2f} ms p99 '
+                  f'{yielding_p[1]:.2f} ms')
+    report('control.latency_100Hz.p50', ours_p[0], 'ms',
+           detail=f'sample -> command over {len(ours)} samples; relay chain {base_p[0]:.2f} ms '
+                  f'over {len(baseline)}')
+    report('control.latency_100Hz.p99', ours_p[1], 'ms', detail=f'relay chain {base_p[1]:.2f} ms')
+    report('control.latency_100Hz.ratio',
+           ratio([received for received, _ in ours], [received for received, _ in baseline]),
+           'x', 1.15, detail="the worse of p50 and p99 over the relay chain's, "
+                             f'{rounds} alternating windows of {seconds:g} s each')
 
 
 def main() -> int:
     parts = sys.argv[1:] or ['cost', 'latency', 'comparison']
-    status = 0
     if 'cost' in parts:
         cost_per_cycle()
     if 'latency' in parts:
-        status |= latency()
+        latency()
     if 'comparison' in parts:
-        status |= comparison()
-    return status
+        comparison()
+    return exit_status()
 
 
 if __name__ == '__main__':

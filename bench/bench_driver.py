@@ -14,6 +14,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 
+from figures import exit_status, report  # noqa: E402
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
@@ -56,19 +57,18 @@ def run(rate, which):
 
 
 def main():
-    worst = 0.0
     for rate in (100.0, 500.0):
         driver = run(rate, 'driver')
         baseline = run(rate, 'baseline')
-        ratio = driver['cpu'] / baseline['cpu']
-        worst = max(worst, ratio)
-        for name, figures in (('driver', driver), ('baseline', baseline)):
-            print(f'driver.{rate:.0f}Hz.{name:8s} cpu {figures["cpu"]:5.1f} %  '
-                  f'delivered {figures["rate"]:6.1f} Hz  '
-                  f'period jitter p50 {figures["p50"]:.3f} ms  p99 {figures["p99"]:.3f} ms')
-        verdict = 'ok' if ratio <= 1.5 else 'MISSED'
-        print(f'driver.{rate:.0f}Hz.cpu_ratio {ratio:.2f}x baseline  (target <= 1.5x) {verdict}')
-    return 0 if worst <= 1.5 else 1
+        for name, measured in (('driver', driver), ('baseline', baseline)):
+            label = f'driver.{rate:.0f}Hz.{name}'
+            report(f'{label}.cpu', measured['cpu'], '% of a core',
+                   detail=f'delivered {measured["rate"]:.1f} Hz')
+            report(f'{label}.period_jitter.p50', measured['p50'], 'ms')
+            report(f'{label}.period_jitter.p99', measured['p99'], 'ms')
+        report(f'driver.{rate:.0f}Hz.cpu_ratio', driver['cpu'] / baseline['cpu'], 'x', 1.5,
+               detail='over the baseline publisher')
+    return exit_status()
 
 
 if __name__ == '__main__':

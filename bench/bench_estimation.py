@@ -21,6 +21,7 @@ import timeit
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent / 'test'), str(HERE.parent / 'skin_model')]
 
+from figures import exit_status, report  # noqa: E402
 from graph_harness import bench_graph, next_domain_id, PROFILE  # noqa: E402
 
 TARGET_S = 12.0
@@ -159,17 +160,17 @@ def callback_us() -> tuple[float, float]:
 
 def main() -> int:
     best, median = pipeline_us()
-    print(f'estimator pipeline (skin_model.estimation.SegmentEstimator.update): '
-          f'{best:.1f} us per sample (median of 7 runs {median:.1f} us)')
+    report('estimation.pipeline', best, 'us per sample',
+           detail=f'skin_model.estimation.SegmentEstimator.update; median of 7 runs {median:.1f}')
     best, median = callback_us()
-    print(f'estimator sensors/raw callback (array in, pipeline, sensors/length and curvature '
-          f'published): {best:.1f} us per sample (median {median:.1f} us)')
+    report('estimation.sensors_raw_callback', best, 'us per sample',
+           detail='array in, pipeline, sensors/length and curvature published; median '
+                  f'{median:.1f}')
     elapsed, steps = learning_time()
-    verdict = 'ok' if elapsed < TARGET_S else 'OVER TARGET'
-    print(f'learn_stiffness default sequence (12 steps, sim backend, real time): {elapsed:.2f} s '
-          f'(target < {TARGET_S:g} s) {verdict}')
+    report('estimation.learn_stiffness', elapsed, 's', TARGET_S, strict=True,
+           detail='the default sequence, 12 steps, sim backend, real time')
     print(steps)
-    return 0 if elapsed < TARGET_S else 1
+    return exit_status()
 
 
 if __name__ == '__main__':

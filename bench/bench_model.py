@@ -3,10 +3,10 @@ Time the skin_model hot paths; each must stay under 20 us per call (issue 2, Per
 
 Run as a plain script (``python bench/bench_model.py``; ``make bench`` runs it through
 bench/run.py). It times the working tree's skin_model sources, best of several repeats of many
-calls each, prints one line per path and exits 1 if any of the three required paths (curvature
-from six counts, feedforward for one segment, one PD step) misses the target. Reference lines
-(the filter alone, and the estimator's whole per-sample pipeline) are printed against the same
-target but do not set the exit status.
+calls each, reports one figure per path (bench/figures.py) and exits 1 if any of the three
+required paths (curvature from six counts, feedforward for one segment, one PD step) misses the
+target. Reference figures (the filter alone, and the estimator's whole per-sample pipeline) are
+reported without a target.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import sys
 import timeit
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'skin_model'))
+
+from figures import exit_status, report
 
 from skin_model import control, defaults, kinematics
 from skin_model.estimation import SegmentEstimator
@@ -130,20 +132,14 @@ PATHS = (
 
 
 def main() -> int:
-    misses = []
     for name, build, required in PATHS:
         microseconds = best_us_per_call(build())
-        verdict = 'ok' if microseconds < TARGET_US else 'MISSED'
-        if verdict != 'ok' and required:
-            misses.append(name)
-        note = '' if required else '  (reference)'
-        print(
-            f'{name:32s} {microseconds:6.2f} us/call  (target < {TARGET_US:g} us) {verdict}{note}'
-        )
-    if misses:
-        print(f'over the {TARGET_US:g} us target: {", ".join(misses)}')
-        return 1
-    return 0
+        if required:
+            report(name, microseconds, 'us/call', TARGET_US, strict=True)
+        else:
+            report(name, microseconds, 'us/call', detail='reference: the target is for the '
+                   'three required paths')
+    return exit_status()
 
 
 if __name__ == '__main__':

@@ -10,6 +10,8 @@ import sys
 import tempfile
 import time
 
+from figures import exit_status, report
+
 REPO = Path(__file__).resolve().parent.parent
 SESSION = REPO / 'install' / 'skin_bringup' / 'lib' / 'skin_bringup' / 'session'
 DEMO_TARGET = 300.0  # s, the issue's "under 5 minutes"
@@ -29,14 +31,13 @@ def main() -> int:
             return 1
         (folder,) = [p for p in Path(directory).iterdir() if p.is_dir()]
         summary = json.loads((folder / 'summary.json').read_text())
-    first = summary['first_curvature']
-    print(f'demo session wall time      {wall:7.1f} s   (target < {DEMO_TARGET:.0f} s; the '
-          f'session itself counts {summary["wall_time"]:.1f} s)')
-    print(f'start to first curvature    {first:7.2f} s   (target < {FIRST_CURVATURE_TARGET:.0f} s)'
-          f' {"met" if first < FIRST_CURVATURE_TARGET else "MISSED"}')
+    report('session.demo.wall_time', wall, 's', DEMO_TARGET, strict=True,
+           detail=f'the session itself counts {summary["wall_time"]:.1f} s')
+    report('session.demo.first_curvature', summary['first_curvature'], 's',
+           FIRST_CURVATURE_TARGET, strict=True, detail='from start')
     for segment in summary['segments']:
-        print(f'  {segment["name"]}: learning {segment["learning_time"]:.1f} s')
-    return 0
+        report(f'session.demo.{segment["name"]}.learning_time', segment['learning_time'], 's')
+    return exit_status()
 
 
 if __name__ == '__main__':

@@ -34,6 +34,8 @@ HERE = Path(__file__).resolve().parent
 for package in ('skin_model', 'skin_sim'):
     sys.path.insert(0, str(HERE.parent / package))
 
+from figures import exit_status, report  # noqa: E402
+
 from skin_model import defaults  # noqa: E402
 from skin_model.units import PSI  # noqa: E402
 from skin_sim.testing import plant as make_plant  # noqa: E402
@@ -92,18 +94,17 @@ def measure(count: int, scenario: str, repeats: int = 5) -> tuple[float, float, 
 
 
 def main() -> int:
-    print('skin_sim plant, 1 kHz physics, driven at 100 Hz (step + readings), x real time')
-    print(f'{"segments":>8} {"scenario":>9} {"best wall":>10} {"median":>8} {"best cpu":>9}')
-    results = {}
+    print('skin_sim plant, 1 kHz physics, driven at 100 Hz (step + readings)')
     for count in (1, 3):
         for scenario in ('active', 'settling', 'steady'):
             best, median, cpu = measure(count, scenario)
-            results[count, scenario] = cpu
-            print(f'{count:>8} {scenario:>9} {best:>9.0f}x {median:>7.0f}x {cpu:>8.0f}x')
-    required = results[1, 'active']
-    verdict = 'meets' if required >= REQUIRED else 'FAILS'
-    print(f'1 segment, active: {required:.0f}x per CPU second {verdict} the {REQUIRED:.0f}x goal')
-    return 0 if required >= REQUIRED else 1
+            name = f'sim.{count}_segment{"s" if count > 1 else ""}.{scenario}'
+            required = (count, scenario) == (1, 'active')
+            report(f'{name}.per_cpu_second', cpu, 'x real time',
+                   REQUIRED if required else None, 'higher', detail='best of 5')
+            report(f'{name}.per_wall_second', best, 'x real time',
+                   detail=f'best of 5, median {median:.0f}x')
+    return exit_status()
 
 
 if __name__ == '__main__':

@@ -15,6 +15,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
 
+from figures import exit_status, report  # noqa: E402
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
@@ -61,21 +62,19 @@ def conversion_speed():
 
 
 def main():
-    worst = 0.0
     for rate in (10.0, 30.0):
         viz = run(rate, 'viz')
         baseline = run(rate, 'baseline')
-        ratio = viz['cpu'] / baseline['cpu']
-        worst = max(worst, ratio)
-        for name, figures in (('viz', viz), ('baseline', baseline)):
-            print(f'viz.{rate:.0f}Hz.{name:8s} cpu {figures["cpu"]:5.1f} %  '
-                  f'markers delivered {figures["rate"]:5.1f} Hz')
-        verdict = 'ok' if ratio <= 1.5 else 'MISSED'
-        print(f'viz.{rate:.0f}Hz.cpu_ratio {ratio:.2f}x baseline  (target <= 1.5x) {verdict}')
+        for name, measured in (('viz', viz), ('baseline', baseline)):
+            report(f'viz.{rate:.0f}Hz.{name}.cpu', measured['cpu'], '% of a core',
+                   detail=f'markers delivered {measured["rate"]:.1f} Hz')
+        report(f'viz.{rate:.0f}Hz.cpu_ratio', viz['cpu'] / baseline['cpu'], 'x', 1.5,
+               detail='over the baseline node')
     result = conversion_speed()
-    print(f'viz.rrd {result.messages} messages, {result.end - result.start:.1f} s of bag in '
-          f'{result.seconds:.2f} s: {result.speed:.1f}x real time')
-    return 0 if worst <= 1.5 else 1
+    report('viz.rrd.speed', result.speed, 'x real time',
+           detail=f'{result.messages} messages, {result.end - result.start:.1f} s of bag in '
+                  f'{result.seconds:.2f} s')
+    return exit_status()
 
 
 if __name__ == '__main__':
