@@ -11,7 +11,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit bench clean requirements chromium demo paper soak
+.PHONY: setup test lint typecheck unit bench clean requirements chromium demo paper soak reliability
 
 setup: $(VENV)/.stamp install/.stamp chromium
 
@@ -57,9 +57,16 @@ bench: setup
 
 # The reliability soak, not part of make test: the two-segment stack on the simulator at 100 Hz for
 # SKIN_SOAK_MINUTES (default 30) minutes; each node's memory, the loop latency and the bag's lost
-# messages become the soak rows of docs/reliability.md. One run counts: no rerun of a failed soak.
+# messages become the soak rows of the reliability table (make reliability). One run counts: no
+# rerun of a failed soak.
 soak: $(VENV)/.stamp install/.stamp
 	$(ENV) pytest -n 0 --reruns 0 -s -m soak test/test_reliability_soak.py $(PYTEST_ARGS)
+
+# docs/reliability.md from the rows the reliability tests left in build/reliability/rows.json
+# (make test, make soak, or a test file alone: its rows replaced, the others kept), stamped with
+# the commit each row was measured at. The tests themselves write no tracked file.
+reliability: $(VENV)/.stamp
+	$(ENV) python test/reliability.py
 
 # The README's quick start: the two-segment stack on the simulator, learned and tracked, with its
 # bag, report and table in a new folder under sessions/; each on a DDS domain of its own. They
