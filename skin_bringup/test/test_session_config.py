@@ -8,6 +8,7 @@ import pytest
 
 from skin_bringup import session
 from skin_bringup.paper import compare_2019
+from skin_bringup.processes import ProcessGroup
 from skin_bringup.session import main, node_checkers, plan, profile_duration, sim_truth
 from skin_bringup.session_config import check_nodes, load_campaign, load_session
 from skin_bringup.summary import (
@@ -150,7 +151,7 @@ def test_a_campaign_names_a_missing_run_and_refuses_twin_names(tmp_path):
 
 def test_main_refuses_a_malformed_file_before_starting_anything(tmp_path, monkeypatch, capsys):
     started = []
-    monkeypatch.setattr(session.ProcessGroup, 'start',
+    monkeypatch.setattr(ProcessGroup, 'start',
                         lambda self, launch: started.append(launch))
     path = _edited(tmp_path, '    dwell: 3.0 ', '    dwell: -3.0 ')
     with pytest.raises(SystemExit) as exited:

@@ -1,0 +1,138 @@
+"""What a session will start and what is checked before it starts anything."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from skin_bringup.processes import NodeLaunch
+from skin_bringup.session_config import Checker, SessionConfig
+from skin_model.config import ConfigError
+
+
+def sim_time(config: SessionConfig) -> bool:
+    """
+    Tell whether the nodes run on the plant's clock (/clock from the sim backend's driver).
+
+    On the simulator they do, unless ``driver.publish_clock`` is false: a bag of the session then
+    times every sample as the nodes did, and ``skin_bag replay`` reproduces them exactly.
+    """
+    return config.backend == 'sim' and bool(config.parameters('driver').get('publish_clock',
+                                                                               True))
+
+
+def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]]:
+    """Every process of the session, as (kind, launch), in the order they start."""
+    experiment = config.experiment
+    robot = experiment.robot
+    common: dict[str, Any] = {'config': str(config.path)}
+    clock: dict[str, Any] = {'use_sim_time': True} if sim_time(config) else {}
+    out: list[tuple[str, NodeLaunch]] = []
+    if bag is not None:
+        # The recorder keeps wall time (it times by receipt and records /clock as a topic).
+        out.append(('recorder', NodeLaunch(
+            'recorder', 'skin_bag', 'record', namespace=f'/{robot}',
+            parameters={**common, **config.parameters('recorder'), 'output': str(bag)})))
+    driver = {**common, 'backend': config.backend, 'seed': config.seed,
+              **({'publish_clock': True} if clock else {}), **config.parameters('driver')}
+    out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver', namespace=f'/{robot}',
+                                     parameters=driver)))
+    common.update(clock)
+    for segment in experiment.segments:
+        ns = f'/{robot}/{segment.name}'
+        out.append(('estimator', NodeLaunch(
+            f'{segment.name}/estimator', 'skin_estimation', 'estimator', namespace=ns,
+            parameters={**common, **config.parameters('estimator')})))
+    for segment in experiment.segments:
+        ns = f'/{robot}/{segment.name}'
+        out.append(('learner', NodeLaunch(
+            f'{segment.name}/learner', 'skin_estimation', 'learner', namespace=ns,
+            parameters={**common, **config.parameters('learner')})))
+        for run in config.controllers:
+            out.append(('controller', NodeLaunch(
+                f'{segment.name}/{run.name}', 'skin_control', 'controller', namespace=ns,
+                node_name=run.name,
+                parameters={**common, **run.parameters.values, 'mode': run.mode})))
+    if config.reference is not None:
+        out.append(('reference', NodeLaunch(
+            'reference', 'skin_control', 'reference', namespace=f'/{robot}',
+            parameters={**common, **config.reference.values})))
+    if config.view:
+        out.append(('viz', NodeLaunch('viz', 'skin_viz', 'viz', namespace=f'/{robot}',
+                                      parameters={**common, 'web': True,
+                                                  **config.parameters('viz')})))
+    return out
+
+
+def node_checkers() -> dict[str, Checker]:
+    """Each node's own parameter checks, so that a wrong value fails before anything starts."""
+    from skin_bag.recorder import RecorderParameters
+    from skin_control.controller import ControllerParameters
+    from skin_control.reference import build_profile, ReferenceParameters
+    from skin_driver.driver import DriverParameters
+    from skin_estimation.estimator import EstimatorParameters
+    from skin_estimation.learner import LearnerParameters
+    from skin_ros.parameters import check_values
+    from skin_viz.viz import VizParameters
+
+    def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
+        def check(values: Mapping[str, Any]) -> object:
+            snapshot = check_values(schema, {'config': '', **values})
+            return then(snapshot) if then is not None else snapshot
+        return check
+
+    return {
+        'driver': checker(DriverParameters),
+        'estimator': checker(EstimatorParameters),
+        'learner': checker(LearnerParameters),
+        'controller': checker(ControllerParameters),
+        'reference': checker(ReferenceParameters, build_profile),
+        'viz': checker(VizParameters),
+        'recorder': checker(RecorderParameters),
+    }
+
+
+def profile_duration(config: SessionConfig) -> float:
+    """Return the reference profile's length, s (what each controller tracks)."""
+    from skin_control.reference import build_profile, ReferenceParameters
+    from skin_ros.parameters import check_values
+
+    if config.reference is None:
+        return 0.0
+    return build_profile(check_values(ReferenceParameters, dict(config.reference.values))).duration
+
+
+def preflight(config: SessionConfig) -> None:
+    """Refuse a device that cannot be there before anything starts (ConfigError names it)."""
+    driver = config.parameters('driver')
+    source = config.experiment.source
+    if config.backend == 'serial':
+        port = str(driver.get('port', '/dev/ttyACM0'))
+        if not Path(port).exists():
+            raise ConfigError(source, 'session.driver.port',
+                              f'no serial port {port!r}: is the bridge plugged in? (set the port '
+                              'with --port or session.driver.port)')
+    if config.backend == 'i2c':
+        bus = str(driver.get('i2c_bus', '/dev/i2c-1'))
+        if bus != 'sim' and not Path(bus).exists():
+            raise ConfigError(source, 'session.driver.i2c_bus',
+                              f'no I2C bus {bus!r} (set it with --i2c-bus or '
+                              'session.driver.i2c_bus)')
+
+
+def sim_truth(config: SessionConfig) -> dict[str, tuple[float, float]]:
+    """
+    Return the sim's K_b per segment, (with gravity, material's), N m^2; empty off the sim.
+
+    With gravity is what a learner on the real plant would find: the base of a hanging stack
+    reads stiffer (2019 §V-C), and learning is judged against it.
+    """
+    if config.backend != 'sim':
+        return {}
+    from skin_sim.config import sim_config
+    from skin_sim.plant import Plant
+
+    plant = Plant(sim_config(config.experiment), seed=config.seed)
+    return {s.name: (plant.apparent_bending_stiffness(i), plant.true_bending_stiffness(i))
+            for i, s in enumerate(config.experiment.segments)}
