@@ -6,20 +6,22 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from skin_model.config import load_experiment
+from skin_ros.names import RobotNames
 
 
 def _nodes(context):
     config = LaunchConfiguration('config').perform(context)
     backend = LaunchConfiguration('backend').perform(context)
     experiment = load_experiment(config)
+    names = RobotNames(experiment.robot)
     nodes = [Node(
         package='skin_driver', executable='driver', name='driver',
-        namespace=experiment.robot, output='screen',
+        namespace=names.namespace, output='screen',
         parameters=[{'config': config, 'backend': backend,
                      'port': LaunchConfiguration('port').perform(context)}],
     )]
     for segment in experiment.segments:
-        namespace = f'/{experiment.robot}/{segment.name}'
+        namespace = names.segment(segment.name).namespace
         for executable in ('estimator', 'learner'):
             nodes.append(Node(
                 package='skin_estimation', executable=executable, name=executable,

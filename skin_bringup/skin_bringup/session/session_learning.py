@@ -21,6 +21,7 @@ from skin_interfaces.msg import SegmentModel
 from skin_interfaces.srv import LearnGeometry
 from skin_model.units import PSI
 from skin_ros.diagnostics import NOT_READY_KEY, READY_KEY
+from skin_ros.names import SegmentNames
 
 #: Longest wait for a service answer, s (the nodes answer in milliseconds when alive).
 CALL_TIMEOUT = 10.0
@@ -36,7 +37,7 @@ def learn_geometry(ros: SessionClient, config: SessionConfig, display: Display,
     display.step('learning the geometry at rest (2019 Eq 4)')
     request = LearnGeometry.Request(duration=config.learning.geometry_duration)
     start = ros.now()
-    clients = {s: ros.service(LearnGeometry, f'/{robot}/{s}/learn_geometry')
+    clients = {s: ros.service(LearnGeometry, SegmentNames(robot, s).learn_geometry)
                for s in segments}
     for client in clients.values():
         ros.spin_until(client.service_is_ready, CALL_TIMEOUT,
@@ -93,7 +94,7 @@ def learn_stiffness(ros: SessionClient, config: SessionConfig, display: Display,
         else:
             progress.console.print(f'  {head}: excluded ({f.note})', highlight=False)
 
-    client = ros.action(LearnStiffness, f'/{robot}/{segment}/learn_stiffness')
+    client = ros.action(LearnStiffness, SegmentNames(robot, segment).learn_stiffness)
     start = ros.now()
     began = time.monotonic()
     with progress:

@@ -9,6 +9,7 @@ from typing import Any
 from skin_bringup.processes import NodeLaunch
 from skin_bringup.session_config import Checker, SessionConfig
 from skin_model.config import ConfigError
+from skin_ros.names import RobotNames
 
 
 def sim_time(config: SessionConfig) -> bool:
@@ -25,27 +26,27 @@ def sim_time(config: SessionConfig) -> bool:
 def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]]:
     """Every process of the session, as (kind, launch), in the order they start."""
     experiment = config.experiment
-    robot = experiment.robot
+    names = RobotNames(experiment.robot)
     common: dict[str, Any] = {'config': str(config.path)}
     clock: dict[str, Any] = {'use_sim_time': True} if sim_time(config) else {}
     out: list[tuple[str, NodeLaunch]] = []
     if bag is not None:
         # The recorder keeps wall time (it times by receipt and records /clock as a topic).
         out.append(('recorder', NodeLaunch(
-            'recorder', 'skin_bag', 'record', namespace=f'/{robot}',
+            'recorder', 'skin_bag', 'record', namespace=names.namespace,
             parameters={**common, **config.parameters('recorder'), 'output': str(bag)})))
     driver = {**common, 'backend': config.backend, 'seed': config.seed,
               **({'publish_clock': True} if clock else {}), **config.parameters('driver')}
-    out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver', namespace=f'/{robot}',
-                                     parameters=driver)))
+    out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver',
+                                     namespace=names.namespace, parameters=driver)))
     common.update(clock)
     for segment in experiment.segments:
-        ns = f'/{robot}/{segment.name}'
+        ns = names.segment(segment.name).namespace
         out.append(('estimator', NodeLaunch(
             f'{segment.name}/estimator', 'skin_estimation', 'estimator', namespace=ns,
             parameters={**common, **config.parameters('estimator')})))
     for segment in experiment.segments:
-        ns = f'/{robot}/{segment.name}'
+        ns = names.segment(segment.name).namespace
         out.append(('learner', NodeLaunch(
             f'{segment.name}/learner', 'skin_estimation', 'learner', namespace=ns,
             parameters={**common, **config.parameters('learner')})))
@@ -56,10 +57,10 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
                 parameters={**common, **run.parameters.values, 'mode': run.mode})))
     if config.reference is not None:
         out.append(('reference', NodeLaunch(
-            'reference', 'skin_control', 'reference', namespace=f'/{robot}',
+            'reference', 'skin_control', 'reference', namespace=names.namespace,
             parameters={**common, **config.reference.values})))
     if config.view:
-        out.append(('viz', NodeLaunch('viz', 'skin_viz', 'viz', namespace=f'/{robot}',
+        out.append(('viz', NodeLaunch('viz', 'skin_viz', 'viz', namespace=names.namespace,
                                       parameters={**common, 'web': True,
                                                   **config.parameters('viz')})))
     return out

@@ -35,6 +35,7 @@ from skin_bringup.session.session_plan import plan, profile_duration, sim_time, 
 from skin_bringup.session.session_report import Phase, report, write_sidecar
 from skin_bringup.session_config import SessionConfig
 from skin_bringup.summary import SegmentFigures, SessionSummary
+from skin_ros.names import CONTROLLER_ENABLE, RobotNames
 
 # Outcomes and exit codes: 0 when the experiment ran to its end, and 0 after Ctrl-C (SIGINT or
 # SIGTERM), once everything is vented and the bag closed; 1 when it could not go on (a node died,
@@ -64,6 +65,7 @@ class Session:
         self.started = started
         self.folder = folder
         self.robot = config.experiment.robot
+        self.names = RobotNames(self.robot)
         self.segments = [s.name for s in config.experiment.segments]
         self.bag = folder / 'bag' if config.record else None
         self.group = ProcessGroup(folder / 'logs', os.environ)
@@ -296,7 +298,8 @@ class Session:
 
     def _enable(self, segment: str, controller: str) -> None:
         ros = self.ros
-        client = ros.service(SetBool, f'/{self.robot}/{segment}/{controller}/enable')
+        client = ros.service(SetBool, self.names.segment(segment).controller(
+            CONTROLLER_ENABLE, controller))
         answer: list[Any] = []
         pending: list[Any] = []
 
@@ -318,7 +321,8 @@ class Session:
         self.enabled[(segment, controller)] = time.monotonic()
 
     def _disable(self, segment: str, controller: str) -> None:
-        client = self.ros.service(SetBool, f'/{self.robot}/{segment}/{controller}/enable')
+        client = self.ros.service(SetBool, self.names.segment(segment).controller(
+            CONTROLLER_ENABLE, controller))
         response = self.ros.call(client, SetBool.Request(data=False), CALL_TIMEOUT,
                                  f'{segment}/{controller} disable')
         self.enabled.pop((segment, controller), None)
@@ -326,7 +330,7 @@ class Session:
             raise SessionError(f'{segment}/{controller} would not disable: {response.message}')
 
     def _start_reference(self) -> float:
-        client = self.ros.service(Trigger, f'/{self.robot}/reference/start')
+        client = self.ros.service(Trigger, self.names.reference_start)
         start = self.ros.now()
         response = self.ros.call(client, Trigger.Request(), CALL_TIMEOUT, 'reference start')
         if not response.success:
@@ -335,7 +339,7 @@ class Session:
         return start
 
     def _stop_reference(self) -> None:
-        client = self.ros.service(Trigger, f'/{self.robot}/reference/stop')
+        client = self.ros.service(Trigger, self.names.reference_stop)
         self.ros.call(client, Trigger.Request(), CALL_TIMEOUT, 'reference stop')
         self.reference_running = False
 
@@ -374,7 +378,7 @@ class Session:
         ros = self.client
         summary = self.summary
         if ros is not None and not clean and self._alive('driver'):
-            answer = ros.call_quietly(ros.service(Trigger, f'/{self.robot}/estop'),
+            answer = ros.call_quietly(ros.service(Trigger, self.names.estop),
                                       Trigger.Request(), 3.0)
             if answer is None or not answer.success:
                 summary.problems.append('estop did not answer: the driver vents on its way out')
