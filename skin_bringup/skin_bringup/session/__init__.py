@@ -16,6 +16,7 @@ from skin_bringup.session.session_cli import (
 from skin_bringup.session.session_display import Display, print_summary
 from skin_bringup.session.session_learning import CALL_TIMEOUT
 from skin_bringup.session.session_plan import (
+    driver_settings,
     node_checkers,
     plan,
     preflight,
@@ -37,7 +38,7 @@ from skin_bringup.session.session_runner import (
 __all__ = [
     'CALL_TIMEOUT', 'Display', 'ENABLE_TIMEOUT', 'EXIT_CONFIGURATION', 'EXIT_FAILED', 'EXIT_OK',
     'FIRST_KINDS', 'Phase', 'REPORT_TIMEOUT', 'SIDECAR', 'STOP_STAGES', 'Session',
-    'default_experiment', 'main', 'node_checkers', 'overrides', 'parse_arguments', 'plan',
-    'preflight', 'print_summary', 'profile_duration', 'run_session', 'session_folder',
-    'sim_time', 'sim_truth',
+    'default_experiment', 'driver_settings', 'main', 'node_checkers', 'overrides',
+    'parse_arguments', 'plan', 'preflight', 'print_summary', 'profile_duration', 'run_session',
+    'session_folder', 'sim_time', 'sim_truth',
 ]

@@ -9,7 +9,14 @@ from typing import Any
 from skin_bringup.processes import NodeLaunch
 from skin_bringup.session_config import Checker, SessionConfig
 from skin_model.config import ConfigError
+from skin_ros.declarations.controller import ControllerParameters
+from skin_ros.declarations.driver import DriverParameters
+from skin_ros.declarations.estimator import EstimatorParameters
+from skin_ros.declarations.learner import LearnerParameters
+from skin_ros.declarations.reference import build_profile, ReferenceParameters
+from skin_ros.declarations.viz import VizParameters
 from skin_ros.names import RobotNames
+from skin_ros.parameters import check_values
 
 
 def sim_time(config: SessionConfig) -> bool:
@@ -68,14 +75,8 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
 
 def node_checkers() -> dict[str, Checker]:
     """Each node's own parameter checks, so that a wrong value fails before anything starts."""
+    # The recorder's declaration is still in its node module (with rclpy): imported when needed.
     from skin_bag.recorder import RecorderParameters
-    from skin_ros.declarations.controller import ControllerParameters
-    from skin_ros.declarations.driver import DriverParameters
-    from skin_ros.declarations.estimator import EstimatorParameters
-    from skin_ros.declarations.learner import LearnerParameters
-    from skin_ros.declarations.reference import build_profile, ReferenceParameters
-    from skin_ros.declarations.viz import VizParameters
-    from skin_ros.parameters import check_values
 
     def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
         def check(values: Mapping[str, Any]) -> object:
@@ -96,26 +97,29 @@ def node_checkers() -> dict[str, Checker]:
 
 def profile_duration(config: SessionConfig) -> float:
     """Return the reference profile's length, s (what each controller tracks)."""
-    from skin_ros.declarations.reference import build_profile, ReferenceParameters
-    from skin_ros.parameters import check_values
-
     if config.reference is None:
         return 0.0
     return build_profile(check_values(ReferenceParameters, dict(config.reference.values))).duration
 
 
+def driver_settings(config: SessionConfig) -> DriverParameters:
+    """Return the driver's settings as it will take them (its defaults under the experiment's)."""
+    driver_values = {**config.parameters('driver'), 'backend': config.backend}
+    return check_values(DriverParameters, {'config': '', **driver_values})
+
+
 def preflight(config: SessionConfig) -> None:
     """Refuse a device that cannot be there before anything starts (ConfigError names it)."""
-    driver = config.parameters('driver')
+    settings = driver_settings(config)
     source = config.experiment.source
     if config.backend == 'serial':
-        port = str(driver.get('port', '/dev/ttyACM0'))
+        port = settings.port
         if not Path(port).exists():
             raise ConfigError(source, 'session.driver.port',
                               f'no serial port {port!r}: is the bridge plugged in? (set the port '
                               'with --port or session.driver.port)')
     if config.backend == 'i2c':
-        bus = str(driver.get('i2c_bus', '/dev/i2c-1'))
+        bus = settings.i2c_bus
         if bus != 'sim' and not Path(bus).exists():
             raise ConfigError(source, 'session.driver.i2c_bus',
                               f'no I2C bus {bus!r} (set it with --i2c-bus or '

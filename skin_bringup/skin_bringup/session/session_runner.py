@@ -31,7 +31,13 @@ from skin_bringup.client import (
 from skin_bringup.processes import NodeLaunch, ProcessGroup
 from skin_bringup.session.session_display import Display
 from skin_bringup.session.session_learning import CALL_TIMEOUT, learn_geometry, learn_stiffness
-from skin_bringup.session.session_plan import plan, profile_duration, sim_time, sim_truth
+from skin_bringup.session.session_plan import (
+    driver_settings,
+    plan,
+    profile_duration,
+    sim_time,
+    sim_truth,
+)
 from skin_bringup.session.session_report import Phase, report, write_sidecar
 from skin_bringup.session_config import SessionConfig
 from skin_bringup.summary import SegmentFigures, SessionSummary
@@ -239,11 +245,10 @@ class Session:
         self.display.note(f'device answering ({self._device_text()})')
 
     def _device_text(self) -> str:
-        driver = self.config.parameters('driver')
         if self.config.backend == 'serial':
-            return f'serial port {driver.get("port", "/dev/ttyACM0")}'
+            return f'serial port {driver_settings(self.config).port}'
         if self.config.backend == 'i2c':
-            return f'I2C bus {driver.get("i2c_bus", "/dev/i2c-1")}'
+            return f'I2C bus {driver_settings(self.config).i2c_bus}'
         return 'the simulated stack'
 
     # --- learning -------------------------------------------------------------------------
