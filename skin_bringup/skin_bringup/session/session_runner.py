@@ -151,8 +151,8 @@ class Session:
         self.display.address(f'starting {len(launches)} nodes for {self.robot} '
                              f'({", ".join(self.segments)}) on the {self.config.backend} '
                              'backend; logs in', str(self.group.log_dir))
-        # The sensing path first (recorder, driver, estimators): on two cores every process
-        # start costs a second of CPU, and curvature flows sooner when those start alone.
+        # The sensing path first (recorder, driver, estimators): curvature flows sooner when
+        # those start alone (why: docs/decisions.md#start-order).
         for kind, launch in launches:
             if kind in ('recorder', 'driver'):
                 self._launch(kind, launch)
@@ -203,8 +203,8 @@ class Session:
 
         try:
             # Part of the start-up, so its timeout: the viz node is not among the nodes waited
-            # for on /diagnostics, and loading the viewer SDK and starting its server took it
-            # 24 s on a loaded machine (the log line came 12 s after the others were up).
+            # for on /diagnostics, and its viewer can be slow to start
+            # (why: docs/decisions.md#web-view-timeout).
             self.ros.spin_until(logged, self.config.startup_timeout, 'the web view')
         except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             self.display.warn(f'the viz node never said where its web view is (log: '
