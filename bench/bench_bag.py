@@ -53,8 +53,8 @@ IDLE_NODE = ('import rclpy\nrclpy.init()\nnode = rclpy.create_node("idle_baselin
 
 
 def bench_replay() -> None:
+    from skin_bag.recording import Session
     from skin_bag.replay import replay
-    from skin_bag.session import Session
 
     started = time.process_time()
     session = Session.load(BAG)

@@ -17,9 +17,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_bag.reader import open_bag
+from skin_bag.recording import Session
 from skin_bag.recover import recover
 from skin_bag.replay import replay
-from skin_bag.session import Session
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import status_values
 from skin_ros.qos import STREAM_QOS

@@ -11,6 +11,7 @@ import yaml
 
 from skin_bag.executables import report as report_command
 from skin_bag.reader import open_bag
+from skin_bag.recording import Session
 from skin_bag.replay import (
     COMMAND_TOLERANCE,
     CURVATURE_TOLERANCE,
@@ -19,7 +20,6 @@ from skin_bag.replay import (
     STIFFNESS_TOLERANCE,
 )
 from skin_bag.report import make_report, read_phases
-from skin_bag.session import Session
 
 BAGS = sorted(p for p in (REPO / 'bags').iterdir() if (p / 'metadata.yaml').is_file())
 #: The sessions bags/README.md lists: one segment on each preset, the two-segment stack.
@@ -115,7 +115,7 @@ def test_reference_bags_state_their_counts():
 def test_report_without_a_sidecar_infers_the_tracking_spans(tmp_path):
     import shutil
 
-    from skin_bag.session import SessionError
+    from skin_bag.recording import SessionError
 
     bag = tmp_path / 'dragon'
     shutil.copytree(REPO / 'bags' / 'dragon', bag)

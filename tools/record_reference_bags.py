@@ -39,8 +39,8 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 import yaml  # noqa: E402
 
+from skin_bag.recording import Sample  # noqa: E402
 from skin_bag.report import Figures, Phase, tracking_metrics  # noqa: E402
-from skin_bag.session import Sample  # noqa: E402
 from skin_interfaces.action import LearnStiffness  # noqa: E402
 from skin_model.scheduling import NS_PER_S  # noqa: E402
 from skin_ros.arrays import nanoseconds_of  # noqa: E402

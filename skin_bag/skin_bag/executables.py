@@ -146,7 +146,7 @@ def recover(argv: Sequence[str] | None = None) -> None:
 def _load_session(path: str, show_progress: bool) -> Any:
     """Read a bag's session, with a progress bar on a terminal for bags of many messages."""
     from skin_bag.reader import open_bag
-    from skin_bag.session import Session
+    from skin_bag.recording import Session
 
     bag = open_bag(path)
     if not show_progress or bag.count < PROGRESS_MIN_MESSAGES or not sys.stderr.isatty():

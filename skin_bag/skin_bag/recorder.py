@@ -44,8 +44,13 @@ from rclpy.task import Future
 
 from skin_bag.definitions import DefinitionError, message_class, TypeLibrary
 from skin_bag.qos import from_rclpy, subscription_profile
+from skin_bag.recording import (
+    EXPERIMENT_KEY,
+    EXPERIMENT_SOURCE_KEY,
+    parameter_value,
+    PARAMETERS_KEY,
+)
 from skin_bag.selection import check_topic_name, compile_pattern, known_topics, TopicSelection
-from skin_bag.session import EXPERIMENT_KEY, EXPERIMENT_SOURCE_KEY, parameter_value, PARAMETERS_KEY
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name

@@ -22,7 +22,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from skin_bag.reader import _channel_profiles, _open_mcap, BagError, DAMAGE
-from skin_bag.session import EXPERIMENT_KEY, PARAMETERS_KEY
+from skin_bag.recording import EXPERIMENT_KEY, PARAMETERS_KEY
 from skin_bag.storage import (
     BagSummary,
     DROPS_RECORD,

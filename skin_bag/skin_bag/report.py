@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from skin_bag.recorder import DropCounts
-from skin_bag.session import Sample, SegmentStreams, Session, SessionError
+from skin_bag.recording import Sample, SegmentStreams, Session, SessionError
 from skin_model import metrics
 from skin_model.scheduling import NS_PER_S
 from skin_model.stiffness import ci95_half_width

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from skin_bag.recording import Session
 from skin_bag.replay import replay_estimator
-from skin_bag.session import Session
 
 BAG = Path(__file__).resolve().parents[2] / 'bags' / 'dragon'
 

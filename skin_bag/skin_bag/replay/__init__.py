@@ -6,7 +6,7 @@ bag's /parameter_events say the nodes were, as fast as the CPU allows, and compa
 give with what the nodes published in the session:
 
 - estimator (per segment): ``SegmentEstimator`` and ``RestMeasurements`` on sensors/raw and
-  pressure/measured, each sample at its sample time (skin_bag.session), from the raw sample the
+  pressure/measured, each sample at its sample time (skin_bag.recording), from the raw sample the
   recorded estimator began with (found by its first sensors/length, which a restarted filter
   gives from one sample alone); the curvature is compared with the recorded curvature, sample by
   sample (by stamp);

@@ -7,9 +7,9 @@ from collections.abc import Sequence
 import itertools
 import math
 
+from skin_bag.recording import Sample, SegmentStreams, Session, SessionError
 from skin_bag.replay.nodes import number
 from skin_bag.replay.results import Comparison, ControllerReplay
-from skin_bag.session import Sample, SegmentStreams, Session, SessionError
 from skin_model.actuator import ForceSurface
 from skin_model.control import (
     ControlModel,

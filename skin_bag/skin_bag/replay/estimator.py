@@ -8,9 +8,9 @@ from collections.abc import Sequence
 import math
 from typing import Any
 
+from skin_bag.recording import Sample, SegmentStreams, Session
 from skin_bag.replay.nodes import node_name, number
 from skin_bag.replay.results import Comparison, EstimatorReplay
-from skin_bag.session import Sample, SegmentStreams, Session
 from skin_model.estimation import (
     DEFAULT_GEOMETRY_DURATION,
     DEFAULT_MIN_GEOMETRY_SAMPLES,

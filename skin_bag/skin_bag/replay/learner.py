@@ -6,9 +6,9 @@ from bisect import bisect_left, bisect_right
 import math
 from typing import Any
 
+from skin_bag.recording import Sample, SegmentStreams, Session
 from skin_bag.replay.nodes import node_name, number
 from skin_bag.replay.results import Comparison, LearnerReplay
-from skin_bag.session import Sample, SegmentStreams, Session
 from skin_model.estimation import DEFAULT_STALE_TIMEOUT
 from skin_model.learning import (
     DEFAULT_SETTLE_TIMEOUT,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from skin_bag.session import SegmentStreams, Session
+from skin_bag.recording import SegmentStreams, Session
 
 
 def number(params: dict[str, Any], name: str, default: float) -> float:

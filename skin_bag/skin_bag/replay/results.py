@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Any
 
-from skin_bag.session import Sample
+from skin_bag.recording import Sample
 
 #: The stated tolerances of a replay against its session (README, CI).
 CURVATURE_TOLERANCE = 1e-9  # 1/m: the estimator is deterministic given its inputs and times

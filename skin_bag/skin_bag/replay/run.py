@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable
 import time
 
+from skin_bag.recording import Session, SessionError
 from skin_bag.replay.controller import replay_controller
 from skin_bag.replay.estimator import replay_estimator
 from skin_bag.replay.learner import replay_learner
 from skin_bag.replay.results import ReplayResult
-from skin_bag.session import Session, SessionError
 from skin_model.scheduling import NS_PER_S
 
 

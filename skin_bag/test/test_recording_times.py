@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 import random
 
-from skin_bag.session import Sample, Session
+from skin_bag.recording import Sample, Session
 
 BAG = Path(__file__).resolve().parents[2] / 'bags' / 'dragon'
 
