@@ -88,7 +88,7 @@ def learning_time() -> tuple[float, str]:
 def _true_stiffness() -> float:
     """K_b (N m^2) of the simulated segment the packaged default experiment runs on."""
     from skin_model.config import ExperimentConfig
-    from skin_sim.config import sim_config
+    from skin_sim.sim_section import sim_config
 
     return sim_config(ExperimentConfig()).segments[0].bending_stiffness
 

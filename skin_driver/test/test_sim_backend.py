@@ -12,10 +12,10 @@ from skin_driver.i2c_backend import I2cBackend, SENSOR_SPAN
 from skin_driver.sim_backend import PlantClock, SimBackend
 from skin_model.config import ExperimentConfig
 from skin_model.units import PSI
-from skin_sim.config import sim_config
 from skin_sim.faults import DeviceSilent, SensorNaN
 from skin_sim.i2c_devices import SimulatedI2cBus
 from skin_sim.plant import Plant
+from skin_sim.sim_section import sim_config
 
 VENTED = (0.0, 0.0, 0.0, 0.0)
 

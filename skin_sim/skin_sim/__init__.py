@@ -7,7 +7,6 @@ sensor slack and noise, and injectable faults. It uses skin_model's equations fo
 form but holds its own true parameters, which the estimators never see. Pure Python, no rclpy.
 """
 
-from skin_sim.config import SegmentTruth, sim_config, SimConfig
 from skin_sim.faults import (
     DeviceSilent,
     Fault,
@@ -28,6 +27,7 @@ from skin_sim.presets import (
     SkinPreset,
 )
 from skin_sim.regulator import Regulator
+from skin_sim.sim_section import SegmentTruth, sim_config, SimConfig
 
 __all__ = [
     'DeviceSilent',

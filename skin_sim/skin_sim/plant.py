@@ -25,7 +25,6 @@ import numpy as np
 from skin_model.config import ExperimentConfig
 from skin_model.kinematics import line_lengths, stack_transforms
 from skin_model.validation import FloatArray
-from skin_sim.config import HANGING, SegmentTruth, sim_config, SimConfig
 from skin_sim.faults import (
     DeviceSilent,
     Fault,
@@ -40,6 +39,7 @@ from skin_sim.faults import (
 from skin_sim.mechanics import discretise, SegmentBody, stack_matrices, state_space
 from skin_sim.regulator import CROSSED, Regulator
 from skin_sim.sensors import sensor_lengths, SkinReader
+from skin_sim.sim_section import HANGING, SegmentTruth, sim_config, SimConfig
 
 #: Most wall time (s) a plant that keeps wall time makes up in one go after its host stalled
 #: (a descheduled process): after a longer stall it lags wall time rather than the host spending

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from skin_sim.config import SegmentTruth, SimConfig
 from skin_sim.plant import Plant
 from skin_sim.presets import load_material_preset, load_skin_preset
+from skin_sim.sim_section import SegmentTruth, SimConfig
 
 
 def segment(

@@ -8,7 +8,7 @@ import pytest
 
 from skin_model.config import ConfigError, parse_experiment
 from skin_sim import Plant, SensorDead, SensorNaN
-from skin_sim.config import sim_config
+from skin_sim.sim_section import sim_config
 
 SEGMENT = {'name': 'seg0', 'skin': 'paper_2019', 'material': 'dragon_skin_10_slow'}
 
