@@ -44,7 +44,7 @@ from skin_model import defaults, metrics  # noqa: E402
 from skin_model.config import load_experiment  # noqa: E402
 from skin_model.control import feedforward_pressures  # noqa: E402
 from skin_model.estimation import RestMeasurements, SegmentEstimator  # noqa: E402
-from skin_model.reference import staircase  # noqa: E402
+from skin_model.profiles import staircase  # noqa: E402
 from skin_ros.arrays import nanoseconds_of  # noqa: E402
 from skin_sim.plant import Plant  # noqa: E402
 

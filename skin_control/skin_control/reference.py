@@ -11,10 +11,10 @@ from rclpy.time import Time
 from std_srvs.srv import Trigger
 
 from skin_interfaces.msg import SegmentModel
-from skin_model import reference as profiles
+from skin_model import profiles
 from skin_model.config import load_experiment
 from skin_model.control import ControlModel, reachable_set, ReachableSet
-from skin_model.reference import Profile
+from skin_model.profiles import Profile
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable

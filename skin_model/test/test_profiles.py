@@ -2,8 +2,8 @@ import math
 
 import pytest
 
-from skin_model import reference
-from skin_model.reference import read_csv, SineProfile, staircase, steps, TableProfile
+from skin_model import profiles
+from skin_model.profiles import read_csv, SineProfile, staircase, steps, TableProfile
 
 
 def test_staircase_walks_each_axis_up_down_and_back():
@@ -21,7 +21,7 @@ def test_staircase_walks_each_axis_up_down_and_back():
 def test_default_staircase_stays_within_what_smooth_sil_reaches():
     profile = staircase()
     values = [abs(v) for p in profile.points for v in p[1:]]
-    assert max(values) == pytest.approx(2 * reference.STAIRCASE_STEP) and max(values) < 2.0
+    assert max(values) == pytest.approx(2 * profiles.STAIRCASE_STEP) and max(values) < 2.0
 
 
 def test_steps_hold_and_interpolation():
