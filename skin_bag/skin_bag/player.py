@@ -23,8 +23,8 @@ from typing import Any
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from skin_bag.bag_qos import play_profile
 from skin_bag.definitions import DefinitionError, message_class
-from skin_bag.qos import play_profile
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_bag.selection import check_topic_name, compile_pattern
 from skin_model.scheduling import NS_PER_S

@@ -42,8 +42,8 @@ from rclpy.qos import qos_policy_name_from_kind, qos_profile_parameter_events, Q
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 
+from skin_bag.bag_qos import from_rclpy, subscription_profile
 from skin_bag.definitions import DefinitionError, message_class, TypeLibrary
-from skin_bag.qos import from_rclpy, subscription_profile
 from skin_bag.recording import (
     EXPERIMENT_KEY,
     EXPERIMENT_SOURCE_KEY,

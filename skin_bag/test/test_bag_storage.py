@@ -16,9 +16,7 @@ from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from ruamel.yaml import YAML
 from std_msgs.msg import Float64MultiArray
 
-from skin_bag.definitions import DefinitionError, SEPARATOR, TypeLibrary
-from skin_bag.info import describe
-from skin_bag.qos import (
+from skin_bag.bag_qos import (
     from_rclpy,
     LATCHED_PLAY_DEPTH,
     PLAY_DEPTH,
@@ -26,6 +24,8 @@ from skin_bag.qos import (
     subscription_profile,
     to_rclpy,
 )
+from skin_bag.definitions import DefinitionError, SEPARATOR, TypeLibrary
+from skin_bag.info import describe
 from skin_bag.reader import BagError, open_bag
 from skin_bag.recover import recover
 from skin_bag.selection import TopicSelection
