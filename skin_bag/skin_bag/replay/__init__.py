@@ -35,9 +35,9 @@ measured again.
 
 from __future__ import annotations
 
-from skin_bag.replay.controller import REFERENCE_LOOKBACK, replay_controller
-from skin_bag.replay.estimator import ALIGNMENT_SAMPLES, replay_estimator
-from skin_bag.replay.learner import replay_learner
+from skin_bag.replay.controller_replay import REFERENCE_LOOKBACK, replay_controller
+from skin_bag.replay.estimator_replay import ALIGNMENT_SAMPLES, replay_estimator
+from skin_bag.replay.learner_replay import replay_learner
 from skin_bag.replay.results import (
     COMMAND_TOLERANCE,
     Comparison,

@@ -6,9 +6,9 @@ from collections.abc import Callable
 import time
 
 from skin_bag.recording import Session, SessionError
-from skin_bag.replay.controller import replay_controller
-from skin_bag.replay.estimator import replay_estimator
-from skin_bag.replay.learner import replay_learner
+from skin_bag.replay.controller_replay import replay_controller
+from skin_bag.replay.estimator_replay import replay_estimator
+from skin_bag.replay.learner_replay import replay_learner
 from skin_bag.replay.results import ReplayResult
 from skin_model.scheduling import NS_PER_S
 
