@@ -5,20 +5,14 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections.abc import Sequence
 import itertools
-import math
 
 from skin_bag.recording import Sample, SegmentStreams, Session, SessionError
-from skin_bag.replay.nodes import number
+from skin_bag.replay.nodes import recorded_parameters
 from skin_bag.replay.results import Comparison, ControllerReplay
 from skin_model.actuator import ForceSurface
-from skin_model.control import (
-    ControlModel,
-    CurvatureController,
-    DEFAULT_KD,
-    DEFAULT_KP,
-    DEFAULT_RATE,
-)
+from skin_model.control import ControlModel, CurvatureController, DEFAULT_RATE
 from skin_model.scheduling import NS_PER_S, PeriodSchedule
+from skin_ros.declarations.controller import ControllerParameters
 
 #: How many references back a controller's held reference is looked for.
 REFERENCE_LOOKBACK = 20
@@ -78,15 +72,13 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                       outputs: dict[str, list[Sample]],
                       curvature: list[tuple[Sample, tuple[float, float]]]) -> ControllerReplay:
     spec = session.experiment.segment(segment.name)
-    params = session.node_parameters(node)
-    if 'mode' not in params:
+    if 'mode' not in session.node_parameters(node):
         raise SessionError(f'{session.bag.path}: no parameters of {node} in /parameter_events '
                            '(record from before the stack starts)')
-    mode = str(params['mode'])
-    rate = number(params, 'rate', DEFAULT_RATE)
-    stiffness_source = str(params.get('stiffness_source', 'learned'))
-    fixed = number(params, 'bending_stiffness', math.nan)
-    stiffness = fixed if stiffness_source == 'fixed' else None
+    params = recorded_parameters(session, node, ControllerParameters)
+    mode = params.mode
+    rate = params.rate
+    stiffness = params.bending_stiffness if params.stiffness_source == 'fixed' else None
     errors = outputs.get('error', [])
     references = segment.reference
     reference_keys = [s.publish_time for s in references]
@@ -113,11 +105,8 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
         if first is None:
             continue
         last_stamp = span[-1].stamp
-        law = CurvatureController(mode, session.experiment.max_pressure,
-                                  number(params, 'kp', DEFAULT_KP),
-                                  number(params, 'kd', DEFAULT_KD),
-                                  period=1.0 / DEFAULT_RATE,
-                                  hold=number(params, 'feedback_hold', 0.0))
+        law = CurvatureController(mode, session.experiment.max_pressure, params.kp, params.kd,
+                                  period=1.0 / DEFAULT_RATE, hold=params.feedback_hold)
         schedule = PeriodSchedule(rate)
         model_used: Sample | None = None
         in_span = []

@@ -6,44 +6,38 @@ from bisect import bisect_left, bisect_right
 from collections import Counter
 from collections.abc import Sequence
 import math
-from typing import Any
 
 from skin_bag.recording import Sample, SegmentStreams, Session
-from skin_bag.replay.nodes import node_name, number
+from skin_bag.replay.nodes import node_name, recorded_parameters
 from skin_bag.replay.results import Comparison, EstimatorReplay
 from skin_model.estimation import (
-    DEFAULT_GEOMETRY_DURATION,
-    DEFAULT_MIN_GEOMETRY_SAMPLES,
-    DEFAULT_REST_PRESSURE,
-    DEFAULT_STALE_TIMEOUT,
     Estimate,
     RestMeasurements,
     SegmentEstimator,
 )
-from skin_model.filters import DEFAULT_ALPHA
 from skin_model.geometry import RestGeometry
-from skin_model.kinematics import STRETCH_THRESHOLD
 from skin_model.scheduling import NS_PER_S
 from skin_model.skin import SegmentSpec
+from skin_ros.declarations.estimator import EstimatorParameters
 
 #: Samples the estimator start is checked over (its first sensors/length messages).
 ALIGNMENT_SAMPLES = 20
 
 
-def _pipeline(session: Session, spec: SegmentSpec, params: dict[str, Any]
+def _pipeline(session: Session, spec: SegmentSpec, params: EstimatorParameters
               ) -> tuple[SegmentEstimator, RestMeasurements]:
     pipeline = SegmentEstimator(
         spec.skin, spec.curvature_offset,
-        alpha=number(params, 'alpha', DEFAULT_ALPHA),
-        offset_mode=str(params.get('offset_mode', 'per_axis')),
-        stretch_threshold=number(params, 'stretch_threshold', STRETCH_THRESHOLD),
-        stale_timeout=number(params, 'stale_timeout', DEFAULT_STALE_TIMEOUT),
+        alpha=params.alpha,
+        offset_mode=params.offset_mode,
+        stretch_threshold=params.stretch_threshold,
+        stale_timeout=params.stale_timeout,
     )
     measurements = RestMeasurements(
         spec.skin,
-        number(params, 'geometry_duration', DEFAULT_GEOMETRY_DURATION),
-        min_samples=int(number(params, 'min_geometry_samples', DEFAULT_MIN_GEOMETRY_SAMPLES)),
-        rest_pressure=number(params, 'rest_pressure', DEFAULT_REST_PRESSURE),
+        params.geometry_duration,
+        min_samples=params.min_geometry_samples,
+        rest_pressure=params.rest_pressure,
     )
     return pipeline, measurements
 
@@ -59,7 +53,7 @@ def _same_lengths(estimate: Estimate, recorded: Sample) -> bool:
                for a, b in zip(estimate.lengths, recorded.values, strict=True))
 
 
-def _start_by_lengths(session: Session, spec: SegmentSpec, params: dict[str, Any],
+def _start_by_lengths(session: Session, spec: SegmentSpec, params: EstimatorParameters,
                       raws: list[tuple[int, Sample]], lengths: list[Sample]) -> int | None:
     """Find the raw sample from which the first recorded sensors/length are reproduced."""
     first = lengths[0].publish_time
@@ -78,7 +72,7 @@ def _start_by_lengths(session: Session, spec: SegmentSpec, params: dict[str, Any
     return None
 
 
-def _start_by_geometry(session: Session, spec: SegmentSpec, params: dict[str, Any],
+def _start_by_geometry(session: Session, spec: SegmentSpec, params: EstimatorParameters,
                        raws: list[tuple[int, Sample]], geometry: Sample) -> int | None:
     """
     Find the raw sample from which the recorded start-up geometry is measured again exactly.
@@ -90,7 +84,7 @@ def _start_by_geometry(session: Session, spec: SegmentSpec, params: dict[str, An
     last = bisect_right([s.publish_time for _, s in raws], geometry.publish_time) - 1
     if last < 0:
         return None
-    duration = round(number(params, 'geometry_duration', DEFAULT_GEOMETRY_DURATION) * NS_PER_S)
+    duration = round(params.geometry_duration * NS_PER_S)
     times = [t for t, _ in raws]
     predicted = bisect_right(times, times[last] - duration) - 1
     candidates = sorted(range(last + 1), key=lambda k: abs(k - predicted))[:4 * ALIGNMENT_SAMPLES]
@@ -108,7 +102,7 @@ def _start_by_geometry(session: Session, spec: SegmentSpec, params: dict[str, An
     return None
 
 
-def _estimator_start(session: Session, spec: SegmentSpec, params: dict[str, Any],
+def _estimator_start(session: Session, spec: SegmentSpec, params: EstimatorParameters,
                      raws: list[tuple[int, Sample]], segment: SegmentStreams) -> tuple[int, bool]:
     """
     Find the raw sample the recorded estimator began with: (index, found).
@@ -128,7 +122,8 @@ def _estimator_start(session: Session, spec: SegmentSpec, params: dict[str, Any]
 
 def replay_estimator(session: Session, segment: SegmentStreams) -> EstimatorReplay:
     spec = session.experiment.segment(segment.name)
-    params = session.node_parameters(node_name(session, segment, 'estimator'))
+    estimator = node_name(session, segment, 'estimator')
+    params = recorded_parameters(session, estimator, EstimatorParameters)
     raws = [(t, s) for t, s in _timed(session, segment.raw) if len(s.values) == 6]
     start, aligned = _estimator_start(session, spec, params, raws, segment)
     pipeline, measurements = _pipeline(session, spec, params)

@@ -7,21 +7,17 @@ import math
 from typing import Any
 
 from skin_bag.recording import Sample, SegmentStreams, Session
-from skin_bag.replay.nodes import node_name, number
+from skin_bag.replay.nodes import node_name, recorded_parameters
 from skin_bag.replay.results import Comparison, LearnerReplay
-from skin_model.estimation import DEFAULT_STALE_TIMEOUT
 from skin_model.learning import (
-    DEFAULT_SETTLE_TIMEOUT,
-    DEFAULT_VENT_PRESSURE,
     Finished,
     LearningSequence,
     plan_steps,
     Readings,
-    SequenceSettings,
-    SettleCriteria,
     StepStarted,
 )
 from skin_model.scheduling import NS_PER_S
+from skin_ros.declarations.learner import LearnerParameters
 
 
 def _learner_spans(segment: SegmentStreams, learner: str) -> list[tuple[int, int]]:
@@ -37,22 +33,6 @@ def _learner_spans(segment: SegmentStreams, learner: str) -> list[tuple[int, int
     if held is not None:
         spans.append((held, 2**63 - 1))
     return spans
-
-
-def _settings(params: dict[str, Any]) -> SequenceSettings:
-    base = SettleCriteria()
-    criteria = SettleCriteria(
-        window=number(params, 'settle_window', base.window),
-        creep_time=number(params, 'creep_time', base.creep_time),
-        tolerance=number(params, 'settle_tolerance', base.tolerance),
-        floor=number(params, 'settle_floor', base.floor),
-        band=number(params, 'settle_band', base.band),
-        pressure_tolerance=number(params, 'pressure_tolerance', base.pressure_tolerance),
-        pressure_rate=number(params, 'pressure_rate', base.pressure_rate),
-    )
-    return SequenceSettings(criteria, number(params, 'vent_pressure', DEFAULT_VENT_PRESSURE),
-                            number(params, 'rest_timeout', DEFAULT_SETTLE_TIMEOUT),
-                            number(params, 'stale_timeout', DEFAULT_STALE_TIMEOUT))
 
 
 def _events(session: Session, segment: SegmentStreams,
@@ -111,11 +91,11 @@ def replay_learner(session: Session, segment: SegmentStreams,
                    curvature: list[tuple[Sample, tuple[float, float]]],
                    geometry: tuple[float, float] | None) -> list[LearnerReplay]:
     learner = node_name(session, segment, 'learner')
-    params = session.node_parameters(learner)
+    params = recorded_parameters(session, learner, LearnerParameters)
     spec = session.experiment.segment(segment.name)
-    settings = _settings(params)
-    timeout = number(params, 'settle_timeout', DEFAULT_SETTLE_TIMEOUT)
-    check_period = round(NS_PER_S / number(params, 'check_rate', 10.0))
+    settings = params.settings
+    timeout = params.settle_timeout
+    check_period = round(NS_PER_S / params.check_rate)
     results = []
     for begin, end in _learner_spans(segment, learner):
         commands = [c for c in segment.command if begin <= c.publish_time <= end]

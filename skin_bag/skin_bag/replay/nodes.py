@@ -2,15 +2,30 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TypeVar
 
-from skin_bag.recording import SegmentStreams, Session
+from skin_bag.recording import SegmentStreams, Session, SessionError
+from skin_ros.parameters import check_values, fields
+
+P = TypeVar('P')
 
 
-def number(params: dict[str, Any], name: str, default: float) -> float:
-    value = params.get(name, default)
-    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) \
-        else default
+def recorded_parameters(session: Session, node: str, schema: type[P]) -> P:
+    """
+    Return ``node``'s parameters as recorded, checked by its own declaration ``schema``.
+
+    The snapshot the node had (skin_ros.declarations): each parameter the schema declares takes
+    its recorded value, one not recorded its declared default; the node's other parameters
+    (rclpy's use_sim_time, ...) are not the schema's. A recorded value the declaration refuses
+    raises SessionError naming the bag, the node and the parameter.
+    """
+    declared = fields(schema)
+    values = {name: value for name, value in session.node_parameters(node).items()
+              if name in declared}
+    try:
+        return check_values(schema, values)
+    except ValueError as error:
+        raise SessionError(f'{session.bag.path}: {node} recorded {error}') from error
 
 
 def node_name(session: Session, segment: SegmentStreams, name: str) -> str:
