@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from skin_model import reference as profiles
-from skin_model.reference import Profile
+from skin_model import profiles
+from skin_model.profiles import Profile
 from skin_ros.declarations.experiment import ExperimentParameters
 from skin_ros.parameters import parameter
 
