@@ -31,8 +31,9 @@ from skin_interfaces.srv import ClaimActuation
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import printable
+from skin_ros.names import CLAIM, OWNER, PRESSURE_COMMAND
 from skin_ros.qos import COMMAND_PUBLISHER_QOS, OWNER_LEASE, OWNER_QOS
-from skin_ros.segment import CLAIM_SERVICE, OWNER_TOPIC, SegmentContext
+from skin_ros.segment import SegmentContext
 from skin_ros.timing import bounded, yield_to_readers
 
 #: Re-send the last command when nothing was sent for this long, s: well inside the driver's
@@ -74,14 +75,14 @@ class ActuationClient:
         self._on_lost = on_lost
         self._feed_period = feed_period
         self._publisher = node.create_publisher(
-            Float64MultiArray, segment.topic('pressure/command'), COMMAND_PUBLISHER_QOS
+            Float64MultiArray, segment.topic(PRESSURE_COMMAND), COMMAND_PUBLISHER_QOS
         )
         self._claim_client = node.create_client(
-            ClaimActuation, segment.topic(CLAIM_SERVICE), callback_group=callback_group
+            ClaimActuation, segment.topic(CLAIM), callback_group=callback_group
         )
-        self.claim_service = node.resolve_service_name(segment.topic(CLAIM_SERVICE))
+        self.claim_service = node.resolve_service_name(segment.topic(CLAIM))
         node.create_subscription(
-            String, segment.topic(OWNER_TOPIC), self._on_owner, OWNER_QOS,
+            String, segment.topic(OWNER), self._on_owner, OWNER_QOS,
             callback_group=callback_group,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness),
         )
@@ -234,7 +235,7 @@ class ActuationClient:
         self.owner = ''
         if self._holding:
             self._lose(f'the driver that granted the actuators of {self.segment.label} is gone '
-                       f'(no sign of life on {OWNER_TOPIC} for {OWNER_LEASE:g} s)')
+                       f'(no sign of life on {OWNER} for {OWNER_LEASE:g} s)')
 
     def _lose(self, reason: str) -> None:
         self._holding = False

@@ -1,4 +1,4 @@
-"""DESIGN §3 messages: labelled arrays built and read back checked, curvatures, header stamps."""
+"""DESIGN §3 labelled arrays built and read back checked, and header stamps in nanoseconds."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from collections.abc import Sequence
 import math
 from typing import Any
 
-from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from skin_model.scheduling import NS_PER_S
+from skin_ros.messages import curvature_values as curvature_values  # moved; callers follow
 
 #: The dimension label of each array topic (DESIGN §3).
 SENSOR_LABEL = 'sensor'
@@ -42,24 +42,6 @@ def array_values(msg: Float64MultiArray, label: str, size: int, unit: str) -> li
     if count != size:
         raise ValueError(f'expected {size} values in {unit}, got {count}')
     return [float(v) for v in msg.data]
-
-
-def curvature_values(msg: Vector3Stamped, radius: float) -> tuple[float, float]:
-    """
-    Return (kappa_x, kappa_y) of a curvature message, or raise ValueError naming value and unit.
-
-    A segment of radius ``radius`` (m) cannot bend tighter than 1/r: its concave side would have
-    no length left. A measured curvature beyond that is a broken estimate, not a bend, and a
-    controller that took it in would answer it with a full-pressure kick of its PD terms.
-    """
-    kx, ky = msg.vector.x, msg.vector.y
-    if not (math.isfinite(kx) and math.isfinite(ky)):
-        raise ValueError(f'({kx}, {ky}) is not finite (1/m)')
-    limit = 1.0 / radius
-    if max(abs(kx), abs(ky)) > limit:
-        raise ValueError(f'({kx:g}, {ky:g}) 1/m bends tighter than the segment is thick '
-                         f'(|kappa| <= 1/r = {limit:.1f} 1/m)')
-    return float(kx), float(ky)
 
 
 def nanoseconds_of(stamp: Any) -> int:

@@ -20,9 +20,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from skin_ros.names import DIAGNOSTICS, status_name
 from skin_ros.qos import DIAGNOSTICS_QOS
 
-DIAGNOSTICS_TOPIC = '/diagnostics'
+#: Former name of skin_ros.names.DIAGNOSTICS, until its callers follow.
+DIAGNOSTICS_TOPIC = DIAGNOSTICS
 READY_KEY = 'ready'
 NOT_READY_KEY = 'not_ready'
 #: Longest text a value or message carries: a device or a peer cannot flood the log.
@@ -230,7 +232,7 @@ class DiagnosticsPublisher:
         self._node = node
         self._collect = collect
         self._publisher = node.create_publisher(
-            DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS
+            DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS
         )
         self._timer = node.create_timer(
             period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME)
@@ -249,5 +251,5 @@ class DiagnosticsPublisher:
 
 def subject_name(node: Node, subject: str) -> str:
     """Name a status by the convention ``<node name>: <subject>``."""
-    return f'{node.get_name()}: {subject}'
+    return status_name(node.get_name(), subject)
 

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 # --- names relative to a segment's namespace /<robot>/<segment> (docs/design.md §3) -----------
@@ -37,6 +38,9 @@ CONTROLLER_ERROR = 'error'
 CONTROLLER_FEEDFORWARD = 'feedforward'
 CONTROLLER_FEEDBACK = 'feedback'
 CONTROLLER_REFERENCE = 'reference'
+#: The controller's outputs, in the order the recorder and replay read them.
+CONTROLLER_OUTPUTS = (CONTROLLER_ERROR, CONTROLLER_REFERENCE, CONTROLLER_FEEDFORWARD,
+                      CONTROLLER_FEEDBACK)
 
 # --- names relative to the robot's namespace /<robot> -----------------------------------------
 ESTOP = 'estop'
@@ -47,6 +51,12 @@ TIP_DISTANCE = 'tip/distance'
 MARKERS = 'markers'
 REFERENCE_START = 'reference/start'
 REFERENCE_STOP = 'reference/stop'
+
+# --- what /diagnostics statuses are about, relative to the robot (``<robot>/device``) ----------
+DEVICE_SUBJECT = 'device'
+REFERENCE_SUBJECT = 'reference'
+TIP_SUBJECT = 'tip'
+STACK_SUBJECT = 'stack'
 
 # --- global names ------------------------------------------------------------------------------
 CLOCK = '/clock'
@@ -81,6 +91,33 @@ def segment_name(robot: str, segment: str, name: str) -> str:
     return f'/{robot}/{segment}/{name}'
 
 
+def in_namespace(name: str, namespace: str) -> bool:
+    """Tell whether the absolute ``name`` lies below ``namespace`` (``/skin/x`` in ``/skin``)."""
+    return name.startswith(f'{namespace.rstrip("/")}/')
+
+
+def split_segment_name(name: str, relatives: Iterable[str] = SEGMENT_TOPICS,
+                       ) -> tuple[str, str, str] | None:
+    """
+    Return (robot, segment, relative) of ``/<robot>/<segment>/<relative>``, or None.
+
+    None unless ``relative`` is one of ``relatives``: ``/skin/tip/target`` is the robot's, not a
+    segment ``tip``'s.
+    """
+    parts = name.split('/', 3)
+    if len(parts) == 4 and not parts[0] and parts[1] and parts[2] and parts[3] in relatives:
+        return parts[1], parts[2], parts[3]
+    return None
+
+
+def split_robot_name(name: str, relatives: Iterable[str]) -> tuple[str, str] | None:
+    """Return (robot, relative) of ``/<robot>/<relative>`` for one of ``relatives``, or None."""
+    parts = name.split('/', 2)
+    if len(parts) == 3 and not parts[0] and parts[1] and parts[2] in relatives:
+        return parts[1], parts[2]
+    return None
+
+
 def node_name(namespace: str, node: str) -> str:
     """Return a node's fully qualified name, ``<namespace>/<node>``."""
     return f'{namespace.rstrip("/")}/{node}'
@@ -89,6 +126,16 @@ def node_name(namespace: str, node: str) -> str:
 def controller_name(controller: str, name: str) -> str:
     """Return ``<controller>/<name>``, a controller's own name relative to the segment."""
     return f'{controller}/{name}'
+
+
+def label(robot: str, name: str) -> str:
+    """Return ``<robot>/<name>``: how logs and /diagnostics name a segment or the device."""
+    return f'{robot}/{name}'
+
+
+def status_name(node: str, subject: str) -> str:
+    """Name a /diagnostics status by the convention ``<node name>: <subject>``."""
+    return f'{node}: {subject}'
 
 
 def base_frame(robot: str) -> str:
@@ -156,6 +203,14 @@ class RobotNames:
     def base_frame(self) -> str:
         return base_frame(self.robot)
 
+    def label(self, name: str) -> str:
+        """``<robot>/<name>``, a /diagnostics subject of the robot (DEVICE_SUBJECT, ...)."""
+        return label(self.robot, name)
+
+    def node(self, node: str) -> str:
+        """Return the fully qualified name of a node in the robot's namespace."""
+        return node_name(self.namespace, node)
+
     def segment(self, segment: str) -> SegmentNames:
         return SegmentNames(self.robot, segment)
 
@@ -170,6 +225,11 @@ class SegmentNames:
     @property
     def namespace(self) -> str:
         return segment_namespace(self.robot, self.segment)
+
+    @property
+    def label(self) -> str:
+        """``<robot>/<segment>``, for logs and /diagnostics."""
+        return label(self.robot, self.segment)
 
     def __call__(self, name: str) -> str:
         """``/<robot>/<segment>/<name>`` for a name relative to the segment."""

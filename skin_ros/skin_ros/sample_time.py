@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping
+import math
 
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
+
+from skin_ros.names import CLOCK
 
 #: Deep and reliable, unlike rclpy's own /clock subscription (best effort, depth 1).
 SAMPLE_CLOCK_QOS = QoSProfile(
@@ -16,6 +19,13 @@ SAMPLE_CLOCK_QOS = QoSProfile(
 )
 #: /clock messages kept to place samples among them (a second of a 100 Hz simulator, and more).
 HISTORY = 256
+
+
+def age(now: Time, then: Time | None) -> float:
+    """Seconds of ROS time from ``then``, when a sample arrived, to ``now`` (inf: no sample)."""
+    if then is None:
+        return math.inf
+    return float((now - then).nanoseconds) * 1e-9
 
 
 class SampleTime:
@@ -43,7 +53,7 @@ class SampleTime:
         self._history: deque[tuple[int, Time]] = deque(maxlen=HISTORY)
         # rclpy's annotation omits the (message, info) callback it supports.
         self._subscription = (
-            node.create_subscription(Clock, '/clock', self._on_clock,  # type: ignore[arg-type]
+            node.create_subscription(Clock, CLOCK, self._on_clock,  # type: ignore[arg-type]
                                      SAMPLE_CLOCK_QOS)
             if self._sim else None
         )

@@ -8,12 +8,12 @@ from rclpy.node import Node
 
 from skin_model.config import ExperimentConfig, load_experiment
 from skin_model.skin import SegmentSpec
+from skin_ros.names import CLAIM, OWNER, segment_namespace, SegmentNames
 from skin_ros.parameters import parameter
 
-#: Topic of the node that commands a segment's actuators ('' = nobody); written by the driver.
-OWNER_TOPIC = 'actuation/owner'
-#: Service through which the driver grants and takes back a segment's actuators.
-CLAIM_SERVICE = 'actuation/claim'
+# Former names of skin_ros.names.OWNER and CLAIM, until their callers follow.
+OWNER_TOPIC = OWNER
+CLAIM_SERVICE = CLAIM
 
 
 @dataclass(frozen=True)
@@ -54,19 +54,24 @@ class SegmentContext:
         return self.spec.name
 
     @property
+    def names(self) -> SegmentNames:
+        """The segment's absolute names (skin_ros.names)."""
+        return SegmentNames(self.experiment.robot, self.spec.name)
+
+    @property
     def namespace(self) -> str:
         """The segment's namespace, ``/<robot>/<segment>``."""
-        return f'/{self.experiment.robot}/{self.spec.name}'
+        return self.names.namespace
 
     @property
     def label(self) -> str:
         """``<robot>/<segment>``, for diagnostics and logs."""
-        return f'{self.experiment.robot}/{self.spec.name}'
+        return self.names.label
 
     @property
     def frame_id(self) -> str:
         """The segment base frame, ``<robot>/<segment>/base``."""
-        return f'{self.experiment.robot}/{self.spec.name}/base'
+        return self.names.frame
 
     @property
     def max_pressure(self) -> float:
@@ -74,6 +79,7 @@ class SegmentContext:
         return self.experiment.max_pressure
 
     def topic(self, name: str) -> str:
+        """Return a name relative to the segment (skin_ros.names) as this node uses it."""
         return f'{self.prefix}{name}'
 
 
@@ -93,5 +99,5 @@ def segment_context(node: Node, params: SegmentParameters) -> SegmentContext:
         name = namespace.rstrip('/').rsplit('/', 1)[-1] if namespace != '/' else ''
         name = name or experiment.segments[0].name
     spec = experiment.segment(name)
-    prefix = '' if namespace != '/' else f'/{experiment.robot}/{spec.name}/'
+    prefix = '' if namespace != '/' else f'{segment_namespace(experiment.robot, spec.name)}/'
     return SegmentContext(experiment, spec, prefix)

@@ -6,12 +6,11 @@ import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.time import Time as RclpyTime
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from skin_ros.arrays import array_message, array_values, curvature_values, nanoseconds_of
+from skin_ros.arrays import array_message, array_values, nanoseconds_of
 from skin_ros.diagnostics import (
     format_value,
     Level,
@@ -23,6 +22,7 @@ from skin_ros.diagnostics import (
     Status,
     status_values,
 )
+from skin_ros.names import CURVATURE, CURVATURE_REFERENCE, MODEL
 
 
 def test_array_round_trip_and_non_finite_as_nan():
@@ -81,25 +81,6 @@ def test_status_worst_level_leads_and_readiness_is_typed():
     assert status_values(ready.to_msg())['ready'] == 'true' and ready.to_msg().message == 'ok'
 
 
-@pytest.mark.parametrize(('kx', 'ky', 'match'), [
-    (math.nan, 0.0, r'\(nan, 0.0\) is not finite \(1/m\)'),
-    (0.0, -math.inf, r'is not finite \(1/m\)'),
-    (1e6, 0.0, r'bends tighter than the segment is thick \(\|kappa\| <= 1/r = 57.1 1/m\)'),
-    (0.0, -58.0, 'bends tighter'),
-])
-def test_curvature_values_refuse_what_no_segment_can_bend(kx, ky, match):
-    msg = Vector3Stamped()
-    msg.vector.x, msg.vector.y = kx, ky
-    with pytest.raises(ValueError, match=match):
-        curvature_values(msg, 0.0175)
-
-
-def test_curvature_values_take_a_bend_up_to_one_over_r():
-    msg = Vector3Stamped()
-    msg.vector.x, msg.vector.y = -57.0, 3.0
-    assert curvature_values(msg, 0.0175) == (-57.0, 3.0)
-
-
 @pytest.mark.parametrize('sec, nanosec', [(0, 0), (12, 250_000_000), (1_766_000_000, 999_999_999),
                                           (2**31 - 1, 1)])
 def test_a_stamp_in_nanoseconds_is_rclpy_time_exactly(sec, nanosec):
@@ -128,18 +109,18 @@ def test_refusals_log_each_input_at_once_then_once_a_second_and_report_every_inp
     node = _Node()
     refusals = Refusals(node)
     for _ in range(5):
-        refusals.refuse('curvature', '(nan, 0) is not finite (1/m)')
-    refusals.refuse('model', 'radius must be > 0 m\n[FATAL] forged')
+        refusals.refuse(CURVATURE, '(nan, 0) is not finite (1/m)')
+    refusals.refuse(MODEL, 'radius must be > 0 m\n[FATAL] forged')
     # The second input is logged at once, not hidden behind the first one's throttle.
-    assert node.logger.lines == ['curvature refused: (nan, 0) is not finite (1/m)',
-                                 'model refused: radius must be > 0 m\\n[FATAL] forged']
+    assert node.logger.lines == [f'{CURVATURE} refused: (nan, 0) is not finite (1/m)',
+                                 f'{MODEL} refused: radius must be > 0 m\\n[FATAL] forged']
     status = Status('controller: skin/seg0')
     refusals.report(status)
     assert status.level == Level.WARN
-    assert status.message.startswith('model refused (and 1 other inputs): radius must be > 0 m')
+    assert status.message.startswith(f'{MODEL} refused (and 1 other inputs): radius must be > 0 m')
     assert status.values['inputs_refused'] == 6
-    assert status.values['refused curvature'] == '(nan, 0) is not finite (1/m)'
-    assert refusals.last.startswith('model refused: ')
+    assert status.values[f'refused {CURVATURE}'] == '(nan, 0) is not finite (1/m)'
+    assert refusals.last.startswith(f'{MODEL} refused: ')
     # Each input's own count: a wait for one input's refusal is not met by another's.
-    assert (refusals.count('curvature'), refusals.count('model'),
-            refusals.count('curvature/reference')) == (5, 1, 0)
+    assert (refusals.count(CURVATURE), refusals.count(MODEL),
+            refusals.count(CURVATURE_REFERENCE)) == (5, 1, 0)
