@@ -23,6 +23,8 @@ from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
+from skin_ros.messages import curvature_message
+from skin_ros.names import CLOCK, CONTROLLER, DEVICE_SUBJECT, PRESSURE_COMMAND, RobotNames
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import (
@@ -32,7 +34,7 @@ from skin_ros.qos import (
     STREAM_PUBLISHER_QOS,
 )
 from skin_ros.runner import run, SkinNode
-from skin_ros.segment import CLAIM_SERVICE, ExperimentParameters, OWNER_TOPIC
+from skin_ros.segment import ExperimentParameters
 from skin_sim.plant import MAX_CATCH_UP
 
 BACKENDS = ('sim', 'serial', 'i2c')
@@ -155,30 +157,28 @@ class Driver(SkinNode):
         self.tracking = SetpointTracking(TRACKING_TOLERANCE * limit)
         self.period = 1.0 / params.rate
 
-        ns = f'/{self.robot}'
-        self.raw_pubs = [self.create_publisher(Float64MultiArray, f'{ns}/{s}/sensors/raw',
-                                               STREAM_PUBLISHER_QOS) for s in self.segment_names]
+        self.names = RobotNames(self.robot)
+        segments = [self.names.segment(s) for s in self.segment_names]
+        self.raw_pubs = [self.create_publisher(Float64MultiArray, s.sensors_raw,
+                                               STREAM_PUBLISHER_QOS) for s in segments]
         self.pressure_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/measured', STREAM_PUBLISHER_QOS)
-            for s in self.segment_names]
+            Float64MultiArray, s.pressure_measured, STREAM_PUBLISHER_QOS) for s in segments]
         # What actually reached the device after the safety gate: the record of what was actuated.
         self.applied_pubs = [self.create_publisher(
-            Float64MultiArray, f'{ns}/{s}/pressure/applied', STREAM_PUBLISHER_QOS)
-            for s in self.segment_names]
+            Float64MultiArray, s.pressure_applied, STREAM_PUBLISHER_QOS) for s in segments]
         self.truth_pubs = [self.create_publisher(
-            Vector3Stamped, f'{ns}/{s}/ground_truth/curvature', STREAM_PUBLISHER_QOS)
-            for s in self.segment_names] if params.backend == 'sim' else []
-        self.owner_pubs = [self.create_publisher(String, f'{ns}/{s}/{OWNER_TOPIC}', OWNER_QOS)
-                           for s in self.segment_names]
-        self.clock_pub = (self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+            Vector3Stamped, s.ground_truth_curvature, STREAM_PUBLISHER_QOS)
+            for s in segments] if params.backend == 'sim' else []
+        self.truth_frames = [s.frame for s in segments]
+        self.owner_pubs = [self.create_publisher(String, s.owner, OWNER_QOS) for s in segments]
+        self.clock_pub = (self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS)
                           if params.publish_clock else None)
-        for index, segment in enumerate(self.segment_names):
-            self.create_subscription(Float64MultiArray, f'{ns}/{segment}/pressure/command',
+        for index, segment in enumerate(segments):
+            self.create_subscription(Float64MultiArray, segment.pressure_command,
                                      self._command_callback(index), COMMAND_QOS)
-            self.create_service(ClaimActuation, f'{ns}/{segment}/{CLAIM_SERVICE}',
-                                self._claim_callback(index))
-        self.create_service(Trigger, f'{ns}/estop', self._estop)
-        self.create_service(Trigger, f'{ns}/reset', self._reset)
+            self.create_service(ClaimActuation, segment.claim, self._claim_callback(index))
+        self.create_service(Trigger, self.names.estop, self._estop)
+        self.create_service(Trigger, self.names.reset, self._reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Ownership changes in the device thread too (a lapsed claim): publish them from here.
         self._published_owners = -1
@@ -202,7 +202,8 @@ class Driver(SkinNode):
         self._publish_owners()
         self._loop.start()
         self.get_logger().info(
-            f'{params.backend} backend, {len(self.segment_names)} segment(s) under {ns}, '
+            f'{params.backend} backend, {len(self.segment_names)} segment(s) under '
+            f'{self.names.namespace}, '
             f'{params.rate:g} Hz, max_pressure {self.gate.max_pressure:g} Pa, '
             f'command_timeout {self.gate.command_timeout:g} s')
 
@@ -232,7 +233,7 @@ class Driver(SkinNode):
             dims = msg.layout.dim
             reason: str | None
             if dims and dims[0].label != ACTUATOR_LABEL:
-                reason = (f'pressure/command layout label must be {ACTUATOR_LABEL!r}, '
+                reason = (f'{PRESSURE_COMMAND} layout label must be {ACTUATOR_LABEL!r}, '
                           f'got {printable(dims[0].label, 40)!r}')
                 self.gate.reject(index, reason)
             else:
@@ -247,6 +248,7 @@ class Driver(SkinNode):
         self, index: int
     ) -> Callable[[ClaimActuation.Request, ClaimActuation.Response], ClaimActuation.Response]:
         name = self.segment_names[index]
+        names = self.names.segment(name)
 
         def callback(request: ClaimActuation.Request,
                      response: ClaimActuation.Response) -> ClaimActuation.Response:
@@ -254,9 +256,9 @@ class Driver(SkinNode):
             if not (claimant.startswith('/') and claimant.isprintable() and len(claimant) <= 256):
                 response.success = False
                 response.message = (f'claimant must be the fully qualified node name of the '
-                                    f'caller (e.g. /{self.robot}/{name}/controller), got '
+                                    f'caller (e.g. {names.node(CONTROLLER)}), got '
                                     f'{printable(claimant, 60)!r}')
-                self.refusals.refuse(f'/{self.robot}/{name}/{CLAIM_SERVICE}', response.message)
+                self.refusals.refuse(names.claim, response.message)
             elif request.claim:
                 response.success, response.message = self.gate.claim(index, claimant,
                                                                      time.monotonic())
@@ -443,11 +445,8 @@ class Driver(SkinNode):
             self.pressure_pubs[index].publish(array_message(segment.pressures, ACTUATOR_LABEL))
             self.applied_pubs[index].publish(array_message(segment.applied, ACTUATOR_LABEL))
             if self.truth_pubs and segment.true_curvature is not None:
-                truth = Vector3Stamped()
-                truth.header.stamp = stamp
-                truth.header.frame_id = f'{self.robot}/{self.segment_names[index]}/base'
-                truth.vector.x, truth.vector.y = segment.true_curvature
-                self.truth_pubs[index].publish(truth)
+                self.truth_pubs[index].publish(curvature_message(
+                    stamp, self.truth_frames[index], segment.true_curvature))
 
     # --- diagnostics --------------------------------------------------------------------------
     def cycle_rate(self) -> float:
@@ -470,7 +469,7 @@ class Driver(SkinNode):
             counts = {c.value: n for c, n in self.condition_counts.items()}
             problems = list(self.segment_problems)
             connections = self.reconnects
-        device = Status(subject_name(self, f'{self.robot}/device'), self.backend.name)
+        device = Status(subject_name(self, self.names.label(DEVICE_SUBJECT)), self.backend.name)
         if not connected:
             device.report(Level.ERROR, f'device fault: {fault}' if fault else 'not connected')
         elif fault_age < FAULT_HOLD:
@@ -492,7 +491,8 @@ class Driver(SkinNode):
         owners = self.gate.owners()
         for index, name in enumerate(self.segment_names):
             state = self.gate.segments[index]
-            status = Status(subject_name(self, f'{self.robot}/{name}'), self.backend.name)
+            status = Status(subject_name(self, self.names.segment(name).label),
+                            self.backend.name)
             if problems[index]:
                 status.report(Level.ERROR, f'vented: {problems[index]}')
             if state.timed_out:

@@ -28,6 +28,7 @@ import threading
 
 from skin_driver.backend import Reading, SegmentReading
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
+from skin_ros.names import PRESSURE_COMMAND
 
 #: Counts a sensor board can report, IC: a u16 whose top value means "did not answer". A board
 #: that answers 0 is dead or disconnected, which the estimator names; that stays a reading.
@@ -103,14 +104,15 @@ class CommandGate:
     def check(self, values: Sequence[float]) -> str | None:
         """Return why ``values`` is not an acceptable command, or None when it is."""
         if len(values) != 4:
-            return f'pressure/command must have 4 values [p1, p2, p3, p4] in Pa, got {len(values)}'
+            return (f'{PRESSURE_COMMAND} must have 4 values [p1, p2, p3, p4] in Pa, got '
+                    f'{len(values)}')
         for index, value in enumerate(values):
             if not math.isfinite(value):
-                return f'pressure/command[{index}] must be finite (Pa), got {value}'
+                return f'{PRESSURE_COMMAND}[{index}] must be finite (Pa), got {value}'
             if value < 0.0:
-                return f'pressure/command[{index}] = {value:g} Pa is negative (gauge, >= 0 Pa)'
+                return f'{PRESSURE_COMMAND}[{index}] = {value:g} Pa is negative (gauge, >= 0 Pa)'
             if value > self._max_pressure:
-                return (f'pressure/command[{index}] = {value:g} Pa exceeds max_pressure '
+                return (f'{PRESSURE_COMMAND}[{index}] = {value:g} Pa exceeds max_pressure '
                         f'{self._max_pressure:g} Pa')
         return None
 

@@ -17,11 +17,21 @@ from skin_driver.driver import Driver, DriverParameters, make_backend
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig
 from skin_ros.diagnostics import Level, level_of, status_values
+from skin_ros.names import (
+    DEVICE_SUBJECT,
+    DIAGNOSTICS,
+    RobotNames,
+    SegmentNames,
+    status_name,
+)
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
 
 ros = pytest.fixture(open_ros, name='ros')
-NS = '/skin/seg0'
+SEG = SegmentNames('skin', 'seg0')
+ROBOT = RobotNames('skin')
+LEARNER = SEG.node('learner')
+CONTROLLER = SEG.node('controller')
 COMMAND = [0.0, 0.0, 0.0, 80e3]
 
 
@@ -98,12 +108,12 @@ class Rig:
                                      backend_factory=factory))
         node = ros.helper
         self.diagnostics: list[DiagnosticArray] = []
-        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append, 10)
         self.owners: list[str] = []
-        node.create_subscription(String, f'{NS}/actuation/owner',
+        node.create_subscription(String, SEG.owner,
                                  lambda m: self.owners.append(m.data), LATCHED_QOS)
-        self.command_pub = node.create_publisher(Float64MultiArray, f'{NS}/pressure/command', 10)
-        self.claim_client = node.create_client(ClaimActuation, f'{NS}/actuation/claim')
+        self.command_pub = node.create_publisher(Float64MultiArray, SEG.pressure_command, 10)
+        self.claim_client = node.create_client(ClaimActuation, SEG.claim)
 
     @property
     def plant(self):
@@ -123,14 +133,14 @@ class Rig:
     def device_status(self):
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name == 'driver: skin/device':
+                if status.name == status_name('driver', ROBOT.label(DEVICE_SUBJECT)):
                     return status
         return None
 
     def segment_status(self):
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name == 'driver: skin/seg0':
+                if status.name == status_name('driver', SEG.label):
                     return status
         return None
 
@@ -245,7 +255,7 @@ def test_implausible_measured_pressure_vents_the_segment_until_it_clears(ros, re
     assert 'implausible measured pressure on a1: -2.14748e+09 Pa' in status.message
     assert rig.setpoint() == 0.0
     measured = []
-    ros.helper.create_subscription(Float64MultiArray, f'{NS}/pressure/measured',
+    ros.helper.create_subscription(Float64MultiArray, SEG.pressure_measured,
                                    lambda m: measured.append(list(m.data)), 10)
     assert ros.spin_until(lambda: len(measured) > 2, 2.0)
     assert all(m[0] != m[0] for m in measured[1:])  # published as NaN, never as a value
@@ -316,20 +326,20 @@ def test_a_late_cycle_does_not_slow_the_simulated_plant(ros):
 
 def test_claims_are_granted_refused_released_and_lapse(ros):
     rig = Rig(ros)
-    first = rig.claim('/skin/seg0/learner')
-    assert first.success and first.owner == '/skin/seg0/learner'
-    assert rig.claim('/skin/seg0/learner').success  # the holder may claim again
-    refused = rig.claim('/skin/seg0/controller')
-    assert not refused.success and 'held by /skin/seg0/learner' in refused.message
-    assert not rig.claim('/skin/seg0/controller', claim=False).success
-    assert ros.spin_until(lambda: rig.owners and rig.owners[-1] == '/skin/seg0/learner', 2.0)
-    assert rig.claim('/skin/seg0/learner', claim=False).success
+    first = rig.claim(LEARNER)
+    assert first.success and first.owner == LEARNER
+    assert rig.claim(LEARNER).success  # the holder may claim again
+    refused = rig.claim(CONTROLLER)
+    assert not refused.success and f'held by {LEARNER}' in refused.message
+    assert not rig.claim(CONTROLLER, claim=False).success
+    assert ros.spin_until(lambda: rig.owners and rig.owners[-1] == LEARNER, 2.0)
+    assert rig.claim(LEARNER, claim=False).success
     assert ros.spin_until(lambda: rig.owners[-1] == '', 2.0)
     bad = rig.claim('controller')
     assert not bad.success and 'fully qualified node name' in bad.message
     # A holder that never commands (it died) loses the claim after command_timeout.
-    assert rig.claim('/skin/seg0/controller').success
-    assert ros.spin_until(lambda: rig.owners[-1] == '/skin/seg0/controller', 2.0)
+    assert rig.claim(CONTROLLER).success
+    assert ros.spin_until(lambda: rig.owners[-1] == CONTROLLER, 2.0)
     assert ros.spin_until(lambda: rig.owners[-1] == '', 3.0)
     assert rig.driver.gate.segments[0].lapses == 1
 
@@ -338,12 +348,12 @@ def test_estop_revokes_every_claim(ros):
     from std_srvs.srv import Trigger
 
     rig = Rig(ros)
-    assert rig.claim('/skin/seg0/controller').success
+    assert rig.claim(CONTROLLER).success
     assert rig.command_until(COMMAND, lambda: rig.setpoint() > 0.0)
-    estop = ros.helper.create_client(Trigger, '/skin/estop')
+    estop = ros.helper.create_client(Trigger, ROBOT.estop)
     assert ros.spin_until(estop.service_is_ready, 5.0)
     future = estop.call_async(Trigger.Request())
     assert ros.spin_until(future.done, 5.0)
     assert ros.spin_until(lambda: rig.owners[-1] == '' and rig.setpoint() == 0.0, 2.0)
-    refused = rig.claim('/skin/seg0/controller')
+    refused = rig.claim(CONTROLLER)
     assert not refused.success and 'estop latched' in refused.message

@@ -7,6 +7,7 @@ import pytest
 from skin_driver.backend import Reading, SegmentReading
 from skin_driver.safety import CommandGate, SetpointTracking
 from skin_model.pressures import VENTED
+from skin_ros.names import PRESSURE_COMMAND
 
 MAX = 172368.925
 
@@ -29,9 +30,9 @@ def test_valid_command_passes_until_the_watchdog_vents():
 @pytest.mark.parametrize(('values', 'fragment'), [
     ([1.0, 2.0, 3.0], 'must have 4 values'),
     ([1.0, 2.0, 3.0, 4.0, 5.0], 'must have 4 values'),
-    ([math.nan, 0.0, 0.0, 0.0], 'pressure/command[0] must be finite'),
-    ([0.0, math.inf, 0.0, 0.0], 'pressure/command[1] must be finite'),
-    ([0.0, 0.0, -1.0, 0.0], 'pressure/command[2] = -1 Pa is negative'),
+    ([math.nan, 0.0, 0.0, 0.0], f'{PRESSURE_COMMAND}[0] must be finite'),
+    ([0.0, math.inf, 0.0, 0.0], f'{PRESSURE_COMMAND}[1] must be finite'),
+    ([0.0, 0.0, -1.0, 0.0], f'{PRESSURE_COMMAND}[2] = -1 Pa is negative'),
     ([0.0, 0.0, 0.0, 2e5], 'exceeds max_pressure'),
 ])
 def test_bad_command_is_refused_whole_and_the_last_valid_one_stays(values, fragment):
