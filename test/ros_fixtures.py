@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_interfaces.srv import ClaimActuation
+from skin_ros.names import SegmentNames
 from skin_ros.qos import OWNER_QOS
 
 
@@ -104,6 +105,10 @@ class Heartbeat:
         self._stop.set()
 
 
+#: The packaged default experiment's segment.
+DEFAULT_SEGMENT = SegmentNames('skin', 'seg0')
+
+
 class StandInDriver:
     """
     The driver's side of a segment's actuators, for tier-2 tests of nodes that command them.
@@ -114,17 +119,17 @@ class StandInDriver:
     ``actuation/owner``, and records every ``pressure/command`` with its arrival time.
     """
 
-    def __init__(self, ros: Ros, namespace: str = '/skin/seg0', claims: bool = True) -> None:
+    def __init__(self, ros: Ros, segment: SegmentNames = DEFAULT_SEGMENT,
+                 claims: bool = True) -> None:
         node = ros.helper
         self.holder = ''
         self.claims: list[tuple[str, bool]] = []
         self.commands: list[tuple[float, list[float]]] = []  # (monotonic s, Pa)
         self.command = [0.0] * 4  # the latest, Pa
-        self._owner_pub = node.create_publisher(String, f'{namespace}/actuation/owner',
-                                                OWNER_QOS)
+        self._owner_pub = node.create_publisher(String, segment.owner, OWNER_QOS)
         if claims:  # False: a driver that does not arbitrate (its claim service is absent)
-            node.create_service(ClaimActuation, f'{namespace}/actuation/claim', self._on_claim)
-        node.create_subscription(Float64MultiArray, f'{namespace}/pressure/command',
+            node.create_service(ClaimActuation, segment.claim, self._on_claim)
+        node.create_subscription(Float64MultiArray, segment.pressure_command,
                                  self._on_command, 100)
         self.heartbeat = Heartbeat(self._owner_pub)  # the driver's sign of life
         self.give_to('')

@@ -28,9 +28,20 @@ from skin_model.estimation import (
 from skin_model.filters import DEFAULT_ALPHA, ExponentialFilter
 from skin_model.geometry import RestGeometry
 from skin_model.kinematics import STRETCH_THRESHOLD
+from skin_model.segment_model import Geometry
 from skin_model.skin import SENSOR_NAMES
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, SENSOR_LABEL
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.messages import curvature_message, fill_geometry, geometry_message
+from skin_ros.names import (
+    CLOCK,
+    CURVATURE,
+    GEOMETRY,
+    LEARN_GEOMETRY,
+    PRESSURE_MEASURED,
+    SENSORS_LENGTH,
+    SENSORS_RAW,
+)
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
@@ -99,14 +110,14 @@ class Estimator(SkinNode):
 
         self.sample_time = SampleTime(self)
         topic = self.segment.topic
-        self.length_pub = self.create_publisher(Float64MultiArray, topic('sensors/length'),
+        self.length_pub = self.create_publisher(Float64MultiArray, topic(SENSORS_LENGTH),
                                                 STREAM_PUBLISHER_QOS)
-        self.curvature_pub = self.create_publisher(Vector3Stamped, topic('curvature'),
+        self.curvature_pub = self.create_publisher(Vector3Stamped, topic(CURVATURE),
                                                    STREAM_PUBLISHER_QOS)
-        self.geometry_pub = self.create_publisher(SegmentGeometry, topic('geometry'),
+        self.geometry_pub = self.create_publisher(SegmentGeometry, topic(GEOMETRY),
                                                   LATCHED_QOS)
         # rclpy's annotation omits the (message, info) callback it supports.
-        self.create_subscription(Float64MultiArray, topic('sensors/raw'),
+        self.create_subscription(Float64MultiArray, topic(SENSORS_RAW),
                                  self._on_raw, STREAM_QOS)  # type: ignore[arg-type]
         # Only a rest measurement reads the measured pressures (an actuated segment fails it): a
         # subscription beside it would wake the node again right after each curvature, when
@@ -118,7 +129,7 @@ class Estimator(SkinNode):
         self._follow_pressures()
         # The service is a coroutine that awaits samples: its group must not exclude the
         # subscriptions (a mutually exclusive group stays held while a coroutine waits).
-        self.create_service(LearnGeometry, topic('learn_geometry'), self._learn_geometry,
+        self.create_service(LearnGeometry, topic(LEARN_GEOMETRY), self._learn_geometry,
                             callback_group=ReentrantCallbackGroup())
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
 
@@ -132,7 +143,7 @@ class Estimator(SkinNode):
         self._geometry_note = 'measuring at start-up once readings arrive'
         self.get_logger().info(
             f'segment {self.segment.label} ({self.segment.experiment.source}), '
-            f'topics under {self.resolve_topic_name(topic("curvature")).rsplit("/", 1)[0]}/'
+            f'topics under {self.resolve_topic_name(topic(CURVATURE)).rsplit("/", 1)[0]}/'
         )
 
     def _now(self) -> float:
@@ -165,19 +176,16 @@ class Estimator(SkinNode):
             counts = array_values(msg, SENSOR_LABEL, len(SENSOR_NAMES), 'IC')
         except ValueError as error:
             # Malformed input is refused whole: nothing of it is estimated or published.
-            self._bad_input = f'sensors/raw refused: {error}'
-            self.refusals.refuse('sensors/raw', str(error))
+            self._bad_input = f'{SENSORS_RAW} refused: {error}'
+            self.refusals.refuse(SENSORS_RAW, str(error))
             return
         self._bad_input = ''
         estimate = self.pipeline.update(counts, now)
         self._last = estimate
         # Curvature first: a controller waits on it; the lengths are for the record.
         if estimate.curvature is not None:
-            msg_out = Vector3Stamped()
-            msg_out.header.stamp = arrival.to_msg()
-            msg_out.header.frame_id = self.segment.frame_id
-            msg_out.vector.x, msg_out.vector.y = estimate.curvature
-            self.curvature_pub.publish(msg_out)
+            self.curvature_pub.publish(curvature_message(
+                arrival.to_msg(), self.segment.frame_id, estimate.curvature))
             yield_to_readers()
             self._published += 1
         else:
@@ -192,7 +200,7 @@ class Estimator(SkinNode):
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self.refusals.refuse('pressure/measured', str(error))
+            self.refusals.refuse(PRESSURE_MEASURED, str(error))
             return
         self.measurements.pressures(values)
         self._pressures_seen = True
@@ -211,7 +219,7 @@ class Estimator(SkinNode):
                   or self._requests > 0)
         if wanted and self._pressure_subscription is None:
             self._pressure_subscription = self.create_subscription(
-                Float64MultiArray, self.segment.topic('pressure/measured'), self._on_pressure,
+                Float64MultiArray, self.segment.topic(PRESSURE_MEASURED), self._on_pressure,
                 STREAM_QOS)
             self._pressures_seen = False
         elif not wanted and self._pressure_subscription is not None:
@@ -233,11 +241,9 @@ class Estimator(SkinNode):
     def _set_geometry(self, geometry: RestGeometry) -> None:
         self.pipeline.geometry = geometry
         self._geometry_note = ''
-        msg = SegmentGeometry()
-        msg.header.stamp = self.sample_time.now().to_msg()
-        msg.header.frame_id = self.segment.frame_id
-        _fill_geometry(msg, geometry, self._offset())
-        self.geometry_pub.publish(msg)
+        self.geometry_pub.publish(geometry_message(
+            Geometry.of(geometry, self._offset()), self.sample_time.now().to_msg(),
+            self.segment.frame_id))
         rest = ', '.join(f'{x * 1e3:.2f}' for x in geometry.rest_lengths)
         self.get_logger().info(
             f'geometry: r = {geometry.radius * 1e3:.2f} mm, '
@@ -267,7 +273,7 @@ class Estimator(SkinNode):
                 f'{self.settings.values.geometry_duration:g} s), got {duration} s; '
                 'nothing measured'
             )
-            self.refusals.refuse('learn_geometry', response.message)
+            self.refusals.refuse(LEARN_GEOMETRY, response.message)
             return response
         duration = duration or self.settings.values.geometry_duration
         # One measurement at a time: wait for a running one (the start-up one, or another
@@ -291,7 +297,7 @@ class Estimator(SkinNode):
         geometry = outcome.geometry
         if geometry is not None:
             response.success = True
-            _fill_geometry(response, geometry, self._offset())
+            fill_geometry(response, Geometry.of(geometry, self._offset()))
             response.message = (
                 f'measured over {duration:g} s: r = {geometry.radius * 1e3:.2f} mm, '
                 f'l_seg = {geometry.length * 1e3:.2f} mm'
@@ -329,7 +335,7 @@ class Estimator(SkinNode):
         elif problems:
             status.report(Level.WARN, 'curvature from the sane sensors; ' + '; '.join(problems))
         if not self.sample_time.now().nanoseconds:
-            status.report(Level.WARN, 'use_sim_time: waiting for /clock; sensors/raw not used')
+            status.report(Level.WARN, f'use_sim_time: waiting for {CLOCK}; {SENSORS_RAW} not used')
         geometry = self.geometry
         status.set(
             curvature_published=self._published,
@@ -351,15 +357,6 @@ class Estimator(SkinNode):
             )
         self._published = self._withheld = 0
         return [status]
-
-
-def _fill_geometry(
-    msg: SegmentGeometry | LearnGeometry.Response, geometry: RestGeometry, offset: float
-) -> None:
-    msg.radius = geometry.radius
-    msg.length = geometry.length
-    msg.rest_lengths = [float(x) for x in geometry.rest_lengths]
-    msg.curvature_offset = offset
 
 
 def main() -> None:

@@ -46,9 +46,10 @@ from skin_model.learning import (
     StepFinished,
     StepStarted,
 )
+from skin_model.segment_model import Geometry, Model, Stiffness, StiffnessSource
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_values, curvature_values, nanoseconds_of
+from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
 from skin_ros.diagnostics import (
     DiagnosticsPublisher,
     Level,
@@ -57,12 +58,22 @@ from skin_ros.diagnostics import (
     Status,
     subject_name,
 )
+from skin_ros.messages import curvature_values, geometry_of, model_message
+from skin_ros.names import (
+    CURVATURE,
+    DIAGNOSTICS,
+    GEOMETRY,
+    LEARN_STIFFNESS,
+    MODEL,
+    OWNER,
+    PRESSURE_MEASURED,
+)
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.sample_time import SampleTime
-from skin_ros.segment import OWNER_TOPIC, segment_context, SegmentParameters
+from skin_ros.segment import segment_context, SegmentParameters
 
 _SETTLE = SettleCriteria()
 
@@ -139,14 +150,6 @@ class LearnerParameters(SegmentParameters):
                                 self.stale_timeout)
 
 
-@dataclass(frozen=True)
-class _Geometry:
-    radius: float
-    length: float
-    rest_lengths: tuple[float, ...]
-    curvature_offset: float
-
-
 @dataclass
 class _Goal:
     """The running goal: its handle, its sequence and the Future its coroutine awaits."""
@@ -154,20 +157,6 @@ class _Goal:
     handle: ServerGoalHandle
     sequence: LearningSequence
     done: Future
-
-
-def _geometry_problem(msg: SegmentGeometry) -> str:
-    """Return what is wrong with a geometry message, naming the field and unit ('' = nothing)."""
-    for name in ('radius', 'length'):
-        value = getattr(msg, name)
-        if not (math.isfinite(value) and value > 0.0):
-            return f'{name} must be a finite number > 0 m, got {value}'
-    if not math.isfinite(msg.curvature_offset):
-        return f'curvature_offset must be finite (1/m), got {msg.curvature_offset}'
-    rest = list(msg.rest_lengths)
-    if not all(math.isfinite(v) for v in rest):
-        return f'rest_lengths must be finite (m), got {rest[:8]}'
-    return ''
 
 
 class Learner(SkinNode):
@@ -178,24 +167,24 @@ class Learner(SkinNode):
         self.segment = segment_context(self, values)
         topic = self.segment.topic
         self.actuation = ActuationClient(self, self.segment, on_lost=self._on_lost)
-        self.model_pub = self.create_publisher(SegmentModel, topic('model'), LATCHED_QOS)
-        self.curvature_topic = self.resolve_topic_name(topic('curvature'))
-        self.create_subscription(Vector3Stamped, topic('curvature'), self._on_curvature,
+        self.model_pub = self.create_publisher(SegmentModel, topic(MODEL), LATCHED_QOS)
+        self.curvature_topic = self.resolve_topic_name(topic(CURVATURE))
+        self.create_subscription(Vector3Stamped, topic(CURVATURE), self._on_curvature,
                                  STREAM_QOS)
         # rclpy's annotation omits the (message, info) callback it supports.
-        self.create_subscription(Float64MultiArray, topic('pressure/measured'),
+        self.create_subscription(Float64MultiArray, topic(PRESSURE_MEASURED),
                                  self._on_pressure, STREAM_QOS)  # type: ignore[arg-type]
         #: Samples are timed by the stream they came in, not by when they are handled: a
         #: learner that falls behind judges settling on the same times, and so does a replay.
         self.sample_time = SampleTime(self)
-        self.create_subscription(SegmentGeometry, topic('geometry'), self._on_geometry,
+        self.create_subscription(SegmentGeometry, topic(GEOMETRY), self._on_geometry,
                                  LATCHED_QOS)
         self._server = ActionServer(
             self,
             LearnStiffness,
-            topic('learn_stiffness'),
+            topic(LEARN_STIFFNESS),
             # rclpy would swallow an exception of the goal's coroutine: it stops the node.
-            execute_callback=self.fail_on_exception('learn_stiffness', self._execute),
+            execute_callback=self.fail_on_exception(LEARN_STIFFNESS, self._execute),
             goal_callback=self._on_goal,
             cancel_callback=self._on_cancel,
             # The goal callback awaits the driver's grant and the goal runs as a coroutine
@@ -208,9 +197,9 @@ class Learner(SkinNode):
 
         #: The streams as last heard, on the ROS clock: goals need them fresh.
         self.readings = Readings()
-        self.geometry: _Geometry | None = None
-        self.learned: tuple[float, float, int] | None = None  # K_b, std, samples
-        self.learned_at: _Geometry | None = None
+        self.geometry: Geometry | None = None
+        self.learned: Stiffness | None = None
+        self.learned_at: Geometry | None = None
         self._busy = False  # a goal is being claimed for, accepted or running
         self._goal: _Goal | None = None
         self._closing = False  # shutdown() ran: the node is going away
@@ -219,7 +208,7 @@ class Learner(SkinNode):
         self._last_result = ''
         self.get_logger().info(
             f'segment {self.segment.label}: learn_stiffness at '
-            f'{self.resolve_topic_name(topic("learn_stiffness"))}'
+            f'{self.resolve_topic_name(topic(LEARN_STIFFNESS))}'
         )
 
     def _now(self) -> float:
@@ -239,7 +228,7 @@ class Learner(SkinNode):
             # A bend beyond 1/r would be a stiffness sample of a broken estimate.
             kx, ky = curvature_values(msg, self.segment.spec.radius)
         except ValueError as error:
-            self.refusals.refuse('curvature', str(error))
+            self.refusals.refuse(CURVATURE, str(error))
             return
         # The estimator stamps each curvature with its raw sample's time; unstamped, the clock.
         stamp = nanoseconds_of(msg.header.stamp)
@@ -252,7 +241,7 @@ class Learner(SkinNode):
         try:
             values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self.refusals.refuse('pressure/measured', str(error))
+            self.refusals.refuse(PRESSURE_MEASURED, str(error))
             return
         arrival = self.sample_time.of(info)
         if arrival is None:
@@ -274,12 +263,11 @@ class Learner(SkinNode):
             self._handle(self._goal.sequence.abort(self._now(), printable(reason)))
 
     def _on_geometry(self, msg: SegmentGeometry) -> None:
-        problem = _geometry_problem(msg)
+        geometry = geometry_of(msg)
+        problem = geometry.problem()
         if problem:
-            self.refusals.refuse('geometry', f'{problem}; the previous geometry stands')
+            self.refusals.refuse(GEOMETRY, f'{problem}; the previous geometry stands')
             return
-        geometry = _Geometry(msg.radius, msg.length, tuple(msg.rest_lengths),
-                             msg.curvature_offset)
         learned_at = self.learned_at
         if self.learned is not None and learned_at is not None and not same_segment(
             learned_at.radius, learned_at.length, geometry.radius, geometry.length
@@ -347,22 +335,11 @@ class Learner(SkinNode):
         geometry = self.geometry
         if geometry is None:
             return
-        msg = SegmentModel()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.segment.frame_id
-        msg.radius = geometry.radius
-        msg.length = geometry.length
-        msg.rest_lengths = [float(x) for x in geometry.rest_lengths]
-        msg.curvature_offset = geometry.curvature_offset
-        if self.learned is None:
-            msg.bending_stiffness = self.segment.spec.bending_stiffness
-            msg.bending_stiffness_std = 0.0
-            msg.stiffness_samples = 0
-            msg.stiffness_source = SegmentModel.CONFIGURED
-        else:
-            msg.bending_stiffness, msg.bending_stiffness_std, msg.stiffness_samples = self.learned
-            msg.stiffness_source = SegmentModel.LEARNED
-        self.model_pub.publish(msg)
+        stiffness = (self.learned if self.learned is not None
+                     else Stiffness(self.segment.spec.bending_stiffness))
+        self.model_pub.publish(model_message(Model(geometry, stiffness),
+                                             self.get_clock().now().to_msg(),
+                                             self.segment.frame_id))
 
     # --- the action ---------------------------------------------------------------------------
     def _reject(self, reason: str) -> GoalResponse:
@@ -379,10 +356,10 @@ class Learner(SkinNode):
         now = self._now()
         stale = self.params.values.stale_timeout
         if self.readings.pressure_age(now) > stale:
-            return f'no pressure/measured in the last {stale:g} s: is the driver running?'
+            return f'no {PRESSURE_MEASURED} in the last {stale:g} s: is the driver running?'
         if self.readings.curvature_age(now) > stale:
-            return (f'no curvature in the last {stale:g} s: the estimator is not publishing it '
-                    '(see /diagnostics)')
+            return (f'no {CURVATURE} in the last {stale:g} s: the estimator is not publishing it '
+                    f'(see {DIAGNOSTICS})')
         return ''
 
     async def _on_goal(self, goal: LearnStiffness.Goal) -> GoalResponse:
@@ -451,7 +428,8 @@ class Learner(SkinNode):
             await self.actuation.release_confirmed()
             if finished.outcome is Outcome.SUCCEEDED and finished.result.statistics is not None:
                 stats = finished.result.statistics
-                self.learned = (stats.mean, stats.std, stats.count)
+                self.learned = Stiffness(stats.mean, stats.std, stats.count,
+                                         StiffnessSource.LEARNED)
                 self.learned_at = geometry
                 self._publish_model()
                 goal_handle.succeed()
@@ -474,7 +452,7 @@ class Learner(SkinNode):
         status = Status(subject_name(self, label), label)
         blocked = self._blocked()
         if not blocked and self.actuation.held_by_other():
-            blocked = f'the actuators are held by {self.actuation.owner} ({OWNER_TOPIC})'
+            blocked = f'the actuators are held by {self.actuation.owner} ({OWNER})'
         # The readiness says whether a goal would be accepted now, and why not.
         status.readiness(Readiness.blocked(blocked) if blocked else Readiness.now())
         if self._busy:
@@ -491,9 +469,9 @@ class Learner(SkinNode):
             owner=self.actuation.owner,
             holding=self.actuation.holding,
             stiffness_source='configured' if learned is None else 'learned',
-            bending_stiffness=learned[0] if learned else self.segment.spec.bending_stiffness,
-            bending_stiffness_std=learned[1] if learned else 0.0,
-            stiffness_samples=learned[2] if learned else 0,
+            bending_stiffness=learned.value if learned else self.segment.spec.bending_stiffness,
+            bending_stiffness_std=learned.std if learned else 0.0,
+            stiffness_samples=learned.samples if learned else 0,
             last_result=self._last_result,
             last_rejection=self._last_rejection,
         )

@@ -17,6 +17,7 @@ from skin_model import defaults
 from skin_model.geometry import horizontal_length
 from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
+from skin_ros.names import CLOCK, DIAGNOSTICS, RobotNames, SegmentNames, SENSORS_RAW
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
@@ -24,7 +25,7 @@ SKIN = defaults.paper_skin()
 R = 0.0175
 L = 0.100
 ros = pytest.fixture(open_ros, name='ros')
-NS = '/skin/seg0'
+SEG = SegmentNames('skin', 'seg0')
 FAST = {'geometry_duration': 0.2, 'min_geometry_samples': 5}
 
 
@@ -43,21 +44,21 @@ def rest_lengths(kx=0.0, ky=0.0):
 class Feed:
     """Publish synthetic raw samples at about 100 Hz and collect the estimator's outputs."""
 
-    def __init__(self, ros, namespace=NS):
+    def __init__(self, ros, names=SEG):
         node = ros.helper
         self.ros = ros
-        self.raw_pub = node.create_publisher(Float64MultiArray, f'{namespace}/sensors/raw', 10)
+        self.raw_pub = node.create_publisher(Float64MultiArray, names.sensors_raw, 10)
         self.curvature = []
         self.lengths = []
         self.geometry = []
         self.diagnostics = []
-        node.create_subscription(Vector3Stamped, f'{namespace}/curvature', self.curvature.append,
+        node.create_subscription(Vector3Stamped, names.curvature, self.curvature.append,
                                  10)
-        node.create_subscription(Float64MultiArray, f'{namespace}/sensors/length',
+        node.create_subscription(Float64MultiArray, names.sensors_length,
                                  self.lengths.append, 10)
-        node.create_subscription(SegmentGeometry, f'{namespace}/geometry', self.geometry.append,
+        node.create_subscription(SegmentGeometry, names.geometry, self.geometry.append,
                                  LATCHED_QOS)
-        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append, 10)
 
     def send(self, lengths, duration, label='sensor'):
         ticks = int(duration / 0.01)
@@ -132,7 +133,7 @@ def test_geometry_curvature_and_insane_readings(ros):
     offset = SKIN.slack / (geometry.length * geometry.radius)
     assert geometry.curvature_offset == pytest.approx(offset, rel=1e-12)
     assert offset == pytest.approx(0.4, abs=1e-3)
-    assert geometry.header.frame_id == 'skin/seg0/base'
+    assert geometry.header.frame_id == SEG.frame
 
     # A bend about y stretches sensor 1: kappa_y = strain / r, plus the offset.
     feed.curvature.clear()
@@ -141,7 +142,7 @@ def test_geometry_curvature_and_insane_readings(ros):
     last = feed.curvature[-1]
     assert last.vector.y == pytest.approx(3.0 + offset, abs=1e-6)
     assert last.vector.x == 0.0 and last.vector.z == 0.0
-    assert last.header.frame_id == 'skin/seg0/base'
+    assert last.header.frame_id == SEG.frame
     assert list(feed.lengths[-1].data)[:4] == pytest.approx(rest_lengths(ky=3.0)[:4], abs=1e-9)
 
     # Sensor 1 (the one that tells this bend) dies: kappa_y unobservable, nothing published.
@@ -189,7 +190,7 @@ def test_stale_readings_stop_curvature_and_say_so(ros):
     # loaded machine they did): from the stale report on there are none.
     heard = len(feed.curvature)
     status = feed.estimator_status()
-    assert status.message.startswith('no curvature: stale: no sensors/raw for ')
+    assert status.message.startswith(f'no curvature: stale: no {SENSORS_RAW} for ')
     assert 'stale_timeout 0.2 s' in status.message
     ros.spin_for(0.5)  # more than two stale_timeouts: nothing may come
     assert len(feed.curvature) == heard
@@ -199,7 +200,7 @@ def test_learn_geometry_service(ros):
     ros.make(Estimator, FAST)
     feed = Feed(ros)
     assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
-    client = ros.helper.create_client(LearnGeometry, f'{NS}/learn_geometry')
+    client = ros.helper.create_client(LearnGeometry, SEG.learn_geometry)
     assert ros.spin_until(client.service_is_ready, 5.0)
 
     def call(duration, lengths):
@@ -235,9 +236,9 @@ def test_measured_pressures_are_taken_only_while_measuring(ros):
     from skin_estimation.estimator import PRESSURE_WAIT
     node = ros.make(Estimator, FAST)
     feed = Feed(ros)
-    topic = f'{NS}/pressure/measured'
+    topic = SEG.pressure_measured
     pressures = ros.helper.create_publisher(Float64MultiArray, topic, 10)
-    client = ros.helper.create_client(LearnGeometry, f'{NS}/learn_geometry')
+    client = ros.helper.create_client(LearnGeometry, SEG.learn_geometry)
 
     def own():
         return [s for s in node.subscriptions if s.topic_name == topic]
@@ -299,15 +300,17 @@ def test_namespace_gives_relative_names_and_the_segment(ros, tmp_path):
         '  - {name: seg0, skin: paper_2019, material: dragon_skin_10_slow}\n'
         '  - {name: seg1, skin: paper_2019, material: smooth_sil_935}\n'
     )
-    node = ros.make(Estimator, {'config': str(config), **FAST}, namespace='/arm/seg1')
+    arm = RobotNames('arm')
+    node = ros.make(Estimator, {'config': str(config), **FAST},
+                    namespace=arm.segment('seg1').namespace)
     assert node.segment.spec.name == 'seg1'
     assert node.segment.spec.material.name == 'smooth_sil_935'
-    feed = Feed(ros, namespace='/arm/seg1')
+    feed = Feed(ros, arm.segment('seg1'))
     assert feed.until(rest_lengths(), lambda: feed.geometry, 10.0)
-    assert feed.geometry[-1].header.frame_id == 'arm/seg1/base'
+    assert feed.geometry[-1].header.frame_id == arm.segment('seg1').frame
     # Outside a namespace, absolute names of the configured robot and segment.
     other = ros.make(Estimator, {'config': str(config), 'segment': 'seg0'})
-    assert other.segment.prefix == '/arm/seg0/'
+    assert other.segment.prefix == f'{arm.segment("seg0").namespace}/'
 
 
 def test_on_sim_time_samples_wait_for_the_clock(ros):
@@ -320,9 +323,9 @@ def test_on_sim_time_samples_wait_for_the_clock(ros):
     feed.send(rest_lengths(), 0.5)
     assert feed.lengths == [] and node._waiting_for_clock > 0  # no time: nothing estimated
     assert ros.spin_until(lambda: (s := feed.estimator_status()) is not None
-                          and 'waiting for /clock' in s.message, 3.0)
+                          and f'waiting for {CLOCK}' in s.message, 3.0)
     assert int(status_values(feed.estimator_status())['samples_before_clock']) > 0
-    clock = ros.helper.create_publisher(Clock, '/clock', 10)
+    clock = ros.helper.create_publisher(Clock, CLOCK, 10)
     clock.publish(Clock(clock=Time(sec=100)))
     assert feed.until(rest_lengths(), lambda: len(feed.lengths) > 5, 5.0)
     assert node.sample_time.now().nanoseconds >= 100 * 10**9

@@ -19,13 +19,23 @@ from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model import defaults
 from skin_model.learning import bend_direction
+from skin_model.segment_model import Geometry
 from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import Level, level_of, parse_bool, status_values
+from skin_ros.messages import curvature_message, geometry_message
+from skin_ros.names import (
+    CLOCK,
+    DIAGNOSTICS,
+    LEARN_STIFFNESS,
+    OWNER,
+    PRESSURE_MEASURED,
+    SegmentNames,
+)
 from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')
-NS = '/skin/seg0'
+SEG = SegmentNames('skin', 'seg0')
 R = 0.0175
 L = 0.100
 TRUE_KB = 0.080  # N m^2
@@ -52,27 +62,26 @@ class StaticSegment(StandInDriver):
         self.curvature = True  # the estimator publishes curvature
         #: None: no /clock; else the sim time (s) published, and what it advances per tick.
         self.sim_clock = sim_clock
-        node.create_subscription(String, f'{NS}/actuation/owner',
+        node.create_subscription(String, SEG.owner,
                                  lambda m: self.owner.append(m.data), LATCHED_QOS)
-        node.create_subscription(SegmentModel, f'{NS}/model', self.models.append, LATCHED_QOS)
-        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
-        self.pressure_pub = node.create_publisher(Float64MultiArray, f'{NS}/pressure/measured',
+        node.create_subscription(SegmentModel, SEG.model, self.models.append, LATCHED_QOS)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append, 10)
+        self.pressure_pub = node.create_publisher(Float64MultiArray, SEG.pressure_measured,
                                                   10)
-        self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
-        self.geometry_pub = node.create_publisher(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
-        super().__init__(ros, NS, claims=claims)
+        self.curvature_pub = node.create_publisher(Vector3Stamped, SEG.curvature, 10)
+        self.geometry_pub = node.create_publisher(SegmentGeometry, SEG.geometry, LATCHED_QOS)
+        super().__init__(ros, SEG, claims=claims)
         if sim_clock is not None:
-            self.clock_pub = node.create_publisher(Clock, '/clock', 10)
+            self.clock_pub = node.create_publisher(Clock, CLOCK, 10)
             self.now = sim_clock[0]
         node.create_timer(0.01, self._tick)
         if geometry:
             self.publish_geometry()
-        self.client = ActionClient(node, LearnStiffness, f'{NS}/learn_stiffness')
+        self.client = ActionClient(node, LearnStiffness, SEG.learn_stiffness)
 
     def publish_geometry(self, radius=R, length=L):
-        msg = SegmentGeometry(radius=radius, length=length, rest_lengths=[length] * 4,
-                              curvature_offset=1.5)
-        self.geometry_pub.publish(msg)
+        self.geometry_pub.publish(geometry_message(
+            Geometry(radius, length, (length,) * 4, 1.5), Time().to_msg(), SEG.frame))
 
     def _tick(self):
         if self.sim_clock is not None:
@@ -92,9 +101,7 @@ class StaticSegment(StandInDriver):
                 kx += kappa * dx
                 ky += kappa * dy
         if self.curvature:
-            msg = Vector3Stamped()
-            msg.vector.x, msg.vector.y = kx, ky
-            self.curvature_pub.publish(msg)
+            self.curvature_pub.publish(curvature_message(Time().to_msg(), SEG.frame, (kx, ky)))
 
     def send_goal(self, **fields):
         assert self.ros.spin_until(self.client.server_is_ready, 5.0)
@@ -147,7 +154,7 @@ def equilibrium(actuator, pressure):
 #: The stand-in does not creep: the only motion left once its regulators have filled is their
 #: first-order 45 ms approach (0.2 of the error per 10 ms), which the learner extrapolates.
 FAST = {'settle_window': 0.2, 'creep_time': 0.045}
-CONTROLLER = '/skin/seg0/controller'
+CONTROLLER = SEG.node('controller')
 VENTED = [0.0] * 4
 
 
@@ -210,7 +217,7 @@ def test_a_goal_is_refused_when_the_driver_refuses_the_claim(ros):
     # /diagnostics says a goal would be refused now, and why.
     values = segment.wait_status(lambda v: 'held by' in v['not_ready'])
     assert values['ready'] == 'false'
-    assert values['not_ready'] == f'the actuators are held by {CONTROLLER} (actuation/owner)'
+    assert values['not_ready'] == f'the actuators are held by {CONTROLLER} ({OWNER})'
     assert not segment.send_goal().accepted
     # The driver decided, and its reason is the rejection's.
     assert segment.claims == [(node.get_fully_qualified_name(), True)]
@@ -231,7 +238,7 @@ def test_a_goal_is_refused_without_a_driver_to_grant_the_actuators(ros):
     segment = StaticSegment(ros, claims=False)
     assert not segment.send_goal().accepted
     assert node._last_rejection == (
-        'the driver did not grant the actuators: no driver serves /skin/seg0/actuation/claim: '
+        f'the driver did not grant the actuators: no driver serves {SEG.claim}: '
         'is the driver running?')
     assert segment.commands == []
 
@@ -252,7 +259,7 @@ def test_a_short_sequence_learns_and_publishes_the_model(ros):
     other = segment.client.send_goal_async(LearnStiffness.Goal())
     assert ros.spin_until(other.done, 5.0)
     assert not other.result().accepted
-    assert 'another learn_stiffness goal is running' in node._last_rejection
+    assert f'another {LEARN_STIFFNESS} goal is running' in node._last_rejection
     response = segment.result(handle)
     result = response.result
     assert response.status == GoalStatus.STATUS_SUCCEEDED, result.message
@@ -319,7 +326,7 @@ def test_stale_readings_abort_and_vent(ros):
     segment.alive = False  # the driver goes away
     response = segment.result(handle, timeout=5.0)
     assert response.status == GoalStatus.STATUS_ABORTED
-    assert 'stale readings: no pressure/measured for' in response.result.message
+    assert f'stale readings: no {PRESSURE_MEASURED} for' in response.result.message
     assert 'vented' in response.result.message
     # The vent may still be on its way when the result arrives; the release follows it.
     assert ros.spin_until(lambda: segment.commands[-1][1] == VENTED, 1.0)
@@ -338,7 +345,7 @@ def test_the_goal_aborts_when_the_driver_takes_the_actuators_away(ros):
     response = segment.result(handle, timeout=5.0)
     assert response.status == GoalStatus.STATUS_ABORTED
     assert response.result.message == (
-        f'aborted after 1 of 12 steps: the driver gave the actuators of skin/seg0 to '
+        f'aborted after 1 of 12 steps: the driver gave the actuators of {SEG.label} to '
         f'{CONTROLLER}; vented, model unchanged')
     assert not node.actuation.holding and not node._busy
     # The learner sends nothing more: no command after the loss (those it had sent before it
@@ -375,7 +382,7 @@ def test_readiness_on_diagnostics(ros):
     assert handle.accepted
     values = segment.wait_status(lambda v: v['holding'] == 'true')
     assert values['ready'] == 'false'
-    assert values['not_ready'] == 'another learn_stiffness goal is running'
+    assert values['not_ready'] == f'another {LEARN_STIFFNESS} goal is running'
     assert values['owner'] == node.get_fully_qualified_name()
     assert values['state'].startswith('learning: ')
     assert level_of(segment.learner_status()) == Level.OK
@@ -392,7 +399,7 @@ def test_readiness_on_diagnostics(ros):
     assert values['last_result'].startswith('K_b = ')
     # The driver goes away: not ready, because the readings are stale.
     segment.alive = False
-    values = segment.wait_status(lambda v: 'pressure/measured' in v['not_ready'])
+    values = segment.wait_status(lambda v: PRESSURE_MEASURED in v['not_ready'])
     assert values['ready'] == 'false'
 
 
