@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
+from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -25,14 +26,29 @@ from skin_model.control import (
 )
 from skin_model.defaults import GENERALIZED_STIFFNESS
 from skin_model.scheduling import PeriodSchedule
+from skin_model.segment_model import Model, Stiffness, StiffnessSource
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, curvature_values
+from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
+from skin_ros.messages import curvature_message, curvature_values, model_message, model_of
+from skin_ros.names import (
+    CONTROLLER_ENABLE,
+    CONTROLLER_ERROR,
+    CONTROLLER_FEEDBACK,
+    CONTROLLER_FEEDFORWARD,
+    controller_name,
+    CONTROLLER_REFERENCE,
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    MODEL,
+    PRESSURE_MEASURED,
+)
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import COMMAND_QOS, LATCHED_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
+from skin_ros.sample_time import age
 from skin_ros.segment import segment_context, SegmentParameters
 
 STIFFNESS_SOURCES = ('learned', 'fixed')
@@ -98,13 +114,13 @@ class Controller(SkinNode):
         self.actuation = ActuationClient(self, self.segment, on_lost=self._on_lost,
                                          callback_group=group)
         topic = self.segment.topic
-        self.create_subscription(Vector3Stamped, topic('curvature'), self._on_curvature,
+        self.create_subscription(Vector3Stamped, topic(CURVATURE), self._on_curvature,
                                  STREAM_QOS)
-        self.create_subscription(Vector3Stamped, topic('curvature/reference'),
+        self.create_subscription(Vector3Stamped, topic(CURVATURE_REFERENCE),
                                  self._on_reference, COMMAND_QOS)
-        self.create_subscription(SegmentModel, topic('model'), self._on_model, LATCHED_QOS)
+        self.create_subscription(SegmentModel, topic(MODEL), self._on_model, LATCHED_QOS)
         # The adapted model goes out on the same latched topic: readers take the newest stamp.
-        self.model_pub = self.create_publisher(SegmentModel, topic('model'), LATCHED_QOS)
+        self.model_pub = self.create_publisher(SegmentModel, topic(MODEL), LATCHED_QOS)
         # Only adaptation reads the measured pressures: without it their 100 Hz stream would
         # wake the node between its curvature samples for nothing, and delay the next command.
         self.pressures: list[float] | None = None  # measured, Pa
@@ -112,26 +128,29 @@ class Controller(SkinNode):
         self._follow_pressures(params.adapt)
         # Outputs for bags and plots under the node's own name: with the default name,
         # /<robot>/<segment>/controller/{error,feedforward,feedback,reference} and .../enable.
-        own = self.get_name()
-        self.error_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/error'),
+        def own(name: str) -> str:
+            return topic(controller_name(self.get_name(), name))
+
+        self.error_pub = self.create_publisher(Vector3Stamped, own(CONTROLLER_ERROR),
                                                STREAM_PUBLISHER_QOS)
         self.feedforward_pub = self.create_publisher(
-            Float64MultiArray, topic(f'{own}/feedforward'), STREAM_PUBLISHER_QOS)
-        self.feedback_pub = self.create_publisher(Float64MultiArray, topic(f'{own}/feedback'),
+            Float64MultiArray, own(CONTROLLER_FEEDFORWARD), STREAM_PUBLISHER_QOS)
+        self.feedback_pub = self.create_publisher(Float64MultiArray, own(CONTROLLER_FEEDBACK),
                                                   STREAM_PUBLISHER_QOS)
-        self.reference_pub = self.create_publisher(Vector3Stamped, topic(f'{own}/reference'),
+        self.reference_pub = self.create_publisher(Vector3Stamped, own(CONTROLLER_REFERENCE),
                                                    STREAM_PUBLISHER_QOS)
-        self.enable_service = self.resolve_service_name(topic(f'{own}/enable'))
-        self.create_service(SetBool, topic(f'{own}/enable'), self._enable, callback_group=group)
+        self.enable_service = self.resolve_service_name(own(CONTROLLER_ENABLE))
+        self.create_service(SetBool, own(CONTROLLER_ENABLE), self._enable, callback_group=group)
         self._timer = self.create_timer(_timer_period(params.rate), self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
 
         self.enabled = False
-        self.model_msg: SegmentModel | None = None
+        #: The latest model taken from the model topic (the learner's, or one kept from it).
+        self.segment_model: Model | None = None
         self.adaptive: AdaptiveStiffness | None = None
         self.curvature: tuple[float, float] | None = None
         self.curvature_at: Time | None = None  # ROS time of arrival
-        self.curvature_stamp: object = None  # header stamp of that curvature
+        self.curvature_stamp: Any = None  # header stamp of that curvature
         self.reference: tuple[float, float] | None = None
         self.stale = False
         self.last_output: ControlOutput | None = None
@@ -153,19 +172,18 @@ class Controller(SkinNode):
     def _apply(self, params: ControllerParameters) -> None:
         model = self.law.model
         self.law = self._make_law(params)
-        self.law.model = self._control_model(params) if self.model_msg is not None else model
+        self.law.model = self._control_model(params) if self.segment_model is not None else model
         self._restart_adaptation()
         self._follow_pressures(params.adapt)
         self.schedule.rate = params.rate
         self._timer.timer_period_ns = round(1e9 * _timer_period(params.rate))
 
     def _control_model(self, params: ControllerParameters) -> ControlModel | None:
-        msg = self.model_msg
-        if msg is None:
+        model = self.segment_model
+        if model is None:
             return None
-        stiffness = (params.bending_stiffness if params.stiffness_source == 'fixed'
-                     else msg.bending_stiffness)
-        return ControlModel(msg.radius, msg.length, stiffness, self.segment.spec.skin.actuators)
+        fixed = params.bending_stiffness if params.stiffness_source == 'fixed' else None
+        return model.control_model(self.segment.spec.skin.actuators, fixed)
 
     def _restart_adaptation(self) -> None:
         """Adapt from the model in use now (a new learned model, or new settings)."""
@@ -180,7 +198,7 @@ class Controller(SkinNode):
         """Subscribe to pressure/measured while adapting, and only then."""
         if adapt and self._pressure_subscription is None:
             self._pressure_subscription = self.create_subscription(
-                Float64MultiArray, self.segment.topic('pressure/measured'), self._on_pressure,
+                Float64MultiArray, self.segment.topic(PRESSURE_MEASURED), self._on_pressure,
                 STREAM_QOS)
         elif not adapt and self._pressure_subscription is not None:
             self.destroy_subscription(self._pressure_subscription)
@@ -191,47 +209,41 @@ class Controller(SkinNode):
         try:
             self.pressures = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
         except ValueError as error:
-            self.refusals.refuse('pressure/measured', str(error))
+            self.refusals.refuse(PRESSURE_MEASURED, str(error))
 
     def _on_model(self, msg: SegmentModel) -> None:
-        if msg.stiffness_source == SegmentModel.ADAPTED:
+        model = model_of(msg)
+        if model.stiffness.source == StiffnessSource.ADAPTED:
             return  # a controller's estimate (this one's own, too): the learner's is the base
-        values = (msg.radius, msg.length, msg.bending_stiffness)
+        values = (model.geometry.radius, model.geometry.length, model.stiffness.value)
         if not all(math.isfinite(v) and v > 0.0 for v in values):
             self.refusals.refuse(
-                'model', f'radius ({msg.radius} m), length ({msg.length} m) and '
+                MODEL, f'radius ({msg.radius} m), length ({msg.length} m) and '
                 f'bending_stiffness ({msg.bending_stiffness} N m^2) must be finite, > 0')
             return
-        previous = self.model_msg
-        if (msg.stiffness_source == SegmentModel.CONFIGURED and previous is not None
-                and previous.stiffness_source == SegmentModel.LEARNED):
+        previous = self.segment_model
+        if (model.stiffness.source == StiffnessSource.CONFIGURED and previous is not None
+                and previous.stiffness.source == StiffnessSource.LEARNED):
             # A learner restarted after learning publishes the configured K_b again: the
             # learned one stays ("the configured one until learning"); the geometry is new.
-            kept = SegmentModel(
-                header=msg.header, radius=msg.radius, length=msg.length,
-                rest_lengths=list(msg.rest_lengths), curvature_offset=msg.curvature_offset,
-                bending_stiffness=previous.bending_stiffness,
-                bending_stiffness_std=previous.bending_stiffness_std,
-                stiffness_samples=previous.stiffness_samples,
-                stiffness_source=SegmentModel.LEARNED)
             self.get_logger().info(
-                f'model: the configured K_b {msg.bending_stiffness * 1e3:.1f} kN mm^2 (a '
+                f'model: the configured K_b {model.stiffness.value * 1e3:.1f} kN mm^2 (a '
                 'restarted learner) does not replace the learned '
-                f'{previous.bending_stiffness * 1e3:.1f}; learn again to change it')
-            msg = kept
-        self.model_msg = msg
+                f'{previous.stiffness.value * 1e3:.1f}; learn again to change it')
+            model = replace(model, stiffness=previous.stiffness)
+        self.segment_model = model
         try:
             self.law.model = self._control_model(self.settings.values)
         except ValueError as error:
-            self.model_msg = previous
-            self.refusals.refuse('model', str(error))
+            self.segment_model = previous
+            self.refusals.refuse(MODEL, str(error))
             return
         self._restart_adaptation()
         used = self.law.model
         stiffness = used.bending_stiffness if used is not None else math.nan
         self.get_logger().info(
             f'model: K_b {stiffness * 1e3:.1f} kN mm^2 ({self.settings.values.stiffness_source}),'
-            f' r {msg.radius * 1e3:.2f} mm, l {msg.length * 1e3:.1f} mm')
+            f' r {model.geometry.radius * 1e3:.2f} mm, l {model.geometry.length * 1e3:.1f} mm')
 
     # --- inputs -------------------------------------------------------------------------------
     def _on_curvature(self, msg: Vector3Stamped) -> None:
@@ -239,7 +251,7 @@ class Controller(SkinNode):
             self.curvature = curvature_values(msg, self.segment.spec.radius)
         except ValueError as error:
             # Refused whole: the last good sample ages, and a stale one vents (stale_after).
-            self.refusals.refuse('curvature', str(error))
+            self.refusals.refuse(CURVATURE, str(error))
             return
         self.curvature_stamp = msg.header.stamp
         now = self.get_clock().now()
@@ -251,24 +263,22 @@ class Controller(SkinNode):
         try:
             self.reference = curvature_values(msg, self.segment.spec.radius)
         except ValueError as error:
-            self.refusals.refuse('curvature/reference', f'{error}; the last good reference stays')
+            self.refusals.refuse(CURVATURE_REFERENCE, f'{error}; the last good reference stays')
 
     # --- enable, disable ------------------------------------------------------------------------
     def _not_ready(self) -> str:
         if self.law.needs_model and self.law.model is None:
-            return f'no model on {self.resolve_topic_name(self.segment.topic("model"))} yet'
+            return f'no model on {self.resolve_topic_name(self.segment.topic(MODEL))} yet'
         if self.curvature is None:
             return 'no curvature from the estimator yet'
         if self._curvature_age() > self.settings.values.stale_after:
             return f'curvature is stale ({self._curvature_age():.2f} s old)'
         if self.reference is None:
-            return 'no curvature/reference yet'
+            return f'no {CURVATURE_REFERENCE} yet'
         return ''
 
     def _curvature_age(self) -> float:
-        if self.curvature_at is None:
-            return math.inf
-        return float((self.get_clock().now() - self.curvature_at).nanoseconds) * 1e-9
+        return age(self.get_clock().now(), self.curvature_at)
 
     async def _enable(
         self, request: SetBool.Request, response: SetBool.Response
@@ -360,19 +370,11 @@ class Controller(SkinNode):
         if update is None or not update.accepted:
             return
         self.law.model = replace(model, bending_stiffness=adaptive.stiffness)
-        base = self.model_msg
+        base = self.segment_model
         assert base is not None  # a law model comes from a model message
-        msg = SegmentModel()
-        msg.header.stamp = now.to_msg()
-        msg.header.frame_id = self.segment.frame_id
-        msg.radius, msg.length = base.radius, base.length
-        msg.rest_lengths = list(base.rest_lengths)
-        msg.curvature_offset = base.curvature_offset
-        msg.bending_stiffness = adaptive.stiffness
-        msg.bending_stiffness_std = 0.0
-        msg.stiffness_samples = adaptive.samples
-        msg.stiffness_source = SegmentModel.ADAPTED
-        self.model_pub.publish(msg)
+        adapted = Stiffness(adaptive.stiffness, 0.0, adaptive.samples, StiffnessSource.ADAPTED)
+        self.model_pub.publish(model_message(replace(base, stiffness=adapted), now.to_msg(),
+                                             self.segment.frame_id))
 
     def _publish(self, out: ControlOutput, now: Time) -> None:
         frame = self.segment.frame_id
@@ -380,11 +382,7 @@ class Controller(SkinNode):
         # (so sample-to-command latency can be read off it); the reference is the one used now.
         for publisher, values, stamp in ((self.error_pub, out.error, self.curvature_stamp),
                                          (self.reference_pub, out.reference, now.to_msg())):
-            msg = Vector3Stamped()
-            msg.header.stamp = stamp
-            msg.header.frame_id = frame
-            msg.vector.x, msg.vector.y = values
-            publisher.publish(msg)
+            publisher.publish(curvature_message(stamp, frame, values))
         self.feedforward_pub.publish(array_message(out.feedforward, ACTUATOR_LABEL))
         self.feedback_pub.publish(array_message(out.feedback, ACTUATOR_LABEL))
 

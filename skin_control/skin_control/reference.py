@@ -13,13 +13,16 @@ from std_srvs.srv import Trigger
 from skin_interfaces.msg import SegmentModel
 from skin_model import reference as profiles
 from skin_model.config import load_experiment
-from skin_model.control import ControlModel, reachable_set, ReachableSet
+from skin_model.control import reachable_set, ReachableSet
 from skin_model.reference import Profile
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.messages import curvature_message, model_of
+from skin_ros.names import REFERENCE_SUBJECT, RobotNames
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import COMMAND_PUBLISHER_QOS, LATCHED_QOS
 from skin_ros.runner import run, SkinNode
+from skin_ros.sample_time import age
 from skin_ros.segment import ExperimentParameters
 
 
@@ -99,16 +102,17 @@ class Reference(SkinNode):
             name: base if scale == 1.0 else profiles.Scaled(base, scale)
             for name, scale in zip(chosen, scales, strict=True)
         }
-        robot = self.experiment.robot
+        self.names = RobotNames(self.experiment.robot)
         self.reference_pubs = {name: self.create_publisher(
-            Vector3Stamped, f'/{robot}/{name}/curvature/reference', COMMAND_PUBLISHER_QOS)
+            Vector3Stamped, self.names.segment(name).curvature_reference, COMMAND_PUBLISHER_QOS)
             for name in chosen}
+        self.frames = {name: self.names.segment(name).frame for name in chosen}
         self.reachable: dict[str, ReachableSet] = {}
         for name in chosen:
-            self.create_subscription(SegmentModel, f'/{robot}/{name}/model',
+            self.create_subscription(SegmentModel, self.names.segment(name).model,
                                      self._model_callback(name), LATCHED_QOS)
-        self.create_service(Trigger, f'/{robot}/reference/start', self._start)
-        self.create_service(Trigger, f'/{robot}/reference/stop', self._stop)
+        self.create_service(Trigger, self.names.reference_start, self._start)
+        self.create_service(Trigger, self.names.reference_stop, self._stop)
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
         self.started_at: Time | None = None
@@ -119,7 +123,7 @@ class Reference(SkinNode):
             self._begin()
         self.get_logger().info(
             f'{params.profile} profile of {base.duration:.1f} s for {", ".join(chosen)}; start at '
-            f'/{robot}/reference/start')
+            f'{self.names.reference_start}')
 
     @property
     def duration(self) -> float:
@@ -131,11 +135,10 @@ class Reference(SkinNode):
     def _on_model(self, name: str, msg: SegmentModel) -> None:
         spec = self.experiment.segment(name)
         try:
-            model = ControlModel(msg.radius, msg.length, msg.bending_stiffness,
-                                 spec.skin.actuators)
+            model = model_of(msg).control_model(spec.skin.actuators)
             self.reachable[name] = reachable_set(model, self.experiment.max_pressure)
         except ValueError as error:
-            self.refusals.refuse(f'/{self.experiment.robot}/{name}/model', str(error))
+            self.refusals.refuse(self.names.segment(name).model, str(error))
 
     def _begin(self) -> None:
         self.started_at = self.get_clock().now()
@@ -159,7 +162,7 @@ class Reference(SkinNode):
         """Seconds (ROS time) since the start; 0 before it: the profile's first value holds."""
         if self.started_at is None:
             return 0.0
-        return float((self.get_clock().now() - self.started_at).nanoseconds) * 1e-9
+        return age(self.get_clock().now(), self.started_at)
 
     def _tick(self) -> None:
         if self.started_at is None and self.last:
@@ -196,14 +199,11 @@ class Reference(SkinNode):
     def _publish(self, references: dict[str, tuple[float, float]]) -> None:
         stamp = self.get_clock().now().to_msg()
         for name, (kx, ky) in references.items():
-            msg = Vector3Stamped()
-            msg.header.stamp = stamp
-            msg.header.frame_id = f'{self.experiment.robot}/{name}/base'
-            msg.vector.x, msg.vector.y = kx, ky
-            self.reference_pubs[name].publish(msg)
+            self.reference_pubs[name].publish(curvature_message(stamp, self.frames[name],
+                                                                (kx, ky)))
 
     def _diagnose(self) -> list[Status]:
-        status = Status(subject_name(self, f'{self.experiment.robot}/reference'),
+        status = Status(subject_name(self, self.names.label(REFERENCE_SUBJECT)),
                         self.experiment.robot)
         running = self.started_at is not None
         elapsed = self.elapsed()

@@ -12,10 +12,12 @@ from std_msgs.msg import Float64
 
 from skin_interfaces.msg import SegmentModel
 from skin_model.config import load_experiment
-from skin_model.control import ControlModel, reachable_set
+from skin_model.control import reachable_set
 from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
-from skin_ros.arrays import curvature_values, nanoseconds_of
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
+from skin_ros.messages import curvature_message, curvature_values, model_of
+from skin_ros.names import RobotNames, SegmentNames, TIP_SUBJECT
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import (
@@ -26,6 +28,7 @@ from skin_ros.qos import (
     STREAM_QOS,
 )
 from skin_ros.runner import run, SkinNode
+from skin_ros.sample_time import age
 from skin_ros.segment import ExperimentParameters
 
 
@@ -41,7 +44,7 @@ class TipParameters(ExperimentParameters):
 
 @dataclass
 class _Segment:
-    name: str
+    names: SegmentNames
     length: float  # m: the configured one until a model gives the learned one
     bounds: Bounds | None = None
     model_stamp: float = -math.inf  # ns of the model taken (-inf: none yet)
@@ -56,22 +59,24 @@ class Tip(SkinNode):
         params = self.settings.values
         self.experiment = load_experiment(params.config)
         robot = self.experiment.robot
-        self.frame = f'{robot}/base'
-        self.segments = [_Segment(s.name, s.length) for s in self.experiment.segments]
+        self.names = RobotNames(robot)
+        self.frame = self.names.base_frame
+        self.segments = [_Segment(self.names.segment(s.name), s.length)
+                         for s in self.experiment.segments]
         self.reference_pubs = []
         for index, segment in enumerate(self.segments):
-            ns = f'/{robot}/{segment.name}'
-            self.create_subscription(SegmentModel, f'{ns}/model', self._model_callback(index),
+            names = segment.names
+            self.create_subscription(SegmentModel, names.model, self._model_callback(index),
                                      LATCHED_QOS)
-            self.create_subscription(Vector3Stamped, f'{ns}/curvature',
+            self.create_subscription(Vector3Stamped, names.curvature,
                                      self._curvature_callback(index), STREAM_QOS)
             self.reference_pubs.append(self.create_publisher(
-                Vector3Stamped, f'{ns}/curvature/reference', COMMAND_PUBLISHER_QOS))
-        self.create_subscription(PointStamped, f'/{robot}/tip/target', self._on_target,
+                Vector3Stamped, names.curvature_reference, COMMAND_PUBLISHER_QOS))
+        self.create_subscription(PointStamped, self.names.tip_target, self._on_target,
                                  COMMAND_QOS)
-        self.position_pub = self.create_publisher(PointStamped, f'/{robot}/tip/position',
+        self.position_pub = self.create_publisher(PointStamped, self.names.tip_position,
                                                   STREAM_PUBLISHER_QOS)
-        self.distance_pub = self.create_publisher(Float64, f'/{robot}/tip/distance',
+        self.distance_pub = self.create_publisher(Float64, self.names.tip_distance,
                                                   STREAM_PUBLISHER_QOS)
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
@@ -81,7 +86,7 @@ class Tip(SkinNode):
         #: Why no position is published now ('' while one is): a segment without a fresh bend.
         self.unknown = 'no curvature of every segment yet'
         self.get_logger().info(
-            f'tip of {robot} ({len(self.segments)} segments): targets on /{robot}/tip/target '
+            f'tip of {robot} ({len(self.segments)} segments): targets on {self.names.tip_target} '
             f'in frame {self.frame}')
 
     # --- inputs -------------------------------------------------------------------------------
@@ -98,10 +103,10 @@ class Tip(SkinNode):
             return  # an older model (two latched writers: learner and an adapting controller)
         spec = self.experiment.segments[index]
         try:
-            reach = reachable_set(ControlModel(msg.radius, msg.length, msg.bending_stiffness,
-                                               spec.skin.actuators), self.experiment.max_pressure)
+            reach = reachable_set(model_of(msg).control_model(spec.skin.actuators),
+                                  self.experiment.max_pressure)
         except ValueError as error:
-            self.refusals.refuse(f'/{self.experiment.robot}/{segment.name}/model', str(error))
+            self.refusals.refuse(segment.names.model, str(error))
             return
         segment.model_stamp = stamp
         segment.length = msg.length
@@ -117,7 +122,7 @@ class Tip(SkinNode):
             segment.curvature = curvature_values(msg, spec.radius)
         except ValueError as error:
             # Refused whole: the last good sample ages, and a stale one gives no position.
-            self.refusals.refuse(f'/{self.experiment.robot}/{spec.name}/curvature', str(error))
+            self.refusals.refuse(segment.names.curvature, str(error))
             return
         segment.curvature_at = self.get_clock().now()
 
@@ -138,7 +143,7 @@ class Tip(SkinNode):
 
     def _refuse(self, reason: str) -> None:
         # The target stays what it was (or none): nothing moves towards a refused one.
-        self.refusals.refuse(f'/{self.experiment.robot}/tip/target', reason)
+        self.refusals.refuse(self.names.tip_target, reason)
 
     # --- the inverse, the outputs ---------------------------------------------------------------
     def _solve(self) -> None:
@@ -163,11 +168,7 @@ class Tip(SkinNode):
         if solution is not None:
             for publisher, (kx, ky), segment in zip(self.reference_pubs, solution.curvatures,
                                                     self.segments, strict=True):
-                msg = Vector3Stamped()
-                msg.header.stamp = stamp
-                msg.header.frame_id = f'{self.experiment.robot}/{segment.name}/base'
-                msg.vector.x, msg.vector.y = kx, ky
-                publisher.publish(msg)
+                publisher.publish(curvature_message(stamp, segment.names.frame, (kx, ky)))
         self.unknown = self._unknown()
         if self.unknown:
             # The last bend heard of is not where a segment is once its estimator has stopped
@@ -190,16 +191,17 @@ class Tip(SkinNode):
         now = self.get_clock().now()
         limit = self.settings.values.stale_after
         for segment in self.segments:
+            name = segment.names.segment
             if segment.curvature is None or segment.curvature_at is None:
-                return f'no curvature of {segment.name} yet'
-            age = float((now - segment.curvature_at).nanoseconds) * 1e-9
-            if age > limit:
-                return (f'curvature of {segment.name} stale ({age:.2f} s > stale_after '
+                return f'no curvature of {name} yet'
+            old = age(now, segment.curvature_at)
+            if old > limit:
+                return (f'curvature of {name} stale ({old:.2f} s > stale_after '
                         f'{limit:g} s): no tip position')
         return ''
 
     def _diagnose(self) -> list[Status]:
-        status = Status(subject_name(self, f'{self.experiment.robot}/tip'), self.experiment.robot)
+        status = Status(subject_name(self, self.names.label(TIP_SUBJECT)), self.experiment.robot)
         solution = self.solution
         if self.target is None:
             status.message = 'no target yet'

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
@@ -16,14 +17,27 @@ from skin_control.controller import Controller
 from skin_interfaces.msg import SegmentModel
 from skin_model import defaults
 from skin_model.control import feedforward_pressures
+from skin_model.segment_model import Geometry, Model, Stiffness, StiffnessSource
 from skin_ros.diagnostics import Level, level_of, status_values
+from skin_ros.messages import curvature_message, model_message
+from skin_ros.names import (
+    CONTROLLER,
+    CONTROLLER_ENABLE,
+    CONTROLLER_ERROR,
+    CONTROLLER_FEEDFORWARD,
+    CURVATURE_REFERENCE,
+    DIAGNOSTICS,
+    SegmentNames,
+    status_name,
+)
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')
-NS = '/skin/seg0'
+SEG = SegmentNames('skin', 'seg0')
 R, L = 0.0175, 0.100
 SURFACES = defaults.paper_skin().actuators
+LEARNER = SEG.node('learner')
 MAX = defaults.MAX_PRESSURE
 
 
@@ -34,19 +48,19 @@ class Segment:
         node = ros.helper
         self.ros = ros
         self.driver = StandInDriver(ros)
-        self.curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
-        self.reference_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature/reference',
+        self.curvature_pub = node.create_publisher(Vector3Stamped, SEG.curvature, 10)
+        self.reference_pub = node.create_publisher(Vector3Stamped, SEG.curvature_reference,
                                                    10)
-        self.model_pub = node.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS)
+        self.model_pub = node.create_publisher(SegmentModel, SEG.model, LATCHED_QOS)
         self.errors = []
         self.feedforward = []
         self.diagnostics = []
-        node.create_subscription(Vector3Stamped, f'{NS}/controller/error', self.errors.append,
-                                 10)
-        node.create_subscription(Float64MultiArray, f'{NS}/controller/feedforward',
+        node.create_subscription(Vector3Stamped, SEG.controller(CONTROLLER_ERROR),
+                                 self.errors.append, 10)
+        node.create_subscription(Float64MultiArray, SEG.controller(CONTROLLER_FEEDFORWARD),
                                  lambda m: self.feedforward.append(list(m.data)), 10)
-        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
-        self.enable_client = node.create_client(SetBool, f'{NS}/controller/enable')
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append, 10)
+        self.enable_client = node.create_client(SetBool, SEG.controller(CONTROLLER_ENABLE))
         self.curvature = (0.0, 0.0)
         self.feeding = True
         node.create_timer(0.01, self._feed)
@@ -56,9 +70,7 @@ class Segment:
             self.curvature_pub.publish(vector(*self.curvature))
 
     def model(self, stiffness=0.065, radius=R, length=L):
-        self.model_pub.publish(SegmentModel(radius=radius, length=length,
-                                            rest_lengths=[length] * 4,
-                                            bending_stiffness=stiffness))
+        self.model_pub.publish(model(stiffness, radius=radius, length=length))
 
     def reference(self, kx, ky):
         self.reference_pub.publish(vector(kx, ky))
@@ -72,7 +84,7 @@ class Segment:
     def status(self):
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name == 'controller: skin/seg0':
+                if status.name == status_name(CONTROLLER, SEG.label):
                     return status
         return None
 
@@ -81,14 +93,17 @@ class Segment:
 
 
 def vector(kx, ky):
-    msg = Vector3Stamped()
-    msg.vector.x, msg.vector.y = float(kx), float(ky)
-    return msg
+    return curvature_message(Time(), SEG.frame, (kx, ky))
+
+
+def model(stiffness, source=StiffnessSource.CONFIGURED, radius=R, length=L):
+    return model_message(Model(Geometry(radius, length, (length,) * 4, 0.0),
+                               Stiffness(stiffness, source=source)), Time(), SEG.frame)
 
 
 def start(ros, **params):
     segment = Segment(ros)
-    controller = ros.make(Controller, params, namespace=NS)
+    controller = ros.make(Controller, params, namespace=SEG.namespace)
     return segment, controller
 
 
@@ -104,23 +119,23 @@ def test_enable_is_refused_with_a_reason_until_everything_is_there(ros):
     segment, controller = start(ros, mode='ff_fb')
     ros.spin_for(0.2)
     response = segment.enable()
-    assert not response.success and 'no model on /skin/seg0/model yet' in response.message
+    assert not response.success and f'no model on {SEG.model} yet' in response.message
     segment.model()
     assert ros.spin_until(lambda: controller.law.model is not None, 5.0)
     response = segment.enable()
-    assert not response.success and 'no curvature/reference yet' in response.message
+    assert not response.success and f'no {CURVATURE_REFERENCE} yet' in response.message
     segment.reference(1.0, 0.0)
-    segment.driver.give_to('/skin/seg0/learner')
-    assert ros.spin_until(lambda: controller.actuation.owner == '/skin/seg0/learner', 5.0)
+    segment.driver.give_to(LEARNER)
+    assert ros.spin_until(lambda: controller.actuation.owner == LEARNER, 5.0)
     response = segment.enable()
-    assert not response.success and 'held by /skin/seg0/learner' in response.message
+    assert not response.success and f'held by {LEARNER}' in response.message
     assert 'the driver did not grant the actuators' in response.message
-    assert segment.driver.claims == [('/skin/seg0/controller', True)]
+    assert segment.driver.claims == [(SEG.node(CONTROLLER), True)]
     segment.driver.give_to('')
     assert ros.spin_until(lambda: controller.actuation.owner == '', 5.0)
     response = segment.enable()
     assert response.success, response.message
-    assert segment.driver.claims == [('/skin/seg0/controller', True)] * 2
+    assert segment.driver.claims == [(SEG.node(CONTROLLER), True)] * 2
 
 
 def test_feedforward_commands_the_model_and_outputs_are_published(ros):
@@ -142,7 +157,7 @@ def test_feedforward_commands_the_model_and_outputs_are_published(ros):
 def test_a_reference_step_is_commanded_on_the_next_sample_not_the_next_period(ros):
     segment, controller = start(ros, mode='ff', rate=1.0)  # a period of 1 s, samples at 100 Hz
     periods = []  # (monotonic s, feedforward Pa): one per period
-    ros.helper.create_subscription(Float64MultiArray, f'{NS}/controller/feedforward',
+    ros.helper.create_subscription(Float64MultiArray, SEG.controller(CONTROLLER_FEEDFORWARD),
                                    lambda m: periods.append((time.monotonic(), list(m.data))),
                                    10)
     ready(ros, segment, controller, reference=(0.5, 0.0))
@@ -170,21 +185,19 @@ def test_a_restarted_learners_configured_model_does_not_replace_the_learned_stif
     ready(ros, segment, controller)
 
     def publish(stiffness, source, radius=R):
-        segment.model_pub.publish(SegmentModel(
-            radius=radius, length=L, rest_lengths=[L] * 4, bending_stiffness=stiffness,
-            stiffness_source=source))
+        segment.model_pub.publish(model(stiffness, source, radius=radius))
 
     def held(stiffness, radius=R):
         model = controller.law.model
         return model is not None and model.bending_stiffness == pytest.approx(stiffness) \
             and model.radius == pytest.approx(radius)
 
-    publish(0.066, SegmentModel.LEARNED)
+    publish(0.066, StiffnessSource.LEARNED)
     assert ros.spin_until(lambda: held(0.066), 5.0)
-    publish(0.060, SegmentModel.CONFIGURED, radius=0.018)  # the restarted learner's
+    publish(0.060, StiffnessSource.CONFIGURED, radius=0.018)  # the restarted learner's
     assert ros.spin_until(lambda: held(0.066, radius=0.018), 5.0)  # its geometry, learned K_b
-    assert controller.model_msg.stiffness_source == SegmentModel.LEARNED
-    publish(0.070, SegmentModel.LEARNED)  # learning again changes it
+    assert controller.segment_model.stiffness.source == StiffnessSource.LEARNED
+    publish(0.070, StiffnessSource.LEARNED)  # learning again changes it
     assert ros.spin_until(lambda: held(0.070), 5.0)
 
 
@@ -202,7 +215,7 @@ def test_bad_references_are_refused_and_the_last_good_one_kept(ros, bad):
     segment.reference(*bad)
     assert ros.spin_until(lambda: controller.refusals.total > 0, 3.0)
     assert controller.reference == (0.8, 0.0)
-    assert 'curvature/reference refused' in controller.refusals.last
+    assert f'{CURVATURE_REFERENCE} refused' in controller.refusals.last
     assert '1/m' in controller.refusals.last
     expected = feedforward_pressures(0.8, 0.0, 0.065, R, L, SURFACES)
     mark = len(segment.driver.commands)
@@ -257,13 +270,13 @@ def test_disable_releases_and_a_taken_claim_disables(ros):
     assert ros.spin_until(lambda: controller.actuation.owner == controller.actuation.me, 3.0)
     response = segment.enable(False)
     assert response.success and 'released' in response.message
-    assert ros.spin_until(lambda: segment.driver.claims[-1] == ('/skin/seg0/controller', False),
+    assert ros.spin_until(lambda: segment.driver.claims[-1] == (SEG.node(CONTROLLER), False),
                           2.0)
     # The vent is a topic and the release a service: either may arrive first.
     assert ros.spin_until(lambda: segment.driver.commands[-1][1] == [0.0] * 4, 2.0)
     assert segment.enable().success
     assert ros.spin_until(lambda: controller.actuation.owner == controller.actuation.me, 3.0)
-    segment.driver.give_to('/skin/seg0/learner')  # e.g. the driver restarted and granted anew
+    segment.driver.give_to(LEARNER)  # e.g. the driver restarted and granted anew
     assert ros.spin_until(lambda: not controller.enabled, 3.0)
     assert ros.spin_until(lambda: (s := segment.status()) is not None
                           and s.message.startswith('disabled: the driver gave'), 3.0)
@@ -285,7 +298,7 @@ def test_parameters_are_checked_and_mode_changes_at_run_time(ros):
 def test_measured_pressures_are_taken_only_while_adapting(ros):
     """Only adaptation reads pressure/measured: the node subscribes while adapt is on."""
     segment, controller = start(ros, mode='ff_fb')
-    topic = f'{NS}/pressure/measured'
+    topic = SEG.pressure_measured
     measured = ros.helper.create_publisher(Float64MultiArray, topic, 10)
 
     def own():

@@ -11,10 +11,22 @@ from std_srvs.srv import Trigger
 from skin_control.reference import Reference
 from skin_interfaces.msg import SegmentModel
 from skin_ros.diagnostics import status_values
+from skin_ros.names import (
+    DIAGNOSTICS,
+    REFERENCE_START,
+    REFERENCE_STOP,
+    REFERENCE_SUBJECT,
+    RobotNames,
+    status_name,
+)
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
+#: The reference node's services, by the name tests call them.
+SERVICES = {'start': ROBOT(REFERENCE_START), 'stop': ROBOT(REFERENCE_STOP)}
 
 
 class Listener:
@@ -23,13 +35,13 @@ class Listener:
         self.ros = ros
         self.references = []
         self.diagnostics = []
-        node.create_subscription(Vector3Stamped, '/skin/seg0/curvature/reference',
+        node.create_subscription(Vector3Stamped, SEG.curvature_reference,
                                  self.references.append, 100)
-        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
-        self.model_pub = node.create_publisher(SegmentModel, '/skin/seg0/model', LATCHED_QOS)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append, 10)
+        self.model_pub = node.create_publisher(SegmentModel, SEG.model, LATCHED_QOS)
 
     def call(self, name):
-        client = self.ros.helper.create_client(Trigger, f'/skin/reference/{name}')
+        client = self.ros.helper.create_client(Trigger, SERVICES[name])
         assert self.ros.spin_until(client.service_is_ready, 5.0)
         future = client.call_async(Trigger.Request())
         assert self.ros.spin_until(future.done, 5.0)
@@ -41,7 +53,7 @@ class Listener:
     def status(self):
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name == 'reference: skin/reference':
+                if status.name == status_name('reference', ROBOT.label(REFERENCE_SUBJECT)):
                     return status
         return None
 
@@ -53,7 +65,7 @@ def test_holds_the_first_value_runs_on_start_and_holds_on_stop(ros):
     assert listener.latest() == (0.0, 0.0)  # not started: the profile's first value
     assert listener.call('start').success
     assert ros.spin_until(lambda: listener.latest() == (0.5, -0.2), 3.0)
-    assert listener.references[-1].header.frame_id == 'skin/seg0/base'
+    assert listener.references[-1].header.frame_id == SEG.frame
     assert listener.call('stop').success
     mark = len(listener.references)
     assert ros.spin_until(lambda: len(listener.references) > mark + 3, 3.0)
