@@ -24,6 +24,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from skin_model.kinematics import SENSOR_DIRECTIONS
 from skin_model.shape import quaternion, surface_line
 from skin_model.validation import FloatArray
+from skin_ros.names import base_frame
 from skin_viz.scene import ESTIMATED, Scene, ShownSegment, TRUE
 
 #: Marker namespaces (ns): one id space each.
@@ -42,16 +43,6 @@ UNKNOWN_PRESSURE = (0.0, 0.0, 0.0)
 #: Width of an actuator strip and diameter of the target, as fractions of the segment radius.
 STRIP_WIDTH = 0.35
 TARGET_SIZE = 0.6
-
-
-def base_frame(robot: str) -> str:
-    """Return the frame every marker and pose is in: ``<robot>/base``, the base of segment 0."""
-    return f'{robot}/base'
-
-
-def tip_frame(robot: str, segment: str) -> str:
-    """Return the frame of a segment's tip, ``<robot>/<segment>/tip`` (a tf child frame)."""
-    return f'{robot}/{segment}/tip'
 
 
 def stamp(seconds: float) -> Time:
@@ -97,6 +88,7 @@ class MarkerBuilder:
     """Builds each update's MarkerArray and remembers what is shown, to delete what goes away."""
 
     def __init__(self, robot: str, max_pressure: float) -> None:
+        # Every marker is in the robot's base frame, the base of segment 0.
         self.frame = base_frame(robot)
         self.max_pressure = max_pressure
         self._shown: dict[tuple[str, int], Marker] = {}

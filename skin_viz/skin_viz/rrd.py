@@ -22,13 +22,25 @@ from typing import Any
 
 from skin_model.config import ConfigError, load_experiment
 from skin_ros.arrays import nanoseconds_of
+from skin_ros.messages import curvature_of
+from skin_ros.names import (
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    GEOMETRY,
+    GROUND_TRUTH_CURVATURE,
+    MODEL,
+    PRESSURE_MEASURED,
+    split_robot_name,
+    split_segment_name,
+    TIP_TARGET,
+)
 from skin_viz.scene import ESTIMATED, Scene, TRUE
 
 #: The stack topics a bag may hold, per segment: what each one feeds.
-_SEGMENT_TOPIC = re.compile(
-    r'^/(?P<robot>[^/]+)/(?P<segment>[^/]+)/(?P<what>curvature|ground_truth/curvature|'
-    r'curvature/reference|pressure/measured|geometry|model)$')
-_TARGET_TOPIC = re.compile(r'^/(?P<robot>[^/]+)/tip/target$')
+_SEGMENT_TOPICS = (CURVATURE, GROUND_TRUTH_CURVATURE, CURVATURE_REFERENCE, PRESSURE_MEASURED,
+                   GEOMETRY, MODEL)
+#: What stands for the robot's tip target among the feeds.
+_TARGET = 'target'
 DEFAULT_RATE = 30.0  # Hz of bag time: 3D frames of the stack
 DEFAULT_SAMPLES = 16
 #: A curvature older than this (s of bag time) is no longer drawn, as in the node.
@@ -107,13 +119,13 @@ def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RAT
         robots: set[str] = set()
         names: set[str] = set()
         for connection in reader.connections:
-            match = _SEGMENT_TOPIC.match(connection.topic)
-            if match:
-                robots.add(match['robot'])
-                names.add(match['segment'])
-                feeds[connection.topic] = (match['robot'], match['segment'], match['what'])
-            elif (target := _TARGET_TOPIC.match(connection.topic)) is not None:
-                feeds[connection.topic] = (target['robot'], '', 'target')
+            parts = split_segment_name(connection.topic, _SEGMENT_TOPICS)
+            if parts is not None:
+                robots.add(parts[0])
+                names.add(parts[1])
+                feeds[connection.topic] = parts
+            elif (target := split_robot_name(connection.topic, (TIP_TARGET,))) is not None:
+                feeds[connection.topic] = (target[0], '', _TARGET)
         if not robots:
             raise BagError(f'{bag}: no stack topics (/<robot>/<segment>/curvature, ...) in it')
         if len(robots) > 1:
@@ -164,25 +176,24 @@ def convert(bag: Path, output: Path, config: str = '', rate: float = DEFAULT_RAT
 
 
 def _feed(scene: Scene, view: Any, segment: str, what: str, msg: Any, now: float) -> None:
-    if what == 'curvature':
-        scene.set_curvature(segment, ESTIMATED, msg.vector.x, msg.vector.y,
+    if what == CURVATURE:
+        scene.set_curvature(segment, ESTIMATED, *curvature_of(msg),
                             nanoseconds_of(msg.header.stamp), now)
-        view.curvature(segment, ESTIMATED, msg.vector.x, msg.vector.y)
-    elif what == 'ground_truth/curvature':
-        scene.set_curvature(segment, TRUE, msg.vector.x, msg.vector.y,
+        view.curvature(segment, ESTIMATED, *curvature_of(msg))
+    elif what == GROUND_TRUTH_CURVATURE:
+        scene.set_curvature(segment, TRUE, *curvature_of(msg),
                             nanoseconds_of(msg.header.stamp), now)
-        view.curvature(segment, TRUE, msg.vector.x, msg.vector.y)
-    elif what == 'curvature/reference':
-        scene.set_reference(segment, msg.vector.x, msg.vector.y, nanoseconds_of(msg.header.stamp),
-                            now)
-        view.curvature(segment, 'reference', msg.vector.x, msg.vector.y)
-    elif what == 'pressure/measured':
+        view.curvature(segment, TRUE, *curvature_of(msg))
+    elif what == CURVATURE_REFERENCE:
+        scene.set_reference(segment, *curvature_of(msg), nanoseconds_of(msg.header.stamp), now)
+        view.curvature(segment, 'reference', *curvature_of(msg))
+    elif what == PRESSURE_MEASURED:
         values = [float(v) for v in msg.data]
         scene.set_pressures(segment, values, now)
         view.pressures(segment, tuple(values))
-    elif what in ('geometry', 'model'):
+    elif what in (GEOMETRY, MODEL):
         scene.set_geometry(segment, msg.radius, msg.length, what)
-    elif what == 'target':
+    elif what == _TARGET:
         scene.set_target(msg.point.x, msg.point.y, msg.point.z, now)
 
 

@@ -14,21 +14,28 @@ from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model.config import load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.messages import curvature_of
+from skin_ros.names import (
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    GEOMETRY,
+    GROUND_TRUTH_CURVATURE,
+    MODEL,
+    PRESSURE_MEASURED,
+    RobotNames,
+    STACK_SUBJECT,
+    TIP_TARGET,
+)
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.segment import ExperimentParameters
-from skin_viz.markers import base_frame, MarkerBuilder, tip_pose
+from skin_viz.markers import MarkerBuilder, tip_pose
 from skin_viz.scene import ESTIMATED, Scene, TRUE
 
 if TYPE_CHECKING:
     from skin_viz.rerun_view import RerunView, WebViewer
-
-#: Topics of the viz node's tip poses, relative to ``/<robot>/<segment>``.
-TIP_POSE_TOPIC = 'tip/pose'
-TRUE_TIP_POSE_TOPIC = 'ground_truth/tip/pose'
-
 
 @dataclass(frozen=True)
 class VizParameters(ExperimentParameters):
@@ -60,31 +67,36 @@ class Viz(SkinNode):
         self.scene = Scene(robot, [(s.name, s.radius, s.length) for s in self.experiment.segments],
                            params.samples, params.stale_after)
         self.markers = MarkerBuilder(robot, self.experiment.max_pressure)
-        self.frame = base_frame(robot)
+        self.names = RobotNames(robot)
+        self.frame = self.names.base_frame
         #: The newest message of each topic since the last update, with what takes it in.
         self._inbox: dict[str, tuple[Callable[[Any, float], None], Any]] = {}
         self.updates = 0
-        self.marker_pub = self.create_publisher(MarkerArray, f'/{robot}/markers', STREAM_QOS)
-        self.pose_pubs = {kind: {name: self.create_publisher(
-            PoseStamped, f'/{robot}/{name}/{topic}', STREAM_QOS) for name in names}
-            for kind, topic in ((ESTIMATED, TIP_POSE_TOPIC), (TRUE, TRUE_TIP_POSE_TOPIC))}
+        self.marker_pub = self.create_publisher(MarkerArray, self.names.markers, STREAM_QOS)
+        self.pose_pubs = {
+            ESTIMATED: {name: self.create_publisher(
+                PoseStamped, self.names.segment(name).tip_pose, STREAM_QOS) for name in names},
+            TRUE: {name: self.create_publisher(
+                PoseStamped, self.names.segment(name).ground_truth_tip_pose, STREAM_QOS)
+                for name in names},
+        }
         for name in names:
-            ns = f'/{robot}/{name}'
+            segment = self.names.segment(name)
             inputs: list[tuple[Any, str, Callable[[Any, float], None], Any]] = [
-                (Vector3Stamped, 'curvature', self._curvature(name, ESTIMATED), STREAM_QOS),
-                (Vector3Stamped, 'curvature/reference', self._reference(name), STREAM_QOS),
-                (Float64MultiArray, 'pressure/measured', self._pressures(name), STREAM_QOS),
-                (SegmentGeometry, 'geometry', self._geometry(name, 'geometry'), LATCHED_QOS),
-                (SegmentModel, 'model', self._geometry(name, 'model'), LATCHED_QOS),
+                (Vector3Stamped, CURVATURE, self._curvature(name, ESTIMATED), STREAM_QOS),
+                (Vector3Stamped, CURVATURE_REFERENCE, self._reference(name), STREAM_QOS),
+                (Float64MultiArray, PRESSURE_MEASURED, self._pressures(name), STREAM_QOS),
+                (SegmentGeometry, GEOMETRY, self._geometry(name, GEOMETRY), LATCHED_QOS),
+                (SegmentModel, MODEL, self._geometry(name, MODEL), LATCHED_QOS),
             ]
             if params.truth:
-                inputs.append((Vector3Stamped, 'ground_truth/curvature',
+                inputs.append((Vector3Stamped, GROUND_TRUTH_CURVATURE,
                                self._curvature(name, TRUE), STREAM_QOS))
             for kind, topic, take, qos in inputs:
-                self.create_subscription(kind, f'{ns}/{topic}',
-                                         self._deliver(f'{ns}/{topic}', take), qos)
-        self.create_subscription(PointStamped, f'/{robot}/tip/target',
-                                 self._deliver('tip/target', self._on_target), STREAM_QOS)
+                self.create_subscription(kind, segment(topic),
+                                         self._deliver(segment(topic), take), qos)
+        self.create_subscription(PointStamped, self.names.tip_target,
+                                 self._deliver(TIP_TARGET, self._on_target), STREAM_QOS)
         self.web: WebViewer | None = None
         self.view: RerunView | None = None
         self.web_restarts = 0
@@ -94,7 +106,7 @@ class Viz(SkinNode):
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
         self.get_logger().info(
-            f'{robot}: {", ".join(names)} as /{robot}/markers (frame {self.frame}) at '
+            f'{robot}: {", ".join(names)} as {self.names.markers} (frame {self.frame}) at '
             f'{params.rate:g} Hz' + (f'; web view at {self.web.url}' if self.web else ''))
 
     def _start_web(self, grpc_port: int, web_port: int) -> None:
@@ -145,7 +157,7 @@ class Viz(SkinNode):
         def on_curvature(msg: Vector3Stamped, now: float) -> None:
             stamp = nanoseconds_of(msg.header.stamp)
             try:
-                self.scene.set_curvature(name, kind, msg.vector.x, msg.vector.y, stamp, now)
+                self.scene.set_curvature(name, kind, *curvature_of(msg), stamp, now)
             except ValueError as error:
                 self._refuse(f'{name} {kind} curvature', error)
         return on_curvature
@@ -154,9 +166,9 @@ class Viz(SkinNode):
         def on_reference(msg: Vector3Stamped, now: float) -> None:
             stamp = nanoseconds_of(msg.header.stamp)
             try:
-                self.scene.set_reference(name, msg.vector.x, msg.vector.y, stamp, now)
+                self.scene.set_reference(name, *curvature_of(msg), stamp, now)
             except ValueError as error:
-                self._refuse(f'{name} curvature/reference', error)
+                self._refuse(f'{name} {CURVATURE_REFERENCE}', error)
         return on_reference
 
     def _pressures(self, name: str) -> Callable[[Float64MultiArray, float], None]:
@@ -165,7 +177,7 @@ class Viz(SkinNode):
                 values = array_values(msg, ACTUATOR_LABEL, 4, 'Pa')
                 self.scene.set_pressures(name, values, now)
             except ValueError as error:
-                self._refuse(f'{name} pressure/measured', error)
+                self._refuse(f'{name} {PRESSURE_MEASURED}', error)
         return on_pressures
 
     def _geometry(self, name: str, source: str) -> Callable[[Any, float], None]:
@@ -178,13 +190,13 @@ class Viz(SkinNode):
 
     def _on_target(self, msg: PointStamped, now: float) -> None:
         if msg.header.frame_id not in ('', self.frame):
-            self._refuse('tip/target', ValueError(
+            self._refuse(TIP_TARGET, ValueError(
                 f'frame_id must be {self.frame!r}, got {msg.header.frame_id[:60]!r}'))
             return
         try:
             self.scene.set_target(msg.point.x, msg.point.y, msg.point.z, now)
         except ValueError as error:
-            self._refuse('tip/target', error)
+            self._refuse(TIP_TARGET, error)
 
     # --- output --------------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -217,7 +229,7 @@ class Viz(SkinNode):
         view.stack(self.scene, now, truth)
 
     def _diagnose(self) -> list[Status]:
-        status = Status(subject_name(self, f'{self.experiment.robot}/stack'),
+        status = Status(subject_name(self, self.names.label(STACK_SUBJECT)),
                         self.experiment.robot)
         now = self._now()
         shown = {s.state.name for s in self.scene.shown(ESTIMATED, now)}

@@ -6,6 +6,7 @@ from visualization_msgs.msg import Marker
 
 from skin_model.kinematics import stack_transforms
 from skin_model.shape import backbone, quaternion, stack_shape
+from skin_ros.names import base_frame
 from skin_viz.markers import (
     ACTUATORS_NS,
     ESTIMATED_NS,
@@ -73,7 +74,7 @@ def test_markers_are_valid(scene):
     array = MarkerBuilder('skin', MAX_PRESSURE).update(scene, 5.0)
     assert len(array.markers) == 2 + 2 + 8 + 1
     for marker in array.markers:
-        assert marker.header.frame_id == 'skin/base'
+        assert marker.header.frame_id == base_frame('skin')
         assert marker.action == Marker.ADD
         values = [marker.scale.x, marker.color.r, marker.color.g, marker.color.b,
                   marker.color.a, marker.pose.orientation.w]
@@ -119,7 +120,7 @@ def test_markers_are_deleted_when_a_segment_disappears(scene):
     added = {(m.ns, m.id) for m in array.markers if m.action == Marker.ADD}
     assert deleted == {(ESTIMATED_NS, 1), (TRUE_NS, 1), *((ACTUATORS_NS, k) for k in range(4, 8))}
     assert added == {(ESTIMATED_NS, 0), (TRUE_NS, 0), *((ACTUATORS_NS, k) for k in range(4))}
-    assert all(m.header.frame_id == 'skin/base' for m in array.markers)
+    assert all(m.header.frame_id == base_frame('skin') for m in array.markers)
     # Deleted once: the next update neither deletes nor draws them again.
     scene.set_curvature('seg0', ESTIMATED, 1.0, 0.0, 1700000000, 1.7)
     scene.set_curvature('seg0', TRUE, 1.0, 0.0, 1700000000, 1.7)
@@ -184,8 +185,8 @@ def test_geometry_changes_the_tube(scene):
 
 def test_tip_pose_is_the_transform():
     tip = stack_transforms([(3.0, 1.0), (-2.0, 2.0)], [0.1, 0.08])[1]
-    msg = tip_pose('skin/base', tip, 12_250_000_000)
-    assert msg.header.frame_id == 'skin/base'
+    msg = tip_pose(base_frame('skin'), tip, 12_250_000_000)
+    assert msg.header.frame_id == base_frame('skin')
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 250_000_000)
     position = (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z)
     assert position == pytest.approx(tuple(tip[:3, 3]))

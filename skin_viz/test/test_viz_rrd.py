@@ -8,6 +8,14 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 
 from skin_model.kinematics import stack_transforms
+from skin_ros.names import (
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    GEOMETRY,
+    GROUND_TRUTH_CURVATURE,
+    PRESSURE_MEASURED,
+    SegmentNames,
+)
 from skin_viz.rrd import BagError, convert
 
 REPO = Path(__file__).resolve().parents[2]
@@ -46,33 +54,33 @@ def write_bag(path: Path) -> dict[str, int]:
 
         rows = []
         for s in SEGMENTS:
-            ns = f'/skin/{s}'
-            conns = {what: connection(f'{ns}/{what}', kind) for what, kind in (
-                ('curvature', 'geometry_msgs/msg/Vector3Stamped'),
-                ('ground_truth/curvature', 'geometry_msgs/msg/Vector3Stamped'),
-                ('curvature/reference', 'geometry_msgs/msg/Vector3Stamped'),
-                ('pressure/measured', 'std_msgs/msg/Float64MultiArray'),
-                ('geometry', 'skin_interfaces/msg/SegmentGeometry'))}
-            head = header(stamp=stamp(sec=START_NS // 10**9, nanosec=0), frame_id=f'skin/{s}/base')
-            rows.append((START_NS, conns['geometry'], geometry(
+            names = SegmentNames('skin', s)
+            conns = {what: connection(names(what), kind) for what, kind in (
+                (CURVATURE, 'geometry_msgs/msg/Vector3Stamped'),
+                (GROUND_TRUTH_CURVATURE, 'geometry_msgs/msg/Vector3Stamped'),
+                (CURVATURE_REFERENCE, 'geometry_msgs/msg/Vector3Stamped'),
+                (PRESSURE_MEASURED, 'std_msgs/msg/Float64MultiArray'),
+                (GEOMETRY, 'skin_interfaces/msg/SegmentGeometry'))}
+            head = header(stamp=stamp(sec=START_NS // 10**9, nanosec=0), frame_id=names.frame)
+            rows.append((START_NS, conns[GEOMETRY], geometry(
                 header=head, radius=RADIUS, length=LENGTH, rest_lengths=np.full(4, LENGTH),
                 curvature_offset=0.4)))
             for k in range(int(DURATION * 100) + 1):
                 t_ns = START_NS + 5_000_000 + k * 10_000_000
                 t = (t_ns - START_NS) * 1e-9
                 head = header(stamp=stamp(sec=t_ns // 10**9, nanosec=t_ns % 10**9),
-                              frame_id=f'skin/{s}/base')
+                              frame_id=names.frame)
                 kx, ky = bend(s, t)
-                rows.append((t_ns, conns['curvature'], vector_stamped(
+                rows.append((t_ns, conns[CURVATURE], vector_stamped(
                     header=head, vector=vector(x=kx, y=ky, z=0.0))))
-                rows.append((t_ns + 1000, conns['ground_truth/curvature'], vector_stamped(
+                rows.append((t_ns + 1000, conns[GROUND_TRUTH_CURVATURE], vector_stamped(
                     header=head, vector=vector(x=kx * 1.05, y=ky * 1.05, z=0.0))))
-                rows.append((t_ns + 2000, conns['pressure/measured'], array(
+                rows.append((t_ns + 2000, conns[PRESSURE_MEASURED], array(
                     layout=layout(dim=[dimension(label='actuator', size=4, stride=4)],
                                   data_offset=0),
                     data=np.array([0.0, 1e5 * t / DURATION, 0.0, 2e4]))))
                 if k % 5 == 0:
-                    rows.append((t_ns + 3000, conns['curvature/reference'], vector_stamped(
+                    rows.append((t_ns + 3000, conns[CURVATURE_REFERENCE], vector_stamped(
                         header=head, vector=vector(x=1.0, y=0.0, z=0.0))))
         for t_ns, conn, msg in sorted(rows, key=lambda row: row[0]):
             writer.write(conn, t_ns, typestore.serialize_cdr(msg, conn.msgtype))
