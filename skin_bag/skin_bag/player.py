@@ -28,13 +28,12 @@ from skin_bag.qos import play_profile
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_bag.selection import check_topic_name, compile_pattern
 from skin_model.scheduling import NS_PER_S
+from skin_ros.names import CLOCK
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS
 from skin_ros.runner import run, SkinNode
 from skin_ros.signals import STOP
-
-CLOCK_TOPIC = '/clock'
 
 
 @dataclass(frozen=True)
@@ -122,7 +121,7 @@ def plan(bag: Bag, params: PlayerParameters) -> PlayPlan:
     for name in sorted(chosen):
         if exclude is not None and exclude.search(name):
             continue
-        if params.clock and name == CLOCK_TOPIC:
+        if params.clock and name == CLOCK:
             skipped[name] = "the bag's own /clock is not played with clock:=true"
             continue
         try:
@@ -179,7 +178,7 @@ class Player(SkinNode):
             publisher = self.create_publisher(message_class(info.msgtype), target,
                                               play_profile(info.profiles))
             self.played[source] = _Played(source, target, publisher)
-        self.clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
+        self.clock_pub = (self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS)
                           if params.clock else None)
         self.timing = TimingErrors()
         self.published = 0
@@ -208,7 +207,7 @@ class Player(SkinNode):
             waiting = [p.target for p in self.played.values()
                        if p.publisher.get_subscription_count() == 0]
             if self.clock_pub is not None and self.clock_pub.get_subscription_count() == 0:
-                waiting.append(CLOCK_TOPIC)
+                waiting.append(CLOCK)
             if not waiting:
                 return
             if time.monotonic() >= deadline:

@@ -49,6 +49,7 @@ from skin_bag.session import EXPERIMENT_KEY, EXPERIMENT_SOURCE_KEY, parameter_va
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
+from skin_ros.names import CLOCK, DIAGNOSTICS, robot_namespace
 from skin_ros.parameters import parameter
 from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
@@ -227,10 +228,10 @@ class Recorder(SkinNode):
             if self.selection.wants(name):
                 self._subscribe(name, msgtype, [OFFERED[kind]])
         self._discover()
+        default = f'{robot_namespace(robot)}/..., {DIAGNOSTICS}, {CLOCK}'
         what = ('every topic' if params.all_topics else
                 ', '.join(params.named_topics) if params.named_topics else
-                f'/{robot}/..., /diagnostics, /clock' if self.selection.default else
-                f'topics matching {params.regex!r}')
+                default if self.selection.default else f'topics matching {params.regex!r}')
         self.get_logger().info(f'recording {what} to {self.writer.directory}')
 
     # --- discovery ----------------------------------------------------------------------------

@@ -6,9 +6,29 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 import re
 
+from skin_ros.names import (
+    CLOCK,
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    DIAGNOSTICS,
+    GEOMETRY,
+    GROUND_TRUTH_CURVATURE,
+    in_namespace,
+    MODEL,
+    OWNER,
+    PARAMETER_EVENTS,
+    PRESSURE_APPLIED,
+    PRESSURE_COMMAND,
+    PRESSURE_MEASURED,
+    robot_namespace,
+    SegmentNames,
+    SENSORS_LENGTH,
+    SENSORS_RAW,
+)
+
 #: Global topics of the stack the default set takes besides the robot's namespace: every node's
 #: parameters (declared at start-up, then each change) are how a replay knows their settings.
-GLOBAL_TOPICS = ('/diagnostics', '/clock', '/parameter_events')
+GLOBAL_TOPICS = (DIAGNOSTICS, CLOCK, PARAMETER_EVENTS)
 
 
 def hidden(name: str) -> bool:
@@ -74,7 +94,8 @@ class TopicSelection:
             return True
         if self.pattern is not None and self.pattern.search(name):
             return True
-        return self.default and (name.startswith(f'/{self.robot}/') or name in GLOBAL_TOPICS)
+        return self.default and (in_namespace(name, robot_namespace(self.robot))
+                                 or name in GLOBAL_TOPICS)
 
     def missing(self, seen: Iterable[str]) -> list[str]:
         """Return the topics named explicitly that are not among ``seen``."""
@@ -83,23 +104,23 @@ class TopicSelection:
 
 #: The topics of every segment (DESIGN §3), relative to /<robot>/<segment>: (type, QoS kind).
 SEGMENT_TOPICS = {
-    'sensors/raw': ('std_msgs/msg/Float64MultiArray', 'stream'),
-    'sensors/length': ('std_msgs/msg/Float64MultiArray', 'stream'),
-    'curvature': ('geometry_msgs/msg/Vector3Stamped', 'stream'),
-    'curvature/reference': ('geometry_msgs/msg/Vector3Stamped', 'command'),
-    'pressure/command': ('std_msgs/msg/Float64MultiArray', 'command'),
-    'pressure/measured': ('std_msgs/msg/Float64MultiArray', 'stream'),
-    'pressure/applied': ('std_msgs/msg/Float64MultiArray', 'stream'),
-    'ground_truth/curvature': ('geometry_msgs/msg/Vector3Stamped', 'stream'),
-    'geometry': ('skin_interfaces/msg/SegmentGeometry', 'latched'),
-    'model': ('skin_interfaces/msg/SegmentModel', 'latched'),
-    'actuation/owner': ('std_msgs/msg/String', 'latched'),
+    SENSORS_RAW: ('std_msgs/msg/Float64MultiArray', 'stream'),
+    SENSORS_LENGTH: ('std_msgs/msg/Float64MultiArray', 'stream'),
+    CURVATURE: ('geometry_msgs/msg/Vector3Stamped', 'stream'),
+    CURVATURE_REFERENCE: ('geometry_msgs/msg/Vector3Stamped', 'command'),
+    PRESSURE_COMMAND: ('std_msgs/msg/Float64MultiArray', 'command'),
+    PRESSURE_MEASURED: ('std_msgs/msg/Float64MultiArray', 'stream'),
+    PRESSURE_APPLIED: ('std_msgs/msg/Float64MultiArray', 'stream'),
+    GROUND_TRUTH_CURVATURE: ('geometry_msgs/msg/Vector3Stamped', 'stream'),
+    GEOMETRY: ('skin_interfaces/msg/SegmentGeometry', 'latched'),
+    MODEL: ('skin_interfaces/msg/SegmentModel', 'latched'),
+    OWNER: ('std_msgs/msg/String', 'latched'),
 }
 #: The stack's global topics: (type, QoS kind).
 STACK_TOPICS = {
-    '/clock': ('rosgraph_msgs/msg/Clock', 'clock'),
-    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', 'diagnostics'),
-    '/parameter_events': ('rcl_interfaces/msg/ParameterEvent', 'parameters'),
+    CLOCK: ('rosgraph_msgs/msg/Clock', 'clock'),
+    DIAGNOSTICS: ('diagnostic_msgs/msg/DiagnosticArray', 'diagnostics'),
+    PARAMETER_EVENTS: ('rcl_interfaces/msg/ParameterEvent', 'parameters'),
 }
 
 
@@ -107,6 +128,7 @@ def known_topics(robot: str, segments: Iterable[str]) -> dict[str, tuple[str, st
     """Every topic of DESIGN §3 a stack of ``segments`` publishes, with its type and QoS kind."""
     topics = dict(STACK_TOPICS)
     for segment in segments:
+        names = SegmentNames(robot, segment)
         for name, spec in SEGMENT_TOPICS.items():
-            topics[f'/{robot}/{segment}/{name}'] = spec
+            topics[names(name)] = spec
     return topics

@@ -27,9 +27,17 @@ import yaml
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_model.config import ConfigError, ExperimentConfig, parse_experiment
 from skin_ros.arrays import nanoseconds_of
+from skin_ros.messages import curvature_of
+from skin_ros.names import (
+    CLOCK,
+    CONTROLLER_ERROR,
+    CONTROLLER_OUTPUTS,
+    CONTROLLER_REFERENCE,
+    DIAGNOSTICS,
+    PARAMETER_EVENTS,
+    SegmentNames,
+)
 
-CLOCK_TOPIC = '/clock'
-PARAMETER_EVENTS = '/parameter_events'
 EXPERIMENT_KEY = 'skin_bag.experiment'
 EXPERIMENT_SOURCE_KEY = 'skin_bag.experiment_source'
 #: The nodes' parameters as the recorder asked them of each node (JSON per node).
@@ -162,7 +170,7 @@ class Session:
     def from_bag(cls, bag: Bag, progress: Callable[[int], None] | None = None) -> Session:
         experiment = session_experiment(bag)
         robot = experiment.robot
-        segments = {s.name: SegmentStreams(s.name, f'/{robot}/{s.name}')
+        segments = {s.name: SegmentStreams(s.name, SegmentNames(robot, s.name).namespace)
                     for s in experiment.segments}
         store = bag.typestore()
         handlers = _handlers(robot, segments, bag)
@@ -170,18 +178,18 @@ class Session:
         parameters: dict[str, dict[str, Any]] = {}
         parameter_times: dict[str, int] = {}
         diagnostics = 0
-        wanted = [t for t in bag.topics if t in handlers or t in (CLOCK_TOPIC, PARAMETER_EVENTS,
-                                                                  '/diagnostics')]
+        wanted = [t for t in bag.topics if t in handlers or t in (CLOCK, PARAMETER_EVENTS,
+                                                                  DIAGNOSTICS)]
         types = {t: bag.topics[t].msgtype for t in wanted}
         for index, message in enumerate(bag.messages(wanted)):
             if progress is not None and index % 1000 == 0:
                 progress(index)
             topic = message.topic
-            if topic == '/diagnostics':
+            if topic == DIAGNOSTICS:
                 diagnostics += 1
                 continue
             msg = _decode(store, message, types[topic])
-            if topic == CLOCK_TOPIC:
+            if topic == CLOCK:
                 clock.append((message.publish_time,
                               nanoseconds_of(msg.clock)))
             elif topic == PARAMETER_EVENTS:
@@ -260,8 +268,7 @@ def _array(target: list[Sample]) -> Handler:
 
 def _vector(target: list[Sample]) -> Handler:
     def handle(message: BagMessage, msg: Any) -> None:
-        target.append(Sample(message.publish_time, message.log_time,
-                             (float(msg.vector.x), float(msg.vector.y)),
+        target.append(Sample(message.publish_time, message.log_time, curvature_of(msg),
                              nanoseconds_of(msg.header.stamp)))
     return handle
 
@@ -269,15 +276,16 @@ def _vector(target: list[Sample]) -> Handler:
 def _handlers(robot: str, segments: dict[str, SegmentStreams], bag: Bag) -> dict[str, Handler]:
     handlers: dict[str, Handler] = {}
     for streams in segments.values():
-        ns = streams.namespace
-        handlers[f'{ns}/sensors/raw'] = _array(streams.raw)
-        handlers[f'{ns}/sensors/length'] = _array(streams.lengths)
-        handlers[f'{ns}/pressure/measured'] = _array(streams.pressure)
-        handlers[f'{ns}/pressure/command'] = _array(streams.command)
-        handlers[f'{ns}/pressure/applied'] = _array(streams.applied)
-        handlers[f'{ns}/curvature'] = _vector(streams.curvature)
-        handlers[f'{ns}/curvature/reference'] = _vector(streams.reference)
-        handlers[f'{ns}/ground_truth/curvature'] = _vector(streams.truth)
+        names = SegmentNames(robot, streams.name)
+        ns = names.namespace
+        handlers[names.sensors_raw] = _array(streams.raw)
+        handlers[names.sensors_length] = _array(streams.lengths)
+        handlers[names.pressure_measured] = _array(streams.pressure)
+        handlers[names.pressure_command] = _array(streams.command)
+        handlers[names.pressure_applied] = _array(streams.applied)
+        handlers[names.curvature] = _vector(streams.curvature)
+        handlers[names.curvature_reference] = _vector(streams.reference)
+        handlers[names.ground_truth_curvature] = _vector(streams.truth)
 
         def model(message: BagMessage, msg: Any, s: SegmentStreams = streams) -> None:
             s.model.append(Sample(message.publish_time, message.log_time, (
@@ -293,21 +301,21 @@ def _handlers(robot: str, segments: dict[str, SegmentStreams], bag: Bag) -> dict
         def owner(message: BagMessage, msg: Any, s: SegmentStreams = streams) -> None:
             s.owner.append((message.publish_time, str(msg.data)))
 
-        handlers[f'{ns}/model'] = model
-        handlers[f'{ns}/geometry'] = geometry
-        handlers[f'{ns}/actuation/owner'] = owner
+        handlers[names.model] = model
+        handlers[names.geometry] = geometry
+        handlers[names.owner] = owner
         # Controller outputs: <ns>/<controller node>/{error,reference,feedforward,feedback}.
         for topic in bag.topics:
             head, _, tail = topic.rpartition('/')
             node, _, _ = head.rpartition('/')
-            if node != ns or tail not in ('error', 'reference', 'feedforward', 'feedback'):
+            if node != ns or tail not in CONTROLLER_OUTPUTS:
                 continue
-            if head.endswith('/curvature'):
+            if head == names.curvature:
                 continue  # curvature/reference is the controller's input
             outputs = streams.controllers.setdefault(head, {})
             stream = outputs.setdefault(tail, [])
-            handlers[topic] = _vector(stream) if tail in ('error', 'reference') else \
-                _array(stream)
+            handlers[topic] = _vector(stream) if tail in (CONTROLLER_ERROR, CONTROLLER_REFERENCE) \
+                else _array(stream)
     return handlers
 
 

@@ -13,12 +13,13 @@ from skin_bag.player import parse_remap, plan, PlayerParameters
 from skin_bag.reader import open_bag
 from skin_bag.recorder import RecorderParameters
 from skin_bag.storage import BagWriter
+from skin_ros.names import CLOCK
 
 
 def small_bag(path: Path) -> Path:
     with BagWriter(path) as writer:
         chatter = writer.add_topic('/chatter', 'std_msgs/msg/String')
-        clock = writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+        clock = writer.add_topic(CLOCK, 'rosgraph_msgs/msg/Clock')
         for i in range(10):
             writer.write(chatter, serialize_message(String(data=str(i))), 10**9 + i * 10**7,
                          10**9 + i * 10**7)
@@ -61,7 +62,7 @@ def test_bad_arguments_are_refused_with_a_reason(tmp_path, capsys):
     with pytest.raises(ValueError, match='start_offset: 5 s is past the end'):
         plan(bag, PlayerParameters(bag='x', start_offset=5.0))
     chosen = plan(bag, PlayerParameters(bag='x', clock=True, remap=('/chatter:=/talk',)))
-    assert chosen.topics == {'/chatter': '/talk'} and '/clock' in chosen.skipped
+    assert chosen.topics == {'/chatter': '/talk'} and CLOCK in chosen.skipped
     for command in (info, recover, replay, report):
         with pytest.raises(SystemExit) as exit_info:
             command([str(tmp_path / 'missing')])

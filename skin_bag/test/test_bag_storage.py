@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 import shutil
 
-from geometry_msgs.msg import Vector3Stamped
+from builtin_interfaces.msg import Time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import pytest
@@ -31,19 +31,21 @@ from skin_bag.recover import recover
 from skin_bag.selection import TopicSelection
 from skin_bag.storage import BagWriteError, BagWriter
 from skin_interfaces.msg import SegmentModel
+from skin_ros.messages import curvature_message
+from skin_ros.names import CLOCK, SegmentNames
 
 VECTOR = 'geometry_msgs/msg/Vector3Stamped'
 ARRAY = 'std_msgs/msg/Float64MultiArray'
 MODEL = 'skin_interfaces/msg/SegmentModel'
 STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SEG = SegmentNames('skin', 'seg0')
 
 
 def vector(i: int) -> bytes:
-    msg = Vector3Stamped()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 10_000_000, 1_000_000_000)
-    msg.vector.x, msg.vector.y = 0.01 * i, -0.02 * i
-    return serialize_message(msg)
+    sec, nanosec = divmod(i * 10_000_000, 1_000_000_000)
+    return serialize_message(curvature_message(Time(sec=sec, nanosec=nanosec), SEG.frame,
+                                               (0.01 * i, -0.02 * i)))
 
 
 def array(i: int) -> bytes:
@@ -54,9 +56,9 @@ def write_session(directory: Path, count: int = 300, flush_every: int = 0,
                   close: bool = True) -> BagWriter:
     """Write ``count`` curvature and raw messages at 100 Hz and one model (times from 1 s)."""
     writer = BagWriter(directory)
-    kappa = writer.add_topic('/skin/seg0/curvature', VECTOR, [from_rclpy(STREAM)])
-    raw = writer.add_topic('/skin/seg0/sensors/raw', ARRAY, [from_rclpy(STREAM)])
-    model = writer.add_topic('/skin/seg0/model', MODEL, [from_rclpy(LATCHED)])
+    kappa = writer.add_topic(SEG.curvature, VECTOR, [from_rclpy(STREAM)])
+    raw = writer.add_topic(SEG.sensors_raw, ARRAY, [from_rclpy(STREAM)])
+    model = writer.add_topic(SEG.model, MODEL, [from_rclpy(LATCHED)])
     writer.write(model, serialize_message(SegmentModel(radius=0.0175, length=0.1)),
                  1_000_000_000, 999_000_000)
     for i in range(count):
@@ -78,8 +80,7 @@ def test_a_bag_reads_with_rosbags_from_its_own_definitions(tmp_path):
     assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
     stated = {t['topic_metadata']['name']: t['message_count']
               for t in info['topics_with_message_count']}
-    assert stated == {'/skin/seg0/curvature': 300, '/skin/seg0/sensors/raw': 300,
-                      '/skin/seg0/model': 1}
+    assert stated == {SEG.curvature: 300, SEG.sensors_raw: 300, SEG.model: 1}
     with Reader(bag_dir) as reader:
         # A typestore from nothing but the bag's schemas: the bag reads without this workspace.
         store = get_typestore(Stores.EMPTY)
@@ -100,13 +101,13 @@ def test_a_bag_reads_with_rosbags_from_its_own_definitions(tmp_path):
         for connection, _, data in reader.messages():
             msg = store.deserialize_cdr(data, connection.msgtype)
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
-            if connection.topic == '/skin/seg0/curvature':
+            if connection.topic == SEG.curvature:
                 xs.append(msg.vector.x)
         assert counts == stated
         assert xs == pytest.approx([0.01 * i for i in range(300)])
         profiles = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
-    assert profiles['/skin/seg0/model'][0].durability.name == 'TRANSIENT_LOCAL'
-    assert profiles['/skin/seg0/curvature'][0].reliability.name == 'BEST_EFFORT'
+    assert profiles[SEG.model][0].durability.name == 'TRANSIENT_LOCAL'
+    assert profiles[SEG.curvature][0].reliability.name == 'BEST_EFFORT'
 
 
 def test_a_bag_reads_with_mcap_ros2_support_and_keeps_both_times(tmp_path):
@@ -125,7 +126,7 @@ def test_a_bag_reads_with_mcap_ros2_support_and_keeps_both_times(tmp_path):
                    for c in summary.channels.values())
         seen = 0
         for _, channel, message, decoded in reader.iter_decoded_messages():
-            if channel.topic == '/skin/seg0/curvature':
+            if channel.topic == SEG.curvature:
                 i = seen
                 assert decoded.vector.y == pytest.approx(-0.02 * i)
                 assert message.log_time - message.publish_time == 500
@@ -144,7 +145,7 @@ def test_open_bag_and_info_state_what_the_bag_holds(tmp_path):
     text = describe(bag)
     assert 'Duration:          1.000002000s' in text
     assert 'Messages:          203' in text
-    assert ('Topic: /skin/seg0/curvature   | Type: geometry_msgs/msg/Vector3Stamped | '
+    assert (f'Topic: {SEG.curvature}   | Type: geometry_msgs/msg/Vector3Stamped | '
             'Count: 101 | Serialization Format: cdr') in text
     assert 'Drops:             0' in text
     # The bare MCAP file opens too (ros2 bag info accepts both).
@@ -224,7 +225,7 @@ def test_recover_keeps_every_flushed_message_of_a_killed_recorder(tmp_path):
     assert 'kept 401 messages on 3 topics' in result.describe()
     bag = open_bag(bag_dir)
     assert bag.count == 401
-    kappa = list(bag.messages(['/skin/seg0/curvature']))
+    kappa = list(bag.messages([SEG.curvature]))
     assert [m.sequence for m in kappa] == list(range(1, 201))
     assert (bag_dir / 'killed_0.mcap.damaged').exists()
     # A bag that only lacks metadata.yaml gets it, and the file stays as it was.
@@ -286,13 +287,13 @@ def test_a_played_stream_keeps_a_history_for_late_readers_and_a_latched_topic_a_
 
 def test_topic_selection():
     default = TopicSelection('skin')
-    assert default.wants('/skin/seg0/curvature') and default.wants('/clock')
-    assert not default.wants('/other/seg0/curvature')
-    assert not default.wants('/skin/seg0/learn_stiffness/_action/status')
+    assert default.wants(SEG.curvature) and default.wants(CLOCK)
+    assert not default.wants(SegmentNames('other', 'seg0').curvature)
+    assert not default.wants(f'{SEG.learn_stiffness}/_action/status')
     import re
 
     chosen = TopicSelection('skin', frozenset({'/a'}), exclude=re.compile('curvature'))
-    assert chosen.wants('/a') and not chosen.wants('/skin/seg0/curvature')
+    assert chosen.wants('/a') and not chosen.wants(SEG.curvature)
     assert chosen.missing(['/b']) == ['/a']
     assert TopicSelection('skin', everything=True).wants('/anything')
 

@@ -10,15 +10,16 @@ from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray
 
 from skin_bag.recorder import Recorder
+from skin_ros.names import ROSOUT, SegmentNames
 
 ros = pytest.fixture(open_ros, name='ros')
-TOPIC = '/skin/seg0/sensors/raw'
+TOPIC = SegmentNames('skin', 'seg0').sensors_raw
 
 
 def test_a_publisher_the_recorder_cannot_match_is_warned_of_by_topic(ros, tmp_path):
     logs: list[Log] = []
     helper = ros.helper
-    helper.create_subscription(Log, '/rosout', logs.append, 1000)
+    helper.create_subscription(Log, ROSOUT, logs.append, 1000)
     helper.create_publisher(Float64MultiArray, TOPIC, QoSProfile(depth=10))  # reliable
     recorder = ros.make(Recorder, {'output': str(tmp_path / 'bag')})
     assert ros.spin_until(lambda: TOPIC in recorder.topics, 10.0)
