@@ -6,6 +6,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from skin_model.config import load_experiment
+from skin_ros.names import segment_namespace
 
 
 def _nodes(context):
@@ -19,7 +20,7 @@ def _nodes(context):
                      'port': LaunchConfiguration('port').perform(context)}],
     )]
     for segment in experiment.segments:
-        namespace = f'/{experiment.robot}/{segment.name}'
+        namespace = segment_namespace(experiment.robot, segment.name)
         for executable in ('estimator', 'learner'):
             nodes.append(Node(
                 package='skin_estimation', executable=executable, name=executable,

@@ -22,7 +22,8 @@ from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
-from skin_ros.diagnostics import DIAGNOSTICS_TOPIC, status_values
+from skin_ros.diagnostics import status_values
+from skin_ros.names import DIAGNOSTICS, RobotNames
 from skin_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 
 
@@ -85,7 +86,7 @@ class SessionClient:
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         # On the nodes' clock: the phases it marks are in the stamps' time, the bag's.
         self.node = rclpy.create_node(
-            'session', namespace=f'/{robot}', context=self.context,
+            'session', namespace=RobotNames(robot).namespace, context=self.context,
             parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -93,18 +94,18 @@ class SessionClient:
         for name in segments:
             seen = SegmentWatch()
             self.watch.segments[name] = seen
-            ns = f'/{robot}/{name}'
-            self.node.create_subscription(Vector3Stamped, f'{ns}/curvature',
+            names = RobotNames(robot).segment(name)
+            self.node.create_subscription(Vector3Stamped, names.curvature,
                                           self._on_curvature(seen), STREAM_QOS)
-            self.node.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
+            self.node.create_subscription(Vector3Stamped, names.curvature_reference,
                                           self._on_reference(seen), COMMAND_QOS)
-            self.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
+            self.node.create_subscription(Float64MultiArray, names.pressure_applied,
                                           self._on_applied(seen), STREAM_QOS)
-            self.node.create_subscription(SegmentGeometry, f'{ns}/geometry',
+            self.node.create_subscription(SegmentGeometry, names.geometry,
                                           self._on_geometry(seen), LATCHED_QOS)
-            self.node.create_subscription(SegmentModel, f'{ns}/model', self._on_model(seen),
+            self.node.create_subscription(SegmentModel, names.model, self._on_model(seen),
                                           LATCHED_QOS)
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics,
                                       DIAGNOSTICS_QOS)
 
     # --- callbacks --------------------------------------------------------------------------

@@ -19,9 +19,11 @@ from skin_bringup.summary import (
     TrackingFigures,
 )
 from skin_model.config import ConfigError
+from skin_ros.names import CONTROLLER_ENABLE, SegmentNames
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 DEMO = CONFIG / 'demo.yaml'
+SEG = SegmentNames('skin', 'seg0')
 
 
 def _edited(tmp_path, old, new, name='bad.yaml', source=DEMO):
@@ -52,7 +54,7 @@ def test_plan_starts_the_sensing_path_first_and_names_every_node():
     labels = [launch.label for _, launch in launches]
     assert len(set(labels)) == len(labels)
     controller = launches[5][1]
-    assert (controller.namespace, controller.node_name) == ('/skin/seg0', 'ff_fb')
+    assert (controller.namespace, controller.node_name) == (SEG.namespace, 'ff_fb')
     assert controller.parameters['mode'] == 'ff_fb'
     assert all(launch.parameters['config'] == str(DEMO) for _, launch in launches)
     assert [k for k, _ in plan(config, None)][0] == 'driver'
@@ -260,7 +262,7 @@ class _NoExecutor:
 
 
 class _NeverReady:
-    srv_name = '/skin/seg0/ff_fb/enable'
+    srv_name = SEG.controller(CONTROLLER_ENABLE, 'ff_fb')
 
     def service_is_ready(self):
         return False
