@@ -9,7 +9,6 @@ from typing import Any
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from skin_model.scheduling import NS_PER_S
-from skin_ros.messages import curvature_values as curvature_values  # moved; callers follow
 
 #: The dimension label of each array topic (DESIGN §3).
 SENSOR_LABEL = 'sensor'

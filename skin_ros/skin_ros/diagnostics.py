@@ -23,8 +23,6 @@ from rclpy.node import Node
 from skin_ros.names import DIAGNOSTICS, status_name
 from skin_ros.qos import DIAGNOSTICS_QOS
 
-#: Former name of skin_ros.names.DIAGNOSTICS, until its callers follow.
-DIAGNOSTICS_TOPIC = DIAGNOSTICS
 READY_KEY = 'ready'
 NOT_READY_KEY = 'not_ready'
 #: Longest text a value or message carries: a device or a peer cannot flood the log.

@@ -8,12 +8,8 @@ from rclpy.node import Node
 
 from skin_model.config import ExperimentConfig, load_experiment
 from skin_model.skin import SegmentSpec
-from skin_ros.names import CLAIM, OWNER, segment_namespace, SegmentNames
+from skin_ros.names import segment_namespace, SegmentNames
 from skin_ros.parameters import parameter
-
-# Former names of skin_ros.names.OWNER and CLAIM, until their callers follow.
-OWNER_TOPIC = OWNER
-CLAIM_SERVICE = CLAIM
 
 
 @dataclass(frozen=True)
