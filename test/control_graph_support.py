@@ -28,6 +28,7 @@ from skin_interfaces.msg import SegmentModel
 from skin_model import metrics
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
+from skin_ros.names import CONTROLLER_ENABLE, DIAGNOSTICS, RobotNames, SegmentNames, status_name
 
 #: Controllers per segment: (node name, parameters). ``ff_generalized`` is 2019 §V-B's
 #: generalized model (60 kN mm^2), ``ff`` the learned one.
@@ -83,10 +84,10 @@ class ControlStack:
         self.driver = graph.start('skin_driver', 'driver', name=f'{robot}_driver',
                                   params={'config': str(config), 'backend': 'sim', 'seed': seed,
                                           **(driver or {})},
-                                  namespace=f'/{robot}')
+                                  namespace=RobotNames(robot).namespace)
         self.controllers = list(controllers)
         for segment in segments:
-            ns = f'/{robot}/{segment}'
+            ns = SegmentNames(robot, segment).namespace
             graph.start('skin_estimation', 'estimator', name=f'{robot}_{segment}_estimator',
                         params={'config': str(config)}, namespace=ns)
             graph.start('skin_estimation', 'learner', name=f'{robot}_{segment}_learner',
@@ -99,26 +100,26 @@ class ControlStack:
             graph.start('skin_control', 'reference', name=f'{robot}_reference',
                         params={'config': str(config), **reference})
         self.processes = graph.processes[first:]
-        self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+        self.diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
         self.records = {s: Record([], [], [], []) for s in segments}
         self.models = {}
         for segment in segments:
-            ns = f'/{robot}/{segment}'
+            names = SegmentNames(robot, segment)
             record = self.records[segment]
             # RECORD_DEPTH deep: the probe records the run, and a probe behind a loaded machine
             # must not lose samples from its own queue (a gap in the truth loses a step).
-            probe.node.create_subscription(Vector3Stamped, f'{ns}/curvature/reference',
+            probe.node.create_subscription(Vector3Stamped, names.curvature_reference,
                                            record.reference.append, RECORD_DEPTH)
-            probe.node.create_subscription(Vector3Stamped, f'{ns}/curvature',
+            probe.node.create_subscription(Vector3Stamped, names.curvature,
                                            record.curvature.append, RECORD_DEPTH)
-            probe.node.create_subscription(Vector3Stamped, f'{ns}/ground_truth/curvature',
+            probe.node.create_subscription(Vector3Stamped, names.ground_truth_curvature,
                                            record.truth.append, RECORD_DEPTH)
-            probe.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
+            probe.node.create_subscription(Float64MultiArray, names.pressure_applied,
                                            lambda m, r=record: r.applied.append(
                                                (time.monotonic(), list(m.data))), RECORD_DEPTH)
-            self.models[segment] = probe.collect(SegmentModel, f'{ns}/model', latched_qos())
-        self.start_client = probe.node.create_client(Trigger, f'/{robot}/reference/start')
-        self.stop_client = probe.node.create_client(Trigger, f'/{robot}/reference/stop')
+            self.models[segment] = probe.collect(SegmentModel, names.model, latched_qos())
+        self.start_client = probe.node.create_client(Trigger, RobotNames(robot).reference_start)
+        self.stop_client = probe.node.create_client(Trigger, RobotNames(robot).reference_stop)
 
     def stop(self) -> None:
         """Stop every process of this stack (SIGINT; each must exit 0)."""
@@ -130,7 +131,7 @@ class ControlStack:
     def status(self, node: str, segment: str):
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name == f'{node}: {self.robot}/{segment}':
+                if status.name == status_name(node, SegmentNames(self.robot, segment).label):
                     return status
         return None
 
@@ -144,7 +145,7 @@ class ControlStack:
 
         assert probe.spin_until(ready, 40.0), f'{self.robot}/{segment} learner never ready'
         client = ActionClient(probe.node, LearnStiffness,
-                              f'/{self.robot}/{segment}/learn_stiffness')
+                              SegmentNames(self.robot, segment).learn_stiffness)
         assert probe.spin_until(client.server_is_ready, 15.0)
         goal = client.send_goal_async(LearnStiffness.Goal())
         assert probe.spin_until(goal.done, 10.0) and goal.result().accepted
@@ -170,8 +171,9 @@ class ControlStack:
         On a loaded machine the probe may see the curvature before the controller does; any
         other refusal (the segment is held, no model) is returned at once.
         """
-        client = self.probe.node.create_client(
-            SetBool, f'/{self.robot}/{segment}/{controller}/enable')
+        names = SegmentNames(self.robot, segment)
+        client = self.probe.node.create_client(SetBool,
+                                               names.controller(CONTROLLER_ENABLE, controller))
         deadline = time.monotonic() + ready_within
         while True:
             response = self.call(client, SetBool.Request(data=on))

@@ -17,13 +17,15 @@ from rclpy.action import ActionClient
 
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.srv import LearnGeometry
+from skin_ros.names import CURVATURE, LEARN_GEOMETRY, LEARN_STIFFNESS, SegmentNames
 
 
 def main() -> int:
-    namespace = sys.argv[1] if len(sys.argv) > 1 else '/skin/seg0'
+    namespace = sys.argv[1] if len(sys.argv) > 1 else SegmentNames('skin', 'seg0').namespace
     timeout = float(sys.argv[2]) if len(sys.argv) > 2 else 60.0
     rclpy.init()
-    node = rclpy.create_node('design_client')
+    # In the segment's namespace: the segment's names, relative, resolve in it.
+    node = rclpy.create_node('design_client', namespace=namespace)
     deadline = time.monotonic() + timeout
     report = {}
 
@@ -34,8 +36,8 @@ def main() -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
 
     curvatures = []
-    node.create_subscription(Vector3Stamped, f'{namespace}/curvature', curvatures.append, 10)
-    geometry = node.create_client(LearnGeometry, f'{namespace}/learn_geometry')
+    node.create_subscription(Vector3Stamped, CURVATURE, curvatures.append, 10)
+    geometry = node.create_client(LearnGeometry, LEARN_GEOMETRY)
     spin_until(geometry.service_is_ready)
     future = geometry.call_async(LearnGeometry.Request(duration=0.0))
     spin_until(future.done)
@@ -44,7 +46,7 @@ def main() -> int:
                           'radius': response.radius, 'length': response.length,
                           'rest_lengths': list(response.rest_lengths)}
 
-    action = ActionClient(node, LearnStiffness, f'{namespace}/learn_stiffness')
+    action = ActionClient(node, LearnStiffness, LEARN_STIFFNESS)
     spin_until(action.server_is_ready)
     spin_until(lambda: len(curvatures) > 0)
     feedback = []

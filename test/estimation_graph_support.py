@@ -27,6 +27,7 @@ from skin_model.config import load_yaml, skin_to_dict
 from skin_model.geometry import horizontal_length
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
+from skin_ros.names import RobotNames, SegmentNames, status_name
 from skin_sim.presets import load_material_preset, SKIN_DIR
 
 PSI = 6894.757
@@ -165,7 +166,8 @@ class Stack:
         self.config = config
         self.robot = robot
         self.seed = seed
-        self.ns = f'/{robot}/seg0'
+        self.names = SegmentNames(robot, 'seg0')
+        self.ns = self.names.namespace
         self.driver = self.start_driver()
         self.estimator = graph.start('skin_estimation', 'estimator', name=f'{robot}_estimator',
                                      params={'config': str(config), **(estimator_params or {})},
@@ -173,24 +175,24 @@ class Stack:
         self.learner = self.start_learner() if learner else None
         probe = graph.probe
         self.probe = probe
-        self.curvature = probe.collect(Vector3Stamped, f'{self.ns}/curvature')
-        self.truth = probe.collect(Vector3Stamped, f'{self.ns}/ground_truth/curvature')
+        self.curvature = probe.collect(Vector3Stamped, self.names.curvature)
+        self.truth = probe.collect(Vector3Stamped, self.names.ground_truth_curvature)
         # Measured pressures (Pa) and commands with their sender's stamp of each (wall s): timed
         # where they happened, not when a probe behind a loaded machine got to them.
-        self.measured = probe.collect_stamped(Float64MultiArray, f'{self.ns}/pressure/measured',
+        self.measured = probe.collect_stamped(Float64MultiArray, self.names.pressure_measured,
                                               10, lambda m: list(m.data))
-        self.geometry = probe.collect(SegmentGeometry, f'{self.ns}/geometry', latched_qos())
-        self.model = probe.collect(SegmentModel, f'{self.ns}/model', latched_qos())
-        self.commands = probe.collect_stamped(Float64MultiArray, f'{self.ns}/pressure/command',
+        self.geometry = probe.collect(SegmentGeometry, self.names.geometry, latched_qos())
+        self.model = probe.collect(SegmentModel, self.names.model, latched_qos())
+        self.commands = probe.collect_stamped(Float64MultiArray, self.names.pressure_command,
                                               10, lambda m: list(m.data))
         self.command_pub = probe.node.create_publisher(Float64MultiArray,
-                                                       f'{self.ns}/pressure/command', 10)
+                                                       self.names.pressure_command, 10)
 
     def start_driver(self, name: str | None = None):
         return self.graph.start('skin_driver', 'driver', name=name or f'{self.robot}_driver',
                                 params={'config': str(self.config), 'backend': 'sim',
                                         'time_scale': 1.0, 'seed': self.seed},
-                                namespace=f'/{self.robot}')
+                                namespace=RobotNames(self.robot).namespace)
 
     def start_learner(self, name: str | None = None):
         return self.graph.start('skin_estimation', 'learner', name=name or f'{self.robot}_learner',
@@ -215,7 +217,7 @@ class Stack:
         """The latest diagnostic status of ``node`` ('estimator', 'learner') for this robot."""
         for array in reversed(diagnostics):
             for status in array.status:
-                if status.name == f'{node}: {self.robot}/seg0':
+                if status.name == status_name(node, self.names.label):
                     return status
         return None
 

@@ -14,15 +14,19 @@ from std_srvs.srv import Trigger
 from skin_driver.driver import Driver
 from skin_model.config import load_experiment
 from skin_ros.actuation import ActuationClient, ActuationError
+from skin_ros.names import RobotNames
 from skin_ros.qos import OWNER_LEASE
 from skin_ros.segment import SegmentContext
 
 ros = pytest.fixture(open_ros, name='ros')
 PRESSURES = (0.0, 0.0, 0.0, 80e3)
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
+CONTROLLER = SEG.node('controller')
 
 
 def client_node(ros, name, **kwargs):
-    node = ros.add(rclpy.create_node(name, namespace='/skin/seg0', context=ros.context))
+    node = ros.add(rclpy.create_node(name, namespace=SEG.namespace, context=ros.context))
     experiment = load_experiment('')
     context = SegmentContext(experiment, experiment.segments[0], '')
     lost: list[str] = []
@@ -41,11 +45,11 @@ def test_claim_command_feed_vent_release(ros):
     driver = ros.add(Driver(context=ros.context))
     _, client, lost = client_node(ros, 'controller')
     plant = driver.backend.plant
-    with pytest.raises(ActuationError, match='does not hold the actuators of skin/seg0'):
+    with pytest.raises(ActuationError, match=f'does not hold the actuators of {SEG.label}'):
         client.command(PRESSURES)
     result = claim(ros, client)
-    assert result.granted and result.owner == '/skin/seg0/controller' and client.holding
-    assert ros.spin_until(lambda: client.owner == '/skin/seg0/controller', 2.0)
+    assert result.granted and result.owner == CONTROLLER and client.holding
+    assert ros.spin_until(lambda: client.owner == CONTROLLER, 2.0)
     sent = client.command([0.0, math.nan, -5.0, 1e9])  # bounded, NaN vents
     assert sent == (0.0, 0.0, 0.0, driver.gate.max_pressure) and client.commands_clamped == 1
     client.command(PRESSURES)
@@ -68,14 +72,14 @@ def test_a_second_claimant_is_refused_and_a_revoked_claim_is_reported(ros):
     assert claim(ros, controller).granted
     controller.command(PRESSURES)
     refused = claim(ros, learner)
-    assert not refused.granted and 'held by /skin/seg0/controller' in refused.message
+    assert not refused.granted and f'held by {CONTROLLER}' in refused.message
     assert not learner.holding
-    estop = ros.helper.create_client(Trigger, '/skin/estop')
+    estop = ros.helper.create_client(Trigger, ROBOT.estop)
     assert ros.spin_until(estop.service_is_ready, 5.0)
     ros.spin_until(lambda: controller.owner == controller.me, 2.0)
     future: Future = estop.call_async(Trigger.Request())
     assert ros.spin_until(lambda: future.done() and bool(lost), 5.0)
-    assert 'took back the actuators of skin/seg0' in lost[0] and not controller.holding
+    assert f'took back the actuators of {SEG.label}' in lost[0] and not controller.holding
     with pytest.raises(ActuationError):
         controller.command(PRESSURES)
 
@@ -84,7 +88,7 @@ def test_no_driver_is_said_at_once(ros):
     _, client, _ = client_node(ros, 'controller')
     result = claim(ros, client)
     assert not result.granted
-    assert 'no driver serves /skin/seg0/actuation/claim' in result.message
+    assert f'no driver serves {SEG.claim}' in result.message
 
 
 def test_a_driver_that_stops_answering_voids_the_claim(ros):
@@ -100,7 +104,7 @@ def test_a_driver_that_stops_answering_voids_the_claim(ros):
     assert client.holding and lost == []
     ros.executor.remove_node(driver)  # its timers stop, as when the process dies
     assert ros.spin_until(lambda: bool(lost), 3.0 * OWNER_LEASE), 'the claim outlived its driver'
-    assert 'the driver that granted the actuators of skin/seg0 is gone' in lost[0]
+    assert f'the driver that granted the actuators of {SEG.label} is gone' in lost[0]
     assert not client.holding and client.owner == ''
     with pytest.raises(ActuationError):
         client.command(PRESSURES)

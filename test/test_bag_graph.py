@@ -22,10 +22,13 @@ from skin_bag.replay import replay
 from skin_bag.session import Session
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import status_values
+from skin_ros.names import CLOCK, DIAGNOSTICS, SegmentNames
 from skin_ros.qos import STREAM_QOS
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 EXIT_CONFIGURATION = 2  # skin_ros.runner: refused at start-up
+#: The reference bag's segment (bags/dragon).
+DRAGON = SegmentNames('dragon', 'seg0')
 #: 1/m: a live estimator against the recorded stream (see the test for why not exact).
 LIVE_CURVATURE_TOLERANCE = 0.005
 #: Messages of the flood test's tail.
@@ -53,7 +56,7 @@ def test_play_gives_every_message_of_a_rosbags_bag_in_order(graph, tmp_path):
     received = graph.probe.collect(String, '/chatter', RELIABLE)
     # 1000 deep: a probe behind must not lose /clock messages from its own queue (10 deep: 28 of
     # the 50 were left once with the test process's Python starved).
-    clock = graph.probe.collect(Clock, '/clock', RELIABLE)
+    clock = graph.probe.collect(Clock, CLOCK, RELIABLE)
     player = graph.start('skin_bag', 'play', str(bag), '--wait-for-subscribers', '--clock',
                          '50', name='play')
     assert graph.probe.spin_until(lambda: len(received) == count or not player.alive(), 30.0)
@@ -75,7 +78,7 @@ def test_record_counts_the_drops_of_a_flood(graph, tmp_path):
     best_effort = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
     publisher = graph.probe.node.create_publisher(Float64MultiArray, '/bench/data', best_effort)
     _wait_for_recorder(graph, publisher)
-    diagnostics = graph.probe.collect(DiagnosticArray, '/diagnostics', 50)
+    diagnostics = graph.probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
     # Lead-in messages (-2, -3, ...) until one is in, then a flood that a one-deep queue cannot
     # hold, then a tail: every message lost from the first received to the last lies between two
     # received, where the sequence numbers show it.
@@ -210,7 +213,7 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
     # Just before the first raw sample, so the /clock that times it is played too.
     offset = (first.log_time - session.bag.start) / 1e9 - 0.05
     recorded = {s.stamp: s.values for s in segment.curvature}
-    live = graph.probe.collect(Vector3Stamped, '/dragon/seg0/curvature', STREAM_QOS)
+    live = graph.probe.collect(Vector3Stamped, DRAGON.curvature, STREAM_QOS)
     # Judged from the first recorded curvature on: the recorder subscribes to a topic when
     # discovery shows it, so a bag may lack an estimator's first curvatures (bags/dragon: its
     # first is 2.5 s after the first raw sample the estimator took; its rest window took 1 s).
@@ -225,10 +228,10 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
     # The experiment the recorder stored with the bag (the session's own file is gone).
     experiment = graph.log_dir / 'experiment.yaml'
     experiment.write_text(session.bag.custom_data['skin_bag.experiment'])
-    graph.start('skin_estimation', 'estimator', namespace='/dragon/seg0', name='estimator',
+    graph.start('skin_estimation', 'estimator', namespace=DRAGON.namespace, name='estimator',
                 params={'use_sim_time': True, 'config': str(experiment)})
-    player = graph.start('skin_bag', 'play', str(bag), '--topics', '/clock',
-                         '/dragon/seg0/sensors/raw', '/dragon/seg0/pressure/measured',
+    player = graph.start('skin_bag', 'play', str(bag), '--topics', CLOCK,
+                         DRAGON.sensors_raw, DRAGON.pressure_measured,
                          '--start-offset', f'{offset:.3f}', '--wait-for-subscribers',
                          name='play')
     # 8 s of session: rest, then the first learning steps bend the segment to ~2 1/m.

@@ -22,6 +22,7 @@ from skin_interfaces.msg import SegmentModel
 from skin_model.stack import tip_position
 from skin_model.units import PSI
 from skin_ros.arrays import nanoseconds_of
+from skin_ros.names import RobotNames
 
 pytestmark = pytest.mark.graph
 
@@ -29,6 +30,7 @@ STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 3.0, 'ax
 DURATION = 10 * STAIRCASE['dwell']
 SMOOTH_TRUE = 0.105  # N m^2, the simulator's Smooth-Sil 935 preset
 GENERALIZED = {'mode': 'ff', 'stiffness_source': 'fixed'}
+ARM = RobotNames('arm')
 
 
 def adapted(models, since):
@@ -162,14 +164,14 @@ def true_tip(stack, lengths=(0.1, 0.1)):
 def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
     graph, stack = tip_stack
     probe = graph.probe
-    target_pub = probe.node.create_publisher(PointStamped, '/arm/tip/target', 10)
-    distances = probe.collect(Float64, '/arm/tip/distance', 100)
+    target_pub = probe.node.create_publisher(PointStamped, ARM.tip_target, 10)
+    distances = probe.collect(Float64, ARM.tip_distance, 100)
     figures = []
     previous = [np.array([0.0, 0.0, 0.2])]  # the straight stack's tip
 
     def go(target, first=False):
         msg = PointStamped()
-        msg.header.frame_id = 'arm/base'
+        msg.header.frame_id = ARM.base_frame
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
         mark = len(distances)
         target_pub.publish(msg)
@@ -219,9 +221,9 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
 def test_an_unreachable_target_is_reported_and_the_nearest_point_used(tip_stack):
     graph, stack = tip_stack
     probe = graph.probe
-    target_pub = probe.node.create_publisher(PointStamped, '/arm/tip/target', 10)
+    target_pub = probe.node.create_publisher(PointStamped, ARM.tip_target, 10)
     msg = PointStamped()
-    msg.header.frame_id = 'arm/base'
+    msg.header.frame_id = ARM.base_frame
     msg.point.x = 0.15  # as far out sideways as the whole stack is long: beyond its bend
     msg.point.z = 0.05
     target_pub.publish(msg)

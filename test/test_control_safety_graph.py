@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from builtin_interfaces.msg import Time
 from control_graph_support import ControlStack, write_stack
 from geometry_msgs.msg import Vector3Stamped
 import pytest
@@ -12,8 +13,11 @@ from rclpy.action import ActionClient
 from skin_interfaces.action import LearnStiffness
 from skin_model.defaults import MAX_PRESSURE
 from skin_ros.diagnostics import status_values
+from skin_ros.messages import curvature_message
+from skin_ros.names import CURVATURE_REFERENCE, SegmentNames
 
 pytestmark = pytest.mark.graph
+SAFE = SegmentNames('safe', 'seg0')
 
 
 @pytest.fixture
@@ -33,12 +37,10 @@ def test_bad_references_are_refused_and_nothing_leaves_the_bounds(graph, stack):
     response = stack.enable('controller', 'seg0')
     assert response.success, response.message
     stack.stop_reference()
-    publisher = probe.node.create_publisher(Vector3Stamped, '/safe/seg0/curvature/reference', 10)
+    publisher = probe.node.create_publisher(Vector3Stamped, SAFE.curvature_reference, 10)
 
     def reference(kx, ky):
-        msg = Vector3Stamped()
-        msg.vector.x, msg.vector.y = kx, ky
-        publisher.publish(msg)
+        publisher.publish(curvature_message(Time(), SAFE.frame, (kx, ky)))
 
     reference(0.8, 0.0)
     record = stack.records['seg0']
@@ -50,7 +52,7 @@ def test_bad_references_are_refused_and_nothing_leaves_the_bounds(graph, stack):
     assert probe.spin_until(
         lambda: (s := stack.status('controller', 'seg0')) is not None
         and int(status_values(s)['inputs_refused']) >= 5, 5.0), status
-    assert 'curvature/reference refused' in stack.status('controller', 'seg0').message
+    assert f'{CURVATURE_REFERENCE} refused' in stack.status('controller', 'seg0').message
     # The last good reference stays: actuator 4 still bends towards +0.8 1/m.
     assert record.applied[-1][1][3] > 0.0 and record.applied[-1][1][1] == 0.0
     # Flipping sign every cycle, and beyond reach: at least 60 flips, and until the probe has
@@ -71,12 +73,12 @@ def test_bad_references_are_refused_and_nothing_leaves_the_bounds(graph, stack):
 
 def test_the_controller_and_the_learner_never_hold_the_segment_together(graph, stack):
     probe = graph.probe
-    client = ActionClient(probe.node, LearnStiffness, '/safe/seg0/learn_stiffness')
+    client = ActionClient(probe.node, LearnStiffness, SAFE.learn_stiffness)
     assert probe.spin_until(client.server_is_ready, 15.0)
     # Learning first: enabling the controller meanwhile is refused, naming the learner.
     result = stack.begin_learning('seg0')
     response = stack.enable('controller', 'seg0')
-    assert not response.success and 'held by /safe/seg0/learner' in response.message, response
+    assert not response.success and f'held by {SAFE.node("learner")}' in response.message, response
     assert probe.spin_until(result.done, 90.0) and result.result().result.success
     # Then control: a learning goal meanwhile is refused, naming the controller.
     response = stack.enable('controller', 'seg0')
@@ -86,6 +88,6 @@ def test_the_controller_and_the_learner_never_hold_the_segment_together(graph, s
     assert not goal.result().accepted
     learner = stack.status('learner', 'seg0')
     assert probe.spin_until(
-        lambda: 'held by /safe/seg0/controller' in stack.status('learner', 'seg0').message,
+        lambda: f'held by {SAFE.node("controller")}' in stack.status('learner', 'seg0').message,
         5.0), learner
     assert stack.enable('controller', 'seg0', on=False).success

@@ -13,16 +13,19 @@ from std_srvs.srv import Trigger
 
 from skin_driver.i2c_backend import SETPOINT_UNIT
 from skin_ros.arrays import nanoseconds_of
+from skin_ros.names import DEVICE_SUBJECT, DIAGNOSTICS, RobotNames
 
 PSI = 6894.757
-NS = '/skin/seg0'
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 COMMANDER = """
 import sys
 import rclpy
 from std_msgs.msg import Float64MultiArray
+from skin_ros.names import SegmentNames
 rclpy.init()
 node = rclpy.create_node('commander')
-pub = node.create_publisher(Float64MultiArray, '/skin/seg0/pressure/command', 10)
+pub = node.create_publisher(Float64MultiArray, SegmentNames('skin', 'seg0').pressure_command, 10)
 values = [float(v) for v in sys.argv[1:]]
 node.create_timer(0.1, lambda: pub.publish(Float64MultiArray(data=values)))
 print('commanding', flush=True)
@@ -44,14 +47,14 @@ class Streams:
         self.probe = probe
         #: sensors/raw (messages) and pressure/applied (values) with the driver's stamp of each:
         #: what the driver sent after an event is told by its stamps, not by when the probe got it.
-        self.raw = probe.collect_stamped(Float64MultiArray, f'{NS}/sensors/raw')
-        self.measured = probe.collect(Float64MultiArray, f'{NS}/pressure/measured')
-        self.applied = probe.collect_stamped(Float64MultiArray, f'{NS}/pressure/applied', 10,
+        self.raw = probe.collect_stamped(Float64MultiArray, SEG.sensors_raw)
+        self.measured = probe.collect(Float64MultiArray, SEG.pressure_measured)
+        self.applied = probe.collect_stamped(Float64MultiArray, SEG.pressure_applied, 10,
                                              _values)
-        self.truth = probe.collect(Vector3Stamped, f'{NS}/ground_truth/curvature') if truth else []
-        self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        self.truth = probe.collect(Vector3Stamped, SEG.ground_truth_curvature) if truth else []
+        self.diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS)
         self.command_pub = probe.node.create_publisher(
-            Float64MultiArray, f'{NS}/pressure/command', 10)
+            Float64MultiArray, SEG.pressure_command, 10)
 
     def raw_after(self, wall: float) -> int:
         """How many readings the driver sent after ``wall`` (s)."""
@@ -61,7 +64,7 @@ class Streams:
         """The newest device status and the driver's stamp of its array (wall s)."""
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name.endswith('/device'):
+                if status.name.endswith(ROBOT.label(DEVICE_SUBJECT)):
                     return status, nanoseconds_of(array.header.stamp) * 1e-9
         return None, math.nan
 
@@ -147,14 +150,14 @@ def test_sim_backend_serves_sensors_actuators_truth_and_safety(graph):
                     for a in streams.diagnostics[-1:] for s in a.status), 3.0)
 
     # Estop vents at once and latches while commands keep coming; reset needs a fresh command.
-    estop = graph.probe.wait_for_service(Trigger, '/skin/estop')
+    estop = graph.probe.wait_for_service(Trigger, ROBOT.estop)
     assert graph.probe.call(estop, Trigger.Request()).success
     streams.command_for(held, 0.5)
     assert streams.applied[-1][1] == [0.0] * 4
     assert streams.measured[-1].data[3] < 2.0 * PSI, 'estop did not vent'
     assert graph.probe.spin_until(
         lambda: streams.device_status().level == DiagnosticStatus.WARN, 2.5)
-    reset = graph.probe.wait_for_service(Trigger, '/skin/reset')
+    reset = graph.probe.wait_for_service(Trigger, ROBOT.reset)
     assert graph.probe.call(reset, Trigger.Request()).success
     streams.command_for(held, 0.3)
     assert streams.applied[-1][1] == held

@@ -27,6 +27,7 @@ import pytest
 from rclpy.action import ActionClient
 
 from skin_interfaces.action import LearnStiffness
+from skin_ros.names import DIAGNOSTICS
 
 pytestmark = pytest.mark.graph
 
@@ -42,12 +43,12 @@ def test_custom_stiffness_and_a_dead_vertical_sensor(graph, tmp_path, reliabilit
         faults=[{'kind': 'sensor_dead', 'at': FAULT_AT, 'segment': 0, 'sensor': 1}]),
         'faulty', learner=False)
     probe = graph.probe
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS)
     assert probe.spin_until(lambda: custom.geometry and custom.model and faulty.geometry, 40.0)
 
     # --- a stiffness no preset uses, by the default sequence ------------------------------------
     custom.wait_learner_ready(diagnostics)
-    client = ActionClient(probe.node, LearnStiffness, f'{custom.ns}/learn_stiffness')
+    client = ActionClient(probe.node, LearnStiffness, custom.names.learn_stiffness)
     assert probe.spin_until(client.server_is_ready, 15.0)
     feedback = []
     goal = client.send_goal_async(LearnStiffness.Goal(),

@@ -30,7 +30,7 @@ def test_geometry_is_learned_across_diameters_and_lengths(graph, tmp_path):
     figures = []
     for stack, radius, length in stacks:
         first = stack.geometry[-1]
-        client = probe.wait_for_service(LearnGeometry, f'{stack.ns}/learn_geometry')
+        client = probe.wait_for_service(LearnGeometry, stack.names.learn_geometry)
         response = probe.call(client, LearnGeometry.Request(duration=0.0), timeout=20.0)
         assert response.success, response.message
         for label, measured in (('start-up', first), ('learn_geometry', response)):

@@ -34,6 +34,7 @@ from std_msgs.msg import String
 
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
+from skin_ros.names import DIAGNOSTICS, PRESSURE_MEASURED, SENSORS_RAW
 
 pytestmark = pytest.mark.graph
 
@@ -54,7 +55,7 @@ def presets(tmp_path_factory):
         for robot, (material, _) in PRESETS.items():
             config = write_experiment(directory, robot, material=material)
             stacks[robot] = Stack(graph, config, robot)
-        graph.diagnostics = graph.probe.collect(DiagnosticArray, '/diagnostics')
+        graph.diagnostics = graph.probe.collect(DiagnosticArray, DIAGNOSTICS)
         assert graph.probe.spin_until(
             lambda: all(s.geometry and s.model for s in stacks.values()), 40.0), \
             'estimators did not learn the start-up geometry'
@@ -102,7 +103,7 @@ def test_table_i_error_never_above_bound(table_i, robot):
 def run_goal(graph, stack, goal, feedback):
     probe = graph.probe
     stack.wait_learner_ready(graph.diagnostics)
-    client = ActionClient(probe.node, LearnStiffness, f'{stack.ns}/learn_stiffness')
+    client = ActionClient(probe.node, LearnStiffness, stack.names.learn_stiffness)
     assert probe.spin_until(client.server_is_ready, 15.0)
     future = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(
         (time.monotonic(), f.feedback)))
@@ -133,7 +134,7 @@ def test_default_sequence_learns_the_stiffness(presets):
     assert report['geometry']['success'], report['geometry']
     assert abs(report['geometry']['radius'] - 0.0175) < 0.5e-3
     assert report['curvature_messages'] > 100 and report['curvature_finite']
-    assert report['curvature_frame'] == 'dragon/seg0/base'
+    assert report['curvature_frame'] == dragon.names.frame
     assert report['accepted']
     assert report['feedback_steps'] == list(range(1, 13))
     dragon_kb = report['result']['bending_stiffness']
@@ -220,7 +221,7 @@ def test_driver_restart_aborts_the_goal_and_the_estimator_resumes(presets):
     assert probe.spin_until(result.done, 5.0)
     response = result.result()
     assert response.status == GoalStatus.STATUS_ABORTED
-    assert 'stale readings: no pressure/measured for' in response.result.message
+    assert f'stale readings: no {PRESSURE_MEASURED} for' in response.result.message
     assert stack.commands[-1][1] == [0.0] * 4 or probe.spin_until(
         lambda: stack.commands[-1][1] == [0.0] * 4, 1.0)
 
@@ -228,7 +229,7 @@ def test_driver_restart_aborts_the_goal_and_the_estimator_resumes(presets):
         status = stack.status(graph.diagnostics, 'estimator')
         return status is not None and text in status.message
 
-    assert probe.spin_until(lambda: estimator_says('stale: no sensors/raw'), 5.0)
+    assert probe.spin_until(lambda: estimator_says(f'stale: no {SENSORS_RAW}'), 5.0)
     mark = len(stack.curvature)
     stack.driver = stack.start_driver(name='smooth_driver_restarted')
     assert probe.spin_until(lambda: len(stack.curvature) > mark + 20, 30.0), \
@@ -240,12 +241,13 @@ def test_learner_vents_and_releases_on_the_way_out(presets):
     graph, stacks = presets
     probe = graph.probe
     stack = stacks['dragon']
-    owner = probe.collect(String, f'{stack.ns}/actuation/owner', latched_qos())
+    owner = probe.collect(String, stack.names.owner, latched_qos())
     feedback = []
     _, handle = run_goal(graph, stack, LearnStiffness.Goal(), feedback)
     assert handle.accepted
     assert probe.spin_until(lambda: len(feedback) >= 1, 30.0)
-    assert probe.spin_until(lambda: owner and owner[-1].data == f'{stack.ns}/learner', 5.0), \
+    learner = stack.names.node('learner')
+    assert probe.spin_until(lambda: owner and owner[-1].data == learner, 5.0), \
         [m.data for m in owner]
     assert max(stack.commands[-1][1]) > 0.0
     stopped = time.time()

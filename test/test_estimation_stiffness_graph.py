@@ -20,6 +20,7 @@ import pytest
 from rclpy.action import ActionClient
 
 from skin_interfaces.action import LearnStiffness
+from skin_ros.names import DIAGNOSTICS
 
 pytestmark = pytest.mark.graph
 
@@ -40,13 +41,13 @@ def test_stiffness_is_learned_within_10_percent_across_radius_and_length(graph, 
             'radius': radius, 'length': length, 'bending_stiffness': truth, 'skin': str(true)})
         stacks.append((Stack(graph, config, robot), radius, length, truth))
     probe = graph.probe
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS)
     assert probe.spin_until(lambda: all(s.geometry and s.model for s, *_ in stacks), 60.0), \
         'no start-up geometry from every estimator'
     goals = []
     for stack, *_ in stacks:
         stack.wait_learner_ready(diagnostics)
-        client = ActionClient(probe.node, LearnStiffness, f'{stack.ns}/learn_stiffness')
+        client = ActionClient(probe.node, LearnStiffness, stack.names.learn_stiffness)
         assert probe.spin_until(client.server_is_ready, 15.0)
         goal = client.send_goal_async(LearnStiffness.Goal())
         assert probe.spin_until(goal.done, 10.0) and goal.result().accepted

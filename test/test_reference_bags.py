@@ -20,11 +20,14 @@ from skin_bag.replay import (
 )
 from skin_bag.report import make_report, read_phases
 from skin_bag.session import Session
+from skin_ros.names import SegmentNames
 
 BAGS = sorted(p for p in (REPO / 'bags').iterdir() if (p / 'metadata.yaml').is_file())
 #: The sessions bags/README.md lists: one segment on each preset, the two-segment stack.
 EXPECTED = {'dragon': 1, 'smooth': 1, 'stack': 2}
 MAX_SIZE = 2_000_000  # bytes per bag (issue 11)
+#: The controller node of bags/dragon's tracking phase.
+DRAGON_CONTROLLER = SegmentNames('dragon', 'seg0').node('ff_fb')
 
 
 def test_every_reference_session_is_there_and_small():
@@ -101,7 +104,7 @@ def test_report_command_writes_what_the_session_command_reads(tmp_path, capsys):
     assert {'error_per_second', 'rms_error', 'settling_time', 'settling_time_median',
             'overshoot', 'steady_error', 'steps', 'settled'} <= set(tracking['estimated'])
     assert tracking['truth'] is not None
-    assert '| seg0 | /dragon/seg0/ff_fb |' in (out / 'report.md').read_text()
+    assert f'| seg0 | {DRAGON_CONTROLLER} |' in (out / 'report.md').read_text()
     assert (out / 'seg0.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'report.md' in capsys.readouterr().out
 
@@ -126,7 +129,7 @@ def test_report_without_a_sidecar_infers_the_tracking_spans(tmp_path):
     # The span the controller published in: the recorded tracking phase, to within a period.
     recorded = yaml.safe_load((REPO / 'bags' / 'dragon' / 'session.yaml').read_text())
     (phase,) = [p for p in recorded['phases'] if p['kind'] == 'tracking']
-    assert tracking.controller == '/dragon/seg0/ff_fb'
+    assert tracking.controller == DRAGON_CONTROLLER
     assert abs(tracking.start - phase['start']) < 0.2 and abs(tracking.end - phase['end']) < 0.2
     (bag / 'session.yaml').write_text('phases:\n- {kind: tracking, segment: seg0}\n')
     with pytest.raises(SessionError, match=r'session.yaml: phases must be a list of'):

@@ -16,12 +16,23 @@ from graph_harness import REPO
 import pytest
 from test_reliability_soak import read_mcap, sequence_gaps
 
+from skin_ros.names import (
+    DIAGNOSTICS,
+    GROUND_TRUTH_CURVATURE,
+    PRESSURE_APPLIED,
+    PRESSURE_MEASURED,
+    RobotNames,
+    SENSORS_RAW,
+    split_segment_name,
+)
+
 #: s. Publishers keep 5 s of samples (STREAM_PUBLISHER_QOS, depth 500 at 100 Hz): a stall of
 #: 2 s leaves 3 s for a loaded machine to give the recorder its CPU back. With a second of
 #: history (depth 100) this stall lost 80 of each topic's 200 samples; at 0.8 s a fresh-clone
 #: run under two test workers lost exactly one sample per topic.
 STALL = 2.0
-TOPICS = ('sensors/raw', 'pressure/measured', 'pressure/applied', 'ground_truth/curvature')
+TOPICS = (SENSORS_RAW, PRESSURE_MEASURED, PRESSURE_APPLIED, GROUND_TRUTH_CURVATURE)
+PREFIX = f"{RobotNames('skin').namespace}/"  # the demo's robot, left out of the table
 
 
 @pytest.mark.graph
@@ -32,7 +43,7 @@ def test_a_recorder_starved_for_a_moment_loses_nothing(graph, tmp_path, reliabil
         'config': str(REPO / 'skin_bringup' / 'config' / 'demo.yaml'), 'seed': 3},
         name='driver')
     probe = graph.probe
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS)
 
     def recorded():
         return max((int(kv.value) for a in diagnostics for s in a.status
@@ -47,7 +58,7 @@ def test_a_recorder_starved_for_a_moment_loses_nothing(graph, tmp_path, reliabil
     assert recorder.stop() == 0, recorder.stderr()[-2000:]
     sequences: dict[str, list[int]] = {}
     for topic, sequence, _, _, _ in read_mcap(bag):
-        if any(topic.endswith(f'/{name}') for name in TOPICS):
+        if split_segment_name(topic, TOPICS) is not None:
             sequences.setdefault(topic, []).append(sequence)
     assert len(sequences) == 2 * len(TOPICS), sorted(sequences)
     lost = {topic: sequence_gaps(s) for topic, s in sequences.items()}
@@ -55,5 +66,5 @@ def test_a_recorder_starved_for_a_moment_loses_nothing(graph, tmp_path, reliabil
     reliability.row('soak', f'the recorder stopped (SIGSTOP) for {STALL:g} s beside the '
                     'two-segment driver at 100 Hz',
                     f'{total} messages of {len(sequences)} topics; lost: '
-                    f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
+                    f'{ {t.removeprefix(PREFIX): n for t, n in lost.items() if n} or "none"}',
                     float(sum(lost.values())), 'messages lost', 0.0)

@@ -31,6 +31,14 @@ from skin_interfaces.msg import SegmentModel
 from skin_interfaces.srv import LearnGeometry
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import status_values
+from skin_ros.names import (
+    CONTROLLER_ENABLE,
+    DIAGNOSTICS,
+    RobotNames,
+    SegmentNames,
+    STACK_SUBJECT,
+    status_name,
+)
 from skin_ros.qos import LATCHED_QOS
 
 pytestmark = pytest.mark.graph
@@ -89,7 +97,8 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
                                                 'material': 'dragon_skin_10_slow'}]))
     other = str(write_stack(tmp_path, 'rel2', [{'name': 'seg0',
                                                 'material': 'dragon_skin_10_slow'}]))
-    ns = '/rel/seg0'
+    rel, rel2 = SegmentNames('rel', 'seg0'), SegmentNames('rel2', 'seg0')
+    ns = rel.namespace
     driver = graph.start('skin_driver', 'driver', name='driver',
                          params={'config': config, 'backend': 'sim', 'seed': 3})
     graph.start('skin_estimation', 'estimator', name='estimator', params={'config': config},
@@ -98,7 +107,7 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
                  'autostart': True}
     graph.start('skin_control', 'reference', name='reference', params=reference)
     # By the driver's stamps: a vent is timed where it happened.
-    applied = probe.collect_stamped(Float64MultiArray, f'{ns}/pressure/applied', 100,
+    applied = probe.collect_stamped(Float64MultiArray, rel.pressure_applied, 100,
                                     lambda m: list(m.data))
 
     # Nodes that hold no actuators: each dies on its own a moment after it starts.
@@ -120,7 +129,7 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
             graph, 'viz', 'skin_viz.viz', 'Viz._tick', 5, {'config': other})),
         ('controller (timer)', Injected(
             graph, 'controller_timer', 'skin_control.controller', 'Controller._tick', 5,
-            {'config': other}, '/rel2/seg0')),
+            {'config': other}, rel2.namespace)),
         ('recorder (flush timer)', Injected(
             graph, 'recorder', 'skin_bag.recorder', 'Recorder._flush', 3,
             {'config': config, 'output': str(tmp_path / 'injected_bag'), 'flush_period': 0.5})),
@@ -149,7 +158,7 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
         return next(t for t, v in applied if t > at and not any(v)) - at
 
     def released(who: str) -> bool:
-        return f'release by {ns}/{who}: released' in driver.stdout() + driver.stderr()
+        return f'release by {rel.node(who)}: released' in driver.stdout() + driver.stderr()
 
     # The controller, enabled and commanding, fails in its control period. The model it needs
     # is the learner's; the learners below are the injected ones, so the probe gives it.
@@ -157,11 +166,11 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     model = SegmentModel(radius=spec.radius, length=spec.length, rest_lengths=[0.1] * 4,
                          bending_stiffness=spec.bending_stiffness,
                          stiffness_source=SegmentModel.CONFIGURED)
-    model_pub = probe.node.create_publisher(SegmentModel, f'{ns}/model', LATCHED_QOS)
+    model_pub = probe.node.create_publisher(SegmentModel, rel.model, LATCHED_QOS)
     model_pub.publish(model)
     controller = Injected(graph, 'controller_step', 'skin_control.controller',
                           'Controller._step', 20, {'config': config}, ns)
-    enable = probe.node.create_client(SetBool, f'{ns}/controller/enable')
+    enable = probe.node.create_client(SetBool, rel.controller(CONTROLLER_ENABLE))
     assert probe.spin_until(enable.service_is_ready, 30.0)
     deadline = time.monotonic() + 30.0
     while True:  # until the controller has the model, the curvature and the reference
@@ -181,12 +190,12 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     services = [
         ('controller: an exception in the enable service', Injected(
             graph, 'controller_enable', 'skin_control.controller', 'Controller._enable', 0,
-            {'config': config}, ns), SetBool, f'{ns}/controller/enable', SetBool.Request(
-                data=True)),
+            {'config': config}, ns), SetBool, rel.controller(CONTROLLER_ENABLE),
+         SetBool.Request(data=True)),
         ('estimator: an exception in the learn_geometry service', Injected(
             graph, 'estimator_service', 'skin_estimation.estimator',
-            'Estimator._learn_geometry', 0, {'config': other}, '/rel2/seg0'), LearnGeometry,
-         '/rel2/seg0/learn_geometry', LearnGeometry.Request()),
+            'Estimator._learn_geometry', 0, {'config': other}, rel2.namespace), LearnGeometry,
+         rel2.learn_geometry, LearnGeometry.Request()),
     ]
     for what, injected, kind, name, request in services:
         client = probe.node.create_client(kind, name)
@@ -205,7 +214,7 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
             ('step feedback of a running goal (stream callback)', 'Learner._feedback', True)):
         learner = Injected(graph, target.split('.')[1].strip('_'), 'skin_estimation.learner',
                            target, 0, goal_params, ns)
-        client = ActionClient(probe.node, LearnStiffness, f'{ns}/learn_stiffness')
+        client = ActionClient(probe.node, LearnStiffness, rel.learn_stiffness)
         assert probe.spin_until(client.server_is_ready, 30.0)
         deadline = time.monotonic() + 30.0
         while learner.process.alive() and learner.injected_at() is None:
@@ -238,14 +247,14 @@ def children(pid: int) -> set[int]:
 
 def test_the_viz_web_viewer_killed_is_started_again(graph, reliability):
     probe = graph.probe
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
     viz = graph.start('skin_viz', 'viz', name='viz', params={'web': True, 'web_port': 0,
                                                               'grpc_port': 0, 'rate': 5.0})
 
     def status(key: str) -> str:
         for array in reversed(diagnostics):
             for item in array.status:
-                if item.name == 'viz: skin/stack':
+                if item.name == status_name('viz', RobotNames('skin').label(STACK_SUBJECT)):
                     return status_values(item).get(key, '')
         return ''
 

@@ -24,11 +24,13 @@ from skin_driver.driver import Driver
 from skin_driver.safety import TRACKING_TIME
 from skin_model import defaults
 from skin_ros.diagnostics import Level, level_of, status_values
+from skin_ros.names import DIAGNOSTICS, RobotNames, status_name
 from skin_sim.faults import DeviceSilent, RegulatorLeak, RegulatorStuck, SensorStuck
 from skin_sim.regulator import FILL_VALVE
 
 ros = pytest.fixture(open_ros, name='ros')
-NS = '/skin/seg0'
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 MAX = defaults.MAX_PRESSURE
 COMMAND = [0.0, 0.0, 60e3, 150e3]
 
@@ -44,18 +46,18 @@ class Rig:
         self.plant = backend.plant
         self.command = list(COMMAND)
         helper = ros.helper
-        publisher = helper.create_publisher(Float64MultiArray, f'{NS}/pressure/command', 10)
+        publisher = helper.create_publisher(Float64MultiArray, SEG.pressure_command, 10)
         helper.create_timer(0.05, lambda: publisher.publish(
             Float64MultiArray(data=self.command)) if self.command is not None else None)
         self.diagnostics: list[DiagnosticArray] = []
-        helper.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 100)
+        helper.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append, 100)
         self.applied: list[list[float]] = []
         self.applied_at: list[int] = []  # when the driver published each
-        helper.create_subscription(Float64MultiArray, f'{NS}/pressure/applied',
+        helper.create_subscription(Float64MultiArray, SEG.pressure_applied,
                                    self._keep(self.applied, self.applied_at), 1000)
         self.raw: list[list[float]] = []
         self.raw_at: list[int] = []
-        helper.create_subscription(Float64MultiArray, f'{NS}/sensors/raw',
+        helper.create_subscription(Float64MultiArray, SEG.sensors_raw,
                                    self._keep(self.raw, self.raw_at), 1000)
 
     @staticmethod
@@ -79,7 +81,7 @@ class Rig:
 
     def status(self, subject):
         self.driver.diagnostics.publish()
-        name = f'driver: skin/{subject}'
+        name = status_name('driver', ROBOT.label(subject))
         mark = len(self.diagnostics)
         self.ros.spin_until(lambda: any(s.name == name for a in self.diagnostics[mark:]
                                         for s in a.status), 3.0)
@@ -87,7 +89,7 @@ class Rig:
                      if s.name == name), None)
 
     def reset(self):
-        client = self.ros.helper.create_client(Trigger, '/skin/reset')
+        client = self.ros.helper.create_client(Trigger, ROBOT.reset)
         assert self.ros.spin_until(client.service_is_ready, 5.0)
         future = client.call_async(Trigger.Request())
         assert self.ros.spin_until(future.done, 5.0)

@@ -17,6 +17,7 @@ import math
 import os
 import random
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import pytest
@@ -41,15 +42,32 @@ from skin_model import defaults
 from skin_model.config import load_experiment
 from skin_ros.arrays import array_message
 from skin_ros.diagnostics import DiagnosticsPublisher
+from skin_ros.messages import curvature_message
+from skin_ros.names import (
+    CLAIM,
+    CONTROLLER_ENABLE,
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    DIAGNOSTICS,
+    GEOMETRY,
+    LEARN_GEOMETRY,
+    MODEL,
+    PRESSURE_COMMAND,
+    PRESSURE_MEASURED,
+    RobotNames,
+    ROSOUT,
+    SENSORS_RAW,
+    TIP_TARGET,
+)
 from skin_ros.parameters import fields as declared_fields
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
-from skin_ros.segment import CLAIM_SERVICE
 from skin_viz.viz import Viz
 
 ros = pytest.fixture(open_ros, name='ros')
 SEED = int(os.environ.get('SKIN_RELIABILITY_SEED', '14'))
-NS = '/skin/seg0'
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 R, L = 0.0175, 0.100
 MAX = defaults.MAX_PRESSURE
 CASES = 12  # random bad messages per topic
@@ -90,9 +108,7 @@ def bad_command(rng: random.Random) -> tuple[str, object]:
 
 
 def vector(kx, ky):
-    msg = Vector3Stamped()
-    msg.vector.x, msg.vector.y = float(kx), float(ky)
-    return msg
+    return curvature_message(Time(), SEG.frame, (kx, ky))
 
 
 def bad_curvature(rng: random.Random) -> tuple[str, object]:
@@ -136,7 +152,7 @@ def bad_geometry(rng: random.Random) -> tuple[str, object]:
     return f'{field} = {value:g}', msg
 
 
-def target(x=0.0, y=0.0, z=0.09, frame='skin/base'):
+def target(x=0.0, y=0.0, z=0.09, frame=ROBOT.base_frame):
     msg = PointStamped()
     msg.header.frame_id = frame
     msg.point.x, msg.point.y, msg.point.z = float(x), float(y), float(z)
@@ -147,7 +163,8 @@ def bad_target(rng: random.Random) -> tuple[str, object]:
     """A tip target not finite, beyond twice the stack's reach, or in another frame."""
     kind = rng.choice(['value', 'value', 'frame'])
     if kind == 'frame':
-        frame = rng.choice(['world', 'x' * 100_000, 'skin/base\n[FATAL] forged', '\x1b[2J'])
+        frame = rng.choice(['world', 'x' * 100_000, f'{ROBOT.base_frame}\n[FATAL] forged',
+                            '\x1b[2J'])
         return f'frame {frame[:12]!r}', target(frame=frame)
     point = [0.0, 0.0, 0.09]
     index = rng.randrange(3)
@@ -163,8 +180,8 @@ class Watch:
         self.ros = ros
         self.logs: list[Log] = []
         self.diagnostics: list[DiagnosticArray] = []
-        ros.helper.create_subscription(Log, '/rosout', self.logs.append, 1000)
-        ros.helper.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+        ros.helper.create_subscription(Log, ROSOUT, self.logs.append, 1000)
+        ros.helper.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append,
                                        100)
 
     def log_lines(self, node, since=0):
@@ -241,17 +258,17 @@ def test_controller_refuses_bad_input_and_its_commands_do_not_move(ros, reliabil
     watch = Watch(ros)
     driver = StandInDriver(ros)
     helper = ros.helper
-    curvature = helper.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
-    reference = helper.create_publisher(Vector3Stamped, f'{NS}/curvature/reference', 10)
-    models = helper.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS)
+    curvature = helper.create_publisher(Vector3Stamped, SEG.curvature, 10)
+    reference = helper.create_publisher(Vector3Stamped, SEG.curvature_reference, 10)
+    models = helper.create_publisher(SegmentModel, SEG.model, LATCHED_QOS)
     controller = ros.make(Controller, {'mode': 'ff_fb', 'rate': 50.0, 'adapt': True},
-                          namespace=NS)
+                          namespace=SEG.namespace)
     helper.create_timer(0.01, lambda: curvature.publish(vector(1.0, 0.0)))
     models.publish(model())
     reference.publish(vector(1.0, 0.0))
     assert ros.spin_until(lambda: controller.law.model is not None and controller.reference
                           and controller.curvature, 5.0)
-    enable = helper.create_client(SetBool, f'{NS}/controller/enable')
+    enable = helper.create_client(SetBool, SEG.controller(CONTROLLER_ENABLE))
     assert ros.spin_until(enable.service_is_ready, 5.0)
     future = enable.call_async(SetBool.Request(data=True))
     assert ros.spin_until(future.done, 5.0) and future.result().success
@@ -265,10 +282,10 @@ def test_controller_refuses_bad_input_and_its_commands_do_not_move(ros, reliabil
         return f'a command moved from {steady} to {moved[0]}' if moved else ''
 
     inputs = [
-        ('curvature', NS + '/curvature', 10, bad_curvature),
-        ('curvature/reference', NS + '/curvature/reference', 10, bad_curvature),
-        ('model', NS + '/model', LATCHED_QOS, bad_model),
-        ('pressure/measured', NS + '/pressure/measured', 10,
+        (CURVATURE, SEG.curvature, 10, bad_curvature),
+        (CURVATURE_REFERENCE, SEG.curvature_reference, 10, bad_curvature),
+        (MODEL, SEG.model, LATCHED_QOS, bad_model),
+        (PRESSURE_MEASURED, SEG.pressure_measured, 10,
          lambda rng: bad_array(rng, 'actuator', 4, 0.0)),
     ]
     for source, topic, qos, make_bad in inputs:
@@ -291,17 +308,18 @@ def test_a_huge_curvature_sample_gives_no_pressure_kick(ros, reliability):
     """
     driver = StandInDriver(ros)
     helper = ros.helper
-    curvature = helper.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
-    reference = helper.create_publisher(Vector3Stamped, f'{NS}/curvature/reference', 10)
-    models = helper.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS)
-    controller = ros.make(Controller, {'mode': 'ff_fb', 'feedback_hold': 0.0}, namespace=NS)
+    curvature = helper.create_publisher(Vector3Stamped, SEG.curvature, 10)
+    reference = helper.create_publisher(Vector3Stamped, SEG.curvature_reference, 10)
+    models = helper.create_publisher(SegmentModel, SEG.model, LATCHED_QOS)
+    controller = ros.make(Controller, {'mode': 'ff_fb', 'feedback_hold': 0.0},
+                          namespace=SEG.namespace)
     sample = {'kappa': 1.0}
     helper.create_timer(0.01, lambda: curvature.publish(vector(sample['kappa'], 0.0)))
     models.publish(model())
     reference.publish(vector(1.0, 0.0))
     assert ros.spin_until(lambda: controller.law.model is not None and controller.reference
                           and controller.curvature, 5.0)
-    enable = helper.create_client(SetBool, f'{NS}/controller/enable')
+    enable = helper.create_client(SetBool, SEG.controller(CONTROLLER_ENABLE))
     assert ros.spin_until(enable.service_is_ready, 5.0)
     future = enable.call_async(SetBool.Request(data=True))
     assert ros.spin_until(future.done, 5.0) and future.result().success
@@ -320,18 +338,18 @@ def test_a_huge_curvature_sample_gives_no_pressure_kick(ros, reliability):
 # --- the estimator ------------------------------------------------------------------------------
 def test_estimator_refuses_bad_input_and_publishes_only_finite_curvature(ros, reliability):
     watch = Watch(ros)
-    estimator = ros.make(Estimator, {}, namespace=NS)
+    estimator = ros.make(Estimator, {}, namespace=SEG.namespace)
     curvatures = []
-    ros.helper.create_subscription(Vector3Stamped, f'{NS}/curvature', curvatures.append, 100)
-    missed = fuzz_topic(ros, watch, estimator, NS + '/sensors/raw', 10,
-                        lambda rng: bad_array(rng, 'sensor', 6, 20000.0), 'sensors/raw')
-    record(reliability, 'estimator', NS + '/sensors/raw', missed)
-    missed = fuzz_topic(ros, watch, estimator, NS + '/pressure/measured', 10,
-                        lambda rng: bad_array(rng, 'actuator', 4, 0.0), 'pressure/measured')
-    record(reliability, 'estimator', NS + '/pressure/measured', missed)
+    ros.helper.create_subscription(Vector3Stamped, SEG.curvature, curvatures.append, 100)
+    missed = fuzz_topic(ros, watch, estimator, SEG.sensors_raw, 10,
+                        lambda rng: bad_array(rng, 'sensor', 6, 20000.0), SENSORS_RAW)
+    record(reliability, 'estimator', SEG.sensors_raw, missed)
+    missed = fuzz_topic(ros, watch, estimator, SEG.pressure_measured, 10,
+                        lambda rng: bad_array(rng, 'actuator', 4, 0.0), PRESSURE_MEASURED)
+    record(reliability, 'estimator', SEG.pressure_measured, missed)
     # NaN, inf, huge and negative counts are readings of broken boards: named, never estimated.
     rng = random.Random(f'{SEED}:counts')
-    raw = ros.helper.create_publisher(Float64MultiArray, f'{NS}/sensors/raw', 10)
+    raw = ros.helper.create_publisher(Float64MultiArray, SEG.sensors_raw, 10)
     for _ in range(40):
         counts = [20000.0] * 6
         counts[rng.randrange(6)] = rng.choice([*NOT_FINITE, *HUGE, -5.0, 0.0])
@@ -345,18 +363,18 @@ def test_estimator_refuses_bad_input_and_publishes_only_finite_curvature(ros, re
                     'named as sensor problems on /diagnostics; no curvature not finite',
                     float(len(bad)), 'curvatures not finite', 0.0,
                     ok=not bad and 'sensor_' in text and estimator.failure is None, seed=SEED)
-    client = ros.helper.create_client(LearnGeometry, f'{NS}/learn_geometry')
+    client = ros.helper.create_client(LearnGeometry, SEG.learn_geometry)
     assert ros.spin_until(client.service_is_ready, 5.0)
     wrong = []
     for duration in (math.nan, math.inf, -math.inf, -1.0, 61.0, 1e308):
         # Its own input's count: a late refusal of another input is not this request's.
-        before = estimator.refusals.count('learn_geometry')
+        before = estimator.refusals.count(LEARN_GEOMETRY)
         future = client.call_async(LearnGeometry.Request(duration=duration))
         assert ros.spin_until(future.done, 5.0)
         response = future.result()
         if response.success or 'duration' not in response.message \
-                or estimator.refusals.count('learn_geometry') != before + 1 \
-                or 'learn_geometry' not in \
+                or estimator.refusals.count(LEARN_GEOMETRY) != before + 1 \
+                or LEARN_GEOMETRY not in \
                 watch.report(estimator):
             wrong.append(f'{duration}: {response.message}')
     reliability.row('input', 'learn_geometry with duration NaN, inf, -inf, -1, 61 s, 1e308 s',
@@ -380,19 +398,19 @@ GOALS = [
 def test_learner_refuses_bad_input_and_bad_goals_naming_the_field(ros, reliability):
     watch = Watch(ros)
     StandInDriver(ros)
-    learner = ros.make(Learner, {}, namespace=NS)
+    learner = ros.make(Learner, {}, namespace=SEG.namespace)
     inputs = [
-        ('curvature', NS + '/curvature', 10, bad_curvature),
-        ('pressure/measured', NS + '/pressure/measured', 10,
+        (CURVATURE, SEG.curvature, 10, bad_curvature),
+        (PRESSURE_MEASURED, SEG.pressure_measured, 10,
          lambda rng: bad_array(rng, 'actuator', 4, 0.0)),
-        ('geometry', NS + '/geometry', LATCHED_QOS, bad_geometry),
+        (GEOMETRY, SEG.geometry, LATCHED_QOS, bad_geometry),
     ]
     for source, topic, qos, make_bad in inputs:
         missed = fuzz_topic(ros, watch, learner, topic, qos, make_bad, source)
-        if source == 'geometry':
+        if source == GEOMETRY:
             missed += [] if learner.geometry is None else ['a bad geometry was taken in']
         record(reliability, 'learner', topic, missed)
-    client = ActionClient(ros.helper, LearnStiffness, f'{NS}/learn_stiffness')
+    client = ActionClient(ros.helper, LearnStiffness, SEG.learn_stiffness)
     assert ros.spin_until(client.server_is_ready, 5.0)
     wrong = []
     log_mark = len(watch.logs)
@@ -419,14 +437,14 @@ def test_reference_refuses_bad_models_and_survives_start_stop_in_any_order(ros, 
     watch = Watch(ros)
     node = ros.make(Reference, {'profile': 'staircase', 'rate': 50.0})
     references = []
-    ros.helper.create_subscription(Vector3Stamped, f'{NS}/curvature/reference',
+    ros.helper.create_subscription(Vector3Stamped, SEG.curvature_reference,
                                    references.append, 100)
-    missed = fuzz_topic(ros, watch, node, NS + '/model', LATCHED_QOS, bad_model,
-                        '/skin/seg0/model')
-    record(reliability, 'reference node', NS + '/model', missed)
+    missed = fuzz_topic(ros, watch, node, SEG.model, LATCHED_QOS, bad_model,
+                        SEG.model)
+    record(reliability, 'reference node', SEG.model, missed)
     rng = random.Random(f'{SEED}:reference services')
-    clients = {name: ros.helper.create_client(Trigger, f'/skin/reference/{name}')
-               for name in ('start', 'stop')}
+    clients = {name: ros.helper.create_client(Trigger, service) for name, service in (
+        ('start', ROBOT.reference_start), ('stop', ROBOT.reference_stop))}
     order = [rng.choice(['start', 'stop']) for _ in range(12)]
     for name in order:
         assert ros.spin_until(clients[name].service_is_ready, 5.0)
@@ -445,12 +463,12 @@ def test_reference_refuses_bad_models_and_survives_start_stop_in_any_order(ros, 
 def test_tip_refuses_bad_targets_models_and_curvatures(ros, reliability):
     watch = Watch(ros)
     node = ros.make(Tip)
-    ros.helper.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS).publish(model())
+    ros.helper.create_publisher(SegmentModel, SEG.model, LATCHED_QOS).publish(model())
     assert ros.spin_until(lambda: node.segments[0].bounds is not None, 5.0)
     inputs = [
-        ('/skin/tip/target', '/skin/tip/target', 10, bad_target),
-        ('/skin/seg0/model', NS + '/model', LATCHED_QOS, bad_model),
-        ('/skin/seg0/curvature', NS + '/curvature', 10, bad_curvature),
+        (ROBOT.tip_target, ROBOT.tip_target, 10, bad_target),
+        (SEG.model, SEG.model, LATCHED_QOS, bad_model),
+        (SEG.curvature, SEG.curvature, 10, bad_curvature),
     ]
     for source, topic, qos, make_bad in inputs:
         missed = fuzz_topic(ros, watch, node, topic, qos, make_bad, source)
@@ -462,14 +480,14 @@ def test_viz_refuses_bad_input_on_every_topic(ros, reliability):
     watch = Watch(ros)
     node = ros.make(Viz)
     inputs = [
-        ('seg0 estimated curvature', NS + '/curvature', 10, _not_finite_curvature),
-        ('seg0 true curvature', NS + '/ground_truth/curvature', 10, _not_finite_curvature),
-        ('seg0 curvature/reference', NS + '/curvature/reference', 10, _not_finite_curvature),
-        ('seg0 pressure/measured', NS + '/pressure/measured', 10,
+        ('seg0 estimated curvature', SEG.curvature, 10, _not_finite_curvature),
+        ('seg0 true curvature', SEG.ground_truth_curvature, 10, _not_finite_curvature),
+        (f'seg0 {CURVATURE_REFERENCE}', SEG.curvature_reference, 10, _not_finite_curvature),
+        (f'seg0 {PRESSURE_MEASURED}', SEG.pressure_measured, 10,
          lambda rng: bad_array(rng, 'actuator', 4, 0.0)),
-        ('seg0 geometry', NS + '/geometry', LATCHED_QOS, _bad_viz_geometry),
-        ('seg0 model', NS + '/model', LATCHED_QOS, _bad_viz_model),
-        ('tip/target', '/skin/tip/target', 10, _not_finite_target),
+        ('seg0 geometry', SEG.geometry, LATCHED_QOS, _bad_viz_geometry),
+        ('seg0 model', SEG.model, LATCHED_QOS, _bad_viz_model),
+        (TIP_TARGET, ROBOT.tip_target, 10, _not_finite_target),
     ]
     for source, topic, qos, make_bad in inputs:
         missed = fuzz_topic(ros, watch, node, topic, qos, make_bad, source)
@@ -511,11 +529,11 @@ def test_driver_refuses_bad_commands_and_claims_and_nothing_leaves_the_bounds(ro
     driver = ros.make(Driver, {'seed': 3})
     plant = driver.backend.plant
     applied = []
-    ros.helper.create_subscription(Float64MultiArray, f'{NS}/pressure/applied',
+    ros.helper.create_subscription(Float64MultiArray, SEG.pressure_applied,
                                    lambda m: applied.append(list(m.data)), 1000)
     truth = []
     ros.helper.create_timer(0.01, lambda: truth.append(list(plant.true_pressures(0))))
-    good = ros.helper.create_publisher(Float64MultiArray, f'{NS}/pressure/command', 10)
+    good = ros.helper.create_publisher(Float64MultiArray, SEG.pressure_command, 10)
     rng = random.Random(f'{SEED}:driver')
     for _ in range(20):  # a valid command now and then, so the bad ones meet a held command
         good.publish(array([rng.uniform(0.0, MAX) for _ in range(4)], 'actuator'))
@@ -524,11 +542,11 @@ def test_driver_refuses_bad_commands_and_claims_and_nothing_leaves_the_bounds(ro
     def rejected(node):
         return node.gate.segments[0].rejected
 
-    missed = fuzz_topic(ros, watch, driver, NS + '/pressure/command', 10, bad_command,
-                        'pressure/command', cases=3 * CASES, refused=rejected)
-    record(reliability, 'driver', NS + '/pressure/command', missed, cases=3 * CASES)
+    missed = fuzz_topic(ros, watch, driver, SEG.pressure_command, 10, bad_command,
+                        PRESSURE_COMMAND, cases=3 * CASES, refused=rejected)
+    record(reliability, 'driver', SEG.pressure_command, missed, cases=3 * CASES)
     # The service's full name is also the source the driver's refusals of it are counted under.
-    claim_service = f'{NS}/{CLAIM_SERVICE}'
+    claim_service = SEG.claim
     claim = ros.helper.create_client(ClaimActuation, claim_service)
     assert ros.spin_until(claim.service_is_ready, 5.0)
     wrong = []
@@ -541,14 +559,14 @@ def test_driver_refuses_bad_commands_and_claims_and_nothing_leaves_the_bounds(ro
                 or driver.refusals.count(claim_service) != before + 1 \
                 or len(response.message) > 400:
             wrong.append(f'{claimant[:12]!r}: {response.message[:80]}')
-    assert 'actuation/claim' in watch.report(driver)
+    assert CLAIM in watch.report(driver)
     reliability.row('input', 'actuation/claim with claimant empty, relative, with a newline, '
                     '100 kB long, a terminal escape',
                     'each refused naming claimant (reply, log, /diagnostics), nothing granted'
                     if not wrong else f'mishandled: {wrong[0]}',
                     float(len(wrong)), 'claims mishandled', 0.0)
-    estop = ros.helper.create_client(Trigger, '/skin/estop')
-    reset = ros.helper.create_client(Trigger, '/skin/reset')
+    estop = ros.helper.create_client(Trigger, ROBOT.estop)
+    reset = ros.helper.create_client(Trigger, ROBOT.reset)
     assert ros.spin_until(lambda: estop.service_is_ready() and reset.service_is_ready(), 5.0)
     for name in [rng.choice(['estop', 'reset']) for _ in range(10)] + ['reset']:
         future = (estop if name == 'estop' else reset).call_async(Trigger.Request())
@@ -572,8 +590,9 @@ def test_driver_refuses_bad_commands_and_claims_and_nothing_leaves_the_bounds(ro
 
 # --- parameters at run time, experiment files ---------------------------------------------------
 NODES = {
-    'driver': (Driver, {}), 'estimator': (Estimator, {'namespace': NS}),
-    'learner': (Learner, {'namespace': NS}), 'controller': (Controller, {'namespace': NS}),
+    'driver': (Driver, {}), 'estimator': (Estimator, {'namespace': SEG.namespace}),
+    'learner': (Learner, {'namespace': SEG.namespace}),
+    'controller': (Controller, {'namespace': SEG.namespace}),
     'reference': (Reference, {}), 'tip': (Tip, {}), 'viz': (Viz, {}),
     'recorder': (Recorder, {}),
 }
@@ -718,15 +737,15 @@ def test_a_forged_owner_stops_the_controller_and_its_text_cannot_forge_log_lines
     watch = Watch(ros)
     driver = StandInDriver(ros)
     helper = ros.helper
-    curvature = helper.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
-    helper.create_publisher(SegmentModel, f'{NS}/model', LATCHED_QOS).publish(model())
-    reference = helper.create_publisher(Vector3Stamped, f'{NS}/curvature/reference', 10)
-    controller = ros.make(Controller, {'mode': 'ff'}, namespace=NS)
+    curvature = helper.create_publisher(Vector3Stamped, SEG.curvature, 10)
+    helper.create_publisher(SegmentModel, SEG.model, LATCHED_QOS).publish(model())
+    reference = helper.create_publisher(Vector3Stamped, SEG.curvature_reference, 10)
+    controller = ros.make(Controller, {'mode': 'ff'}, namespace=SEG.namespace)
     helper.create_timer(0.01, lambda: curvature.publish(vector(1.0, 0.0)))
     helper.create_timer(0.05, lambda: reference.publish(vector(1.0, 0.0)))
     assert ros.spin_until(lambda: controller.law.model is not None and controller.reference
                           and controller.curvature, 5.0)
-    enable = helper.create_client(SetBool, f'{NS}/controller/enable')
+    enable = helper.create_client(SetBool, SEG.controller(CONTROLLER_ENABLE))
     assert ros.spin_until(enable.service_is_ready, 5.0)
     future = enable.call_async(SetBool.Request(data=True))
     assert ros.spin_until(future.done, 5.0) and future.result().success

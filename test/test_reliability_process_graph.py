@@ -29,12 +29,14 @@ from skin_model.defaults import MAX_PRESSURE
 from skin_model.units import PSI
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
+from skin_ros.names import SegmentNames, status_name
 from skin_ros.qos import OWNER_LEASE
 
 pytestmark = pytest.mark.graph
 
 ROBOT = 'rel'
 SEGMENT = 'seg0'
+NAMES = SegmentNames(ROBOT, SEGMENT)
 #: Held for the whole test: a bend the ff_fb controller reaches well inside max_pressure.
 REFERENCE = (1.5, 0.0)
 #: Tracking counts as resumed when the estimate is this close to the reference, 1/m, on average
@@ -91,9 +93,8 @@ class Tracking:
         #: pressure/measured and pressure/applied with the driver's own stamp of each (wall s):
         #: each is timed where it happened, not when the probe got to it.
         self.measured, self.applied = (
-            self.probe.collect_stamped(Float64MultiArray, f'/{ROBOT}/{SEGMENT}/pressure/{name}',
-                                       100, lambda m: list(m.data))
-            for name in ('measured', 'applied'))
+            self.probe.collect_stamped(Float64MultiArray, topic, 100, lambda m: list(m.data))
+            for topic in (NAMES.pressure_measured, NAMES.pressure_applied))
 
     def process(self, role: str):
         wanted = {'driver': f'{ROBOT}_driver', 'reference': f'{ROBOT}_reference'}.get(
@@ -159,7 +160,7 @@ class Tracking:
 
     def status(self, node: str, since: int = 0):
         """The newest status of ``node`` among /diagnostics arrays from index ``since`` on."""
-        name = f'{node}: {ROBOT}/{SEGMENT}'
+        name = status_name(node, NAMES.label)
         for array in reversed(self.stack.diagnostics[since:]):
             for status in array.status:
                 if status.name == name:

@@ -18,12 +18,15 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 
 from skin_bag.reader import open_bag
+from skin_ros.names import DIAGNOSTICS, SegmentNames
 
 FLUSH_PERIOD = 0.5  # s, the recorder's parameter here
 #: The recorder's promise (skin_bag README): killed, it loses at most its last flush period;
 #: the bag's own test holds it to a second.
 LOSS_BOUND = 1.0  # s
 REFERENCE_BAG = REPO / 'bags' / 'dragon'
+DRAGON = SegmentNames('dragon', 'seg0')  # the reference bag's segment
+REC = SegmentNames('rec', 'seg0')
 
 
 def stop(process, sig, probe) -> None:
@@ -55,13 +58,13 @@ def test_a_recorder_killed_mid_session_leaves_a_bag_recover_makes_readable(graph
     graph.start('skin_driver', 'driver', name='driver',
                 params={'config': config, 'backend': 'sim'})
     graph.start('skin_estimation', 'estimator', name='estimator', params={'config': config},
-                namespace='/rec/seg0')
+                namespace=REC.namespace)
     recorder = graph.start('skin_bag', 'record', '-o', str(bag), name='record',
                            params={'config': config, 'flush_period': FLUSH_PERIOD})
-    lengths = probe.collect(Float64MultiArray, '/rec/seg0/sensors/length')
+    lengths = probe.collect(Float64MultiArray, REC.sensors_length)
     # Recording for a few seconds of the session: the estimator has measured and estimates.
     assert probe.spin_until(lambda: len(lengths) > 200, 30.0), 'the estimator never ran'
-    assert probe.spin_until(lambda: 'recording /rec/seg0/curvature (' in recorder.stderr(), 10.0)
+    assert probe.spin_until(lambda: f'recording {REC.curvature} (' in recorder.stderr(), 10.0)
     probe.spin_for(1.0)
     killed = time.time_ns()
     recorder.kill()
@@ -71,11 +74,11 @@ def test_a_recorder_killed_mid_session_leaves_a_bag_recover_makes_readable(graph
     assert recover.popen.wait(60) == 0, recover.stderr()
     graph.processes.remove(recover)
     messages = read(bag)
-    stack = ['/rec/seg0/sensors/raw', '/rec/seg0/pressure/applied', '/rec/seg0/curvature',
-             '/rec/seg0/sensors/length', '/diagnostics']
+    stack = [REC.sensors_raw, REC.pressure_applied, REC.curvature,
+             REC.sensors_length, DIAGNOSTICS]
     missing = [t for t in stack if not messages.get(t)]
     assert not missing, f'recovered bag without {missing}: {sorted(messages)}'
-    lost = (killed - max(messages['/rec/seg0/sensors/raw'])) * 1e-9
+    lost = (killed - max(messages[REC.sensors_raw])) * 1e-9
     reliability.row('process', 'SIGKILL the recorder mid-session', '`recover` exit 0; the bag '
                     'reads with rosbags, every stack topic in it; what was lost is the tail '
                     'before the kill', lost, 's', LOSS_BOUND)
@@ -88,8 +91,8 @@ def test_record_and_play_exit_0_on_a_stop_signal(graph, tmp_path, reliability, s
     bag = tmp_path / 'played_and_recorded'
     player = graph.start('skin_bag', 'play', str(REFERENCE_BAG), name='play',
                          params={'loop': True})
-    raw = '/dragon/seg0/sensors/raw'  # the reference bag's robot is dragon
-    recorder = graph.start('skin_bag', 'record', raw, '/diagnostics', '-o', str(bag),
+    raw = DRAGON.sensors_raw
+    recorder = graph.start('skin_bag', 'record', raw, DIAGNOSTICS, '-o', str(bag),
                            name='record')
     assert probe.spin_until(lambda: f'recording {raw} (' in recorder.stderr(), 30.0), \
         recorder.stderr()

@@ -18,7 +18,11 @@ import pytest
 from std_msgs.msg import Float64MultiArray
 from test_reliability_soak import read_mcap
 
-NS = '/skin/seg0'
+from skin_ros.names import DEVICE_SUBJECT, DIAGNOSTICS, RobotNames, status_name
+
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
+DEVICE_STATUS = status_name('driver', ROBOT.label(DEVICE_SUBJECT))
 SEED = 7
 TARGET = 20.0 * 6894.757  # Pa
 
@@ -39,15 +43,16 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
     graph.start('skin_driver', 'driver', params={'backend': 'serial', 'port': str(link),
                                                  'reconnect_max': 0.5}, name='driver')
     probe = graph.probe
-    applied = probe.collect(Float64MultiArray, f'{NS}/pressure/applied')
-    measured = probe.collect(Float64MultiArray, f'{NS}/pressure/measured')
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
-    command = probe.node.create_publisher(Float64MultiArray, f'{NS}/pressure/command', 10)
+    applied = probe.collect(Float64MultiArray, SEG.pressure_applied)
+    measured = probe.collect(Float64MultiArray, SEG.pressure_measured)
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS)
+    command = probe.node.create_publisher(Float64MultiArray, SEG.pressure_command, 10)
     probe.node.create_timer(0.1, lambda: command.publish(
         Float64MultiArray(data=[0.0, 0.0, 0.0, TARGET])))
 
     def device_statuses(since=0):
-        return [s for a in diagnostics[since:] for s in a.status if s.name.endswith('/device')]
+        return [s for a in diagnostics[since:] for s in a.status
+                if s.name.endswith(ROBOT.label(DEVICE_SUBJECT))]
 
     def at_target():
         return bool(measured) and abs(measured[-1].data[3] - TARGET) < 1.6 * 6894.757
@@ -111,7 +116,7 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
 
     # --- the fault is in the bag -----------------------------------------------------------------
     assert recorder.stop() == 0, recorder.stderr()[-2000:]
-    recorded = [status for status in bag_statuses(bag) if status.name == 'driver: skin/device']
+    recorded = [status for status in bag_statuses(bag) if status.name == DEVICE_STATUS]
     # Decoded from the bag, a level is an int (rclpy's messages hold it as bytes).
     faults = [s for s in recorded if s.level == 2 and 'device fault' in s.message]
     reliability.row('device', 'the serial device fault above, as recorded by skin_bag record',
@@ -124,5 +129,5 @@ def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_reco
 
 def bag_statuses(bag):
     """Every DiagnosticStatus on /diagnostics in the bag, in order."""
-    for _, _, _, _, array in read_mcap(bag, ['/diagnostics']):
+    for _, _, _, _, array in read_mcap(bag, [DIAGNOSTICS]):
         yield from array.status

@@ -25,6 +25,7 @@ from std_srvs.srv import SetBool
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
 from skin_model.units import PSI
+from skin_ros.names import CONTROLLER_ENABLE, SegmentNames
 from skin_ros.qos import LATCHED_QOS
 
 pytestmark = pytest.mark.graph
@@ -71,7 +72,8 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
                                    'i2c_bus': 'sim'}),
     }
     sim = {'config': configs['sim']}
-    ns = '/sim/seg0'
+    segment = SegmentNames('sim', 'seg0')
+    ns = segment.namespace
     nodes = {
         'estimator': graph.start('skin_estimation', 'estimator', name='estimator', params=sim,
                                  namespace=ns),
@@ -86,10 +88,11 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
         'viz': graph.start('skin_viz', 'viz', name='viz', params=sim),
     }
     # By the driver's stamps: a vent is timed where it happened.
-    applied = {robot: probe.collect_stamped(Float64MultiArray, f'/{robot}/seg0/pressure/applied',
+    applied = {robot: probe.collect_stamped(Float64MultiArray,
+                                            SegmentNames(robot, 'seg0').pressure_applied,
                                             100, lambda m: list(m.data))
                for robot in ('sim', 'ser')}
-    models = probe.collect(SegmentModel, f'{ns}/model', LATCHED_QOS)
+    models = probe.collect(SegmentModel, segment.model, LATCHED_QOS)
 
     def vented_since(stream, since: float) -> float:
         assert probe.spin_until(lambda: any(t > since and not any(v) for t, v in stream), 5.0)
@@ -97,7 +100,7 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
 
     def released(who: str) -> bool:
         driver = drivers['sim']
-        return f'release by {ns}/{who}: released' in driver.stdout() + driver.stderr()
+        return f'release by {segment.node(who)}: released' in driver.stdout() + driver.stderr()
 
     def vents_itself(process, who: str) -> None:
         signalled = time.time()
@@ -109,7 +112,7 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
                         "driver's watchdog would have", vented, 's', COMMAND_TIMEOUT)
 
     # The controller, enabled and tracking.
-    enable = probe.node.create_client(SetBool, f'{ns}/controller/enable')
+    enable = probe.node.create_client(SetBool, segment.controller(CONTROLLER_ENABLE))
     assert probe.spin_until(lambda: enable.service_is_ready() and bool(models), 60.0)
     deadline = time.monotonic() + 30.0
     while not (response := probe.call(enable, SetBool.Request(data=True))).success:
@@ -119,7 +122,7 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
     vents_itself(nodes.pop('controller'), 'controller')
 
     # The learner, holding a step of its learning sequence.
-    client = ActionClient(probe.node, LearnStiffness, f'{ns}/learn_stiffness')
+    client = ActionClient(probe.node, LearnStiffness, segment.learn_stiffness)
     assert probe.spin_until(client.server_is_ready, 10.0)
     goal = client.send_goal_async(LearnStiffness.Goal(actuators=[4]))
     assert probe.spin_until(goal.done, 10.0) and goal.result().accepted
@@ -135,7 +138,8 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
                         'exit 0, no traceback (the simulated device is inside it)', ok=True)
 
     # The serial driver, holding a pressure on the twin: it must vent the device itself.
-    commands = probe.node.create_publisher(Float64MultiArray, '/ser/seg0/pressure/command', 10)
+    commands = probe.node.create_publisher(Float64MultiArray,
+                                           SegmentNames('ser', 'seg0').pressure_command, 10)
 
     def command_until(condition, timeout: float) -> bool:
         deadline = time.monotonic() + timeout

@@ -23,16 +23,36 @@ import pytest
 import yaml
 
 from skin_ros.arrays import nanoseconds_of
+from skin_ros.names import (
+    CONTROLLER_ERROR,
+    CONTROLLER_FEEDBACK,
+    CONTROLLER_FEEDFORWARD,
+    controller_name,
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    GROUND_TRUTH_CURVATURE,
+    PRESSURE_APPLIED,
+    PRESSURE_COMMAND,
+    PRESSURE_MEASURED,
+    RobotNames,
+    SENSORS_LENGTH,
+    SENSORS_RAW,
+    split_segment_name,
+)
 
 MINUTES = float(os.environ.get('SKIN_SOAK_MINUTES', '30'))
 RATE = 100.0  # Hz: the driver's cycle and the controllers' rate
 MEMORY_GROWTH = 10.0  # MB
 LATENCY_GROWTH = 2.0  # ms: median of the last tenth of the run over the first after warm-up
 SEGMENTS = ('seg0', 'seg1')
+ROBOT = RobotNames('skin')  # the demo's robot
+#: The session's controller's error: the end of the loop whose latency is measured.
+ERROR = controller_name('ff_fb', CONTROLLER_ERROR)
 #: Topics with one publisher each (the learners publish no command while nothing is learned).
-SEQUENCED = ('sensors/raw', 'sensors/length', 'pressure/measured', 'pressure/applied',
-             'pressure/command', 'curvature', 'ground_truth/curvature', 'curvature/reference',
-             'ff_fb/error', 'ff_fb/feedforward', 'ff_fb/feedback')
+SEQUENCED = (SENSORS_RAW, SENSORS_LENGTH, PRESSURE_MEASURED, PRESSURE_APPLIED,
+             PRESSURE_COMMAND, CURVATURE, GROUND_TRUTH_CURVATURE, CURVATURE_REFERENCE,
+             ERROR, controller_name('ff_fb', CONTROLLER_FEEDFORWARD),
+             controller_name('ff_fb', CONTROLLER_FEEDBACK))
 
 
 def experiment(tmp_path: Path) -> Path:
@@ -168,7 +188,7 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     first_log = None
     for topic, sequence, published, logged, msg in read_mcap(folder / 'bag'):
         first_log = logged if first_log is None else first_log
-        if any(topic == f'/skin/{s}/{name}' for s in SEGMENTS for name in SEQUENCED):
+        if any(topic == ROBOT.segment(s)(name) for s in SEGMENTS for name in SEQUENCED):
             known = by_topic.setdefault(topic, [])
             if known and sequence > known[-1] + 1:
                 where.append(((logged - first_log) * 1e-9, topic, sequence - known[-1] - 1))
@@ -176,10 +196,11 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
         # Loop latency in one clock, the publishers' (DDS source timestamps): from a curvature
         # sample's publication to that of the controller's error computed from it, which
         # carries the sample's stamp (the nodes may run on the plant's /clock).
-        if topic.endswith('/curvature') and '/ground_truth/' not in topic:
-            sample_published[(topic.split('/')[2], stamp_of(msg))] = published
-        elif topic.endswith('/ff_fb/error'):
-            sample = sample_published.get((topic.split('/')[2], stamp_of(msg)))
+        parts = split_segment_name(topic, (CURVATURE, ERROR))
+        if parts is not None and parts[2] == CURVATURE:
+            sample_published[(parts[1], stamp_of(msg))] = published
+        elif parts is not None:
+            sample = sample_published.get((parts[1], stamp_of(msg)))
             if sample is not None:
                 latencies.setdefault(topic, []).append((published, (published - sample) * 1e-6))
     interleaved = [t for t, s in by_topic.items() if any(b < a for a, b in zip(s, s[1:],
@@ -193,12 +214,12 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
     row('soak', f'messages of {len(by_topic)} single-publisher topics in the bag of the '
         f'{MINUTES:g} min session, by sequence number',
         f'{total} messages; lost per topic: '
-        f'{ {t.removeprefix("/skin/"): n for t, n in lost.items() if n} or "none"}',
+        f'{ {t.removeprefix(f"{ROBOT.namespace}/"): n for t, n in lost.items() if n} or "none"}',
         float(sum(lost.values())), 'messages lost', 0.0)
     assert len(latencies) == len(SEGMENTS), sorted(latencies)
     for topic, series in sorted(latencies.items()):
         series.sort()
-        segment = topic.split('/')[2]
+        segment = split_segment_name(topic, (ERROR,))[1]
         begin = series[0][0]
         after = [(t, v) for t, v in series if (t - begin) * 1e-9 >= warm_up]
         # The controller still controls at the end: a lapsed claim (its process starved past

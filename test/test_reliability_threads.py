@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from graph_harness import REPO
@@ -29,12 +30,16 @@ from skin_estimation.learner import Learner
 from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentGeometry
 from skin_model.config import load_experiment
+from skin_model.segment_model import Geometry
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import Level
+from skin_ros.messages import curvature_message, geometry_message
+from skin_ros.names import DEVICE_SUBJECT, DIAGNOSTICS, RobotNames, status_name
 from skin_ros.qos import LATCHED_QOS
 
 ros = pytest.fixture(open_ros, name='ros')
-NS = '/skin/seg0'
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 COMMAND = [0.0, 0.0, 0.0, 80e3]
 
 
@@ -77,9 +82,9 @@ class DriverRig:
 
         self.driver = ros.add(Driver(context=ros.context, backend_factory=factory))
         self.diagnostics: list[DiagnosticArray] = []
-        ros.helper.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+        ros.helper.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diagnostics.append,
                                        10)
-        self.command_pub = ros.helper.create_publisher(Float64MultiArray, f'{NS}/pressure/command',
+        self.command_pub = ros.helper.create_publisher(Float64MultiArray, SEG.pressure_command,
                                                        10)
 
     def setpoint(self) -> float:
@@ -96,7 +101,7 @@ class DriverRig:
     def device_level(self) -> Level | None:
         for array in reversed(self.diagnostics):
             for status in array.status:
-                if status.name == 'driver: skin/device':
+                if status.name == status_name('driver', ROBOT.label(DEVICE_SUBJECT)):
                     return Level(status.level[0] if isinstance(status.level, bytes)
                                  else status.level)
         return None
@@ -149,16 +154,15 @@ class Streams:
         node = ros.helper
         experiment = load_experiment('')
         spec = experiment.segments[0]
-        self.geometry_pub = node.create_publisher(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
-        geometry = SegmentGeometry(radius=spec.radius, length=spec.length,
-                                   rest_lengths=[0.1] * 4, curvature_offset=0.0)
-        self.geometry_pub.publish(geometry)
-        pressure_pub = node.create_publisher(Float64MultiArray, f'{NS}/pressure/measured', 10)
-        curvature_pub = node.create_publisher(Vector3Stamped, f'{NS}/curvature', 10)
+        self.geometry_pub = node.create_publisher(SegmentGeometry, SEG.geometry, LATCHED_QOS)
+        self.geometry_pub.publish(geometry_message(
+            Geometry(spec.radius, spec.length, (0.1,) * 4, 0.0), Time(), SEG.frame))
+        pressure_pub = node.create_publisher(Float64MultiArray, SEG.pressure_measured, 10)
+        curvature_pub = node.create_publisher(Vector3Stamped, SEG.curvature, 10)
 
         def tick() -> None:
             pressure_pub.publish(array_message([0.0] * 4, ACTUATOR_LABEL))
-            curvature_pub.publish(Vector3Stamped())
+            curvature_pub.publish(curvature_message(Time(), SEG.frame, (0.0, 0.0)))
 
         node.create_timer(0.05, tick)
 
@@ -175,13 +179,13 @@ def test_an_exception_in_the_learning_goal_stops_the_learner_loudly_released(
     monkeypatch.setattr(learner_module, 'LearningSequence', broken)
     driver = StandInDriver(ros)
     Streams(ros)
-    learner = ros.make(Learner, {'stale_timeout': 1.0}, namespace=NS)
-    client = ActionClient(ros.helper, LearnStiffness, f'{NS}/learn_stiffness')
+    learner = ros.make(Learner, {'stale_timeout': 1.0}, namespace=SEG.namespace)
+    client = ActionClient(ros.helper, LearnStiffness, SEG.learn_stiffness)
     assert ros.spin_until(client.server_is_ready, 5.0)
     assert ros.spin_until(lambda: learner.geometry is not None and not learner._blocked(), 5.0)
     goal = client.send_goal_async(LearnStiffness.Goal())
     assert ros.spin_until(goal.done, 5.0) and goal.result().accepted
-    assert driver.holder == '/skin/seg0/learner'
+    assert driver.holder == SEG.node('learner')
     assert ros.spin_until(lambda: learner.failure is not None, 3.0), \
         'the exception was swallowed: the learner runs on'
     assert 'learn_stiffness raised InjectedError: the sequence could not be built' in \

@@ -19,6 +19,7 @@ from graph_harness import executable_path, REPO
 import pytest
 
 from skin_model.units import PSI
+from skin_ros.names import CLOCK, DIAGNOSTICS, RobotNames
 
 DEMO = REPO / 'skin_bringup' / 'config' / 'demo.yaml'
 DRAGON = REPO / 'skin_bringup' / 'config' / 'paper' / 'dragon.yaml'
@@ -32,6 +33,7 @@ SHORT = ['control=[{name: ff_fb, mode: ff_fb}]', 'learn.actuators=[1, 4]',
 #: load: on a loaded CI machine its nodes took 44 s to come up, seven times as long, and the
 #: whole demo did not end within the 240 s this was (its rerun passed).
 SESSION_TIMEOUT = 600.0
+SKIN = RobotNames('skin')  # the demo's robot
 
 
 def stop_group(process: subprocess.Popen, timeout: float = 30.0) -> None:
@@ -78,7 +80,7 @@ def assert_vented(summary: dict, bag: dict[str, list] | None, segments: list[str
     if bag is None:
         return
     for segment in segments:
-        applied = bag[f'/skin/{segment}/pressure/applied']
+        applied = bag[SKIN.segment(segment).pressure_applied]
         assert list(applied[-1][1].data) == [0.0] * 4, f'{segment} was left pressurised'
 
 
@@ -120,8 +122,8 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
                           capture_output=True, text=True, timeout=60, check=False)
     assert info.returncode == 0 and 'Messages:' in info.stdout, info.stdout + info.stderr
     bag = read_bag(Path(summary['bag']))
-    assert {'/skin/seg0/curvature', '/skin/seg1/curvature', '/skin/seg0/model',
-            '/diagnostics', '/clock'} <= set(bag)
+    assert {SKIN.segment('seg0').curvature, SKIN.segment('seg1').curvature,
+            SKIN.segment('seg0').model, DIAGNOSTICS, CLOCK} <= set(bag)
     assert_vented(summary, bag, ['seg0', 'seg1'])
     assert summary['peak_applied_pressure'] <= 25 * PSI
 

@@ -18,10 +18,12 @@ from skin_model.estimation import (
     SegmentEstimator,
 )
 from skin_ros.arrays import nanoseconds_of
+from skin_ros.names import CLOCK, RobotNames
 from skin_ros.qos import LATCHED_QOS
 
 PSI = 6894.757
-NS = '/skin/seg0'
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 
 
 def _stamp(msg) -> int:
@@ -75,13 +77,13 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
     # in turn, so a probe behind interleaves the topics its own way).
     inputs = [probe.collect_stamped(msg_type, topic, 100, lambda m, k=kind: (k, m))
               for kind, msg_type, topic in (
-                  ('clock', Clock, '/clock'),
-                  ('raw', Float64MultiArray, f'{NS}/sensors/raw'),
-                  ('pressure', Float64MultiArray, f'{NS}/pressure/measured'))]
-    live_lengths = probe.collect(Float64MultiArray, f'{NS}/sensors/length', 100)
-    live = probe.collect(Vector3Stamped, f'{NS}/curvature', 100)
-    live_geometry = probe.collect(SegmentGeometry, f'{NS}/geometry', LATCHED_QOS)
-    commands = probe.node.create_publisher(Float64MultiArray, f'{NS}/pressure/command', 10)
+                  ('clock', Clock, CLOCK),
+                  ('raw', Float64MultiArray, SEG.sensors_raw),
+                  ('pressure', Float64MultiArray, SEG.pressure_measured))]
+    live_lengths = probe.collect(Float64MultiArray, SEG.sensors_length, 100)
+    live = probe.collect(Vector3Stamped, SEG.curvature, 100)
+    live_geometry = probe.collect(SegmentGeometry, SEG.geometry, LATCHED_QOS)
+    commands = probe.node.create_publisher(Float64MultiArray, SEG.pressure_command, 10)
     # 20 Hz: at 100 Hz on a loaded 2-core machine a /clock datagram is now and then lost and
     # resent after the sample it precedes (reliable QoS repairs the loss, not the order across
     # topics), and the live estimator then times that one sample with the previous /clock.
@@ -120,11 +122,11 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
 
     # The replay: a fresh estimator on use_sim_time gets the same /clock and sensors/raw in the
     # same order, one raw sample at a time (each answered by its sensors/length).
-    replayed_lengths = probe.collect(Float64MultiArray, f'{NS}/sensors/length', 100)
-    replayed = probe.collect(Vector3Stamped, f'{NS}/curvature', 100)
-    clock_pub = probe.node.create_publisher(Clock, '/clock', 10)
-    raw_pub = probe.node.create_publisher(Float64MultiArray, f'{NS}/sensors/raw', 10)
-    pressure_pub = probe.node.create_publisher(Float64MultiArray, f'{NS}/pressure/measured', 10)
+    replayed_lengths = probe.collect(Float64MultiArray, SEG.sensors_length, 100)
+    replayed = probe.collect(Vector3Stamped, SEG.curvature, 100)
+    clock_pub = probe.node.create_publisher(Clock, CLOCK, 10)
+    raw_pub = probe.node.create_publisher(Float64MultiArray, SEG.sensors_raw, 10)
+    pressure_pub = probe.node.create_publisher(Float64MultiArray, SEG.pressure_measured, 10)
     graph.start('skin_estimation', 'estimator', name='estimator_replay',
                 params={'use_sim_time': True})
 
@@ -133,13 +135,13 @@ def test_estimator_on_sim_time_replays_the_live_curvature_exactly(graph):
         infos = probe.node.get_subscriptions_info_by_topic(topic)
         return any(info.node_name == 'estimator' for info in infos)
 
-    assert probe.spin_until(lambda: estimator_subscribes(f'{NS}/sensors/raw')
-                            and estimator_subscribes(f'{NS}/pressure/measured')
-                            and estimator_subscribes('/clock'), 20.0)
+    assert probe.spin_until(lambda: estimator_subscribes(SEG.sensors_raw)
+                            and estimator_subscribes(SEG.pressure_measured)
+                            and estimator_subscribes(CLOCK), 20.0)
     # Matched from both sides once the estimator's sensors/length reaches the probe too.
     assert probe.spin_until(lambda: any(
         info.node_name == 'estimator'
-        for info in probe.node.get_publishers_info_by_topic(f'{NS}/sensors/length')), 20.0)
+        for info in probe.node.get_publishers_info_by_topic(SEG.sensors_length)), 20.0)
     answered = 0
     for kind, msg in events[clock_before:]:
         if kind == 'clock':

@@ -21,9 +21,12 @@ from skin_interfaces.msg import SegmentGeometry
 from skin_model.kinematics import stack_transforms
 from skin_model.units import PSI
 from skin_ros.diagnostics import status_values
+from skin_ros.names import DIAGNOSTICS, RobotNames, STACK_SUBJECT, status_name
 
 STACK = REPO / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 SEGMENTS = ('seg0', 'seg1')
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 CHROMIUM = Path('/usr/bin/chromium')
 #: Chromium as this machine runs it headless: no GPU (WebGL by SwiftShader), nothing in the
 #: background that would reach for the network.
@@ -59,7 +62,8 @@ def start_stack(graph, config: Path, segments, **viz_params):
     graph.start('skin_driver', 'driver', name='driver',
                 params={'config': str(config), 'backend': 'sim', 'seed': 3})
     estimators = {s: graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
-                                 params={'config': str(config)}, namespace=f'/skin/{s}')
+                                 params={'config': str(config)},
+                                 namespace=ROBOT.segment(s).namespace)
                   for s in segments}
     viz = graph.start('skin_viz', 'viz', name='viz',
                       params={'config': str(config), **viz_params})
@@ -73,18 +77,19 @@ def test_markers_and_tip_poses_follow_the_forward_kinematics_of_the_estimates(gr
     curvatures = {s: {} for s in SEGMENTS}
     for s in SEGMENTS:
         probe.node.create_subscription(
-            Vector3Stamped, f'/skin/{s}/curvature',
+            Vector3Stamped, ROBOT.segment(s).curvature,
             lambda m, s=s: curvatures[s].__setitem__(_key(m.header.stamp), m), 200)
-    geometries = {s: probe.collect(SegmentGeometry, f'/skin/{s}/geometry', latched_qos())
+    geometries = {s: probe.collect(SegmentGeometry, ROBOT.segment(s).geometry, latched_qos())
                   for s in SEGMENTS}
-    poses = {s: probe.collect(PoseStamped, f'/skin/{s}/tip/pose', 50) for s in SEGMENTS}
-    arrays = probe.collect(MarkerArray, '/skin/markers', 50)
+    poses = {s: probe.collect(PoseStamped, ROBOT.segment(s).tip_pose, 50) for s in SEGMENTS}
+    arrays = probe.collect(MarkerArray, ROBOT.markers, 50)
     # The estimators measure the geometry at rest first.
     assert probe.spin_until(lambda: all(geometries.values()), 30.0), 'no geometry measured'
     # Then bend the base about x and the top segment about y, each by one actuator (20, 15 psi: the
     # driver takes commands from anyone while nobody holds a segment; 10 Hz feeds its watchdog).
-    commands = {s: probe.node.create_publisher(Float64MultiArray, f'/skin/{s}/pressure/command',
-                                               10) for s in SEGMENTS}
+    commands = {s: probe.node.create_publisher(Float64MultiArray,
+                                               ROBOT.segment(s).pressure_command, 10)
+                for s in SEGMENTS}
     probe.node.create_timer(0.1, lambda: (
         commands['seg0'].publish(_command([0.0, 20.0 * PSI, 0.0, 0.0])),
         commands['seg1'].publish(_command([15.0 * PSI, 0.0, 0.0, 0.0]))))
@@ -119,13 +124,13 @@ def test_markers_and_tip_poses_follow_the_forward_kinematics_of_the_estimates(gr
         np.testing.assert_allclose(tube[-1], expected[index][:3, 3], atol=1e-12)
         np.testing.assert_allclose(tube[0], (np.eye(4) if index == 0 else expected[0])[:3, 3],
                                    atol=1e-12)
-        assert tubes[index].header.frame_id == 'skin/base'
+        assert tubes[index].header.frame_id == ROBOT.base_frame
         # The tip pose published for the same sample is the same transform.
         stamp = _key(tubes[index].header.stamp)
         assert probe.spin_until(
             lambda s=segment, k=stamp: any(_key(p.header.stamp) == k for p in poses[s]), 5.0)
         pose = next(p for p in poses[segment] if _key(p.header.stamp) == stamp)
-        assert pose.header.frame_id == 'skin/base'
+        assert pose.header.frame_id == ROBOT.base_frame
         position = [pose.pose.position.x, pose.pose.position.y, pose.pose.position.z]
         np.testing.assert_allclose(position, expected[index][:3, 3], atol=1e-12)
     # The sim's ground truth is drawn too, in its own colour, close to the estimate.
@@ -198,12 +203,12 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     _, viz = start_stack(graph, config, ('seg0',), rate=5.0, web=True, web_port=free_port(),
                          grpc_port=free_port())
     probe = graph.probe
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
 
     def url():
         for array in reversed(diagnostics):
             for status in array.status:
-                if status.name == 'viz: skin/stack':
+                if status.name == status_name('viz', ROBOT.label(STACK_SUBJECT)):
                     value = status_values(status).get('web_url')
                     if value:
                         return value
@@ -214,7 +219,7 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     page_url = url()
     assert page_url.startswith('http://127.0.0.1:')
     # Bent by actuator 2 once the geometry is measured at rest, so the view has a bend to show.
-    geometry = probe.collect(SegmentGeometry, '/skin/seg0/geometry', latched_qos())
+    geometry = probe.collect(SegmentGeometry, SEG.geometry, latched_qos())
     assert probe.spin_until(lambda: bool(geometry), 30.0), 'no geometry measured'
     commander = graph.start_python('commander', '-c', COMMANDER, '0', str(20.0 * PSI), '0', '0')
     commander.wait_for_output('commanding')
