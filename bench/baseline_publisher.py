@@ -7,6 +7,9 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+# The names only (pure Python): the baseline builds its messages with nothing of ours.
+from skin_ros.names import SegmentNames
+
 
 def array(values, label):
     msg = Float64MultiArray()
@@ -20,11 +23,12 @@ def main():
     rclpy.init()
     node = rclpy.create_node('baseline')
     names = [f'seg{i}' for i in range(segments)]
-    pubs = [(node.create_publisher(Float64MultiArray, f'/skin/{s}/sensors/raw', 10),
-             node.create_publisher(Float64MultiArray, f'/skin/{s}/pressure/measured', 10),
-             node.create_publisher(Float64MultiArray, f'/skin/{s}/pressure/applied', 10),
-             node.create_publisher(Vector3Stamped, f'/skin/{s}/ground_truth/curvature', 10))
-            for s in names]
+    segments = [SegmentNames('skin', s) for s in names]
+    pubs = [(node.create_publisher(Float64MultiArray, s.sensors_raw, 10),
+             node.create_publisher(Float64MultiArray, s.pressure_measured, 10),
+             node.create_publisher(Float64MultiArray, s.pressure_applied, 10),
+             node.create_publisher(Vector3Stamped, s.ground_truth_curvature, 10))
+            for s in segments]
 
     def publish():
         stamp = node.get_clock().now().to_msg()

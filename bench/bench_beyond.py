@@ -35,7 +35,9 @@ from skin_model import defaults  # noqa: E402
 from skin_model.control import ControlModel, reachable_set  # noqa: E402
 from skin_model.stack import Bounds, solve_tip, tip_position  # noqa: E402
 from skin_ros.arrays import nanoseconds_of  # noqa: E402
+from skin_ros.names import RobotNames  # noqa: E402
 
+ARM = RobotNames('arm')  # the stack's robot
 STAIRCASE = {'profile': 'staircase', 'step': 1.25, 'levels': 1, 'dwell': 3.0, 'axes': ['x', 'y'],
              'loop': True}
 
@@ -107,12 +109,12 @@ def tip_error(graph, stack, config) -> None:
     for process in [p for p in graph.processes if p.name.endswith('_reference')]:
         process.stop()
     graph.start('skin_control', 'tip', name='tip', params={'config': str(config)})
-    publisher = probe.node.create_publisher(PointStamped, '/arm/tip/target', 10)
-    distances = probe.collect(Float64, '/arm/tip/distance', 100)
+    publisher = probe.node.create_publisher(PointStamped, ARM.tip_target, 10)
+    distances = probe.collect(Float64, ARM.tip_distance, 100)
 
     def go(target):
         msg = PointStamped()
-        msg.header.frame_id = 'arm/base'
+        msg.header.frame_id = ARM.base_frame
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
         mark = len(distances)
         publisher.publish(msg)

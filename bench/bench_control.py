@@ -34,6 +34,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))
 
+from builtin_interfaces.msg import Time  # noqa: E402
 from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
@@ -46,8 +47,11 @@ from skin_model.control import feedforward_pressures  # noqa: E402
 from skin_model.estimation import RestMeasurements, SegmentEstimator  # noqa: E402
 from skin_model.reference import staircase  # noqa: E402
 from skin_ros.arrays import nanoseconds_of  # noqa: E402
+from skin_ros.messages import curvature_message  # noqa: E402
+from skin_ros.names import CONTROLLER_ENABLE, CONTROLLER_ERROR, SegmentNames  # noqa: E402
 from skin_sim.plant import Plant  # noqa: E402
 
+SEG = SegmentNames('skin', 'seg0')  # the packaged default's segment
 PRESETS = {'dragon': 'dragon_skin_10_slow', 'smooth': 'smooth_sil_935'}
 STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 4.0, 'axes': ['x', 'y']}
 DURATION = 10 * STAIRCASE['dwell']
@@ -169,17 +173,16 @@ def cost_per_cycle() -> None:
     ros = Ros()
     try:
         StandInDriver(ros)
-        node = ros.make(Controller, {'mode': 'ff_fb'}, namespace='/skin/seg0')
-        ros.helper.create_publisher(SegmentModel, '/skin/seg0/model', LATCHED_QOS).publish(
+        node = ros.make(Controller, {'mode': 'ff_fb'}, namespace=SEG.namespace)
+        ros.helper.create_publisher(SegmentModel, SEG.model, LATCHED_QOS).publish(
             SegmentModel(radius=0.0175, length=0.1, rest_lengths=[0.1] * 4,
                          bending_stiffness=0.065))
-        reference = ros.helper.create_publisher(Vector3Stamped, '/skin/seg0/curvature/reference',
+        reference = ros.helper.create_publisher(Vector3Stamped, SEG.curvature_reference,
                                                 10)
-        curvature = ros.helper.create_publisher(Vector3Stamped, '/skin/seg0/curvature', 10)
+        curvature = ros.helper.create_publisher(Vector3Stamped, SEG.curvature, 10)
 
         def feed() -> bool:
-            msg = Vector3Stamped()
-            msg.vector.x = 1.0
+            msg = curvature_message(Time(), SEG.frame, (1.0, 0.0))
             reference.publish(msg)
             curvature.publish(msg)
             return node.law.model is not None and node.reference and node.curvature
@@ -218,11 +221,11 @@ def _our_chain(seconds: float, first_hop: bool = False) -> dict[str, list]:
         chain = [
             graph.start('skin_driver', 'driver', name='driver', params={'backend': 'sim'}),
             graph.start('skin_estimation', 'estimator', name='estimator',
-                        namespace='/skin/seg0'),
+                        namespace=SEG.namespace),
             graph.start('skin_control', 'controller', name='controller',
-                        params={'mode': 'fb', 'rate': 100.0}, namespace='/skin/seg0')]
+                        params={'mode': 'fb', 'rate': 100.0}, namespace=SEG.namespace)]
         reference = probe.node.create_publisher(Vector3Stamped,
-                                                '/skin/seg0/curvature/reference', 10)
+                                                SEG.curvature_reference, 10)
         # The command has no stamp; the error that follows it in the same period does. Each
         # sample's latency is that of the last command received before its error.
         commands: list[tuple[float, float]] = []
@@ -232,21 +235,19 @@ def _our_chain(seconds: float, first_hop: bool = False) -> dict[str, list]:
             if commands:
                 arrivals.setdefault(_stamp(msg), commands[-1])
 
-        probe.node.create_subscription(Float64MultiArray, '/skin/seg0/pressure/command',
+        probe.node.create_subscription(Float64MultiArray, SEG.pressure_command,
                                        lambda _, info: commands.append(_arrival(info)), 100)
         estimated: dict[float, tuple[float, float]] = {}
         if first_hop:
             probe.node.create_subscription(
-                Vector3Stamped, '/skin/seg0/curvature',
+                Vector3Stamped, SEG.curvature,
                 lambda m, info: estimated.setdefault(_stamp(m), _arrival(info)), 100)
-        probe.node.create_subscription(Vector3Stamped, '/skin/seg0/controller/error',
+        probe.node.create_subscription(Vector3Stamped, SEG.controller(CONTROLLER_ERROR),
                                        on_error, 100)
-        client = probe.node.create_client(SetBool, '/skin/seg0/controller/enable')
+        client = probe.node.create_client(SetBool, SEG.controller(CONTROLLER_ENABLE))
 
         def enabled() -> bool:
-            msg = Vector3Stamped()
-            msg.vector.x = 0.5
-            reference.publish(msg)
+            reference.publish(curvature_message(Time(), SEG.frame, (0.5, 0.0)))
             if not client.service_is_ready():
                 return False
             future = client.call_async(SetBool.Request(data=True))

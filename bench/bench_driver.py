@@ -17,6 +17,8 @@ sys.path.insert(0, str(HERE.parent / 'test'))
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
+from skin_ros.names import SegmentNames  # noqa: E402
+
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0
 WINDOW = 10.0
@@ -25,8 +27,8 @@ WINDOW = 10.0
 def measure(graph, process, rate):
     arrivals = []
     graph.probe.node.create_subscription(
-        Float64MultiArray, '/skin/seg0/sensors/raw', lambda _: arrivals.append(time.monotonic()),
-        10)
+        Float64MultiArray, SegmentNames('skin', 'seg0').sensors_raw,
+        lambda _: arrivals.append(time.monotonic()), 10)
     if not graph.probe.spin_until(lambda: len(arrivals) > 10, 20.0):
         raise RuntimeError(f'{process.name}: no sensors/raw')
     graph.probe.spin_for(WARMUP)

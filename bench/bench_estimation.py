@@ -23,6 +23,9 @@ sys.path[:0] = [str(HERE.parent / 'test'), str(HERE.parent / 'skin_model')]
 
 from graph_harness import bench_graph, next_domain_id, PROFILE  # noqa: E402
 
+from skin_ros.names import DIAGNOSTICS, SegmentNames, status_name  # noqa: E402
+
+SEG = SegmentNames('skin', 'seg0')  # the packaged default's segment
 TARGET_S = 12.0
 PSI = 6894.757
 
@@ -42,17 +45,17 @@ def learning_time() -> tuple[float, str]:
         graph.start('skin_estimation', 'estimator', name='estimator')
         graph.start('skin_estimation', 'learner', name='learner')
         probe = graph.probe
-        geometry = probe.collect(SegmentGeometry, '/skin/seg0/geometry', latched_qos())
+        geometry = probe.collect(SegmentGeometry, SEG.geometry, latched_qos())
         if not probe.spin_until(lambda: bool(geometry), 40.0):
             raise RuntimeError('no geometry from the estimator')
-        client = ActionClient(probe.node, LearnStiffness, '/skin/seg0/learn_stiffness')
+        client = ActionClient(probe.node, LearnStiffness, SEG.learn_stiffness)
         if not probe.spin_until(client.server_is_ready, 15.0):
             raise RuntimeError('no learn_stiffness server')
         # Ask once the learner says a goal would run (geometry, fresh pressures, curvature).
-        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS)
 
         def ready() -> bool:
-            return any(s.name == 'learner: skin/seg0'
+            return any(s.name == status_name('learner', SEG.label)
                        and status_values(s).get(READY_KEY) == 'true'
                        for a in diagnostics[-3:] for s in a.status)
 

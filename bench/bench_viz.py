@@ -18,6 +18,9 @@ sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
 from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
+from skin_ros.names import RobotNames  # noqa: E402
+
+SKIN = RobotNames('skin')  # the stack's robot
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0
 WINDOW = 10.0
@@ -30,16 +33,16 @@ def run(rate, which):
                     params={'config': str(STACK), 'backend': 'sim'})
         for s in ('seg0', 'seg1'):
             graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
-                        params={'config': str(STACK)}, namespace=f'/skin/{s}')
+                        params={'config': str(STACK)}, namespace=SKIN.segment(s).namespace)
         if which == 'viz':
             process = graph.start('skin_viz', 'viz', name='viz',
                                   params={'config': str(STACK), 'rate': rate})
         else:
             process = graph.start_python('baseline', str(BASELINE), str(rate))
-        arrays = graph.probe.collect(MarkerArray, '/skin/markers', 10)
+        arrays = graph.probe.collect(MarkerArray, SKIN.markers, 10)
         if not graph.probe.spin_until(
                 lambda: any(len(a.markers) >= 12 for a in arrays), 40.0):
-            raise RuntimeError(f'{which}: no full MarkerArray on /skin/markers')
+            raise RuntimeError(f'{which}: no full MarkerArray on {SKIN.markers}')
         graph.probe.spin_for(WARMUP)
         arrays.clear()
         cpu0 = cpu_seconds(process.pid)

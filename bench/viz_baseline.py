@@ -10,7 +10,17 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
+# The names only (pure Python): the baseline is built of nothing else of ours.
+from skin_ros.names import (
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    GROUND_TRUTH_CURVATURE,
+    PRESSURE_MEASURED,
+    RobotNames,
+)
+
 SEGMENTS = ('seg0', 'seg1')
+ROBOT = RobotNames('skin')
 SAMPLES = 16
 
 
@@ -24,24 +34,24 @@ def main():
     node = rclpy.create_node('baseline')
     latest = {}
     for s in SEGMENTS:
-        for topic, kind in (('curvature', Vector3Stamped),
-                            ('ground_truth/curvature', Vector3Stamped),
-                            ('curvature/reference', Vector3Stamped),
-                            ('pressure/measured', Float64MultiArray)):
-            node.create_subscription(kind, f'/skin/{s}/{topic}',
+        for topic, kind in ((CURVATURE, Vector3Stamped),
+                            (GROUND_TRUTH_CURVATURE, Vector3Stamped),
+                            (CURVATURE_REFERENCE, Vector3Stamped),
+                            (PRESSURE_MEASURED, Float64MultiArray)):
+            node.create_subscription(kind, ROBOT.segment(s)(topic),
                                      lambda m, k=(s, topic): latest.__setitem__(k, m), 10)
     # The same markers viz sends for two segments: two tubes, eight strips, two true tubes.
     markers = []
     for ns, count in (('estimated', 2), ('actuators', 8), ('true', 2)):
         for i in range(count):
             marker = Marker(ns=ns, id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
-            marker.header.frame_id = 'skin/base'
+            marker.header.frame_id = ROBOT.base_frame
             marker.points = [Point(x=0.0, y=0.0, z=0.01 * k) for k in range(SAMPLES)]
             markers.append(marker)
     array = MarkerArray(markers=markers)
-    pose_pubs = [node.create_publisher(PoseStamped, f'/skin/{s}/{t}', 10)
-                 for s in SEGMENTS for t in ('tip/pose', 'ground_truth/tip/pose')]
-    marker_pub = node.create_publisher(MarkerArray, '/skin/markers', 10)
+    pose_pubs = [node.create_publisher(PoseStamped, topic, 10) for s in SEGMENTS
+                 for topic in (ROBOT.segment(s).tip_pose, ROBOT.segment(s).ground_truth_tip_pose)]
+    marker_pub = node.create_publisher(MarkerArray, ROBOT.markers, 10)
     pose = PoseStamped()
 
     def publish():

@@ -45,16 +45,31 @@ from skin_interfaces.action import LearnStiffness  # noqa: E402
 from skin_model.scheduling import NS_PER_S  # noqa: E402
 from skin_ros.arrays import nanoseconds_of  # noqa: E402
 from skin_ros.diagnostics import READY_KEY, status_values  # noqa: E402
+from skin_ros.names import (  # noqa: E402
+    CLOCK,
+    CONTROLLER_ENABLE,
+    CURVATURE,
+    CURVATURE_REFERENCE,
+    DIAGNOSTICS,
+    GROUND_TRUTH_CURVATURE,
+    PRESSURE_APPLIED,
+    RobotNames,
+    SegmentNames,
+    SENSORS_LENGTH,
+    status_name,
+)
 
 #: The staircase tracked (2019 Fig 5, short): each axis to +1 1/m, back through 0 to -1 1/m.
 STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 1.5, 'axes': ['x', 'y']}
 TRACKING = 10 * STAIRCASE['dwell']  # s: the rest, 8 levels, the last hold
 SEED = 7
+#: The controller node of every segment (its name in the bags).
+CONTROLLER = 'ff_fb'
 #: Not recorded, to keep the bags under 2 MB: the filtered lengths (they compress worst of all
 #: streams, and a replay recomputes them; the estimator start is found by its geometry instead)
 #: and the applied pressures (the commands after the driver's gate: in these sessions never
 #: bounded, so the commands and measured pressures tell the same).
-EXCLUDE = r'/(sensors/length|pressure/applied)$'
+EXCLUDE = rf'/({SENSORS_LENGTH}|{PRESSURE_APPLIED})$'
 
 
 @dataclass(frozen=True)
@@ -100,16 +115,16 @@ def record_session(name: str, output: Path, seed: int, work: Path) -> dict[str, 
     def on_clock(msg: Clock) -> None:
         heard.now = nanoseconds_of(msg.clock)
 
-    probe.node.create_subscription(Clock, '/clock', on_clock, 100)
+    probe.node.create_subscription(Clock, CLOCK, on_clock, 100)
     for segment in segments:
-        ns = f'/{robot}/{segment}'
-        for store, topic in ((heard.curvature, 'curvature'),
-                             (heard.reference, 'curvature/reference'),
-                             (heard.truth, 'ground_truth/curvature')):
+        names = SegmentNames(robot, segment)
+        for store, topic in ((heard.curvature, CURVATURE),
+                             (heard.reference, CURVATURE_REFERENCE),
+                             (heard.truth, GROUND_TRUTH_CURVATURE)):
             samples: list[Sample] = store.setdefault(segment, [])
-            probe.node.create_subscription(Vector3Stamped, f'{ns}/{topic}',
+            probe.node.create_subscription(Vector3Stamped, names(topic),
                                            lambda m, s=samples: s.append(_sample(m)), 1000)
-    diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
     bag = output / name
     sim = {'use_sim_time': True, 'config': str(config)}
     try:
@@ -119,30 +134,32 @@ def record_session(name: str, output: Path, seed: int, work: Path) -> dict[str, 
         wait_for_log(recorder, 'recording')
         stack = []
         for segment in segments:
-            ns = f'/{robot}/{segment}'
+            ns = SegmentNames(robot, segment).namespace
             stack.append(graph.start('skin_estimation', 'learner', namespace=ns,
                                      name=f'{segment}_learner', params=sim))
             stack.append(graph.start('skin_control', 'controller', '--ros-args', '-r',
-                                     '__node:=ff_fb', namespace=ns, name=f'{segment}_ff_fb',
+                                     f'__node:={CONTROLLER}', namespace=ns,
+                                     name=f'{segment}_{CONTROLLER}',
                                      params={**sim, 'mode': 'ff_fb'}))
         stack.append(graph.start('skin_control', 'reference', name='reference', params={
             **sim, **STAIRCASE, 'scales': [plan.scale]}))
         # Then the driver, once those are up, and the estimators once the recorder takes the
         # driver's streams: the bag holds every sample an estimator used, from its first, and
         # little before it.
-        expected = [f'{node}: {robot}/{segment}' for segment in segments
-                    for node in ('learner', 'ff_fb')]
+        expected = [status_name(node, SegmentNames(robot, segment).label)
+                    for segment in segments for node in ('learner', CONTROLLER)]
         assert probe.spin_until(lambda: all(_status(diagnostics, name) for name in expected),
                                 60.0), f'not every node came up: {expected}'
         stack.insert(0, graph.start('skin_driver', 'driver', name='driver',
-                                    namespace=f'/{robot}', params={
+                                    namespace=RobotNames(robot).namespace, params={
                                         'config': str(config), 'backend': 'sim', 'seed': seed,
                                         'publish_clock': True}))
         for segment in segments:
-            wait_for_log(recorder, f'recording /{robot}/{segment}/sensors/raw')
+            wait_for_log(recorder, f'recording {SegmentNames(robot, segment).sensors_raw}')
         for segment in segments:
-            stack.append(graph.start('skin_estimation', 'estimator', namespace=f'/{robot}/'
-                                     f'{segment}', name=f'{segment}_estimator', params=sim))
+            stack.append(graph.start('skin_estimation', 'estimator',
+                                     namespace=SegmentNames(robot, segment).namespace,
+                                     name=f'{segment}_estimator', params=sim))
 
         phases: list[Phase] = []
         learned: dict[str, dict[str, Any]] = {}
@@ -211,12 +228,14 @@ def _status(diagnostics: list[Any], name: str) -> Any:
 def learn(probe: Any, diagnostics: list[Any], robot: str, segment: str, heard: Probe,
           phases: list[Phase]) -> dict[str, Any]:
     """Run the default learn_stiffness goal on ``segment``; return what it learned."""
+    names = SegmentNames(robot, segment)
+
     def ready() -> bool:
-        status = _status(diagnostics, f'learner: {robot}/{segment}')
+        status = _status(diagnostics, status_name('learner', names.label))
         return status is not None and status_values(status).get(READY_KEY) == 'true'
 
-    assert probe.spin_until(ready, 60.0), f'{robot}/{segment}: the learner never got ready'
-    client = ActionClient(probe.node, LearnStiffness, f'/{robot}/{segment}/learn_stiffness')
+    assert probe.spin_until(ready, 60.0), f'{names.label}: the learner never got ready'
+    client = ActionClient(probe.node, LearnStiffness, names.learn_stiffness)
     assert probe.spin_until(client.server_is_ready, 15.0)
     start = heard.now
     goal = client.send_goal_async(LearnStiffness.Goal())
@@ -242,7 +261,8 @@ def track(probe: Any, robot: str, segments: list[str], heard: Probe,
 
     # The model of a segment learned last reaches its controller first.
     for segment in segments:
-        enable = probe.node.create_client(SetBool, f'/{robot}/{segment}/ff_fb/enable')
+        enable = probe.node.create_client(SetBool, SegmentNames(robot, segment).controller(
+            CONTROLLER_ENABLE, CONTROLLER))
         deadline = time.monotonic() + 10.0
         while True:
             response = call(enable, SetBool.Request(data=True))
@@ -250,18 +270,19 @@ def track(probe: Any, robot: str, segments: list[str], heard: Probe,
                 break
             probe.spin_for(0.2)  # not ready yet (a model or fresh curvature): ask again
         assert response.success, response.message
-    start_client = probe.node.create_client(Trigger, f'/{robot}/reference/start')
-    stop_client = probe.node.create_client(Trigger, f'/{robot}/reference/stop')
+    start_client = probe.node.create_client(Trigger, RobotNames(robot).reference_start)
+    stop_client = probe.node.create_client(Trigger, RobotNames(robot).reference_stop)
     assert call(start_client, Trigger.Request()).success
     start = heard.now
     target = start + round(TRACKING * NS_PER_S)
     assert probe.spin_until(lambda: heard.now >= target, TRACKING + 20.0), 'the clock stalled'
     call(stop_client, Trigger.Request())
     for segment in segments:
-        disable = probe.node.create_client(SetBool, f'/{robot}/{segment}/ff_fb/enable')
+        disable = probe.node.create_client(SetBool, SegmentNames(robot, segment).controller(
+            CONTROLLER_ENABLE, CONTROLLER))
         assert call(disable, SetBool.Request(data=False)).success
         phases.append(Phase('tracking', segment, start / NS_PER_S, target / NS_PER_S,
-                            f'/{robot}/{segment}/ff_fb'))
+                            SegmentNames(robot, segment).node(CONTROLLER)))
     return start
 
 
