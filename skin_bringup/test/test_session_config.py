@@ -19,11 +19,12 @@ from skin_bringup.summary import (
     TrackingFigures,
 )
 from skin_model.config import ConfigError
-from skin_ros.names import CONTROLLER_ENABLE, SegmentNames
+from skin_ros.names import CONTROLLER_ENABLE, DEVICE_SUBJECT, RobotNames, status_name
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 DEMO = CONFIG / 'demo.yaml'
-SEG = SegmentNames('skin', 'seg0')
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 
 
 def _edited(tmp_path, old, new, name='bad.yaml', source=DEMO):
@@ -286,7 +287,8 @@ def _waiting_session(tmp_path, monkeypatch):
     client.executor, client.watch = _NoExecutor(), Watch()
     client.watch.segments = {name: SegmentWatch() for name in ('seg0', 'seg1')}
     client.service = lambda srv_type, name: _NeverReady()
-    status = DiagnosticStatus(name='driver: skin/device', message='connecting',
+    status = DiagnosticStatus(name=status_name('driver', ROBOT.label(DEVICE_SUBJECT)),
+                              message='connecting',
                               values=[KeyValue(key='connected', value='false')])
     client.watch.statuses[status.name] = status
     run.client = client
@@ -317,7 +319,7 @@ def test_a_controller_that_disabled_itself_while_tracking_stops_the_session(tmp_
     run = _waiting_session(tmp_path, monkeypatch)
     monkeypatch.setattr(run.group, 'died', lambda: [])
     watch = run.client.watch
-    name = 'ff_fb: skin/seg0'
+    name = status_name('ff_fb', SEG.label)
 
     def report(message, enabled, at):
         watch.statuses[name] = DiagnosticStatus(name=name, message=message, values=[

@@ -34,7 +34,7 @@ GEOMETRY = Geometry(0.0175, 0.1, (0.099, 0.1, 0.101, 0.1), 0.4)
 def test_curvature_round_trip():
     msg = curvature_message(STAMP, FRAME, (1.5, -2.25))
     assert isinstance(msg, Vector3Stamped)
-    assert msg.header.stamp == STAMP and msg.header.frame_id == 'skin/seg0/base'
+    assert msg.header.stamp == STAMP and msg.header.frame_id == FRAME
     assert (msg.vector.x, msg.vector.y, msg.vector.z) == (1.5, -2.25, 0.0)
     assert curvature_of(msg) == (1.5, -2.25)
     assert curvature_values(msg, 0.0175) == (1.5, -2.25)

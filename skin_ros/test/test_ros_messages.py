@@ -22,7 +22,7 @@ from skin_ros.diagnostics import (
     Status,
     status_values,
 )
-from skin_ros.names import CURVATURE, CURVATURE_REFERENCE, MODEL
+from skin_ros.names import CURVATURE, CURVATURE_REFERENCE, MODEL, SegmentNames, status_name
 
 
 def test_array_round_trip_and_non_finite_as_nan():
@@ -64,7 +64,8 @@ def test_printable_escapes_what_could_forge_log_lines():
 
 
 def test_status_worst_level_leads_and_readiness_is_typed():
-    status = Status('learner: skin/seg0', 'skin/seg0')
+    segment = SegmentNames('skin', 'seg0')
+    status = Status(status_name('learner', segment.label), segment.label)
     status.report(Level.WARN, 'slow')
     status.report(Level.ERROR, 'stale')
     status.report(Level.WARN, 'noisy')
@@ -114,7 +115,7 @@ def test_refusals_log_each_input_at_once_then_once_a_second_and_report_every_inp
     # The second input is logged at once, not hidden behind the first one's throttle.
     assert node.logger.lines == [f'{CURVATURE} refused: (nan, 0) is not finite (1/m)',
                                  f'{MODEL} refused: radius must be > 0 m\\n[FATAL] forged']
-    status = Status('controller: skin/seg0')
+    status = Status(status_name('controller', SegmentNames('skin', 'seg0').label))
     refusals.report(status)
     assert status.level == Level.WARN
     assert status.message.startswith(f'{MODEL} refused (and 1 other inputs): radius must be > 0 m')
