@@ -6,7 +6,9 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from skin_model.config import load_experiment
+from skin_ros.declarations.driver import DriverParameters
 from skin_ros.names import RobotNames
+from skin_ros.parameters import defaults
 
 
 def _nodes(context):
@@ -37,7 +39,7 @@ def generate_launch_description():
                               description='experiment YAML; empty = the packaged default'),
         DeclareLaunchArgument('backend', default_value='sim',
                               description='driver backend: sim, serial or i2c'),
-        DeclareLaunchArgument('port', default_value='/dev/ttyACM0',
+        DeclareLaunchArgument('port', default_value=defaults(DriverParameters).port,
                               description='serial port of the Arduino bridge (serial backend)'),
         OpaqueFunction(function=_nodes),
     ])

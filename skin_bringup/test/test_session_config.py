@@ -20,9 +20,12 @@ from skin_bringup.summary import (
     TrackingFigures,
 )
 from skin_model.config import ConfigError
+from skin_ros.names import CONTROLLER_ENABLE, DEVICE_SUBJECT, RobotNames, status_name
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 DEMO = CONFIG / 'demo.yaml'
+ROBOT = RobotNames('skin')
+SEG = ROBOT.segment('seg0')
 
 
 def _edited(tmp_path, old, new, name='bad.yaml', source=DEMO):
@@ -53,7 +56,7 @@ def test_plan_starts_the_sensing_path_first_and_names_every_node():
     labels = [launch.label for _, launch in launches]
     assert len(set(labels)) == len(labels)
     controller = launches[5][1]
-    assert (controller.namespace, controller.node_name) == ('/skin/seg0', 'ff_fb')
+    assert (controller.namespace, controller.node_name) == (SEG.namespace, 'ff_fb')
     assert controller.parameters['mode'] == 'ff_fb'
     assert all(launch.parameters['config'] == str(DEMO) for _, launch in launches)
     assert [k for k, _ in plan(config, None)][0] == 'driver'
@@ -261,7 +264,7 @@ class _NoExecutor:
 
 
 class _NeverReady:
-    srv_name = '/skin/seg0/ff_fb/enable'
+    srv_name = SEG.controller(CONTROLLER_ENABLE, 'ff_fb')
 
     def service_is_ready(self):
         return False
@@ -285,7 +288,8 @@ def _waiting_session(tmp_path, monkeypatch):
     client.executor, client.watch = _NoExecutor(), Watch()
     client.watch.segments = {name: SegmentWatch() for name in ('seg0', 'seg1')}
     client.service = lambda srv_type, name: _NeverReady()
-    status = DiagnosticStatus(name='driver: skin/device', message='connecting',
+    status = DiagnosticStatus(name=status_name('driver', ROBOT.label(DEVICE_SUBJECT)),
+                              message='connecting',
                               values=[KeyValue(key='connected', value='false')])
     client.watch.statuses[status.name] = status
     run.client = client
@@ -316,7 +320,7 @@ def test_a_controller_that_disabled_itself_while_tracking_stops_the_session(tmp_
     run = _waiting_session(tmp_path, monkeypatch)
     monkeypatch.setattr(run.group, 'died', lambda: [])
     watch = run.client.watch
-    name = 'ff_fb: skin/seg0'
+    name = status_name('ff_fb', SEG.label)
 
     def report(message, enabled, at):
         watch.statuses[name] = DiagnosticStatus(name=name, message=message, values=[
