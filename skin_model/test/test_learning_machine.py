@@ -334,11 +334,13 @@ def test_no_curvature_and_no_estimator_aborts():
 
 
 def test_the_curvature_topic_is_named_as_the_caller_resolves_it():
-    seq = sequence(curvature_topic='/skin/seg0/curvature')
+    # skin_model knows no graph names: whatever name the caller resolved is quoted as given.
+    resolved = '<the name the learner resolved>'
+    seq = sequence(curvature_topic=resolved)
     seq.start(0.0)
     seq.pressures(0.4, VENTED)
     (finished,) = seq.tick(0.5, False)
-    assert 'no estimator publishes /skin/seg0/curvature' in finished.message
+    assert f'no estimator publishes {resolved}' in finished.message
 
 
 def test_curvature_withheld_by_a_running_estimator_times_the_step_out():

@@ -13,6 +13,12 @@ from skin_model.actuator import ForceSurface
 from skin_model.control import ControlModel, CurvatureController, DEFAULT_RATE
 from skin_model.scheduling import NS_PER_S, PeriodSchedule
 from skin_ros.declarations.controller import ControllerParameters
+from skin_ros.names import (
+    CONTROLLER_ERROR,
+    CONTROLLER_FEEDBACK,
+    CONTROLLER_FEEDFORWARD,
+    CONTROLLER_REFERENCE,
+)
 
 #: How many references back a controller's held reference is looked for.
 REFERENCE_LOOKBACK = 20
@@ -79,15 +85,15 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
     mode = params.mode
     rate = params.rate
     stiffness = params.bending_stiffness if params.stiffness_source == 'fixed' else None
-    errors = outputs.get('error', [])
+    errors = outputs.get(CONTROLLER_ERROR, [])
     references = segment.reference
     reference_keys = [s.publish_time for s in references]
     models = segment.model
     model_keys = [s.publish_time for s in models]
-    recorded_ff = {e.stamp: f.values for e, f in zip(errors, outputs.get('feedforward', []),
-                                                      strict=False)}
-    recorded_fb = {e.stamp: f.values for e, f in zip(errors, outputs.get('feedback', []),
-                                                      strict=False)}
+    recorded_ff = {e.stamp: f.values for e, f in zip(
+        errors, outputs.get(CONTROLLER_FEEDFORWARD, []), strict=False)}
+    recorded_fb = {e.stamp: f.values for e, f in zip(
+        errors, outputs.get(CONTROLLER_FEEDBACK, []), strict=False)}
     recorded_error = {e.stamp: e.values for e in errors}
     feedforward, feedback, error = Comparison(), Comparison(), Comparison()
     # The first sample of each stamp (the last written wins, so they are written from the end).
@@ -95,7 +101,7 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
     # When the node ran each recorded period: (its clock, the publish time of its outputs, the
     # reference it used after clamping).
     ran = {e.stamp: (r.stamp, r.publish_time, r.values)
-           for e, r in zip(errors, outputs.get('reference', []), strict=False)}
+           for e, r in zip(errors, outputs.get(CONTROLLER_REFERENCE, []), strict=False)}
     gap = round(max(3.0 / rate, 0.3) * NS_PER_S)
     spans = _spans(errors, gap)
     periods = 0

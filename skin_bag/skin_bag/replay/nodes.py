@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TypeVar
 
 from skin_bag.recording import SegmentStreams, Session, SessionError
+from skin_ros import names
 from skin_ros.parameters import check_values, fields
 
 P = TypeVar('P')
@@ -29,4 +30,5 @@ def recorded_parameters(session: Session, node: str, schema: type[P]) -> P:
 
 
 def node_name(session: Session, segment: SegmentStreams, name: str) -> str:
-    return f'{segment.namespace}/{name}'
+    """Return the fully qualified name of the segment's node ``name`` (estimator, learner)."""
+    return names.node_name(segment.namespace, name)

@@ -36,8 +36,8 @@ class SettleCriteria:
 
     - every measured pressure stays within ``pressure_tolerance`` of its command and changes
       slower than ``pressure_rate``;
-    - the band is within ``band`` (no transient, oscillation or jump left in the window; the 3 IC
-      reading noise of the default skin gives up to 0.046 1/m on a 15 mm segment);
+    - the band is within ``band`` (no transient, oscillation or jump left in the window; why:
+      docs/decisions.md#settle-band);
     - the remaining distance is within ``tolerance`` of |kappa_final|, or within ``floor`` 1/m
       (a segment at rest, or barely bent).
 
