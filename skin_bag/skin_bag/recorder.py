@@ -50,13 +50,13 @@ from skin_bag.recording import (
     parameter_value,
     PARAMETERS_KEY,
 )
-from skin_bag.selection import check_topic_name, compile_pattern, known_topics, TopicSelection
+from skin_bag.selection import known_topics, TopicSelection
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
-from skin_ros.declarations.experiment import ExperimentParameters
+from skin_ros.declarations.recorder import RecorderParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.names import CLOCK, DIAGNOSTICS, robot_namespace
-from skin_ros.parameters import parameter
+from skin_ros.parameters import compile_pattern
 from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode
@@ -65,7 +65,6 @@ from skin_ros.signals import STOP
 #: Messages taken from one subscription's queue per executor wake-up (a flood cannot starve
 #: the other topics).
 DRAIN_LIMIT = 200
-COMPRESSIONS = ('zstd', 'none')
 #: A node's parameters are asked for again after this long without an answer, up to the timeout.
 PARAMETER_RETRY = 2.0  # s
 PARAMETER_TIMEOUT = 30.0  # s
@@ -73,47 +72,6 @@ PARAMETER_TIMEOUT = 30.0  # s
 OFFERED = {'stream': STREAM_QOS, 'command': COMMAND_QOS, 'latched': LATCHED_QOS,
            'clock': CLOCK_QOS, 'diagnostics': DIAGNOSTICS_QOS,
            'parameters': qos_profile_parameter_events}
-
-
-@dataclass(frozen=True)
-class RecorderParameters(ExperimentParameters):
-    output: str = parameter(
-        '', 'bag directory to create (never overwritten); empty = rosbag2_<date>-<time> in the '
-        'working directory', read_only=True)
-    topics: tuple[str, ...] = parameter(
-        ('',), "topics to record, absolute names; [''] = the default set (every topic under "
-        '/<robot>/, /diagnostics, /clock)', read_only=True)
-    regex: str = parameter('', 'record the topics matching this regular expression instead of '
-                           'the default set', read_only=True)
-    exclude: str = parameter('', 'never record a topic matching this regular expression',
-                             read_only=True)
-    all_topics: bool = parameter(False, 'record every topic of the graph', read_only=True)
-    include_hidden: bool = parameter(False, 'also record hidden topics (_action, ...)',
-                                     read_only=True)
-    robot: str = parameter('', "robot namespace of the default set; empty = the experiment's",
-                           read_only=True)
-    flush_period: float = parameter(
-        0.5, 'end the chunk in progress and hand it to the operating system this often: a '
-        'killed recorder loses at most this much', unit='s', low=0.02, high=1.0, read_only=True)
-    discovery_period: float = parameter(
-        0.1, 'how often the graph is searched for new topics', unit='s', low=0.01, high=10.0,
-        read_only=True)
-    depth: int = parameter(1000, 'queue depth of each subscription', unit='messages', low=1,
-                           high=100000, read_only=True)
-    compression: str = parameter('zstd', 'MCAP chunk compression', choices=COMPRESSIONS,
-                                 read_only=True)
-    duration: float = parameter(0.0, 'stop after this long (wall time); 0 = until stopped',
-                                unit='s', low=0.0, high=1e7, read_only=True)
-
-    def __post_init__(self) -> None:
-        compile_pattern('regex', self.regex)
-        compile_pattern('exclude', self.exclude)
-        for name in self.named_topics:
-            check_topic_name('topics', name)
-
-    @property
-    def named_topics(self) -> tuple[str, ...]:
-        return tuple(t for t in self.topics if t)
 
 
 def topic_drops(gaps: int, lost: int) -> int:

@@ -9,10 +9,11 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from skin_bag.executables import info, play_arguments, record_arguments, recover, replay, report
-from skin_bag.player import parse_remap, plan, PlayerParameters
+from skin_bag.player import plan
 from skin_bag.reader import open_bag
-from skin_bag.recorder import RecorderParameters
 from skin_bag.storage import BagWriter
+from skin_ros.declarations.player import parse_remap, PlayerParameters
+from skin_ros.declarations.recorder import RecorderParameters
 from skin_ros.names import CLOCK
 
 

@@ -301,7 +301,8 @@ def test_topic_selection():
 def test_info_and_play_plan_take_a_rosbags_mcap_bag_and_skip_unknown_types(tmp_path):
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from skin_bag.player import plan, PlayerParameters
+    from skin_bag.player import plan
+    from skin_ros.declarations.player import PlayerParameters
 
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register(get_types_from_msg('float64 value\n', 'foreign_msgs/msg/Reading'))

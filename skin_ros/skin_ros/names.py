@@ -315,3 +315,18 @@ class SegmentNames:
     @property
     def tip_frame(self) -> str:
         return tip_frame(self.robot, self.segment)
+
+
+def check_topic_name(name: str, topic: str) -> str:
+    """Return ``topic`` if it is an absolute ROS topic name; ValueError naming ``name`` if not."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    if not topic.startswith('/'):
+        raise ValueError(f"{name}: {topic!r} must be an absolute topic name ('/...')")
+    try:
+        validate_full_topic_name(topic)
+    except InvalidTopicNameException as error:
+        raise ValueError(f'{name}: {topic!r} is not a valid topic name ({error})') from None
+    return topic
+

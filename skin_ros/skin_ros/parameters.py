@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 import dataclasses
 import math
+import re
 import typing
 from typing import Any, TypeVar
 
@@ -134,3 +135,14 @@ def check_values(schema: type[P], values: Mapping[str, Any]) -> P:
 def defaults(schema: type[P]) -> P:
     """``schema``'s snapshot with every parameter at its declared default."""
     return check_values(schema, {})
+
+
+def compile_pattern(name: str, pattern: str) -> re.Pattern[str] | None:
+    """Compile a parameter's regular expression ('' = none); ValueError names the parameter."""
+    if not pattern:
+        return None
+    try:
+        return re.compile(pattern)
+    except re.error as error:
+        raise ValueError(f'{name}: {pattern!r} is not a regular expression ({error})') from None
+

@@ -76,7 +76,7 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
 def node_checkers() -> dict[str, Checker]:
     """Each node's own parameter checks, so that a wrong value fails before anything starts."""
     # The recorder's declaration is still in its node module (with rclpy): imported when needed.
-    from skin_bag.recorder import RecorderParameters
+    from skin_ros.declarations.recorder import RecorderParameters
 
     def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
         def check(values: Mapping[str, Any]) -> object:
