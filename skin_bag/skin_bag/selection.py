@@ -36,30 +36,6 @@ def hidden(name: str) -> bool:
     return any(part.startswith('_') for part in name.split('/'))
 
 
-def check_topic_name(name: str, topic: str) -> str:
-    """Return ``topic`` if it is an absolute ROS topic name; ValueError naming ``name`` if not."""
-    from rclpy.exceptions import InvalidTopicNameException
-    from rclpy.validate_full_topic_name import validate_full_topic_name
-
-    if not topic.startswith('/'):
-        raise ValueError(f"{name}: {topic!r} must be an absolute topic name ('/...')")
-    try:
-        validate_full_topic_name(topic)
-    except InvalidTopicNameException as error:
-        raise ValueError(f'{name}: {topic!r} is not a valid topic name ({error})') from None
-    return topic
-
-
-def compile_pattern(name: str, pattern: str) -> re.Pattern[str] | None:
-    """Compile a parameter's regular expression ('' = none); ValueError names the parameter."""
-    if not pattern:
-        return None
-    try:
-        return re.compile(pattern)
-    except re.error as error:
-        raise ValueError(f'{name}: {pattern!r} is not a regular expression ({error})') from None
-
-
 @dataclass(frozen=True)
 class TopicSelection:
     """
