@@ -5,7 +5,7 @@ SHELL := /bin/bash
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
-PACKAGES := skin_interfaces skin_model skin_ros skin_sim skin_driver skin_estimation skin_control skin_viz skin_bag skin_bringup
+PACKAGES := skin_interfaces skin_model skin_ros skin_sim skin_driver skin_estimation skin_control skin_viz skin_bag skin_bringup skin_testing
 # Rebuild the install space whenever a package file changes (added, edited or removed).
 PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 ENV := source tools/env.sh &&

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-pytest_plugins = ['graph_harness', 'reliability']
+pytest_plugins = ['skin_testing.graph', 'skin_testing.reliability']
 
 #: Why each rerun test failed its first time: pytest-rerunfailures only names it, and a test
 #: that passes on its rerun in CI would otherwise leave nothing to find its cause by.

@@ -7,7 +7,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
-from graph_harness import REPO
 import pytest
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -23,6 +22,7 @@ from skin_bag.session import Session
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import status_values
 from skin_ros.qos import STREAM_QOS
+from skin_testing.workspace import REPO
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 EXIT_CONFIGURATION = 2  # skin_ros.runner: refused at start-up

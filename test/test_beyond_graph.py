@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import math
 
-from control_graph_support import ControlStack, judge, write_stack
 from geometry_msgs.msg import PointStamped
-from graph_harness import Graph
 import numpy as np
 import pytest
 from std_msgs.msg import Float64
@@ -22,6 +20,8 @@ from skin_interfaces.msg import SegmentModel
 from skin_model.stack import tip_position
 from skin_model.units import PSI
 from skin_ros.arrays import nanoseconds_of
+from skin_testing.control_stack import ControlStack, judge, write_stack
+from skin_testing.graph import Graph
 
 pytestmark = pytest.mark.graph
 

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import math
 
-from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack
-from graph_harness import Graph
 import pytest
 
 from skin_model.defaults import MAX_PRESSURE
+from skin_testing.control_stack import CONTROLLERS, ControlStack, judge, write_stack
+from skin_testing.graph import Graph
 
 pytestmark = pytest.mark.graph
 

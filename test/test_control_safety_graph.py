@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-from control_graph_support import ControlStack, write_stack
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
@@ -12,6 +11,7 @@ from rclpy.action import ActionClient
 from skin_interfaces.action import LearnStiffness
 from skin_model.defaults import MAX_PRESSURE
 from skin_ros.diagnostics import status_values
+from skin_testing.control_stack import ControlStack, write_stack
 
 pytestmark = pytest.mark.graph
 

@@ -6,7 +6,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
-from graph_harness import REPO
 import pytest
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -267,7 +266,7 @@ def test_serial_backend_through_the_device_twin_survives_unplugging(graph, tmp_p
                                      (signal.SIGTERM, signal.SIGINT)], ids=['int-int', 'term-int'])
 def test_a_second_signal_during_shutdown_still_vents(graph, tmp_path, signals):
     link = tmp_path / 'slow_tty'
-    device = graph.start_python('slow_device', str(REPO / 'test' / 'slow_device.py'), str(link),
+    device = graph.start_python('slow_device', '-m', 'skin_testing.devices.slow', str(link),
                                 '0.25')
     device.wait_for_output('/dev/pts/')
     # Every answer comes 0.25 s late: each cycle waits out reply_timeout and a repeat, so

@@ -12,7 +12,11 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_graph_support import (
+import pytest
+from rclpy.action import ActionClient
+
+from skin_interfaces.action import LearnStiffness
+from skin_testing.estimation_stack import (
     curvature_errors,
     hold,
     hold_for_estimates,
@@ -23,10 +27,6 @@ from estimation_graph_support import (
     TABLE_I_BOUND,
     write_experiment,
 )
-import pytest
-from rclpy.action import ActionClient
-
-from skin_interfaces.action import LearnStiffness
 
 pytestmark = pytest.mark.graph
 

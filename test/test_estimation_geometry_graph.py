@@ -1,9 +1,9 @@
 """Graph test: the estimator learns segment geometry in situ (2019 §V-A, Eq 4) on the sim."""
 
-from estimation_graph_support import Stack, write_experiment, write_short_skins
 import pytest
 
 from skin_interfaces.srv import LearnGeometry
+from skin_testing.estimation_stack import Stack, write_experiment, write_short_skins
 
 #: (diameter, length) in m of the true segments, across 35-45 mm and 80-120 mm.
 CASES = [(0.035, 0.080), (0.040, 0.100), (0.045, 0.120), (0.045, 0.080)]

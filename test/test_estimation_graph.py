@@ -9,13 +9,18 @@ knows only DESIGN §3-4), a cancel mid-sequence, and the driver restarting under
 
 import json
 import math
-from pathlib import Path
 import signal
 import time
 
 from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_graph_support import (
+import pytest
+from rclpy.action import ActionClient
+from std_msgs.msg import String
+
+from skin_interfaces.action import LearnStiffness
+from skin_interfaces.msg import SegmentModel
+from skin_testing.estimation_stack import (
     curvature_errors,
     hold_for_estimates,
     latched_qos,
@@ -27,19 +32,13 @@ from estimation_graph_support import (
     TABLE_I_BOUND,
     write_experiment,
 )
-from graph_harness import Graph
-import pytest
-from rclpy.action import ActionClient
-from std_msgs.msg import String
-
-from skin_interfaces.action import LearnStiffness
-from skin_interfaces.msg import SegmentModel
+from skin_testing.graph import Graph
 
 pytestmark = pytest.mark.graph
 
 #: True K_b (N m^2) of the sim's presets, the 2019 §V-B learned values.
 PRESETS = {'dragon': ('dragon_skin_10_slow', 0.065), 'smooth': ('smooth_sil_935', 0.105)}
-CLIENT = Path(__file__).resolve().parent / 'estimation_design_client.py'
+CLIENT = ('-m', 'skin_testing.design_client')
 #: Estimates each Table I state is judged over.
 ESTIMATES = 50
 
@@ -115,7 +114,7 @@ def test_default_sequence_learns_the_stiffness(presets):
     probe = graph.probe
     dragon, smooth = stacks['dragon'], stacks['smooth']
     # Dragon Skin through a separate process that knows only DESIGN §3-4 ...
-    client = graph.start_python('design_client', str(CLIENT), dragon.ns, '90')
+    client = graph.start_python('design_client', *CLIENT, dragon.ns, '90')
     # ... and Smooth-Sil through the probe, at the same time.
     feedback = []
     _, handle = run_goal(graph, smooth, LearnStiffness.Goal(), feedback)

@@ -10,16 +10,16 @@ on all four at once.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_graph_support import (
+import pytest
+from rclpy.action import ActionClient
+
+from skin_interfaces.action import LearnStiffness
+from skin_testing.estimation_stack import (
     segment_stiffness,
     Stack,
     write_experiment,
     write_segment_skins,
 )
-import pytest
-from rclpy.action import ActionClient
-
-from skin_interfaces.action import LearnStiffness
 
 pytestmark = pytest.mark.graph
 

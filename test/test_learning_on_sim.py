@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
-from estimation_graph_support import segment_stiffness, write_experiment, write_segment_skins
 import numpy as np
 import pytest
 
@@ -23,6 +22,7 @@ from skin_model.estimation import RestSampler, SegmentEstimator
 from skin_model.geometry import RestGeometry
 from skin_model.learning import LearningSequence, plan_steps, StepFinished, StepSample
 from skin_sim.plant import Plant
+from skin_testing.estimation_stack import segment_stiffness, write_experiment, write_segment_skins
 
 RATE = 100  # Hz, the driver's cycle
 CHECKS = 10  # cycles per learner check (10 Hz)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import re
 import shlex
 
-from graph_harness import REPO
 import pytest
 
 from skin_bringup.session import main as session_main
+from skin_testing.workspace import REPO
 
 README = (REPO / 'README.md').read_text()
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 
-from graph_harness import REPO
 import pytest
 import yaml
 
@@ -20,6 +19,7 @@ from skin_bag.replay import (
 )
 from skin_bag.report import make_report, read_phases
 from skin_bag.session import Session
+from skin_testing.workspace import REPO
 
 BAGS = sorted(p for p in (REPO / 'bags').iterdir() if (p / 'metadata.yaml').is_file())
 #: The sessions bags/README.md lists: one segment on each preset, the two-segment stack.

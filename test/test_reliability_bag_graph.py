@@ -12,9 +12,10 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from graph_harness import REPO
 import pytest
 from test_reliability_soak import read_mcap, sequence_gaps
+
+from skin_testing.workspace import REPO
 
 #: s. Publishers keep 5 s of samples (STREAM_PUBLISHER_QOS, depth 500 at 100 Hz): a stall of
 #: 2 s leaves 3 s for a loaded machine to give the recorder its CPU back. With a second of

@@ -17,9 +17,7 @@ import signal
 import socket
 import time
 
-from control_graph_support import write_stack
 from diagnostic_msgs.msg import DiagnosticArray
-from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
 from std_msgs.msg import Float64MultiArray
@@ -32,10 +30,12 @@ from skin_interfaces.srv import LearnGeometry
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import status_values
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.control_stack import write_stack
+from skin_testing.workspace import REPO
 
 pytestmark = pytest.mark.graph
 
-INJECT = str(REPO / 'test' / 'inject_node.py')
+INJECT = ('-m', 'skin_testing.inject')
 COMMAND_TIMEOUT = 0.5  # the driver's default, s
 
 
@@ -60,7 +60,7 @@ class Injected:
                  namespace: str | None = None, node: str | None = None) -> None:
         self.graph = graph
         self.target = target
-        self.process = graph.start_python(name, INJECT, module, target, str(calls),
+        self.process = graph.start_python(name, *INJECT, module, target, str(calls),
                                           *ros_args(params, namespace, node))
 
     def injected_at(self) -> float | None:

@@ -16,7 +16,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rclpy.parameter import Parameter
-from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
@@ -26,6 +25,7 @@ from skin_model import defaults
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_sim.faults import DeviceSilent, RegulatorLeak, RegulatorStuck, SensorStuck
 from skin_sim.regulator import FILL_VALVE
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'

@@ -23,7 +23,6 @@ import pytest
 from rcl_interfaces.msg import Log
 from rclpy.action import ActionClient
 from rclpy.parameter import Parameter
-from ros_fixtures import open_ros, StandInDriver
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
@@ -45,6 +44,7 @@ from skin_ros.parameters import fields as declared_fields
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
 from skin_ros.segment import CLAIM_SERVICE
+from skin_testing.fixtures import open_ros, StandInDriver
 from skin_viz.viz import Viz
 
 ros = pytest.fixture(open_ros, name='ros')
@@ -703,7 +703,7 @@ def test_corrupted_experiment_files_are_refused_naming_file_and_field(ros, relia
 
 
 def _default_text() -> str:
-    from graph_harness import REPO
+    from skin_testing.workspace import REPO
 
     return (REPO / 'skin_bringup' / 'config' / 'default.yaml').read_text()
 

@@ -21,7 +21,6 @@ import math
 import re
 import time
 
-from control_graph_support import ControlStack, Record, write_stack
 import pytest
 from std_msgs.msg import Float64MultiArray
 
@@ -30,6 +29,7 @@ from skin_model.units import PSI
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
 from skin_ros.qos import OWNER_LEASE
+from skin_testing.control_stack import ControlStack, Record, write_stack
 
 pytestmark = pytest.mark.graph
 

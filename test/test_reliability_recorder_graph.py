@@ -11,13 +11,13 @@ from pathlib import Path
 import signal
 import time
 
-from control_graph_support import write_stack
-from graph_harness import REPO
 import pytest
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 
 from skin_bag.reader import open_bag
+from skin_testing.control_stack import write_stack
+from skin_testing.workspace import REPO
 
 FLUSH_PERIOD = 0.5  # s, the recorder's parameter here
 #: The recorder's promise (skin_bag README): killed, it loses at most its last flush period;

@@ -13,7 +13,6 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from graph_harness import REPO
 import pytest
 from std_msgs.msg import Float64MultiArray
 from test_reliability_soak import read_mcap
@@ -31,7 +30,7 @@ def values_of(status):
 def test_garbage_on_the_serial_line_costs_frames_then_is_a_device_fault_and_recovers(
         graph, tmp_path, reliability):
     link = tmp_path / 'noisy_tty'
-    device = graph.start_python('noisy_device', str(REPO / 'test' / 'noisy_device.py'),
+    device = graph.start_python('noisy_device', '-m', 'skin_testing.devices.noisy',
                                 str(link), str(SEED))
     device.wait_for_output('/dev/pts/')
     bag = tmp_path / 'bag'

@@ -15,8 +15,6 @@ import re
 import signal
 import time
 
-from control_graph_support import write_stack
-from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
 from std_msgs.msg import Float64MultiArray
@@ -26,6 +24,8 @@ from skin_interfaces.action import LearnStiffness
 from skin_interfaces.msg import SegmentModel
 from skin_model.units import PSI
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.control_stack import write_stack
+from skin_testing.workspace import REPO
 
 pytestmark = pytest.mark.graph
 

@@ -18,11 +18,12 @@ from pathlib import Path
 import statistics
 import time
 
-from graph_harness import cpu_seconds, REPO
 import pytest
 import yaml
 
 from skin_ros.arrays import nanoseconds_of
+from skin_testing.graph import cpu_seconds
+from skin_testing.workspace import REPO
 
 MINUTES = float(os.environ.get('SKIN_SOAK_MINUTES', '30'))
 RATE = 100.0  # Hz: the driver's cycle and the controllers' rate

@@ -3,7 +3,8 @@
 import math
 
 import pytest
-import reliability
+
+from skin_testing import reliability
 
 
 def test_rows_are_asserted_merged_and_read_back(tmp_path, monkeypatch):

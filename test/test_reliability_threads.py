@@ -16,10 +16,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
-from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
-from ros_fixtures import open_ros, StandInDriver
 from std_msgs.msg import Float64MultiArray
 
 from skin_bag.player import Player
@@ -32,6 +30,8 @@ from skin_model.config import load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import Level
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, StandInDriver
+from skin_testing.workspace import REPO
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 import signal
 
 import pytest
 
-SUBJECT = str(Path(__file__).with_name('runner_subject.py'))
+SUBJECT = ('-m', 'skin_testing.runner_subject')
 
 
 def start(graph, behaviour):
-    process = graph.start_python(f'subject_{behaviour}', SUBJECT, behaviour)
+    process = graph.start_python(f'subject_{behaviour}', *SUBJECT, behaviour)
     if behaviour != 'bad-config':
         process.wait_for_output('running')
     return process
@@ -61,7 +60,7 @@ def test_a_configuration_error_exits_two_without_a_traceback(graph):
 
 
 def test_malformed_ros_arguments_exit_two_without_a_traceback(graph):
-    process = graph.start_python('subject_bad_args', SUBJECT, 'idle', '--ros-args', '-p',
+    process = graph.start_python('subject_bad_args', *SUBJECT, 'idle', '--ros-args', '-p',
                                  'axes:=[x,y]')
     assert process.popen.wait(20) == 2
     stderr = process.stderr()
@@ -83,7 +82,7 @@ def test_a_node_whose_supervisor_dies_vents_and_stops(graph, tmp_path):
         'import os, subprocess, sys\n'
         f'out = open({str(marker)!r}, "w")\n'
         f'env = dict(os.environ, SKIN_PARENT_PID=str(os.getpid()))\n'
-        f'child = subprocess.Popen([{sys.executable!r}, {SUBJECT!r}, "idle"], env=env, '
+        f'child = subprocess.Popen([{sys.executable!r}, *{SUBJECT!r}, "idle"], env=env, '
         'stdout=out, stderr=subprocess.STDOUT, start_new_session=True)\n'
         'print(child.pid, flush=True)\n'
         'child.wait()\n'))

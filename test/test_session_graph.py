@@ -15,10 +15,11 @@ import re
 import signal
 import subprocess
 
-from graph_harness import executable_path, REPO
 import pytest
 
 from skin_model.units import PSI
+from skin_testing.graph import executable_path
+from skin_testing.workspace import REPO
 
 DEMO = REPO / 'skin_bringup' / 'config' / 'demo.yaml'
 DRAGON = REPO / 'skin_bringup' / 'config' / 'paper' / 'dragon.yaml'

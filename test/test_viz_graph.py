@@ -8,9 +8,7 @@ import tempfile
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_graph_support import latched_qos
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
-from graph_harness import REPO
 import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -21,6 +19,8 @@ from skin_interfaces.msg import SegmentGeometry
 from skin_model.kinematics import stack_transforms
 from skin_model.units import PSI
 from skin_ros.diagnostics import status_values
+from skin_testing.estimation_stack import latched_qos
+from skin_testing.workspace import REPO
 
 STACK = REPO / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 SEGMENTS = ('seg0', 'seg1')

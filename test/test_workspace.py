@@ -1,11 +1,13 @@
 import ast
 import xml.etree.ElementTree as ET
 
-from graph_harness import bound_addresses, executable_path, REPO
 import pytest
 
+from skin_testing.graph import bound_addresses, executable_path
+from skin_testing.workspace import REPO
+
 PYTHON_PACKAGES = ['skin_model', 'skin_ros', 'skin_sim', 'skin_driver', 'skin_estimation',
-                   'skin_control', 'skin_viz', 'skin_bag', 'skin_bringup']
+                   'skin_control', 'skin_viz', 'skin_bag', 'skin_bringup', 'skin_testing']
 ALL_PACKAGES = ['skin_interfaces', *PYTHON_PACKAGES]
 
 

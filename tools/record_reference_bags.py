@@ -30,10 +30,8 @@ from typing import Any
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / 'test'))
 
-from control_graph_support import write_stack  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-from graph_harness import Graph  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
@@ -45,6 +43,8 @@ from skin_interfaces.action import LearnStiffness  # noqa: E402
 from skin_model.scheduling import NS_PER_S  # noqa: E402
 from skin_ros.arrays import nanoseconds_of  # noqa: E402
 from skin_ros.diagnostics import READY_KEY, status_values  # noqa: E402
+from skin_testing.control_stack import write_stack  # noqa: E402
+from skin_testing.graph import Graph  # noqa: E402
 
 #: The staircase tracked (2019 Fig 5, short): each axis to +1 1/m, back through 0 to -1 1/m.
 STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 1.5, 'axes': ['x', 'y']}

@@ -6,10 +6,10 @@ import pytest
 from rcl_interfaces.msg import Log
 from rclpy.event_handler import EventHandler
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray
 
 from skin_bag.recorder import Recorder
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 TOPIC = '/skin/seg0/sensors/raw'

@@ -2,7 +2,6 @@ import importlib.util
 import os
 import subprocess
 
-from graph_harness import executable_path, REPO
 import numpy as np
 import pytest
 import yaml
@@ -14,6 +13,8 @@ from skin_model.config import ConfigError, load_experiment, load_yaml, parse_ski
 from skin_model.skin import ACTUATOR_NAMES, SENSOR_NAMES
 from skin_model.units import MM, PSI
 from skin_sim.presets import load_skin_preset
+from skin_testing.graph import executable_path
+from skin_testing.workspace import REPO
 
 EXAMPLES = REPO / 'skin_bringup' / 'config' / 'calibration'
 TRUTH = load_skin_preset('paper_2019').spec

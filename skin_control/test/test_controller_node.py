@@ -8,7 +8,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
-from ros_fixtures import open_ros, set_parameter, StandInDriver
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
@@ -19,6 +18,7 @@ from skin_model.control import feedforward_pressures
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, set_parameter, StandInDriver
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'

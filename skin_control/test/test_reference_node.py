@@ -5,7 +5,6 @@ from __future__ import annotations
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
-from ros_fixtures import open_ros
 from std_srvs.srv import Trigger
 
 from skin_control.reference import Reference
@@ -13,6 +12,7 @@ from skin_interfaces.msg import SegmentModel
 from skin_ros.diagnostics import status_values
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 

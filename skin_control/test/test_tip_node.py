@@ -8,12 +8,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import pytest
 from rclpy.time import Time
-from ros_fixtures import open_ros
 
 from skin_control.tip import Tip
 from skin_interfaces.msg import SegmentModel
 from skin_model.stack import tip_position
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 

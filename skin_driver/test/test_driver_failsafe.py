@@ -8,7 +8,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rclpy.parameter import Parameter
-from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray, String
 import yaml
 
@@ -19,6 +18,7 @@ from skin_model.config import ConfigError, ExperimentConfig
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'

@@ -2,13 +2,13 @@
 
 import time
 
-from graph_harness import next_domain_id
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from skin_driver.driver import Driver
+from skin_testing.graph import next_domain_id
 
 
 @pytest.fixture

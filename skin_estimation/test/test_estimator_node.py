@@ -7,7 +7,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
-from ros_fixtures import open_ros, set_parameter
 from std_msgs.msg import Float64MultiArray
 
 from skin_estimation.estimator import Estimator
@@ -19,6 +18,7 @@ from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, set_parameter
 
 SKIN = defaults.paper_skin()
 R = 0.0175

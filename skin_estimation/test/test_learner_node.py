@@ -9,7 +9,6 @@ from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
 from rclpy.time import Time
-from ros_fixtures import open_ros, set_parameter, StandInDriver
 from rosgraph_msgs.msg import Clock
 from scipy import optimize
 from std_msgs.msg import Float64MultiArray, String
@@ -23,6 +22,7 @@ from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.diagnostics import Level, level_of, parse_bool, status_values
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, set_parameter, StandInDriver
 
 ros = pytest.fixture(open_ros, name='ros')
 NS = '/skin/seg0'

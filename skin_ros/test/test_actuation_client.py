@@ -8,7 +8,6 @@ import pytest
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.task import Future
-from ros_fixtures import open_ros
 from std_srvs.srv import Trigger
 
 from skin_driver.driver import Driver
@@ -16,6 +15,7 @@ from skin_model.config import load_experiment
 from skin_ros.actuation import ActuationClient, ActuationError
 from skin_ros.qos import OWNER_LEASE
 from skin_ros.segment import SegmentContext
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 PRESSURES = (0.0, 0.0, 0.0, 80e3)

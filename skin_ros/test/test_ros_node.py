@@ -7,11 +7,11 @@ import time
 
 import pytest
 from rclpy.event_handler import EventHandler, PublisherEventCallbacks
-from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray
 
 from skin_ros.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import SkinNode
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 

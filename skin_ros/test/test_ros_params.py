@@ -6,10 +6,10 @@ from dataclasses import dataclass
 
 import pytest
 from rclpy.parameter import Parameter
-from ros_fixtures import open_ros
 
 from skin_ros.parameters import check_values, parameter, ParameterError
 from skin_ros.params import ParameterTable
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 

@@ -10,15 +10,17 @@ applied pressures, so that a run of one controller can be judged with skin_model
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 from pathlib import Path
 import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_graph_support import latched_qos
 from geometry_msgs.msg import Vector3Stamped
 import numpy as np
 from rclpy.action import ActionClient
+from rclpy.client import Client
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 import yaml
@@ -28,6 +30,8 @@ from skin_interfaces.msg import SegmentModel
 from skin_model import metrics
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
+from skin_testing.estimation_stack import latched_qos
+from skin_testing.graph import Graph
 
 #: Controllers per segment: (node name, parameters). ``ff_generalized`` is 2019 §V-B's
 #: generalized model (60 kN mm^2), ``ff`` the learned one.
@@ -39,13 +43,17 @@ CONTROLLERS = {
 }
 
 
-def _stamp(msg) -> float:
+def _stamp(msg: Any) -> float:
     return nanoseconds_of(msg.header.stamp) * 1e-9
+
+
+def _arrived(into: list[Any], msg: Any) -> None:
+    into.append((time.monotonic(), list(msg.data)))
 
 
 def write_stack(directory: Path, robot: str, segments: list[dict[str, Any]],
                 sim: dict[str, Any] | None = None) -> Path:
-    """An experiment file: ``segments`` as the experiment names them, the sim's truth beside."""
+    """Write an experiment file: ``segments`` as the experiment names them, the sim's truth."""
     entries = [{'skin': 'paper_2019', **segment} for segment in segments]
     truth = [{'true_material': s['material']} for s in segments]
     data = {'robot': robot, 'segments': entries, 'sim': {'segments': truth, **(sim or {})}}
@@ -69,7 +77,7 @@ class Record:
 
 
 class ControlStack:
-    def __init__(self, graph, config: Path, robot: str, segments: list[str], *,
+    def __init__(self, graph: Graph, config: Path, robot: str, segments: list[str], *,
                  reference: dict[str, Any] | None,
                  controllers: dict[str, dict[str, Any]] = CONTROLLERS, seed: int = 7,
                  driver: dict[str, Any] | None = None) -> None:
@@ -101,7 +109,7 @@ class ControlStack:
         self.processes = graph.processes[first:]
         self.diagnostics = probe.collect(DiagnosticArray, '/diagnostics', 50)
         self.records = {s: Record([], [], [], []) for s in segments}
-        self.models = {}
+        self.models: dict[str, list[Any]] = {}
         for segment in segments:
             ns = f'/{robot}/{segment}'
             record = self.records[segment]
@@ -114,8 +122,8 @@ class ControlStack:
             probe.node.create_subscription(Vector3Stamped, f'{ns}/ground_truth/curvature',
                                            record.truth.append, RECORD_DEPTH)
             probe.node.create_subscription(Float64MultiArray, f'{ns}/pressure/applied',
-                                           lambda m, r=record: r.applied.append(
-                                               (time.monotonic(), list(m.data))), RECORD_DEPTH)
+                                           functools.partial(_arrived, record.applied),
+                                           RECORD_DEPTH)
             self.models[segment] = probe.collect(SegmentModel, f'{ns}/model', latched_qos())
         self.start_client = probe.node.create_client(Trigger, f'/{robot}/reference/start')
         self.stop_client = probe.node.create_client(Trigger, f'/{robot}/reference/stop')
@@ -127,14 +135,14 @@ class ControlStack:
             assert code == 0, f'{process.name} exited with {code}: {process.stderr()}'
 
     # --- learning -------------------------------------------------------------------------
-    def status(self, node: str, segment: str):
+    def status(self, node: str, segment: str) -> Any:
         for array in reversed(self.diagnostics):
             for status in array.status:
                 if status.name == f'{node}: {self.robot}/{segment}':
                     return status
         return None
 
-    def begin_learning(self, segment: str):
+    def begin_learning(self, segment: str) -> Future:
         """Send the default learn_stiffness goal to ``segment``; return the result future."""
         probe = self.probe
 
@@ -148,22 +156,24 @@ class ControlStack:
         assert probe.spin_until(client.server_is_ready, 15.0)
         goal = client.send_goal_async(LearnStiffness.Goal())
         assert probe.spin_until(goal.done, 10.0) and goal.result().accepted
-        return goal.result().get_result_async()
+        result: Future = goal.result().get_result_async()
+        return result
 
-    def learn(self, segment: str, timeout: float = 90.0):
+    def learn(self, segment: str, timeout: float = 90.0) -> Any:
         """Run the default learn_stiffness goal on ``segment``; return the result."""
         result = self.begin_learning(segment)
         assert self.probe.spin_until(result.done, timeout), f'{self.robot}/{segment}: no result'
         return result.result().result
 
     # --- runs -----------------------------------------------------------------------------
-    def call(self, client, request, timeout: float = 10.0):
+    def call(self, client: Client, request: Any, timeout: float = 10.0) -> Any:
         assert self.probe.spin_until(client.service_is_ready, 15.0), client.srv_name
         future = client.call_async(request)
         assert self.probe.spin_until(future.done, timeout), client.srv_name
         return future.result()
 
-    def enable(self, controller: str, segment: str, on: bool = True, ready_within: float = 15.0):
+    def enable(self, controller: str, segment: str, on: bool = True,
+               ready_within: float = 15.0) -> Any:
         """
         Call enable; a refusal because an input has not arrived *yet* is asked again.
 
@@ -179,12 +189,12 @@ class ControlStack:
                 return response
             self.probe.spin_for(0.1)  # the controller's next input, then ask again
 
-    def start_reference(self):
+    def start_reference(self) -> float:
         response = self.call(self.start_client, Trigger.Request())
         assert response.success, response.message
         return time.time()
 
-    def stop_reference(self):
+    def stop_reference(self) -> Any:
         return self.call(self.stop_client, Trigger.Request())
 
 

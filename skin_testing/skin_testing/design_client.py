@@ -6,10 +6,14 @@ subscribes to curvature, runs learn_stiffness with the default goal and prints o
 what it saw. Usage: python estimation_design_client.py [/robot/segment] [timeout_s]
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
 import json
 import math
 import sys
 import time
+from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
 import rclpy
@@ -25,15 +29,15 @@ def main() -> int:
     rclpy.init()
     node = rclpy.create_node('design_client')
     deadline = time.monotonic() + timeout
-    report = {}
+    report: dict[str, Any] = {}
 
-    def spin_until(done):
+    def spin_until(done: Callable[[], bool]) -> None:
         while not done():
             if time.monotonic() > deadline:
                 raise TimeoutError('timed out')
             rclpy.spin_once(node, timeout_sec=0.05)
 
-    curvatures = []
+    curvatures: list[Any] = []
     node.create_subscription(Vector3Stamped, f'{namespace}/curvature', curvatures.append, 10)
     geometry = node.create_client(LearnGeometry, f'{namespace}/learn_geometry')
     spin_until(geometry.service_is_ready)
@@ -47,7 +51,7 @@ def main() -> int:
     action = ActionClient(node, LearnStiffness, f'{namespace}/learn_stiffness')
     spin_until(action.server_is_ready)
     spin_until(lambda: len(curvatures) > 0)
-    feedback = []
+    feedback: list[Any] = []
     # A learner that has not yet seen fresh readings refuses a goal (it says why on
     # /diagnostics); a client simply asks again a little later.
     attempts = 0
@@ -60,7 +64,7 @@ def main() -> int:
         if handle.accepted or attempts == 5:
             break
         retry_at = time.monotonic() + 1.0
-        spin_until(lambda at=retry_at: time.monotonic() > at)
+        spin_until(lambda: time.monotonic() > retry_at)  # noqa: B023 (called here, at once)
     report['attempts'] = attempts
     report['accepted'] = handle.accepted
     started = time.monotonic()

@@ -10,6 +10,7 @@ with a ``sim:`` section that sets the truth the nodes must find.
 from __future__ import annotations
 
 import bisect
+from collections.abc import Callable, Iterable, Sequence
 import copy
 import math
 from pathlib import Path
@@ -18,6 +19,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 import yaml
 
@@ -28,6 +30,7 @@ from skin_model.geometry import horizontal_length
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
 from skin_sim.presets import load_material_preset, SKIN_DIR
+from skin_testing.graph import Graph, NodeProcess, Probe
 
 PSI = 6894.757
 #: 2019 Table I actuation states, psi (p1, p2, p3, p4).
@@ -45,9 +48,7 @@ PRESTRAIN = 1.25
 ACTUATOR_LENGTH = defaults.LENGTH
 
 
-def latched_qos():
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
+def latched_qos() -> QoSProfile:
     return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -65,7 +66,8 @@ def _regauge(sensors: dict[str, Any], names: tuple[str, ...], gauge: float) -> N
 
 
 def _cut_actuators(actuators: dict[str, Any], scale: float) -> None:
-    """Actuators of the same braid ``scale`` times as long: the same force at the same strain.
+    """
+    Actuators of the same braid ``scale`` times as long: the same force at the same strain.
 
     A McKibben actuator's force depends on its contraction ratio, so F'(p, l) = F(p, l / scale):
     in 2019 Eq 3 b2 and b3 divide by the scale, b4 by its square, and the fitted range stretches.
@@ -81,7 +83,8 @@ def _cut_actuators(actuators: dict[str, Any], scale: float) -> None:
 def write_skin_pair(directory: Path, name: str, *, vertical_gauge: float | None = None,
                     horizontal_gauge: float | None = None,
                     actuator_scale: float = 1.0) -> tuple[Path, Path]:
-    """A nominal skin and the sim's matching true skin, regauged and with actuators cut alike.
+    """
+    Return a nominal skin and the sim's matching true skin, regauged and with actuators cut alike.
 
     The nominal one is the default skin (2018 Table I fits, Table II surfaces); the true one is the
     sim's paper_2019 preset (its per-part deviations, its slack and its ``sim`` physics) changed
@@ -104,12 +107,13 @@ def write_skin_pair(directory: Path, name: str, *, vertical_gauge: float | None 
 
 
 def write_short_skins(directory: Path, gauge: float = SHORT_GAUGE) -> tuple[Path, Path]:
-    """The default skin and the sim's true one with ``gauge`` (m) vertical sensors."""
+    """Return the default skin and the sim's true one with ``gauge`` (m) vertical sensors."""
     return write_skin_pair(directory, 'short', vertical_gauge=gauge)
 
 
 def write_segment_skins(directory: Path, radius: float, length: float) -> tuple[Path, Path]:
-    """A skin made for a segment of ``radius`` and ``length`` (m), nominal and true.
+    """
+    Return a skin made for a segment of ``radius`` and ``length`` (m), nominal and true.
 
     As the paper's skin is made for its 17.5 mm x 100 mm segment: every sensor gauge carries the
     paper's 25 % pre-strain once installed (on a 15 mm segment the default horizontal gauges would
@@ -126,7 +130,8 @@ def write_segment_skins(directory: Path, radius: float, length: float) -> tuple[
 
 
 def segment_stiffness(material: str, radius: float) -> float:
-    """True K_b (N m^2) of a sim ``material`` segment with its skin at ``radius`` (m).
+    """
+    Return the true K_b (N m^2) of a sim ``material`` segment with its skin at ``radius`` (m).
 
     The sim's preset K_b is skin and segment together (2019 §V-B) at the preset's radius
     (skin_sim/README.md). Its bare elastomer's share is E I (E from skin_model.defaults.MATERIALS,
@@ -159,7 +164,7 @@ def write_experiment(directory: Path, robot: str, *, material: str = 'dragon_ski
 class Stack:
     """Driver, estimator (and learner) of one robot's seg0, and the probe's view of them."""
 
-    def __init__(self, graph, config: Path, robot: str, *, learner: bool = True,
+    def __init__(self, graph: Graph, config: Path, robot: str, *, learner: bool = True,
                  seed: int = 11, estimator_params: dict[str, Any] | None = None) -> None:
         self.graph = graph
         self.config = config
@@ -186,13 +191,13 @@ class Stack:
         self.command_pub = probe.node.create_publisher(Float64MultiArray,
                                                        f'{self.ns}/pressure/command', 10)
 
-    def start_driver(self, name: str | None = None):
+    def start_driver(self, name: str | None = None) -> NodeProcess:
         return self.graph.start('skin_driver', 'driver', name=name or f'{self.robot}_driver',
                                 params={'config': str(self.config), 'backend': 'sim',
                                         'time_scale': 1.0, 'seed': self.seed},
                                 namespace=f'/{self.robot}')
 
-    def start_learner(self, name: str | None = None):
+    def start_learner(self, name: str | None = None) -> NodeProcess:
         return self.graph.start('skin_estimation', 'learner', name=name or f'{self.robot}_learner',
                                 params={'config': str(self.config)}, namespace=self.ns)
 
@@ -200,7 +205,7 @@ class Stack:
         self.command_pub.publish(Float64MultiArray(data=[p * PSI for p in psi]))
 
     def wait_learner_ready(self, diagnostics: list[DiagnosticArray], timeout: float = 20.0,
-                           since: int = 0):
+                           since: int = 0) -> None:
         """Wait until the learner's diagnostics (from index ``since`` on) say a goal would run."""
         def ready() -> bool:
             status = self.status(diagnostics[since:], 'learner')
@@ -211,8 +216,8 @@ class Stack:
             raise AssertionError(f'{self.robot} learner not ready: '
                                  f'{status.message if status else "no diagnostics"}')
 
-    def status(self, diagnostics: list[DiagnosticArray], node: str):
-        """The latest diagnostic status of ``node`` ('estimator', 'learner') for this robot."""
+    def status(self, diagnostics: list[DiagnosticArray], node: str) -> Any:
+        """Return the latest diagnostic status of ``node`` ('estimator', 'learner') here."""
         for array in reversed(diagnostics):
             for status in array.status:
                 if status.name == f'{node}: {self.robot}/seg0':
@@ -220,7 +225,11 @@ class Stack:
         return None
 
 
-def hold(stacks_and_states, duration: float, probe) -> None:
+#: What the hold functions command: each stack with its state (psi, one per actuator).
+StacksAndStates = Sequence[tuple[Stack, tuple[float, ...]]]
+
+
+def hold(stacks_and_states: StacksAndStates, duration: float, probe: Probe) -> None:
     """Command each stack's state at 10 Hz for ``duration`` s, as a user's script would."""
     deadline = time.monotonic() + duration
     while time.monotonic() < deadline:
@@ -229,7 +238,8 @@ def hold(stacks_and_states, duration: float, probe) -> None:
         probe.spin_for(0.1)  # the command period
 
 
-def hold_until(stacks_and_states, condition, probe, timeout: float, what: str) -> None:
+def hold_until(stacks_and_states: StacksAndStates, condition: Callable[[], bool], probe: Probe,
+               timeout: float, what: str) -> None:
     """Command each stack's state at 10 Hz until ``condition()``; fail naming ``what`` if not."""
     deadline = time.monotonic() + timeout
     while not condition():
@@ -240,7 +250,8 @@ def hold_until(stacks_and_states, condition, probe, timeout: float, what: str) -
         probe.spin_for(0.1)  # the command period
 
 
-def hold_for_estimates(stacks_and_states, count: int, probe, timeout: float = 20.0) -> None:
+def hold_for_estimates(stacks_and_states: StacksAndStates, count: int, probe: Probe,
+                       timeout: float = 20.0) -> None:
     """Command each stack's state at 10 Hz until ``count`` new estimates came from each."""
     marks = {id(stack): len(stack.curvature) for stack, _ in stacks_and_states}
     hold_until(stacks_and_states, lambda: all(len(stack.curvature) - marks[id(stack)] >= count
@@ -248,7 +259,8 @@ def hold_for_estimates(stacks_and_states, count: int, probe, timeout: float = 20
                probe, timeout, f'fewer than {count} estimates')
 
 
-def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
+def settle(stacks_and_states: StacksAndStates, probe: Probe, timeout: float = 10.0,
+           window: float = 0.3,
            tolerance: float = 0.02) -> None:
     """
     Command each stack's state at 10 Hz until its true curvature has stopped moving.
@@ -260,7 +272,7 @@ def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
     """
     marks = {id(stack): len(stack.truth) for stack, _ in stacks_and_states}
 
-    def settled(stack) -> bool:
+    def settled(stack: Stack) -> bool:
         truths = stack.truth[marks[id(stack)]:]
         if len(truths) < 2 or _stamp(truths[-1]) - _stamp(truths[0]) < window:
             return False
@@ -280,12 +292,13 @@ def settle(stacks_and_states, probe, timeout: float = 10.0, window: float = 0.3,
         probe.spin_for(0.1)  # the command period
 
 
-def _stamp(msg) -> float:
+def _stamp(msg: Any) -> float:
     return nanoseconds_of(msg.header.stamp) * 1e-9
 
 
-def curvature_errors(estimates, truths) -> list[float]:
-    """|estimate - truth| (1/m) for each estimate, against the truth of the same device cycle.
+def curvature_errors(estimates: Iterable[Any], truths: Sequence[Any]) -> list[float]:
+    """
+    |estimate - truth| (1/m) for each estimate, against the truth of the same device cycle.
 
     The estimate is stamped when its raw sample arrived, the truth when the driver published
     that cycle: the truth to compare with is the last one stamped at or before the estimate.
@@ -302,7 +315,7 @@ def curvature_errors(estimates, truths) -> list[float]:
     return errors
 
 
-def mean_truth(truths) -> tuple[float, float]:
+def mean_truth(truths: Sequence[Any]) -> tuple[float, float]:
     xs = [t.vector.x for t in truths]
     ys = [t.vector.y for t in truths]
     return sum(xs) / len(xs), sum(ys) / len(ys)

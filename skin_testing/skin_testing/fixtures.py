@@ -6,16 +6,22 @@ from collections.abc import Callable, Iterator
 import os
 import threading
 import time
+from typing import Any, TypeVar
 
-from graph_harness import next_domain_id, PROFILE
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_interfaces.srv import ClaimActuation
 from skin_ros.qos import OWNER_QOS
+from skin_testing.graph import next_domain_id
+from skin_testing.workspace import PROFILE
+
+N = TypeVar('N', bound=Node)
 
 
 class Ros:
@@ -26,15 +32,16 @@ class Ros:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=next_domain_id())
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes: list = []
+        self.nodes: list[Node] = []
         self.helper = self.add(rclpy.create_node('tier2_helper', context=self.context))
 
-    def add(self, node):
+    def add(self, node: N) -> N:
         self.nodes.append(node)
         self.executor.add_node(node)
         return node
 
-    def make(self, cls, params: dict | None = None, **kwargs):
+    def make(self, cls: Callable[..., N], params: dict[str, Any] | None = None,
+             **kwargs: Any) -> N:
         overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
         return self.add(cls(context=self.context, parameter_overrides=overrides, **kwargs))
 
@@ -74,7 +81,7 @@ def open_ros() -> Iterator[Ros]:
         ros.close()
 
 
-def set_parameter(node, name, value):
+def set_parameter(node: Node, name: str, value: Any) -> Any:
     """Set one parameter; return the SetParametersResult."""
     return node.set_parameters([Parameter(name, value=value)])[0]
 
@@ -88,7 +95,7 @@ class Heartbeat:
     the lease. The thread ends with the publisher.
     """
 
-    def __init__(self, publisher) -> None:
+    def __init__(self, publisher: Publisher) -> None:
         self._publisher = publisher
         self._stop = threading.Event()
         threading.Thread(target=self._beat, name='heartbeat', daemon=True).start()
@@ -139,7 +146,7 @@ class StandInDriver:
         self.command = [0.0] * 4
         self._owner_pub.publish(String(data=holder))
 
-    def _on_claim(self, request, response):
+    def _on_claim(self, request: Any, response: Any) -> Any:
         self.claims.append((request.claimant, request.claim))
         if request.claim and self.holder == request.claimant:
             response.success, response.message = True, 'already held'

@@ -1,4 +1,5 @@
-"""Tier-3 test harness: start node executables as processes on a private, loopback-only DDS domain.
+"""
+Tier-3 test harness: start node executables as processes on a private, loopback-only DDS domain.
 
 Each ``graph`` fixture gets its own ROS_DOMAIN_ID and the project's Fast DDS loopback profile, so
 graphs of parallel or consecutive tests never see each other and no DDS packet leaves 127.0.0.1.
@@ -24,9 +25,8 @@ import pytest
 
 from skin_bringup.processes import executable_path
 from skin_ros.signals import PARENT_ENV
+from skin_testing.workspace import PROFILE
 
-REPO = Path(__file__).resolve().parent.parent
-PROFILE = REPO / 'skin_bringup' / 'config' / 'fastdds_loopback.xml'
 # Fast DDS derives ports from the domain id (7400 + 250 d); ids above 232 overflow. Test sessions
 # that run side by side on one machine (two checkouts, or CI beside a developer) each take their
 # own range with SKIN_TEST_DOMAINS=low-high, so their graphs never meet.
@@ -34,7 +34,7 @@ _LOW, _HIGH = (int(v) for v in os.environ.get('SKIN_TEST_DOMAINS', '10-99').spli
 
 
 def _worker_range(low: int, high: int) -> tuple[int, int]:
-    """This pytest-xdist worker's share of [low, high] (all of it without xdist)."""
+    """Return this pytest-xdist worker's share of [low, high] (all of it without xdist)."""
     count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
     worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').removeprefix('gw'))
     size = (high - low + 1) // max(count, 1)
@@ -145,12 +145,13 @@ class Graph:
             PARENT_ENV: str(os.getpid()),
         })
         self.processes: list[NodeProcess] = []
-        self._probe: Any = None
+        self._probe: Probe | None = None
 
     def start(self, package: str, executable: str, *args: str,
               params: dict[str, Any] | None = None, name: str | None = None,
               namespace: str | None = None) -> NodeProcess:
-        """Start an installed executable with ``--ros-args -p k:=v`` for each parameter.
+        """
+        Start an installed executable with ``--ros-args -p k:=v`` for each parameter.
 
         ``namespace`` pushes the node into it (``-r __ns:=...``): nodes of several robots in one
         graph then have names of their own, as ROS requires.
@@ -209,7 +210,7 @@ class Graph:
 
 @contextlib.contextmanager
 def bench_graph() -> Iterator[Graph]:
-    """A graph in a directory of its own, for a benchmark: closed on the way out, problems said."""
+    """Open a graph in a directory of its own, for a benchmark; close it, saying its problems."""
     with tempfile.TemporaryDirectory() as tmp:
         graph = Graph(Path(tmp))
         try:
@@ -278,9 +279,12 @@ class Probe:
         probe behind a loaded machine takes messages late, and out of order across topics.
         """
         received: list[tuple[float, Any]] = []
-        self.node.create_subscription(
-            msg_type, topic,
-            lambda m, info: received.append((info['source_timestamp'] * 1e-9, value(m))), qos)
+
+        def on_message(msg: Any, info: Any) -> None:
+            received.append((info['source_timestamp'] * 1e-9, value(msg)))
+
+        # rclpy's annotation leaves out the (message, info) callback it also takes.
+        self.node.create_subscription(msg_type, topic, on_message, qos)  # type: ignore[arg-type]
         return received
 
     def wait_for_message(self, msg_type: Any, topic: str, timeout: float = 15.0,
@@ -310,7 +314,7 @@ class Probe:
 
 @pytest.fixture
 def graph(tmp_path: Path) -> Iterator[Graph]:
-    """A private DDS domain for this test's node processes; teardown checks clean exits."""
+    """Give this test's node processes a private DDS domain; teardown checks clean exits."""
     graph = Graph(tmp_path)
     try:
         yield graph

@@ -18,6 +18,7 @@ import importlib
 import inspect
 import sys
 import time
+from typing import Any
 
 from skin_ros.signals import catch_stop_signals
 
@@ -42,13 +43,13 @@ def _inject(owner: type, name: str, calls: int) -> None:
 
     if inspect.iscoroutinefunction(original):
         @functools.wraps(original)
-        async def wrapper(*args, **kwargs):
+        async def wrapper(*args: Any, **kwargs: Any) -> Any:
             if due():
                 raise InjectedFaultError(f'injected into {where}')
             return await original(*args, **kwargs)
     else:
         @functools.wraps(original)
-        def wrapper(*args, **kwargs):
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
             if due():
                 raise InjectedFaultError(f'injected into {where}')
             return original(*args, **kwargs)

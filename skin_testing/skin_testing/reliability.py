@@ -18,13 +18,13 @@ import fcntl
 import json
 import math
 import os
-from pathlib import Path
 import re
 from typing import Any
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from skin_testing.workspace import REPO
+
 TABLE = REPO / 'docs' / 'reliability.md'
 _DATA_START = '<!-- reliability rows (JSON, written by the tests; do not edit) -->'
 _DATA_END = '<!-- end of reliability rows -->'

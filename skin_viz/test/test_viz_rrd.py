@@ -136,7 +136,7 @@ def test_a_bag_converts_to_an_rrd_with_the_stack_series_and_time_range(bag, tmp_
 
 
 def test_the_installed_rrd_executable_converts_and_refuses_a_non_bag(bag, tmp_path):
-    from graph_harness import executable_path
+    from skin_testing.graph import executable_path
 
     path, _ = bag
     rrd = executable_path('skin_viz', 'rrd')

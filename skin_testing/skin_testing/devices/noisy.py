@@ -1,4 +1,5 @@
-"""A bridge twin whose line picks up garbage on a signal: serial noise for the reliability test.
+"""
+A bridge twin whose line picks up garbage on a signal: serial noise for the reliability test.
 
 Run as a script by graph tests: ``python noisy_device.py LINK SEED``. It serves the protocol of
 docs/protocol.md from a skin_sim plant like ``skin_driver device``. On SIGUSR1 it starts a short

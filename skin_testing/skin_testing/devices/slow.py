@@ -1,4 +1,5 @@
-"""A bridge twin that answers every request late, and says on stdout when the host vents.
+"""
+A bridge twin that answers every request late, and says on stdout when the host vents.
 
 Run as a script by graph tests: ``python slow_device.py LINK DELAY``. It serves the protocol of
 docs/protocol.md from a skin_sim plant like ``skin_driver device``, but holds each answer for

@@ -1,0 +1,1 @@
+"""The skin stack's test helpers, imported by tests and benchmarks only, never by a node."""
