@@ -28,11 +28,10 @@ import sys
 import tempfile
 import time
 
+from skin_testing.graph import bench_graph, cpu_seconds
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-sys.path[:0] = [str(REPO / 'test'), str(REPO / 'skin_bag'), str(REPO / 'skin_model')]
-
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 
 BAG = REPO / 'bags' / 'dragon'
 REPLAY_TARGET = 1000.0

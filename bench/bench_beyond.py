@@ -15,26 +15,20 @@ the two-segment stack, and the tip error at steady state.
 
 from __future__ import annotations
 
-from pathlib import Path
 import sys
 import time
 
+from geometry_msgs.msg import PointStamped
 import numpy as np
+from std_msgs.msg import Float64
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test'))
-sys.path.insert(0, str(HERE.parent / 'skin_model'))
-
-from control_graph_support import ControlStack, write_stack  # noqa: E402
-from geometry_msgs.msg import PointStamped  # noqa: E402
-from graph_harness import bench_graph  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
-
-from skin_interfaces.msg import SegmentModel  # noqa: E402
-from skin_model import defaults  # noqa: E402
-from skin_model.control import ControlModel, reachable_set  # noqa: E402
-from skin_model.stack import Bounds, solve_tip, tip_position  # noqa: E402
-from skin_ros.arrays import nanoseconds_of  # noqa: E402
+from skin_interfaces.msg import SegmentModel
+from skin_model import defaults
+from skin_model.control import ControlModel, reachable_set
+from skin_model.stack import Bounds, solve_tip, tip_position
+from skin_ros.arrays import nanoseconds_of
+from skin_testing.control_stack import ControlStack, write_stack
+from skin_testing.graph import bench_graph
 
 STAIRCASE = {'profile': 'staircase', 'step': 1.25, 'levels': 1, 'dwell': 3.0, 'axes': ['x', 'y'],
              'loop': True}

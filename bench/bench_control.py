@@ -29,24 +29,22 @@ import sys
 import time
 import timeit
 
+from geometry_msgs.msg import Vector3Stamped
 import numpy as np
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from skin_model import defaults, metrics
+from skin_model.config import load_experiment
+from skin_model.control import feedforward_pressures
+from skin_model.estimation import RestMeasurements, SegmentEstimator
+from skin_model.reference import staircase
+from skin_ros.arrays import nanoseconds_of
+from skin_sim.plant import Plant
+from skin_testing.control_stack import CONTROLLERS, ControlStack, judge, write_stack
+from skin_testing.graph import bench_graph, cpu_seconds
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test'))
-
-from control_graph_support import CONTROLLERS, ControlStack, judge, write_stack  # noqa: E402
-from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import SetBool  # noqa: E402
-
-from skin_model import defaults, metrics  # noqa: E402
-from skin_model.config import load_experiment  # noqa: E402
-from skin_model.control import feedforward_pressures  # noqa: E402
-from skin_model.estimation import RestMeasurements, SegmentEstimator  # noqa: E402
-from skin_model.reference import staircase  # noqa: E402
-from skin_ros.arrays import nanoseconds_of  # noqa: E402
-from skin_sim.plant import Plant  # noqa: E402
 
 PRESETS = {'dragon': 'dragon_skin_10_slow', 'smooth': 'smooth_sil_935'}
 STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 4.0, 'axes': ['x', 'y']}
@@ -153,12 +151,11 @@ def open_loop(config: Path, stiffness: float, seed: int = 7) -> metrics.ControlM
 
 
 def cost_per_cycle() -> None:
-    from ros_fixtures import Ros, StandInDriver
-
     from skin_control.controller import Controller
     from skin_interfaces.msg import SegmentModel
     from skin_model.control import ControlModel, CurvatureController
     from skin_ros.qos import LATCHED_QOS
+    from skin_testing.fixtures import Ros, StandInDriver
 
     law = CurvatureController('ff_fb', model=ControlModel(0.0175, 0.1, 0.065,
                                                           defaults.paper_skin().actuators))

@@ -10,12 +10,11 @@ import sys
 import time
 
 import numpy as np
+from std_msgs.msg import Float64MultiArray
+
+from skin_testing.graph import bench_graph, cpu_seconds
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test'))
-
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0

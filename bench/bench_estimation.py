@@ -12,16 +12,13 @@ Estimation costs (issue 5, Performance): learning sequence wall time, estimator 
    called in this process.
 """
 
-from pathlib import Path
 import statistics
 import sys
 import time
 import timeit
 
-HERE = Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE.parent / 'test'), str(HERE.parent / 'skin_model')]
-
-from graph_harness import bench_graph, next_domain_id, PROFILE  # noqa: E402
+from skin_testing.graph import bench_graph, next_domain_id
+from skin_testing.workspace import PROFILE
 
 TARGET_S = 12.0
 PSI = 6894.757
@@ -29,12 +26,12 @@ PSI = 6894.757
 
 def learning_time() -> tuple[float, str]:
     from diagnostic_msgs.msg import DiagnosticArray
-    from estimation_graph_support import latched_qos
     from rclpy.action import ActionClient
 
     from skin_interfaces.action import LearnStiffness
     from skin_interfaces.msg import SegmentGeometry
     from skin_ros.diagnostics import READY_KEY, status_values
+    from skin_testing.estimation_stack import latched_qos
 
     with bench_graph() as graph:
         params = {'backend': 'sim', 'time_scale': 1.0, 'seed': 5}
@@ -127,7 +124,6 @@ def callback_us() -> tuple[float, float]:
     from rclpy.context import Context
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-    sys.path.insert(0, str(HERE.parent / 'skin_estimation'))
     from skin_estimation.estimator import Estimator
     from skin_model import defaults, kinematics
     from skin_model.geometry import horizontal_length, RestGeometry

@@ -12,11 +12,8 @@ target but do not set the exit status.
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 import sys
 import timeit
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'skin_model'))
 
 from skin_model import control, defaults, kinematics
 from skin_model.estimation import SegmentEstimator

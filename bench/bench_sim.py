@@ -20,7 +20,6 @@ load on the machine); the script fails when the CPU figure of the 1-segment acti
 from __future__ import annotations
 
 import os
-from pathlib import Path
 import statistics
 import sys
 import time
@@ -29,10 +28,6 @@ import time
 # that would be billed to this process's CPU time, so keep BLAS single-threaded here.
 for variable in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(variable, '1')
-
-HERE = Path(__file__).resolve().parent
-for package in ('skin_model', 'skin_sim'):
-    sys.path.insert(0, str(HERE.parent / package))
 
 from skin_model import defaults  # noqa: E402
 from skin_model.units import PSI  # noqa: E402

@@ -11,12 +11,11 @@ from pathlib import Path
 import sys
 import tempfile
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test'))
-sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
+from visualization_msgs.msg import MarkerArray
 
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
-from visualization_msgs.msg import MarkerArray  # noqa: E402
+from skin_testing.graph import bench_graph, cpu_seconds
+
+HERE = Path(__file__).resolve().parent
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0
@@ -49,8 +48,7 @@ def run(rate, which):
 
 
 def conversion_speed():
-    from test_viz_rrd import write_bag
-
+    from skin_testing.session_bag import write_bag
     from skin_viz.rrd import convert
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,7 +1,7 @@
 """
 Record the reference sessions of bags/ from the simulator, with the stack and skin_bag's record.
 
-Each session runs on a private loopback DDS domain (test/graph_harness.py): the recorder first,
+Each session runs on a private loopback DDS domain (skin_testing.graph): the recorder first,
 then the driver on the sim backend publishing the plant's time on /clock, and every node on
 ``use_sim_time``, so that a replay can time each sample exactly as the nodes did. Per segment:
 the estimator, the learner and one ff_fb controller; one reference node. The session learns each
@@ -27,24 +27,23 @@ import tempfile
 import time
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.action import ActionClient
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool, Trigger
+import yaml
+
+from skin_bag.report import Figures, Phase, tracking_metrics
+from skin_bag.session import Sample
+from skin_interfaces.action import LearnStiffness
+from skin_model.scheduling import NS_PER_S
+from skin_ros.arrays import nanoseconds_of
+from skin_ros.diagnostics import READY_KEY, status_values
+from skin_testing.control_stack import write_stack
+from skin_testing.graph import Graph
+
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / 'test'))
-
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-from rclpy.action import ActionClient  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
-import yaml  # noqa: E402
-
-from skin_bag.report import Figures, Phase, tracking_metrics  # noqa: E402
-from skin_bag.session import Sample  # noqa: E402
-from skin_interfaces.action import LearnStiffness  # noqa: E402
-from skin_model.scheduling import NS_PER_S  # noqa: E402
-from skin_ros.arrays import nanoseconds_of  # noqa: E402
-from skin_ros.diagnostics import READY_KEY, status_values  # noqa: E402
-from skin_testing.control_stack import write_stack  # noqa: E402
-from skin_testing.graph import Graph  # noqa: E402
 
 #: The staircase tracked (2019 Fig 5, short): each axis to +1 1/m, back through 0 to -1 1/m.
 STAIRCASE = {'profile': 'staircase', 'step': 1.0, 'levels': 1, 'dwell': 1.5, 'axes': ['x', 'y']}
