@@ -158,17 +158,18 @@ class Bridge:
 
     def receive(self, data: bytes, now: float) -> bytes:
         """Consume bytes from the host at time ``now``; return the bytes to send back."""
-        replies = []
-        for message in self.decoder.feed(data):
-            self.tick(now)
-            if not self.plant.responsive:
-                self.counters.ignored += 1
-                continue
-            reply = self._handle(message, now)
-            if isinstance(reply, ErrorReport):
-                self.counters.errors_sent += 1
-            replies.append(protocol.encode(reply))
-        return b''.join(replies)
+        return b''.join([self.answer(message, now) for message in self.decoder.feed(data)])
+
+    def answer(self, message: Message, now: float) -> bytes:
+        """Answer one decoded host request at time ``now`` (nothing while the plant plays dead)."""
+        self.tick(now)
+        if not self.plant.responsive:
+            self.counters.ignored += 1
+            return b''
+        reply = self._handle(message, now)
+        if isinstance(reply, ErrorReport):
+            self.counters.errors_sent += 1
+        return protocol.encode(reply)
 
     def shutdown(self) -> None:
         """Vent every actuator, as the firmware does before it stops."""

@@ -37,6 +37,7 @@ from skin_driver.protocol import (
     Status,
 )
 from skin_driver.serial_backend import SerialBackend
+from skin_testing.devices import PtyDevice
 
 # --------------------------------------------------------------------------------------------
 # Harness
@@ -124,37 +125,22 @@ def running_bridge(plant: Plant, firmware: Firmware | None = None) -> Iterator[t
         assert not thread.is_alive()
 
 
-class ScriptedDevice:
+class ScriptedDevice(PtyDevice):
     """A device whose every answer a test writes: ``handler(message) -> wire bytes``."""
 
     def __init__(self, handler: Callable[[Message], bytes]) -> None:
+        super().__init__(self._answer)
         self.handler = handler
         self.received: list[Message] = []
-        self.raw = bytearray()
         self._arrived = threading.Condition()
-        self.pty = PseudoTerminal()
-        self.path = self.pty.path
-        self._stop_read, self._stop_write = os.pipe()
-        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread = threading.Thread(target=self.serve, daemon=True)
         self._thread.start()
 
-    def _run(self) -> None:
-        decoder = protocol.FrameDecoder()
-        while True:
-            ready, _, _ = select.select([self.pty.master, self._stop_read], [], [])
-            if self._stop_read in ready:
-                return
-            try:
-                data = os.read(self.pty.master, 4096)
-            except BlockingIOError:
-                continue
-            # Recorded before answering, so a test that has the answer sees the request too.
-            self.raw += data
-            for message in decoder.feed(data):
-                with self._arrived:
-                    self.received.append(message)
-                    self._arrived.notify_all()
-                self.pty.write(self.handler(message))
+    def _answer(self, message: Message) -> bytes:
+        with self._arrived:
+            self.received.append(message)
+            self._arrived.notify_all()
+        return self.handler(message)
 
     def wait_for(self, predicate: Callable[[list[Message]], bool], timeout: float) -> bool:
         """Wait until ``predicate(received)`` holds; False if it does not within ``timeout``."""
@@ -162,11 +148,9 @@ class ScriptedDevice:
             return self._arrived.wait_for(lambda: predicate(self.received), timeout)
 
     def close(self) -> None:
-        os.write(self._stop_write, b'\x00')
+        self.stop()
         self._thread.join(10.0)
-        self.pty.close()
-        os.close(self._stop_read)
-        os.close(self._stop_write)
+        super().close()
 
 
 class FakePlant:
