@@ -10,18 +10,17 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
-import rclpy
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from rclpy.client import Client
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
+from skin_ros.context import ContextNode
 from skin_ros.diagnostics import DIAGNOSTICS_TOPIC, status_values
 from skin_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 
@@ -81,14 +80,10 @@ class SessionClient:
         self.robot = robot
         self.stop = stop
         self.check = check
-        self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         # On the nodes' clock: the phases it marks are in the stamps' time, the bag's.
-        self.node = rclpy.create_node(
-            'session', namespace=f'/{robot}', context=self.context,
+        self.context_node = ContextNode(
+            'session', namespace=f'/{robot}',
             parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.watch = Watch()
         for name in segments:
             seen = SegmentWatch()
@@ -106,6 +101,14 @@ class SessionClient:
                                           LATCHED_QOS)
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
                                       DIAGNOSTICS_QOS)
+
+    @property
+    def node(self) -> Node:
+        return self.context_node.node
+
+    @property
+    def executor(self) -> SingleThreadedExecutor:
+        return self.context_node.executor
 
     # --- callbacks --------------------------------------------------------------------------
     @staticmethod
@@ -151,20 +154,21 @@ class SessionClient:
     def spin_until(self, condition: Callable[[], bool], timeout: float, what: str,
                    tick: Callable[[], None] | None = None) -> None:
         """Spin until ``condition()``; SessionError naming ``what`` after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not condition():
+        def done() -> bool:
+            if condition():
+                return True
             if self.stop.is_set():
                 raise StopRequestedError()
             self.check()
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                raise SessionTimeoutError(f'{what}: not within {timeout:g} s')
-            self.executor.spin_once(timeout_sec=min(0.05, remaining))
             if tick is not None:
                 tick()
+            return False
+
+        if not self.context_node.spin_until(done, timeout):
+            raise SessionTimeoutError(f'{what}: not within {timeout:g} s')
 
     def spin_once(self) -> None:
-        self.executor.spin_once(timeout_sec=0.0)
+        self.context_node.spin_once()
 
     def wait_future(self, future: Future, timeout: float, what: str,
                     tick: Callable[[], None] | None = None) -> Any:
@@ -182,15 +186,11 @@ class SessionClient:
     def call_quietly(self, client: Client, request: Any, timeout: float) -> Any | None:
         """Call during shutdown: no stop flag, no process checks, None when it fails."""
         deadline = time.monotonic() + timeout
-        while not client.service_is_ready():
-            if time.monotonic() > deadline:
-                return None
-            self.executor.spin_once(timeout_sec=0.05)
+        if not self.context_node.spin_until(client.service_is_ready, timeout):
+            return None
         future = client.call_async(request)
-        while not future.done():
-            if time.monotonic() > deadline:
-                return None
-            self.executor.spin_once(timeout_sec=0.05)
+        if not self.context_node.spin_until(future.done, deadline - time.monotonic()):
+            return None
         return future.result()
 
     def action(self, action_type: Any, name: str) -> ActionClient:
@@ -210,6 +210,4 @@ class SessionClient:
         return float(self.node.get_clock().now().nanoseconds) * 1e-9
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
+        self.context_node.close()

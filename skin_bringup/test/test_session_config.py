@@ -275,13 +275,15 @@ def _waiting_session(tmp_path, monkeypatch):
     from rich.console import Console
 
     from skin_bringup.client import SegmentWatch, SessionClient, Watch
+    from skin_ros.context import ContextNode
 
     config = load_session(DEMO, ['device_timeout=5.0'])
     run = session.Session(config, session.Display(Console(file=io.StringIO())),
                           threading.Event(), 0.0, tmp_path)
     client = object.__new__(SessionClient)
     client.stop, client.check = threading.Event(), run._check
-    client.executor, client.watch = _NoExecutor(), Watch()
+    client.context_node = object.__new__(ContextNode)  # no rclpy context: nothing to spin
+    client.context_node.executor, client.watch = _NoExecutor(), Watch()
     client.watch.segments = {name: SegmentWatch() for name in ('seg0', 'seg1')}
     client.service = lambda srv_type, name: _NeverReady()
     status = DiagnosticStatus(name='driver: skin/device', message='connecting',

@@ -8,15 +8,13 @@ import threading
 import time
 from typing import Any, TypeVar
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_interfaces.srv import ClaimActuation
+from skin_ros.context import ContextNode
 from skin_ros.qos import OWNER_QOS
 from skin_testing.graph import next_domain_id
 from skin_testing.workspace import PROFILE
@@ -24,16 +22,14 @@ from skin_testing.workspace import PROFILE
 N = TypeVar('N', bound=Node)
 
 
-class Ros:
-    """A fresh Context with one executor; nodes added to it spin together."""
+class Ros(ContextNode):
+    """A fresh Context with one executor; nodes added to it spin together with its helper."""
 
     def __init__(self) -> None:
         os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=next_domain_id())
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes: list[Node] = []
-        self.helper = self.add(rclpy.create_node('tier2_helper', context=self.context))
+        super().__init__('tier2_helper', domain_id=next_domain_id())
+        self.helper = self.node
+        self.nodes: list[Node] = []  # added besides the helper
 
     def add(self, node: N) -> N:
         self.nodes.append(node)
@@ -45,22 +41,6 @@ class Ros:
         overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
         return self.add(cls(context=self.context, parameter_overrides=overrides, **kwargs))
 
-    def spin_for(self, duration: float) -> None:
-        # Always the same timeout: rclpy 7.1 restarts its ready-callback generator whenever
-        # spin_once's arguments change, and a restarted one only ever resumes pending
-        # coroutines (a waiting service or action) and never reaches new messages.
-        deadline = time.monotonic() + duration
-        while deadline - time.monotonic() > 0.0:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.01)
-        return True
-
     def close(self) -> None:
         for node in reversed(self.nodes):
             shutdown = getattr(node, 'shutdown', None)
@@ -68,8 +48,7 @@ class Ros:
                 shutdown()
             self.executor.remove_node(node)
             node.destroy_node()
-        self.executor.shutdown()
-        self.context.try_shutdown()
+        super().close()
 
 
 def open_ros() -> Iterator[Ros]:

@@ -24,6 +24,7 @@ from typing import Any
 import pytest
 
 from skin_bringup.processes import executable_path
+from skin_ros.context import ContextNode
 from skin_ros.signals import PARENT_ENV
 from skin_testing.workspace import PROFILE
 
@@ -232,36 +233,12 @@ def _param_text(value: Any, quote: bool = False) -> str:
     return str(value)
 
 
-class Probe:
+class Probe(ContextNode):
     """An rclpy node in the test process, on its own context and the graph's domain."""
 
     def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
         os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('test_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
-        """Spin the probe until ``condition()`` holds; False when ``timeout`` s pass first."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                return False
-            self.executor.spin_once(timeout_sec=min(0.05, remaining))
-        return True
-
-    def spin_for(self, duration: float) -> None:
-        """Process callbacks for ``duration`` s (to collect a stream, not to await readiness)."""
-        deadline = time.monotonic() + duration
-        while (remaining := deadline - time.monotonic()) > 0.0:
-            self.executor.spin_once(timeout_sec=min(0.05, remaining))
+        super().__init__('test_probe', domain_id=domain_id)
 
     def collect(self, msg_type: Any, topic: str, qos: Any = 10) -> list[Any]:
         """Subscribe and return the list that every message on ``topic`` is appended to."""
@@ -305,11 +282,6 @@ class Probe:
         if not self.spin_until(future.done, timeout):
             raise AssertionError(f'service call to {client.srv_name} timed out after {timeout} s')
         return future.result()
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
 
 
 @pytest.fixture
