@@ -2,7 +2,7 @@
 Graph test: K_b is learned within 10 % on segments across 15-25 mm radius and 80-120 mm length.
 
 Four stacks (driver on the sim, estimator, learner) share one graph, one per corner of the range,
-each segment wrapped in a skin made for it (estimation_graph_support.write_segment_skins) and
+each segment wrapped in a skin made for it (skin_testing.estimation_stack.write_segment_skins) and
 given the K_b its material and radius make (segment_stiffness), none of them a preset's. The
 configured geometry stays the packaged 17.5 mm x 100 mm: the estimator learns the real one and
 derives its curvature offset from the skin's slack and it, and the default learning sequence runs

@@ -1,6 +1,6 @@
 """
 Reliability, threads and exceptions (graph): one callback of each node made to raise, in the real
-executable under the real runner (test/inject_node.py), while the node does its work.
+executable under the real runner (skin_testing.inject), while the node does its work.
 
 Every one must take its node down loudly (exit 1, its last words naming the fault on stderr), and
 a node holding actuators must vent them on the way out through its vent hook (a release the

@@ -3,7 +3,7 @@ A user's client written only against DESIGN §3-4: no project module is imported
 
 Run as its own process against a running driver, estimator and learner. It calls learn_geometry,
 subscribes to curvature, runs learn_stiffness with the default goal and prints one JSON line of
-what it saw. Usage: python estimation_design_client.py [/robot/segment] [timeout_s]
+what it saw. Usage: python -m skin_testing.design_client [/robot/segment] [timeout_s]
 """
 
 from __future__ import annotations

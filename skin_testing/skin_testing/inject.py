@@ -1,7 +1,7 @@
 """
 Run a node's executable with one of its callbacks made to raise: the reliability tests' injector.
 
-    python inject_node.py MODULE CLASS.METHOD CALLS [ROS ARGUMENTS...]
+    python -m skin_testing.inject MODULE CLASS.METHOD CALLS [ROS ARGUMENTS...]
 
 imports ``MODULE`` (e.g. ``skin_control.controller``), replaces ``CLASS.METHOD`` by a wrapper
 that lets ``CALLS`` calls through and raises ``InjectedFaultError`` on the next one (once), prints
