@@ -5,7 +5,7 @@ SHELL := /bin/bash
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
-PACKAGES := skin_interfaces skin_model skin_ros skin_sim skin_driver skin_estimation skin_control skin_viz skin_bag skin_bringup
+PACKAGES := skin_interfaces skin_model skin_ros skin_sim skin_driver skin_estimation skin_control skin_viz skin_bag skin_bringup skin_testing
 # Rebuild the install space whenever a package file changes (added, edited or removed).
 PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
 ENV := source tools/env.sh &&
@@ -65,7 +65,7 @@ soak: $(VENV)/.stamp install/.stamp
 # (make test, make soak, or a test file alone: its rows replaced, the others kept), stamped with
 # the commit each row was measured at. The tests themselves write no tracked file.
 reliability: $(VENV)/.stamp
-	$(ENV) python test/reliability.py
+	$(ENV) python -m skin_testing.reliability
 
 # The README's quick start: the two-segment stack on the simulator, learned and tracked, with its
 # bag, report and table in a new folder under sessions/; each on a DDS domain of its own. They

@@ -2,4 +2,4 @@
 
 from __future__ import annotations
 
-pytest_plugins = ['graph_harness', 'reliability']
+pytest_plugins = ['skin_testing.graph', 'skin_testing.reliability']

@@ -29,12 +29,12 @@ import sys
 import tempfile
 import time
 
+from figures import exit_status, report
+
+from skin_testing.graph import bench_graph, cpu_seconds
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-sys.path[:0] = [str(REPO / 'test'), str(REPO / 'skin_bag'), str(REPO / 'skin_model')]
-
-from figures import exit_status, report  # noqa: E402
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
 
 BAG = REPO / 'bags' / 'dragon'
 REPLAY_TARGET = 1000.0

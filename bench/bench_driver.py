@@ -9,16 +9,15 @@ from pathlib import Path
 import sys
 import time
 
+from figures import exit_status, report
 import numpy as np
+from std_msgs.msg import Float64MultiArray
+
+from skin_ros.names import SegmentNames
+from skin_testing.graph import bench_graph, cpu_seconds
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test'))
 
-from figures import exit_status, report  # noqa: E402
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from skin_ros.names import SegmentNames  # noqa: E402
 
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
 WARMUP = 3.0

@@ -12,11 +12,8 @@ reported without a target.
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 import sys
 import timeit
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'skin_model'))
 
 from figures import exit_status, report
 

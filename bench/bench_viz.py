@@ -11,15 +11,13 @@ from pathlib import Path
 import sys
 import tempfile
 
+from figures import exit_status, report
+from visualization_msgs.msg import MarkerArray
+
+from skin_ros.names import RobotNames
+from skin_testing.graph import bench_graph, cpu_seconds
+
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test'))
-sys.path.insert(0, str(HERE.parent / 'skin_viz' / 'test'))
-
-from figures import exit_status, report  # noqa: E402
-from graph_harness import bench_graph, cpu_seconds  # noqa: E402
-from visualization_msgs.msg import MarkerArray  # noqa: E402
-
-from skin_ros.names import RobotNames  # noqa: E402
 
 SKIN = RobotNames('skin')  # the stack's robot
 STACK = HERE.parent / 'skin_bringup' / 'config' / 'stacks' / 'two_segment.yaml'
@@ -53,8 +51,7 @@ def run(rate, which):
 
 
 def conversion_speed():
-    from test_viz_rrd import write_bag
-
+    from skin_testing.session_bag import write_bag
     from skin_viz.rrd import convert
 
     with tempfile.TemporaryDirectory() as tmp:

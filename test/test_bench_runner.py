@@ -7,7 +7,7 @@ import math
 import sys
 import textwrap
 
-from graph_harness import REPO
+from skin_testing.workspace import REPO
 import pytest
 
 BENCH = REPO / 'bench'

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time
-from control_graph_support import ControlStack, write_stack
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
@@ -15,6 +14,7 @@ from skin_model.defaults import MAX_PRESSURE
 from skin_ros.diagnostics import status_values
 from skin_ros.messages import curvature_message
 from skin_ros.names import CURVATURE_REFERENCE, SegmentNames
+from skin_testing.control_stack import ControlStack, write_stack
 
 pytestmark = pytest.mark.graph
 SAFE = SegmentNames('safe', 'seg0')

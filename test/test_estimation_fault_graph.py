@@ -12,7 +12,12 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from estimation_graph_support import (
+import pytest
+from rclpy.action import ActionClient
+
+from skin_interfaces.action import LearnStiffness
+from skin_ros.names import DIAGNOSTICS
+from skin_testing.estimation_stack import (
     curvature_errors,
     hold,
     hold_for_estimates,
@@ -23,11 +28,6 @@ from estimation_graph_support import (
     TABLE_I_BOUND,
     write_experiment,
 )
-import pytest
-from rclpy.action import ActionClient
-
-from skin_interfaces.action import LearnStiffness
-from skin_ros.names import DIAGNOSTICS
 
 pytestmark = pytest.mark.graph
 

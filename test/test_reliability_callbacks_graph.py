@@ -1,6 +1,6 @@
 """
 Reliability, threads and exceptions (graph): one callback of each node made to raise, in the real
-executable under the real runner (test/inject_node.py), while the node does its work.
+executable under the real runner (skin_testing.inject), while the node does its work.
 
 Every one must take its node down loudly (exit 1, its last words naming the fault on stderr), and
 a node holding actuators must vent them on the way out through its vent hook (a release the
@@ -17,9 +17,7 @@ import signal
 import socket
 import time
 
-from control_graph_support import write_stack
 from diagnostic_msgs.msg import DiagnosticArray
-from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
 from std_msgs.msg import Float64MultiArray
@@ -40,10 +38,12 @@ from skin_ros.names import (
     status_name,
 )
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.control_stack import write_stack
+from skin_testing.workspace import REPO
 
 pytestmark = pytest.mark.graph
 
-INJECT = str(REPO / 'test' / 'inject_node.py')
+INJECT = ('-m', 'skin_testing.inject')
 COMMAND_TIMEOUT = 0.5  # the driver's default, s
 
 
@@ -68,7 +68,7 @@ class Injected:
                  namespace: str | None = None, node: str | None = None) -> None:
         self.graph = graph
         self.target = target
-        self.process = graph.start_python(name, INJECT, module, target, str(calls),
+        self.process = graph.start_python(name, *INJECT, module, target, str(calls),
                                           *ros_args(params, namespace, node))
 
     def injected_at(self) -> float | None:

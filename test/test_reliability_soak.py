@@ -18,7 +18,6 @@ from pathlib import Path
 import statistics
 import time
 
-from graph_harness import cpu_seconds, REPO
 import pytest
 import yaml
 
@@ -39,6 +38,8 @@ from skin_ros.names import (
     SENSORS_RAW,
     split_segment_name,
 )
+from skin_testing.graph import cpu_seconds
+from skin_testing.workspace import REPO
 
 MINUTES = float(os.environ.get('SKIN_SOAK_MINUTES', '30'))
 RATE = 100.0  # Hz: the driver's cycle and the controllers' rate

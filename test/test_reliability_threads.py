@@ -17,10 +17,8 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
-from graph_harness import REPO
 import pytest
 from rclpy.action import ActionClient
-from ros_fixtures import open_ros, StandInDriver
 from std_msgs.msg import Float64MultiArray
 
 from skin_bag.player import Player
@@ -36,6 +34,8 @@ from skin_ros.diagnostics import Level
 from skin_ros.messages import curvature_message, geometry_message
 from skin_ros.names import DEVICE_SUBJECT, DIAGNOSTICS, RobotNames, status_name
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, StandInDriver
+from skin_testing.workspace import REPO
 
 ros = pytest.fixture(open_ros, name='ros')
 ROBOT = RobotNames('skin')

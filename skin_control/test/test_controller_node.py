@@ -9,7 +9,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
-from ros_fixtures import open_ros, set_parameter, StandInDriver
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
@@ -32,6 +31,7 @@ from skin_ros.names import (
 )
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, set_parameter, StandInDriver
 
 ros = pytest.fixture(open_ros, name='ros')
 SEG = SegmentNames('skin', 'seg0')

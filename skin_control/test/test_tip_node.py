@@ -8,7 +8,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import pytest
 from rclpy.time import Time
-from ros_fixtures import open_ros
 
 from skin_control.tip import Tip
 from skin_interfaces.msg import SegmentModel
@@ -17,6 +16,7 @@ from skin_ros.messages import curvature_message
 from skin_ros.names import DIAGNOSTICS, RobotNames
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.sample_time import age
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 ROBOT = RobotNames('skin')

@@ -8,7 +8,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rclpy.parameter import Parameter
-from ros_fixtures import open_ros
 from std_msgs.msg import Float64MultiArray, String
 import yaml
 
@@ -27,6 +26,7 @@ from skin_ros.names import (
 )
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
+from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
 SEG = SegmentNames('skin', 'seg0')

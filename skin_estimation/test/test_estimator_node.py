@@ -7,7 +7,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
-from ros_fixtures import open_ros, set_parameter
 from std_msgs.msg import Float64MultiArray
 
 from skin_estimation.estimator import Estimator
@@ -20,6 +19,7 @@ from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.names import CLOCK, DIAGNOSTICS, RobotNames, SegmentNames, SENSORS_RAW
 from skin_ros.parameters import ParameterError
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, set_parameter
 
 SKIN = defaults.paper_skin()
 R = 0.0175

@@ -9,7 +9,6 @@ from geometry_msgs.msg import Vector3Stamped
 import pytest
 from rclpy.action import ActionClient
 from rclpy.time import Time
-from ros_fixtures import open_ros, set_parameter, StandInDriver
 from rosgraph_msgs.msg import Clock
 from scipy import optimize
 from std_msgs.msg import Float64MultiArray, String
@@ -33,6 +32,7 @@ from skin_ros.names import (
     SegmentNames,
 )
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.fixtures import open_ros, set_parameter, StandInDriver
 
 ros = pytest.fixture(open_ros, name='ros')
 SEG = SegmentNames('skin', 'seg0')

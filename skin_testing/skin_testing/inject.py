@@ -1,7 +1,7 @@
 """
 Run a node's executable with one of its callbacks made to raise: the reliability tests' injector.
 
-    python inject_node.py MODULE CLASS.METHOD CALLS [ROS ARGUMENTS...]
+    python -m skin_testing.inject MODULE CLASS.METHOD CALLS [ROS ARGUMENTS...]
 
 imports ``MODULE`` (e.g. ``skin_control.controller``), replaces ``CLASS.METHOD`` by a wrapper
 that lets ``CALLS`` calls through and raises ``InjectedFaultError`` on the next one (once), prints
@@ -18,6 +18,7 @@ import importlib
 import inspect
 import sys
 import time
+from typing import Any
 
 from skin_ros.signals import catch_stop_signals
 
@@ -42,13 +43,13 @@ def _inject(owner: type, name: str, calls: int) -> None:
 
     if inspect.iscoroutinefunction(original):
         @functools.wraps(original)
-        async def wrapper(*args, **kwargs):
+        async def wrapper(*args: Any, **kwargs: Any) -> Any:
             if due():
                 raise InjectedFaultError(f'injected into {where}')
             return await original(*args, **kwargs)
     else:
         @functools.wraps(original)
-        def wrapper(*args, **kwargs):
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
             if due():
                 raise InjectedFaultError(f'injected into {where}')
             return original(*args, **kwargs)

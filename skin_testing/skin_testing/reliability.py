@@ -11,7 +11,7 @@ whether the working tree was dirty. Rows are keyed by test id and fault; a build
 rows starts from the rows of the committed table, and a test that no longer exists keeps its
 old rows until SKIN_RELIABILITY_RESET=1 on a full run starts from none.
 
-``make reliability`` (``python test/reliability.py``) writes docs/reliability.md from those rows.
+``make reliability`` (``python -m skin_testing.reliability``) writes docs/reliability.md from those rows.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ from typing import Any
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from skin_testing.workspace import REPO
+
 TABLE = REPO / 'docs' / 'reliability.md'
 #: Where the tests keep their rows: the build tree (git-ignored), never a tracked file.
 ROWS = REPO / 'build' / 'reliability' / 'rows.json'
@@ -87,7 +88,7 @@ def reliability(request: pytest.FixtureRequest) -> Iterator[Reliability]:
 
 
 def stamp() -> tuple[str | None, bool | None]:
-    """The commit checked out in the repository and whether its working tree is dirty."""
+    """Return the commit checked out in the repository and whether its working tree is dirty."""
     try:
         commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=REPO, check=True,
                                 capture_output=True, text=True).stdout.strip()
@@ -99,7 +100,7 @@ def stamp() -> tuple[str | None, bool | None]:
 
 
 def _table_rows(table: Path) -> list[Row]:
-    """The rows embedded in a written table (its JSON block)."""
+    """Return the rows embedded in a written table (its JSON block)."""
     if not table.is_file():
         return []
     text = table.read_text()
@@ -116,7 +117,7 @@ def _table_rows(table: Path) -> list[Row]:
 
 
 def read_rows(path: Path | None = None) -> list[Row]:
-    """The rows kept in the build tree (``path``, default ROWS)."""
+    """Return the rows kept in the build tree (``path``, default ROWS)."""
     path = ROWS if path is None else path
     if not path.is_file():
         return []
@@ -136,14 +137,14 @@ def _stamp_text(commit: str | None, dirty: bool | None) -> str:
 
 
 def render(rows: list[Row], generated: tuple[str | None, bool | None]) -> str:
-    """The table's Markdown: the rows, where they were measured, and their JSON block."""
+    """Return the table's Markdown: its rows, where they were measured, their JSON block."""
     measured = Counter((r.commit, r.dirty) for r in rows)
     origins = ', '.join(
         f'{count} at {_stamp_text(commit, dirty)}'
         for (commit, dirty), count in sorted(measured.items(), key=lambda item: -item[1]))
     lines = [
         '# Reliability', '',
-        'Written by the reliability tests (`test/reliability.py`), never by hand: each row is a '
+        'Written by the reliability tests (`skin_testing.reliability`), never by hand: each row is a '
         'fault or bad input a test tried, what it observed, and the figure it measured beside the '
         'bound it must meet. A missed bound fails that test. The tests keep their rows in the '
         'build tree (`build/reliability/rows.json`; a test file run alone replaces its rows, the '
@@ -209,7 +210,7 @@ def reset_rows(rows: Path | None = None) -> None:
 
 
 def write_table(rows: Path | None = None, table: Path | None = None) -> None:
-    """docs/reliability.md (``table``) from the build tree's rows, stamped: make reliability."""
+    """Write docs/reliability.md (``table``) from the build tree's rows, stamped."""
     rows = ROWS if rows is None else rows
     table = TABLE if table is None else table
     if not rows.is_file():

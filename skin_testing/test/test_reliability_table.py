@@ -3,7 +3,8 @@
 import math
 
 import pytest
-import reliability
+
+from skin_testing import reliability
 
 
 @pytest.fixture
