@@ -7,8 +7,9 @@ import math
 import sys
 import textwrap
 
-from skin_testing.workspace import REPO
 import pytest
+
+from skin_testing.workspace import REPO
 
 BENCH = REPO / 'bench'
 
