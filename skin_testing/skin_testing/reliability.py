@@ -11,7 +11,8 @@ whether the working tree was dirty. Rows are keyed by test id and fault; a build
 rows starts from the rows of the committed table, and a test that no longer exists keeps its
 old rows until SKIN_RELIABILITY_RESET=1 on a full run starts from none.
 
-``make reliability`` (``python -m skin_testing.reliability``) writes docs/reliability.md from those rows.
+``make reliability`` (``python -m skin_testing.reliability``) writes docs/reliability.md from
+those rows.
 """
 
 from __future__ import annotations
@@ -144,8 +145,9 @@ def render(rows: list[Row], generated: tuple[str | None, bool | None]) -> str:
         for (commit, dirty), count in sorted(measured.items(), key=lambda item: -item[1]))
     lines = [
         '# Reliability', '',
-        'Written by the reliability tests (`skin_testing.reliability`), never by hand: each row is a '
-        'fault or bad input a test tried, what it observed, and the figure it measured beside the '
+        'Written by the reliability tests (`skin_testing.reliability`), never by hand: each row '
+        'is a fault or bad input a test tried, what it observed, and the figure it measured '
+        'beside the '
         'bound it must meet. A missed bound fails that test. The tests keep their rows in the '
         'build tree (`build/reliability/rows.json`; a test file run alone replaces its rows, the '
         'others are kept) and `make reliability` writes this file from them; the soak rows come '
