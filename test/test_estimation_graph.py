@@ -4,7 +4,8 @@ Graph tests of state and stiffness estimation on the sim backend, Dragon Skin an
 One graph serves the whole module: a stack (driver, estimator, learner) per preset under its own
 robot name, so both presets run the same checks side by side. The checks run in file order
 against it: 2019 Table I states, the default learning sequence (one preset through a client that
-knows only DESIGN §3-4), a cancel mid-sequence, and the driver restarting under a running goal.
+knows only docs/design.md §3-4), a cancel mid-sequence, and the driver restarting under a running
+goal.
 """
 
 import json
@@ -114,7 +115,7 @@ def test_default_sequence_learns_the_stiffness(presets):
     graph, stacks = presets
     probe = graph.probe
     dragon, smooth = stacks['dragon'], stacks['smooth']
-    # Dragon Skin through a separate process that knows only DESIGN §3-4 ...
+    # Dragon Skin through a separate process that knows only docs/design.md §3-4 ...
     client = graph.start_python('design_client', *CLIENT, dragon.ns, '90')
     # ... and Smooth-Sil through the probe, at the same time.
     feedback = []

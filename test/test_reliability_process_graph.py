@@ -41,9 +41,9 @@ NAMES = SegmentNames(ROBOT, SEGMENT)
 REFERENCE = (1.5, 0.0)
 #: Tracking counts as resumed when the estimate is this close to the reference, 1/m, on average
 #: over the last TRACKING_WINDOW samples. Not one sample: the regulator's bang-bang band (1.47 psi
-#: each side, DESIGN §5) holds its pressure until the command leaves it, so ff_fb's integral part
-#: hunts between two levels about 0.2 1/m apart at this bend (measured: truth 1.37 and 1.57 1/m,
-#: a few seconds each), and one noisy sample of the low level read 0.158 1/m off.
+#: each side, docs/design.md §5) holds its pressure until the command leaves it, so ff_fb's
+#: integral part hunts between two levels about 0.2 1/m apart at this bend (measured: truth 1.37
+#: and 1.57 1/m, a few seconds each), and one noisy sample of the low level read 0.158 1/m off.
 TRACKING_TOLERANCE = 0.15
 TRACKING_WINDOW = 50  # samples: 0.5 s at the driver's 100 Hz
 #: The window's estimates must be one unbroken stretch: no two consecutive ones further apart than
@@ -51,7 +51,7 @@ TRACKING_WINDOW = 50  # samples: 0.5 s at the driver's 100 Hz
 #: seconds) never count. Ten periods: a driver late on a loaded machine samples less often than
 #: 100 Hz without anything having been restarted.
 TRACKING_GAP = 0.1
-#: The driver's defaults (DESIGN §3) and cycle period, s.
+#: The driver's defaults (docs/design.md §3) and cycle period, s.
 COMMAND_TIMEOUT = 0.5
 PERIOD = 0.01
 #: A vent is timed by the driver's stamp of the first vented pressure/applied (or by the twin's
@@ -60,8 +60,8 @@ PERIOD = 0.01
 SCHEDULING = 0.1
 #: The twin's host timeout (skin_driver device, default), s.
 HOST_TIMEOUT = 0.5
-#: The regulator's half band (DESIGN §5: 10 ADC = 2.94 psi band): a difference within it is one
-#: the regulator does not act on, so it is no spike.
+#: The regulator's half band (docs/design.md §5: 10 ADC = 2.94 psi band): a difference within it is
+#: one the regulator does not act on, so it is no spike.
 HALF_BAND = 1.47 * PSI
 #: The last safe command is the envelope of this long a stretch of tracking (s): about as long
 #: as the restart and resumption it is compared with.

@@ -82,7 +82,8 @@ def test_declared_package_dependencies_exist(package):
             if name in python_modules:
                 __import__(python_modules[name])
             elif name in ('launch', 'launch_ros'):
-                continue  # not shipped as wheels (DESIGN §7); launch files are for real installs
+                # Not shipped as wheels (docs/design.md §7); launch files are for real installs.
+                continue
             else:
                 try:
                     get_package_share_directory(name)

@@ -1,4 +1,4 @@
-"""Point the ROS wheels' CMake exports at this Python's and numpy's headers (DESIGN §7)."""
+"""Point the ROS wheels' CMake exports at this Python's and numpy's headers (docs/design.md §7)."""
 
 from __future__ import annotations
 

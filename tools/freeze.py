@@ -5,8 +5,8 @@ from __future__ import annotations
 import importlib.metadata as metadata
 
 HEADER = (
-    '# Every Python dependency of the workspace, pinned (DESIGN §7: ROS 2 Jazzy from PyPI wheels,'
-    ' Python 3.11).\n# Regenerate after changing a top-level pin: make requirements'
+    '# Every Python dependency of the workspace, pinned (docs/design.md §7: ROS 2 Jazzy from PyPI'
+    ' wheels, Python 3.11).\n# Regenerate after changing a top-level pin: make requirements'
 )
 #: Installed in the shared virtualenv by an older requirements.txt, needed by nothing now: the
 #: suite runs each test once (no pytest-rerunfailures, issue 22).

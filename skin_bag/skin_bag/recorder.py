@@ -2,15 +2,15 @@
 The record node: subscribes to the robot's topics in raw mode and writes an MCAP rosbag2 bag.
 
 Each selected topic (skin_bag.selection) gets a raw (serialized) subscription: the stack's own
-topics (DESIGN §3, for every segment of the experiment) from the start, with the profile their
-publishers offer (skin_ros.qos), so that nothing published before the graph shows them is lost;
-any other topic as soon as it has a publisher, with a profile every publisher serves (rosbag2's
-rule: reliable when all are, transient local when all are, so latched topics arrive). A topic
-enters the bag with its first message, and the publishers' offered profiles then. What arrives
-is written as it is: CDR bytes, receive time as the log time, the publisher's source time as the
-publish time, its sequence number. The chunk in progress is ended and handed to the operating
-system every ``flush_period`` (at most 1 s), so a SIGKILL loses at most that much; SIGINT or
-SIGTERM close a complete bag (summary, metadata.yaml). Drops are counted per topic: gaps in a
+topics (docs/design.md §3, for every segment of the experiment) from the start, with the profile
+their publishers offer (skin_ros.qos), so that nothing published before the graph shows them is
+lost; any other topic as soon as it has a publisher, with a profile every publisher serves
+(rosbag2's rule: reliable when all are, transient local when all are, so latched topics arrive). A
+topic enters the bag with its first message, and the publishers' offered profiles then. What
+arrives is written as it is: CDR bytes, receive time as the log time, the publisher's source time
+as the publish time, its sequence number. The chunk in progress is ended and handed to the
+operating system every ``flush_period`` (at most 1 s), so a SIGKILL loses at most that much; SIGINT
+or SIGTERM close a complete bag (summary, metadata.yaml). Drops are counted per topic: gaps in a
 lone publisher's sequence numbers (a queue that overflowed anywhere on the way) and samples the
 middleware reports lost; they go to /diagnostics, to metadata.yaml's custom_data and, while
 recording, to a metadata record in the file (for ``recover``). The experiment file (``config``)

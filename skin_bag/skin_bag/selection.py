@@ -1,4 +1,4 @@
-"""Which topics a recorder takes: the robot's (DESIGN §3), /diagnostics, /clock, or a choice."""
+"""Which topics a recorder takes: the robot's (docs/design.md §3), /diagnostics, /clock, or any."""
 
 from __future__ import annotations
 
@@ -78,7 +78,8 @@ class TopicSelection:
         return sorted(self.topics - set(seen))
 
 
-#: The topics of every segment (DESIGN §3), relative to /<robot>/<segment>: (type, QoS kind).
+#: The topics of every segment (docs/design.md §3), relative to /<robot>/<segment>: (type, QoS
+#: kind).
 SEGMENT_TOPICS = {
     SENSORS_RAW: ('std_msgs/msg/Float64MultiArray', 'stream'),
     SENSORS_LENGTH: ('std_msgs/msg/Float64MultiArray', 'stream'),
@@ -101,7 +102,7 @@ STACK_TOPICS = {
 
 
 def known_topics(robot: str, segments: Iterable[str]) -> dict[str, tuple[str, str]]:
-    """Every topic of DESIGN §3 a stack of ``segments`` publishes, with its type and QoS kind."""
+    """Return every docs/design.md §3 topic a stack of ``segments`` has, its type and QoS kind."""
     topics = dict(STACK_TOPICS)
     for segment in segments:
         names = SegmentNames(robot, segment)

@@ -12,5 +12,5 @@ segments:
     length: 0.100                 # m, nominal; learned from the vertical rest lengths
     bending_stiffness: 0.060      # N m^2 (generalised 60 kN mm^2, 2019 §V-B) until learned
     # curvature_offset: absent, so the estimator derives it from the skin's slack (0.7 mm) and the
-    # learned geometry, slack / (l r) = 0.4 1/m here (DESIGN §5). Set it (1/m) to override, e.g.
+    # learned geometry, slack / (l r) = 0.4 1/m here (docs/design.md §5). Set it (1/m) to override, e.g.
     # 1.5 for the paper's hardware (2019 §V-A).

@@ -15,7 +15,7 @@ class DeviceError(Exception):
 
 
 class Condition(enum.Enum):
-    """Something a device reports about a cycle that the driver must act on (DESIGN §3)."""
+    """Something a device reports about a cycle that the driver must act on (docs/design.md §3)."""
 
     #: A sensor board did not answer: its count is NaN. Curvature may still be estimated.
     SENSOR_FAULT = 'sensor_fault'

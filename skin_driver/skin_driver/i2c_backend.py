@@ -4,7 +4,7 @@ The i2c backend: the skin's regulators and sensor boards straight on a Linux I2C
 Each segment's skin configuration names the 7-bit addresses of its four pressure regulators and
 six sensor boards (SkinSpec.i2c); one bus serves the whole stack, so addresses must be distinct
 across segments. The register map spoken to the regulators is that of the lab's addressable
-regulator firmware (DESIGN §5, 2019 ref [30]):
+regulator firmware (docs/design.md §5, 2019 ref [30]):
 
 == ==================== ==================================================================
 16 set point high byte  written every cycle: the wanted pressure as a 10-bit ADC code >> 2

@@ -10,9 +10,9 @@ A regulator that does not follow its set point (``SetpointTracking``) is a fault
 too: a stuck fill valve would otherwise pressurise an actuator to the supply, beyond
 max_pressure, with every set point in bounds.
 
-Ownership (DESIGN §3: exactly one node commands a segment at a time) is granted here too, by name:
-a claim succeeds when the segment is free or already held by the same claimant. A claim is a
-lease kept alive by commands: when its holder sends nothing for ``command_timeout`` (it died, or
+Ownership (docs/design.md §3: exactly one node commands a segment at a time) is granted here too,
+by name: a claim succeeds when the segment is free or already held by the same claimant. A claim is
+a lease kept alive by commands: when its holder sends nothing for ``command_timeout`` (it died, or
 hung), the watchdog vents the segment and the claim lapses with it, so a killed node never locks
 a segment. An estop vents everything and revokes every claim: after the reset nothing actuates
 until a node claims again. An inhibit (a device fault on a segment) holds it vented, whatever is

@@ -37,7 +37,7 @@ class SerialBackend:
     on the next read, never dropped. Nothing here sleeps: the only waits are select() on the
     port with those bounded timeouts.
 
-    The bridge relays the regulators of DESIGN §5 (ASDX 030PG, 0-30 psi on a 10-bit ADC):
+    The bridge relays the regulators of docs/design.md §5 (ASDX 030PG, 0-30 psi on a 10-bit ADC):
     ``limits()`` is that span, lowered to the firmware's limit once a PONG has given it.
     """
 

@@ -213,7 +213,7 @@ class Estimator(SkinNode):
         )
 
     def _offset(self) -> float:
-        """Return the offset in use once a geometry is set (DESIGN §5)."""
+        """Return the offset in use once a geometry is set (docs/design.md §5)."""
         offset = self.pipeline.curvature_offset
         assert offset is not None  # configured, or derived when the geometry was set
         return offset

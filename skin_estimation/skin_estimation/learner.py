@@ -4,9 +4,9 @@ The learner node: the learn_stiffness action (2019 §V-B) and the segment's cont
 The sequence itself is ``skin_model.learning.LearningSequence``; this node feeds it curvature,
 measured pressures and ticks on the node's ROS clock (``use_sim_time`` works), sends the command
 it holds through the actuation client, and turns its events into feedback, the result, the latched
-``model`` and /diagnostics. The driver arbitrates the actuators (DESIGN §3): a goal is accepted
-only once the driver has granted them, they are released however the goal ends, and a goal whose
-actuators the driver takes back aborts at once.
+``model`` and /diagnostics. The driver arbitrates the actuators (docs/design.md §3): a goal is
+accepted only once the driver has granted them, they are released however the goal ends, and a goal
+whose actuators the driver takes back aborts at once.
 """
 
 from __future__ import annotations

@@ -129,7 +129,7 @@ def test_geometry_curvature_and_insane_readings(ros):
     assert geometry.radius == pytest.approx(R, abs=1e-6)
     assert geometry.length == pytest.approx(L, abs=1e-6)
     assert list(geometry.rest_lengths) == pytest.approx([L] * 4, abs=1e-6)
-    # No offset configured: the skin's slack over l r of the measured geometry (DESIGN §5).
+    # No offset configured: the skin's slack over l r of the measured geometry (docs/design.md §5).
     offset = SKIN.slack / (geometry.length * geometry.radius)
     assert geometry.curvature_offset == pytest.approx(offset, rel=1e-12)
     assert offset == pytest.approx(0.4, abs=1e-3)

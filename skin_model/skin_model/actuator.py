@@ -162,5 +162,5 @@ def table_ii_samples(actuator: int, points: int = 41) -> tuple[FloatArray, Float
 
 
 def fit_table_ii(actuator: int) -> SurfaceFit:
-    """Fit the 2019 Eq 3 surface to a 2018 Table II actuator's curves (DESIGN §5)."""
+    """Fit the 2019 Eq 3 surface to a 2018 Table II actuator's curves (docs/design.md §5)."""
     return fit_force_surface(*table_ii_samples(actuator))

@@ -50,9 +50,9 @@ class SensorCalibration:
         """
         Convert a 2018 Table I fit, IC = a0 * strain[%] + a1, to IC = a0' * l + a1'.
 
-        Strain is read as percent of the unstretched gauge length (DESIGN §5). The linear region
-        starts at 10 % strain (2018 §IV-C) and, by our reading, ends at 60 %, past the 50 % the
-        characterisation reached (95-120 mm on an 80 mm gauge, 2019 §IV-A).
+        Strain is read as percent of the unstretched gauge length (docs/design.md §5). The linear
+        region starts at 10 % strain (2018 §IV-C) and, by our reading, ends at 60 %, past the 50 %
+        the characterisation reached (95-120 mm on an 80 mm gauge, 2019 §IV-A).
         """
         positive('gauge_length', gauge_length, 'm')
         slope = 100.0 * a0_per_percent / gauge_length

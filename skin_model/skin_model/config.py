@@ -491,7 +491,8 @@ def parse_experiment(data: Mapping[str, Any], source: str, base: Path) -> Experi
                     low=0.0,
                     strict_low=True,
                 ),
-                # Absent: derived from the skin's slack and the learned geometry (DESIGN §5).
+                # Absent: derived from the skin's slack and the learned geometry (docs/design.md
+                # §5).
                 curvature_offset=(
                     segment_section.number('curvature_offset', '1/m', low=0.0, high=20.0)
                     if segment_section.has('curvature_offset') else None

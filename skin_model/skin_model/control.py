@@ -84,9 +84,9 @@ class IncrementalPD:
     second of error whatever the rate: at 10 Hz it is Eq 8 exactly.
 
     Eq 8 as printed divides the error itself by dt; the derivative term here uses the change of
-    the error, (e - e_prev) / dt, which is what a PD law means (DESIGN §5). For kappa_d > 0 on an
-    axis the actuator on its concave side (3 for y, 4 for x) integrates the increments and its
-    antagonist is vented; for kappa_d < 0 the roles swap; for kappa_d = 0 both are vented. The
+    the error, (e - e_prev) / dt, which is what a PD law means (docs/design.md §5). For kappa_d > 0
+    on an axis the actuator on its concave side (3 for y, 4 for x) integrates the increments and
+    its antagonist is vented; for kappa_d < 0 the roles swap; for kappa_d = 0 both are vented. The
     accumulated pressure is bounded so that base + accumulated stays in [0, max_pressure] (no
     windup), where base is the feedforward pressure in ff_fb mode and 0 in pure feedback.
     """

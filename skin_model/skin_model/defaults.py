@@ -1,4 +1,4 @@
-"""Defaults derived from the papers (DESIGN §5): the default skin, materials and segment."""
+"""Defaults from the papers (docs/design.md §5): the default skin, materials and segment."""
 
 from __future__ import annotations
 
@@ -33,9 +33,9 @@ LENGTH = 0.100  # m
 PAPER_CURVATURE_OFFSET = 1.5  # 1/m
 #: The default skin's fabric slack, m: the dead band an elongating vertical sensor takes up before
 #: it stretches. Ours derives the offset from it and the learned geometry, e = slack / (l r)
-#: (DESIGN §5): 0.4 1/m on the 100 mm x 17.5 mm segment. A constant 1.5 1/m cannot be a dead band
-#: on the paper's own Table I states (they bend 1.4-2.5 1/m, and the paper bounds their error by
-#: 0.7 1/m): such a dead band would hide them.
+#: (docs/design.md §5): 0.4 1/m on the 100 mm x 17.5 mm segment. A constant 1.5 1/m cannot be a
+#: dead band on the paper's own Table I states (they bend 1.4-2.5 1/m, and the paper bounds their
+#: error by 0.7 1/m): such a dead band would hide them.
 SKIN_SLACK = 0.0007  # m
 GENERALIZED_STIFFNESS = kn_mm2_to_n_m2(60.0)  # N m^2 (2019 §V-B)
 MAX_PRESSURE = 25.0 * PSI  # Pa

@@ -17,8 +17,8 @@ Pipeline per sample (2019 §III-B, §V-A; 2018 §II-A, §IV-C):
    sensor line (learned radius + skin standoff), by the equation the sane sensors allow (2019 Eq 1,
    2018 Eqs 1-2; skin_model.kinematics.estimate_curvature);
 5. the constant correction e (2018 Eq 5, 1.5 1/m in 2019 §V-A) on axes measured by one stretched
-   sensor: the skin's slack over l r of the learned geometry (DESIGN §5), unless the experiment
-   sets it explicitly.
+   sensor: the skin's slack over l r of the learned geometry (docs/design.md §5), unless the
+   experiment sets it explicitly.
 """
 
 from __future__ import annotations
@@ -148,7 +148,7 @@ class SegmentEstimator:
 
     ``curvature_offset`` (1/m) is an explicit offset e (the experiment's, e.g. 1.5 for the paper's
     hardware); None derives it from the skin's slack and each geometry set, slack / (l r) with r
-    the sensor line's radius (skin_model.kinematics.slack_curvature_offset, DESIGN §5).
+    the sensor line's radius (skin_model.kinematics.slack_curvature_offset, docs/design.md §5).
     """
 
     def __init__(

@@ -220,7 +220,7 @@ def grown_axis(kappa: float, offset: float) -> float:
 
 def slack_curvature_offset(slack: float, length: float, sensor_radius: float) -> float:
     """
-    Return the curvature offset e (1/m) a skin's fabric slack causes: slack / (l r) (DESIGN §5).
+    Return the curvature offset e (1/m) a fabric slack causes: slack / (l r) (docs/design.md §5).
 
     2019 §V-A and 2018 Eq 5 correct the estimate by a constant e; on our skins its origin is the
     dead band ``slack`` (m) an elongating vertical sensor takes up before it stretches. A sensor on

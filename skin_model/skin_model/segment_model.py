@@ -1,4 +1,4 @@
-"""A segment's model as the nodes pass it on: geometry, curvature offset and K_b (DESIGN §4)."""
+"""A segment's model as nodes pass it on: geometry, offset and K_b (docs/design.md §4)."""
 
 # The values of skin_interfaces' SegmentGeometry and SegmentModel without the message types:
 # the estimator, learner, controller, reference and tip nodes, the viz node and the bag tools

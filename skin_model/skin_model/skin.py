@@ -12,7 +12,7 @@ from skin_model.kinematics import slack_curvature_offset
 from skin_model.stiffness import second_moment_hollow, second_moment_solid
 from skin_model.validation import non_negative, positive
 
-#: Names of the six sensors in the order of sensors/raw (DESIGN §3).
+#: Names of the six sensors in the order of sensors/raw (docs/design.md §3).
 SENSOR_NAMES = ('v1', 'v2', 'v3', 'v4', 'h1', 'h2')
 ACTUATOR_NAMES = ('a1', 'a2', 'a3', 'a4')
 
@@ -47,7 +47,8 @@ class SkinSpec:
     sensor_standoff: float = 0.0
     i2c: I2cAddresses | None = None
     #: Fabric dead band an elongating vertical sensor takes up before it stretches, m; the origin
-    #: of the curvature offset, slack / (l r) on a segment of length l (DESIGN §5). 0: none.
+    #: of the curvature offset, slack / (l r) on a segment of length l (docs/design.md §5). 0:
+    #: none.
     slack: float = 0.0
 
     def __post_init__(self) -> None:
@@ -115,7 +116,7 @@ class SegmentSpec:
         Return the curvature offset e (1/m) at a learned ``radius`` and ``length`` (m).
 
         The configured one when the experiment sets it, otherwise the skin's slack over l r, r
-        the sensor line's radius (learned radius plus the skin's standoff; DESIGN §5).
+        the sensor line's radius (learned radius plus the skin's standoff; docs/design.md §5).
         """
         if self.curvature_offset is not None:
             return self.curvature_offset

@@ -16,7 +16,7 @@ PAPER_TABLE_II = {
     3: ((69, 207.0, -123.5, 19.0), (103, 206.5, -138.8, 23.7), (138, 232.9, -185.1, 35.4)),
     4: ((69, 179.4, -104.7, 15.4), (103, 200.1, -135.1, 22.8), (138, 216.1, -170.1, 33.2)),
 }
-# 2019 actuator i sits where 2018 actuator MAP[i] does (DESIGN §5 numbering).
+# 2019 actuator i sits where 2018 actuator MAP[i] does (docs/design.md §5 numbering).
 FROM_2019 = {1: 1, 2: 4, 3: 3, 4: 2}
 
 
@@ -43,7 +43,7 @@ def test_table_ii_fit_residual_under_1_n_rms(number):
             errors.append(surface.surface(kpa * 1e3, length) - paper_curve(number, row, length))
     rms = math.sqrt(float(np.mean(np.square(errors))))
     assert rms < 1.0
-    # DESIGN §5 reports 0.3 to 0.9 N; the fit's own figure agrees with ours.
+    # docs/design.md §5 reports 0.3 to 0.9 N; the fit's own figure agrees with ours.
     assert actuator.fit_table_ii(number).rms == pytest.approx(rms, abs=0.05)
     assert actuator.fit_table_ii(number).rms < 1.0
 
@@ -78,8 +78,9 @@ def test_defaults_use_the_matching_2018_actuator(actuator_2019):
 
 @pytest.mark.parametrize('actuator_2019', [1, 2, 3, 4])
 def test_force_at_100_mm_between_15_and_22_psi(actuator_2019):
-    # DESIGN §5: 7 to 14 N at 100 mm and 15 to 22 psi, figures rounded to the newton (the paper's
-    # own 103 kPa curve of 2018 actuator 1 gives 5.75 N there, so the bounds are the rounded ones).
+    # docs/design.md §5: 7 to 14 N at 100 mm and 15 to 22 psi, figures rounded to the newton (the
+    # paper's own 103 kPa curve of 2018 actuator 1 gives 5.75 N there, so the bounds are the
+    # rounded ones).
     surface = defaults.actuator_fit(actuator_2019).surface
     low, high = surface.force(15.0 * PSI, 0.100), surface.force(22.0 * PSI, 0.100)
     assert 6.5 <= low < high < 14.5

@@ -63,8 +63,8 @@ def test_skin_round_trips_through_yaml():
 
 
 def test_the_offset_is_derived_unless_the_experiment_sets_one(tmp_path):
-    # Absent: derived from the skin's slack and the learned geometry (DESIGN §5); present: the
-    # explicit override in 1/m, e.g. the paper's hardware (2019 §V-A).
+    # Absent: derived from the skin's slack and the learned geometry (docs/design.md §5); present:
+    # the explicit override in 1/m, e.g. the paper's hardware (2019 §V-A).
     text = SEGMENT.format(skin='paper_2019', radius=0.0175)
     derived = load_experiment(write(tmp_path, 'derived.yaml', text)).segments[0]
     assert derived.curvature_offset is None

@@ -8,15 +8,16 @@ PSI = 6894.757
 
 
 def test_default_segment_is_design_section_3():
-    # One Dragon Skin 10 Slow segment, r = 17.5 mm, l = 100 mm, named seg0 (DESIGN §3, 2019 §III).
+    # One Dragon Skin 10 Slow segment, r = 17.5 mm, l = 100 mm, named seg0 (docs/design.md §3, 2019
+    # §III).
     segment = defaults.default_segment()
     assert segment.name == 'seg0'
     assert segment.radius == pytest.approx(0.0175)
     assert segment.length == pytest.approx(0.100)
     assert segment.material.name == 'dragon_skin_10_slow'
     # No offset is configured: it comes from the default skin's 0.7 mm of fabric slack and the
-    # geometry, 0.4 1/m on 100 mm x 17.5 mm (DESIGN §5). The paper's hardware needed 1.5 1/m
-    # (2019 §V-A), kept for an experiment file to set.
+    # geometry, 0.4 1/m on 100 mm x 17.5 mm (docs/design.md §5). The paper's hardware needed
+    # 1.5 1/m (2019 §V-A), kept for an experiment file to set.
     assert segment.curvature_offset is None
     assert segment.skin.slack == 0.0007
     assert segment.offset_at(0.0175, 0.100) == pytest.approx(0.0007 / (0.100 * 0.0175))

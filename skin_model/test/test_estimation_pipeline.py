@@ -208,8 +208,8 @@ def test_check_reading_names_sensor_and_unit():
 
 
 def test_the_offset_is_derived_from_the_slack_and_the_learned_geometry():
-    # No offset configured: each geometry set gives slack / (l r) of that geometry (DESIGN §5),
-    # so a bend read through the skin's slack comes out right on any segment.
+    # No offset configured: each geometry set gives slack / (l r) of that geometry (docs/design.md
+    # §5), so a bend read through the skin's slack comes out right on any segment.
     est = SegmentEstimator(SKIN)
     assert est.curvature_offset is None and est.offset_source == 'slack'
     for radius, length in ((0.0175, 0.100), (0.016, 0.095), (0.0225, 0.115)):

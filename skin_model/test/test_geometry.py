@@ -22,7 +22,7 @@ def test_skin_stretch_matches_the_paper(diameter, delta):
 
 
 def test_skin_stretch_is_a_spring_of_about_half_the_circumference_growth():
-    # DESIGN §5: about 0.51 of the circumference growth; 16 mm over pi * 10 mm.
+    # docs/design.md §5: about 0.51 of the circumference growth; 16 mm over pi * 10 mm.
     assert SkinStretch().ratio == pytest.approx(16.0 / (math.pi * 10.0), rel=1e-12)
     assert SkinStretch().ratio == pytest.approx(0.51, abs=0.005)
     # Thinner than the reference segment, the skin is not stretched beyond the sensors.

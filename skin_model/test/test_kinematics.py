@@ -194,8 +194,8 @@ def test_offset_per_axis_mode():
 
 
 def test_slack_offset_is_slack_over_l_r():
-    # DESIGN §5: offset = slack / (l r); 0.7 mm on the 100 mm x 17.5 mm segment is 0.4 1/m, and
-    # it grows as the segment gets shorter and thinner.
+    # docs/design.md §5: offset = slack / (l r); 0.7 mm on the 100 mm x 17.5 mm segment is 0.4 1/m,
+    # and it grows as the segment gets shorter and thinner.
     assert slack_curvature_offset(0.0007, 0.100, 0.0175) == pytest.approx(0.4, rel=1e-12)
     assert slack_curvature_offset(0.0007, 0.080, 0.015) == pytest.approx(0.0007 / 0.0012)
     assert slack_curvature_offset(0.0, 0.1, 0.0175) == 0.0

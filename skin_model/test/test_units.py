@@ -7,7 +7,7 @@ from skin_model.validation import array, finite, in_range, non_negative, positiv
 
 
 def test_psi_is_the_design_value():
-    # DESIGN §5: 1 psi = 6894.757 Pa; DESIGN §3: 25 psi = 172.4 kPa.
+    # docs/design.md §5: 1 psi = 6894.757 Pa; docs/design.md §3: 25 psi = 172.4 kPa.
     assert units.psi_to_pa(1.0) == pytest.approx(6894.757, abs=1e-9)
     assert units.psi_to_pa(25.0) == pytest.approx(172.4e3, abs=0.05e3)
     assert units.pa_to_psi(units.psi_to_pa(18.5)) == pytest.approx(18.5, rel=1e-15)

@@ -1,7 +1,7 @@
 """
 The actuation client: the single way a node commands a segment's actuators.
 
-DESIGN §3: exactly one node commands a segment at a time, and the driver arbitrates. A node
+docs/design.md §3: exactly one node commands a segment at a time, and the driver arbitrates. A node
 claims the segment through the driver's ``actuation/claim`` service, commands it on
 ``pressure/command`` only while the driver has granted it, keeps the driver's watchdog fed by
 re-sending its last command, vents, and releases. The driver is the only writer of the latched

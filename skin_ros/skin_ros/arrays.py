@@ -1,4 +1,4 @@
-"""DESIGN §3 labelled arrays built and read back checked, and header stamps in nanoseconds."""
+"""docs/design.md §3 labelled arrays built and read back checked; header stamps in ns."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from skin_model.scheduling import NS_PER_S
 
-#: The dimension label of each array topic (DESIGN §3).
+#: The dimension label of each array topic (docs/design.md §3).
 SENSOR_LABEL = 'sensor'
 ACTUATOR_LABEL = 'actuator'
 
 
 def array_message(values: Sequence[float], label: str) -> Float64MultiArray:
     """
-    Build a Float64MultiArray with one labelled dimension (DESIGN §3 layouts).
+    Build a Float64MultiArray with one labelled dimension (docs/design.md §3 layouts).
 
     A value that is not finite goes out as NaN, the stack's one mark of "no valid reading".
     """
@@ -29,7 +29,7 @@ def array_message(values: Sequence[float], label: str) -> Float64MultiArray:
 
 def array_values(msg: Float64MultiArray, label: str, size: int, unit: str) -> list[float]:
     """
-    Return the values of a DESIGN §3 array, or raise ValueError naming layout, size and unit.
+    Return a docs/design.md §3 array's values, or raise ValueError naming layout, size and unit.
 
     The size is checked before anything is copied, so a huge array costs nothing. Values are not
     checked for finiteness here: NaN is how a failed sensor is reported.

@@ -1,4 +1,4 @@
-"""DESIGN §3-4 messages built and read back: curvatures, segment geometry and segment model."""
+"""docs/design.md §3-4 messages built and read back: curvature, segment geometry and model."""
 
 # Beside skin_ros.arrays (the labelled arrays): every node builds and reads these messages here,
 # so a field is filled one way. Readers take any message with the fields, rclpy's or one rosbags

@@ -1,4 +1,4 @@
-"""The QoS profiles of DESIGN §3, chosen once per kind of topic."""
+"""The QoS profiles of docs/design.md §3, chosen once per kind of topic."""
 
 from __future__ import annotations
 

@@ -7,8 +7,8 @@ import pytest
 from skin_ros import names
 from skin_ros.names import RobotNames, SegmentNames
 
-#: DESIGN §3's graph table, as the design spells each name: relative to the segment's namespace
-#: unless it starts with '/'; ``<robot>`` stands for the robot's namespace.
+#: docs/design.md §3's graph table, as the design spells each name: relative to the segment's
+#: namespace unless it starts with '/'; ``<robot>`` stands for the robot's namespace.
 DESIGN_SEGMENT_NAMES = {
     'SENSORS_RAW': 'sensors/raw',
     'SENSORS_LENGTH': 'sensors/length',

@@ -123,7 +123,7 @@ def parse_skin_preset(data: Mapping[str, Any], source: str, path: str = '') -> S
     sim = Section(data, source, path).section(SIM_KEY, {})
     if sim.has('sensor_slack'):
         # The slack is the skin's, not only the simulator's: the estimator derives the offset
-        # from it (DESIGN §5).
+        # from it (docs/design.md §5).
         raise sim.error('sensor_slack', "moved: the fabric slack is the skin's top-level "
                                         '`slack` field now (m), read by the estimator too')
     buckle = sim.number('buckle_ratio', '(m/m)', DEFAULT_BUCKLE_RATIO, low=0.0, high=0.99)

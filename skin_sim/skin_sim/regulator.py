@@ -1,4 +1,4 @@
-"""The lab's addressable pressure regulator: bang-bang valves around a set point (DESIGN §5)."""
+"""The lab's addressable regulator: bang-bang valves around a set point (docs/design.md §5)."""
 
 from __future__ import annotations
 

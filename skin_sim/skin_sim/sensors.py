@@ -15,7 +15,7 @@ def fabric_length(kinematic: float, installed: float, slack: float, buckle_ratio
     measured = installed + max(0, elongation - slack). That is a constant curvature offset (2018 Eq
     5): on the papers' 100 mm x 17.5 mm segment the default 0.7 mm slack under-reads every bend by
     0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m, and bends below it are not seen at all; the estimator
-    derives the same slack / (l r) from the skin file and the learned geometry (DESIGN §5).
+    derives the same slack / (l r) from the skin file and the learned geometry (docs/design.md §5).
     Compressed, the sensor goes slack or buckles (2018 §II-A): it keeps about its installed
     length, shortened only by ``buckle_ratio`` of the compression, and says nothing reliable
     about the bend.

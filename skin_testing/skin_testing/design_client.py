@@ -1,5 +1,5 @@
 """
-A user's client written against DESIGN §3-4: it imports no project module but the names.
+A user's client written against docs/design.md §3-4: it imports no project module but the names.
 
 Run as its own process against a running driver, estimator and learner. It calls learn_geometry,
 subscribes to curvature, runs learn_stiffness with the default goal and prints one JSON line of

@@ -1,5 +1,5 @@
 # The 2019 §V-C two-segment stack: Smooth-Sil 935 at the base, Dragon Skin 10 Slow on top.
-# Each curvature offset is derived from the skin's slack and the learned geometry (DESIGN §5).
+# Each curvature offset is derived from the skin's slack and the learned geometry (docs/design.md §5).
 robot: skin
 max_pressure: 172368.925      # Pa (25 psi)
 command_timeout: 0.5          # s

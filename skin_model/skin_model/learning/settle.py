@@ -54,7 +54,8 @@ class SettleCriteria:
     tolerance: float = 0.03  # of |kappa_final|, largest remaining distance accepted
     floor: float = 0.02  # 1/m, a remaining distance below this is accepted at any bend
     band: float = 0.1  # 1/m, largest distance of a sample from the window's line
-    #: The regulator's bang-bang holds within its half band, 1.47 psi at power-up (DESIGN §5).
+    #: The regulator's bang-bang holds within its half band, 1.47 psi at power-up (docs/design.md
+    #: §5).
     pressure_tolerance: float = 2.0 * PSI  # Pa
     pressure_rate: float = 2.0 * PSI  # Pa per s
     min_samples: int = 5

@@ -15,7 +15,7 @@ tab_length: 0.0275          # m, c in 2019 Eq 4
 sensor_standoff: 0.0        # m, vertical sensor line outside the segment surface
 # Fabric dead band an elongating vertical sensor takes up before it stretches: the physical origin
 # of the curvature offset (2018 Eq 5), which the estimator derives as slack / (l r) from the
-# learned geometry (DESIGN §5): 0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m on the default segment.
+# learned geometry (docs/design.md §5): 0.7 mm / (100 mm * 17.5 mm) = 0.4 1/m on the default segment.
 # Not the paper's 1.5 1/m: a dead band that wide would hide most 2019 Table I bends (1.4-2.5 1/m),
 # which the paper measured to 0.7 1/m (skin_model.defaults.SKIN_SLACK).
 slack: 0.0007               # m
