@@ -58,7 +58,7 @@ from skin_ros.names import (
     SENSORS_RAW,
     TIP_TARGET,
 )
-from skin_ros.parameters import fields as declared_fields
+from skin_ros.parameter_spec import fields as declared_fields
 from skin_ros.qos import LATCHED_QOS
 from skin_ros.runner import CONFIGURATION_ERRORS
 from skin_testing.fixtures import open_ros, StandInDriver

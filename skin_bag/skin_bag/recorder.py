@@ -53,10 +53,10 @@ from skin_bag.recording import (
 from skin_bag.selection import known_topics, TopicSelection
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
-from skin_ros.declarations.recorder import RecorderParameters
+from skin_ros.declarations.recorder_parameters import RecorderParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.names import CLOCK, DIAGNOSTICS, robot_namespace
-from skin_ros.parameters import compile_pattern
+from skin_ros.parameter_spec import compile_pattern
 from skin_ros.params import ParameterTable
 from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 from skin_ros.runner import run, SkinNode

@@ -12,8 +12,8 @@ from skin_bag.executables import info, play_arguments, record_arguments, recover
 from skin_bag.player import plan
 from skin_bag.reader import open_bag
 from skin_bag.storage import BagWriter
-from skin_ros.declarations.player import parse_remap, PlayerParameters
-from skin_ros.declarations.recorder import RecorderParameters
+from skin_ros.declarations.player_parameters import parse_remap, PlayerParameters
+from skin_ros.declarations.recorder_parameters import RecorderParameters
 from skin_ros.names import CLOCK
 
 

@@ -302,7 +302,7 @@ def test_info_and_play_plan_take_a_rosbags_mcap_bag_and_skip_unknown_types(tmp_p
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from skin_bag.player import plan
-    from skin_ros.declarations.player import PlayerParameters
+    from skin_ros.declarations.player_parameters import PlayerParameters
 
     store = get_typestore(Stores.ROS2_JAZZY)
     store.register(get_types_from_msg('float64 value\n', 'foreign_msgs/msg/Reading'))

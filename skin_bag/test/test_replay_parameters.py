@@ -9,9 +9,9 @@ import pytest
 from skin_bag.recording import Session, SessionError
 from skin_bag.replay import replay_estimator
 from skin_bag.replay.nodes import recorded_parameters
-from skin_ros.declarations.controller import ControllerParameters
-from skin_ros.declarations.learner import LearnerParameters
-from skin_ros.parameters import defaults
+from skin_ros.declarations.controller_parameters import ControllerParameters
+from skin_ros.declarations.learner_parameters import LearnerParameters
+from skin_ros.parameter_spec import defaults
 
 BAG = Path(__file__).resolve().parents[2] / 'bags' / 'dragon'
 

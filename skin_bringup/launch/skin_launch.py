@@ -6,9 +6,9 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from skin_model.config import load_experiment
-from skin_ros.declarations.driver import DriverParameters
+from skin_ros.declarations.driver_parameters import DriverParameters
 from skin_ros.names import RobotNames
-from skin_ros.parameters import defaults
+from skin_ros.parameter_spec import defaults
 
 
 def _nodes(context):

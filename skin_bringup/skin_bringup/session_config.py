@@ -40,8 +40,8 @@ DEFAULT_OUTPUT = 'sessions'
 #: A campaign file's key: a list of experiment files run one after the other.
 RUNS_KEY = 'runs'
 
-#: Checks one node kind's parameters as the node will (skin_ros.parameters.check_values and more);
-#: raises ValueError naming the parameter and unit.
+#: Checks one node kind's parameters as the node will (skin_ros.parameter_spec.check_values and
+#: more); raises ValueError naming the parameter and unit.
 Checker = Callable[[Mapping[str, Any]], object]
 
 

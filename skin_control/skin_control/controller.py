@@ -26,7 +26,7 @@ from skin_model.segment_model import Model, Stiffness, StiffnessSource
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values
-from skin_ros.declarations.controller import ControllerParameters
+from skin_ros.declarations.controller_parameters import ControllerParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
 from skin_ros.messages import curvature_message, curvature_values, model_message, model_of
 from skin_ros.names import (

@@ -14,7 +14,7 @@ from skin_model import profiles
 from skin_model.config import load_experiment
 from skin_model.control import reachable_set, ReachableSet
 from skin_model.profiles import Profile
-from skin_ros.declarations.reference import build_profile, ReferenceParameters
+from skin_ros.declarations.reference_parameters import build_profile, ReferenceParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.messages import curvature_message, model_of
 from skin_ros.names import REFERENCE_SUBJECT, RobotNames

@@ -15,7 +15,7 @@ from skin_model.config import load_experiment
 from skin_model.control import reachable_set
 from skin_model.stack import Bounds, solve_tip, tip_position, TipSolution
 from skin_ros.arrays import nanoseconds_of
-from skin_ros.declarations.tip import TipParameters
+from skin_ros.declarations.tip_parameters import TipParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.messages import curvature_message, curvature_values, model_of
 from skin_ros.names import RobotNames, SegmentNames, TIP_SUBJECT

@@ -18,7 +18,7 @@ from skin_ros.names import (
     RobotNames,
     status_name,
 )
-from skin_ros.parameters import ParameterError
+from skin_ros.parameter_spec import ParameterError
 from skin_ros.qos import LATCHED_QOS
 from skin_testing.fixtures import open_ros
 

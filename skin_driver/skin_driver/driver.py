@@ -21,7 +21,7 @@ from skin_driver.safety import check_reading, CommandGate, SetpointTracking, TRA
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, SENSOR_LABEL
-from skin_ros.declarations.driver import DriverParameters
+from skin_ros.declarations.driver_parameters import DriverParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, printable, Status, subject_name
 from skin_ros.messages import curvature_message
 from skin_ros.names import CLOCK, CONTROLLER, DEVICE_SUBJECT, PRESSURE_COMMAND, RobotNames

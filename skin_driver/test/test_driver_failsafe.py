@@ -15,7 +15,7 @@ from skin_driver.backend import Condition, DeviceLimits, Reading
 from skin_driver.driver import Driver, make_backend
 from skin_interfaces.srv import ClaimActuation
 from skin_model.config import ConfigError, ExperimentConfig
-from skin_ros.declarations.driver import DriverParameters
+from skin_ros.declarations.driver_parameters import DriverParameters
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_ros.names import (
     DEVICE_SUBJECT,

@@ -65,7 +65,7 @@ def test_the_experiments_sim_seed_is_used_unless_the_seed_parameter_is_given(tmp
 
     from skin_driver.driver import make_backend
     from skin_model.config import load_experiment
-    from skin_ros.declarations.driver import DriverParameters
+    from skin_ros.declarations.driver_parameters import DriverParameters
     from skin_sim.plant import Plant
 
     path = tmp_path / 'seeded.yaml'

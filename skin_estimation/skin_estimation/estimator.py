@@ -23,7 +23,7 @@ from skin_model.geometry import RestGeometry
 from skin_model.segment_model import Geometry
 from skin_model.skin import SENSOR_NAMES
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, SENSOR_LABEL
-from skin_ros.declarations.estimator import EstimatorParameters, MAX_GEOMETRY_DURATION
+from skin_ros.declarations.estimator_parameters import EstimatorParameters, MAX_GEOMETRY_DURATION
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.messages import curvature_message, fill_geometry, geometry_message
 from skin_ros.names import (

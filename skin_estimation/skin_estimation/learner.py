@@ -44,7 +44,7 @@ from skin_model.segment_model import Geometry, Model, Stiffness, StiffnessSource
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
 from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
-from skin_ros.declarations.learner import LearnerParameters
+from skin_ros.declarations.learner_parameters import LearnerParameters
 from skin_ros.diagnostics import (
     DiagnosticsPublisher,
     Level,

@@ -17,7 +17,7 @@ from skin_model.geometry import horizontal_length
 from skin_model.units import PSI
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
 from skin_ros.names import CLOCK, DIAGNOSTICS, RobotNames, SegmentNames, SENSORS_RAW
-from skin_ros.parameters import ParameterError
+from skin_ros.parameter_spec import ParameterError
 from skin_ros.qos import LATCHED_QOS
 from skin_testing.fixtures import open_ros, set_parameter
 

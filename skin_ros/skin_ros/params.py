@@ -2,7 +2,7 @@
 Parameter tables: one declaration per parameter gives its descriptor, its checks and a typed value.
 
 The declarations themselves (``parameter``, ``check_values``) are pure and live in
-``skin_ros.parameters``. ``ParameterTable`` declares each field on the node with a full
+``skin_ros.parameter_spec``. ``ParameterTable`` declares each field on the node with a full
 descriptor, checks the start-up values (a ParameterError names the parameter and its unit),
 refuses a bad value set at run time with the same reason, and keeps a typed snapshot (the
 dataclass) that the node reads. A dataclass ``__post_init__`` that raises ValueError adds checks
@@ -26,7 +26,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from skin_ros.parameters import Field, fields, P, ParameterError
+from skin_ros.parameter_spec import Field, fields, P, ParameterError
 
 
 def descriptor(item: Field, kind: Parameter.Type) -> ParameterDescriptor:

@@ -39,7 +39,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from skin_model.config import ConfigError
 from skin_ros.diagnostics import Refusals
-from skin_ros.parameters import ParameterError
+from skin_ros.parameter_spec import ParameterError
 from skin_ros.signals import catch_stop_signals
 
 #: Errors a node's constructor raises for a bad experiment file or parameter value.

@@ -8,7 +8,7 @@ from rclpy.node import Node
 
 from skin_model.config import ExperimentConfig, load_experiment
 from skin_model.skin import SegmentSpec
-from skin_ros.declarations.experiment import SegmentParameters
+from skin_ros.declarations.experiment_parameters import SegmentParameters
 from skin_ros.names import segment_namespace, SegmentNames
 
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import pytest
 from rclpy.parameter import Parameter
 
-from skin_ros.parameters import check_values, parameter, ParameterError
+from skin_ros.parameter_spec import check_values, parameter, ParameterError
 from skin_ros.params import ParameterTable
 from skin_testing.fixtures import open_ros
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from skin_ros.parameters import ParameterError
+from skin_ros.parameter_spec import ParameterError
 from skin_ros.runner import run, SkinNode
 
 BEHAVIOUR = sys.argv[1]

@@ -12,7 +12,7 @@ from visualization_msgs.msg import MarkerArray
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_model.config import load_experiment
 from skin_ros.arrays import ACTUATOR_LABEL, array_values, nanoseconds_of
-from skin_ros.declarations.viz import VizParameters
+from skin_ros.declarations.viz_parameters import VizParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.messages import curvature_of
 from skin_ros.names import (

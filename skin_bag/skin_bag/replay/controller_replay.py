@@ -12,7 +12,7 @@ from skin_bag.replay.results import Comparison, ControllerReplay
 from skin_model.actuator import ForceSurface
 from skin_model.control import ControlModel, CurvatureController, DEFAULT_RATE
 from skin_model.scheduling import NS_PER_S, PeriodSchedule
-from skin_ros.declarations.controller import ControllerParameters
+from skin_ros.declarations.controller_parameters import ControllerParameters
 from skin_ros.names import (
     CONTROLLER_ERROR,
     CONTROLLER_FEEDBACK,

@@ -18,7 +18,7 @@ from skin_model.estimation import (
 from skin_model.geometry import RestGeometry
 from skin_model.scheduling import NS_PER_S
 from skin_model.skin import SegmentSpec
-from skin_ros.declarations.estimator import EstimatorParameters
+from skin_ros.declarations.estimator_parameters import EstimatorParameters
 
 #: Samples the estimator start is checked over (its first sensors/length messages).
 ALIGNMENT_SAMPLES = 20

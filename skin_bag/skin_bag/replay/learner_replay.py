@@ -17,7 +17,7 @@ from skin_model.learning import (
     StepStarted,
 )
 from skin_model.scheduling import NS_PER_S
-from skin_ros.declarations.learner import LearnerParameters
+from skin_ros.declarations.learner_parameters import LearnerParameters
 
 
 def _learner_spans(segment: SegmentStreams, learner: str) -> list[tuple[int, int]]:

@@ -6,7 +6,7 @@ from typing import TypeVar
 
 from skin_bag.recording import SegmentStreams, Session, SessionError
 from skin_ros import names
-from skin_ros.parameters import check_values, fields
+from skin_ros.parameter_spec import check_values, fields
 
 P = TypeVar('P')
 

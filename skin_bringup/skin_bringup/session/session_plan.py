@@ -9,14 +9,14 @@ from typing import Any
 from skin_bringup.processes import NodeLaunch
 from skin_bringup.session_config import Checker, SessionConfig
 from skin_model.config import ConfigError
-from skin_ros.declarations.controller import ControllerParameters
-from skin_ros.declarations.driver import DriverParameters
-from skin_ros.declarations.estimator import EstimatorParameters
-from skin_ros.declarations.learner import LearnerParameters
-from skin_ros.declarations.reference import build_profile, ReferenceParameters
-from skin_ros.declarations.viz import VizParameters
+from skin_ros.declarations.controller_parameters import ControllerParameters
+from skin_ros.declarations.driver_parameters import DriverParameters
+from skin_ros.declarations.estimator_parameters import EstimatorParameters
+from skin_ros.declarations.learner_parameters import LearnerParameters
+from skin_ros.declarations.reference_parameters import build_profile, ReferenceParameters
+from skin_ros.declarations.viz_parameters import VizParameters
 from skin_ros.names import RobotNames
-from skin_ros.parameters import check_values
+from skin_ros.parameter_spec import check_values
 
 
 def sim_time(config: SessionConfig) -> bool:
@@ -76,7 +76,7 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
 def node_checkers() -> dict[str, Checker]:
     """Each node's own parameter checks, so that a wrong value fails before anything starts."""
     # The recorder's declaration is still in its node module (with rclpy): imported when needed.
-    from skin_ros.declarations.recorder import RecorderParameters
+    from skin_ros.declarations.recorder_parameters import RecorderParameters
 
     def checker(schema: type[Any], then: Callable[[Any], object] | None = None) -> Checker:
         def check(values: Mapping[str, Any]) -> object:

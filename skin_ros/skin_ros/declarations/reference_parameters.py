@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from skin_model import profiles
 from skin_model.profiles import Profile
-from skin_ros.declarations.experiment import ExperimentParameters
-from skin_ros.parameters import parameter
+from skin_ros.declarations.experiment_parameters import ExperimentParameters
+from skin_ros.parameter_spec import parameter
 
 
 @dataclass(frozen=True)

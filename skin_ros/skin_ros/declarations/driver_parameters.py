@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from skin_ros.declarations.experiment import ExperimentParameters
-from skin_ros.parameters import parameter
+from skin_ros.declarations.experiment_parameters import ExperimentParameters
+from skin_ros.parameter_spec import parameter
 
 BACKENDS = ('sim', 'serial', 'i2c')
 

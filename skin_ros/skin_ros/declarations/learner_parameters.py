@@ -12,8 +12,8 @@ from skin_model.learning import (
     SequenceSettings,
     SettleCriteria,
 )
-from skin_ros.declarations.experiment import SegmentParameters
-from skin_ros.parameters import parameter
+from skin_ros.declarations.experiment_parameters import SegmentParameters
+from skin_ros.parameter_spec import parameter
 
 _SETTLE = SettleCriteria()
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from skin_model.adaptive import AdaptiveSettings
 from skin_model.control import DEFAULT_KD, DEFAULT_KP, DEFAULT_RATE, MODES
 from skin_model.defaults import GENERALIZED_STIFFNESS
-from skin_ros.declarations.experiment import SegmentParameters
-from skin_ros.parameters import parameter
+from skin_ros.declarations.experiment_parameters import SegmentParameters
+from skin_ros.parameter_spec import parameter
 
 STIFFNESS_SOURCES = ('learned', 'fixed')
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from skin_ros.names import check_topic_name
-from skin_ros.parameters import compile_pattern, parameter
+from skin_ros.parameter_spec import compile_pattern, parameter
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from skin_ros.parameters import parameter
+from skin_ros.parameter_spec import parameter
 
 
 @dataclass(frozen=True)

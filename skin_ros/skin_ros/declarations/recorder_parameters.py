@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from skin_ros.declarations.experiment import ExperimentParameters
+from skin_ros.declarations.experiment_parameters import ExperimentParameters
 from skin_ros.names import check_topic_name
-from skin_ros.parameters import compile_pattern, parameter
+from skin_ros.parameter_spec import compile_pattern, parameter
 
 COMPRESSIONS = ('zstd', 'none')
 

@@ -13,8 +13,8 @@ from skin_model.estimation import (
 )
 from skin_model.filters import DEFAULT_ALPHA, ExponentialFilter
 from skin_model.kinematics import STRETCH_THRESHOLD
-from skin_ros.declarations.experiment import SegmentParameters
-from skin_ros.parameters import parameter
+from skin_ros.declarations.experiment_parameters import SegmentParameters
+from skin_ros.parameter_spec import parameter
 
 #: Longest geometry window a learn_geometry request may ask for (s).
 MAX_GEOMETRY_DURATION = 60.0
