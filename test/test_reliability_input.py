@@ -756,7 +756,8 @@ def test_a_forged_owner_stops_the_controller_and_its_text_cannot_forge_log_lines
     commands = len(driver.commands)
     # The line the controller logs as it disables itself reaches the watch through /rosout, which
     # a loaded machine delivers late: wait for it, then judge what was logged.
-    assert ros.spin_until(lambda: watch.log_lines(controller, mark), 5.0), 'no log line'
+    assert ros.spin_until(lambda: watch.log_lines(controller, mark), 5.0), \
+        f'no /rosout line of the controller ({len(watch.logs)} lines from any node)'
     ros.spin_for(0.3)
     lines = watch.log_lines(controller, mark)
     longest = max((len(line) for line in lines), default=0)

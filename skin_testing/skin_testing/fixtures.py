@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+import gc
 import os
 import threading
 import time
@@ -40,7 +41,16 @@ class Ros(ContextNode):
     def make(self, cls: Callable[..., N], params: dict[str, Any] | None = None,
              **kwargs: Any) -> N:
         overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
-        return self.add(cls(context=self.context, parameter_overrides=overrides, **kwargs))
+        try:
+            node = cls(context=self.context, parameter_overrides=overrides, **kwargs)
+        except BaseException:
+            # A node refused in its constructor is half built: its rcl node, and with it the
+            # /rosout publisher rcl registers process-wide by logger name, lives on until the
+            # garbage collector frees it, and until then a later node of the same name logs
+            # nothing to /rosout. Free it now, not at some later collection.
+            gc.collect()
+            raise
+        return self.add(node)
 
     def close(self) -> None:
         for node in reversed(self.nodes):
