@@ -11,6 +11,7 @@ from skin_bag.replay import replay_estimator
 from skin_bag.replay.nodes import recorded_parameters
 from skin_ros.declarations.controller_parameters import ControllerParameters
 from skin_ros.declarations.learner_parameters import LearnerParameters
+from skin_ros.names import node_name
 from skin_ros.parameter_spec import defaults
 
 BAG = Path(__file__).resolve().parents[2] / 'bags' / 'dragon'
@@ -30,7 +31,7 @@ def session(loaded, monkeypatch):
 
 
 def node(session, name):
-    return next(n for n in session.parameters if n.endswith(f'/{name}'))
+    return next(n for n in session.parameters if n.endswith(node_name('', name)))
 
 
 def test_recorded_values_are_taken_and_the_nodes_other_parameters_left_out(session):

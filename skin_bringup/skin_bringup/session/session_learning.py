@@ -21,7 +21,7 @@ from skin_interfaces.msg import SegmentModel
 from skin_interfaces.srv import LearnGeometry
 from skin_model.units import PSI
 from skin_ros.diagnostics import NOT_READY_KEY, READY_KEY
-from skin_ros.names import SegmentNames
+from skin_ros.names import LEARN_GEOMETRY, SegmentNames
 
 #: Longest wait for a service answer, s (the nodes answer in milliseconds when alive).
 CALL_TIMEOUT = 10.0
@@ -44,8 +44,7 @@ def learn_geometry(ros: SessionClient, config: SessionConfig, display: Display,
                        f'service {client.srv_name}')
     futures = {s: c.call_async(request) for s, c in clients.items()}
     timeout = CALL_TIMEOUT + 2.0 * max(request.duration, 5.0)
-    ros.spin_until(lambda: all(f.done() for f in futures.values()), timeout,
-                   'learn_geometry')
+    ros.spin_until(lambda: all(f.done() for f in futures.values()), timeout, LEARN_GEOMETRY)
     end = ros.now()
     for segment, future in futures.items():
         response = future.result()
