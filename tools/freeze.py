@@ -8,9 +8,6 @@ HEADER = (
     '# Every Python dependency of the workspace, pinned (docs/design.md §7: ROS 2 Jazzy from PyPI'
     ' wheels, Python 3.11).\n# Regenerate after changing a top-level pin: make requirements'
 )
-#: Installed in the shared virtualenv by an older requirements.txt, needed by nothing now: the
-#: suite runs each test once (no pytest-rerunfailures, issue 22).
-NOT_NEEDED = {'pytest-rerunfailures'}
 
 
 def main() -> None:
@@ -20,8 +17,6 @@ def main() -> None:
         if (dist.read_text('INSTALLER') or '').strip() == 'pip':
             pins[dist.metadata['Name'].lower()] = dist.version
     pins.pop('pip', None)
-    for name in NOT_NEEDED:
-        pins.pop(name, None)
     print(HEADER)
     for name in sorted(pins):
         print(f'{name}=={pins[name]}')
