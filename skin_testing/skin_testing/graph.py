@@ -240,21 +240,6 @@ class Probe(ContextNode):
         os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
         super().__init__('test_probe', domain_id=domain_id)
 
-    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
-        """Spin until ``condition()`` holds; False when ``timeout`` s pass first."""
-        # Each call waits afresh and runs the first ready callback, as the harness's probe did up
-        # to 3970a1d, not ContextNode's one pass over every ready subscription: with that, the
-        # fresh-clone runs found the probe's 100 Hz records 11-15 s behind (the tip test, both
-        # runs; ff_fb 7 of 8 steps), and the suite before the change did not. A probe has no
-        # pending coroutine that a fresh wait would only resume.
-        deadline = time.monotonic() + timeout
-        while not condition():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                return False
-            self.executor.spin_once(timeout_sec=min(0.05, remaining))
-        return True
-
     def collect(self, msg_type: Any, topic: str, qos: Any = 10) -> list[Any]:
         """Subscribe and return the list that every message on ``topic`` is appended to."""
         received: list[Any] = []
