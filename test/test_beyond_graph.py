@@ -62,10 +62,12 @@ def adaptive(tmp_path_factory):
         generalized_start = smooth.start_reference()
         dragon_start = dragon.start_reference()
         probe.spin_for(DURATION + 0.5)  # the generalized run; Dragon Skin adapts meanwhile
+        smooth.wait_recorded(generalized_start + DURATION)
         assert smooth.enable('ff_generalized', 'seg0', on=False).success
         assert smooth.enable('ff_adaptive', 'seg0').success
         adaptive_start = smooth.start_reference()
         probe.spin_for(DURATION + 0.5)  # the adaptive run; Dragon Skin's second half minute
+        smooth.wait_recorded(adaptive_start + DURATION)
         half = DURATION / 2
         record = smooth.records['seg0']
         yield {
@@ -155,21 +157,24 @@ def segment_states(stack) -> str:
         for s, r in ((s, stack.records[s]) for s in stack.segments))
 
 
-def true_tip(stack, lengths=(0.1, 0.1)):
-    curvatures = [(stack.records[s].truth[-1].vector.x, stack.records[s].truth[-1].vector.y)
-                  for s in stack.segments]
-    return tip_position(curvatures, list(lengths))
+def true_tip(stack, when, lengths=(0.1, 0.1)):
+    """The true tip (m) as the plant had it at wall time ``when``, by the plant's own stamps."""
+    truths = [stack.truth_at(s, when) for s in stack.segments]
+    return tip_position([(m.vector.x, m.vector.y) for m in truths], list(lengths))
 
 
 def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
     graph, stack = tip_stack
     probe = graph.probe
     target_pub = probe.node.create_publisher(PointStamped, ARM.tip_target, 10)
-    distances = probe.collect(Float64, ARM.tip_distance, 100)
+    # (the tip node's stamp, distance m): the true tip is taken at the time the distance was
+    # sent, since the probe takes each stream late by its own amount on a loaded machine.
+    distances = probe.collect_stamped(Float64, ARM.tip_distance, 100, value=lambda m: m.data)
     figures = []
     previous = [np.array([0.0, 0.0, 0.2])]  # the straight stack's tip
 
-    def go(target, first=False):
+    def go(target, first=False) -> float:
+        """Send ``target``; return the tip node's stamp of the distance it settled at."""
         msg = PointStamped()
         msg.header.frame_id = ARM.base_frame
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
@@ -181,9 +186,9 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
         previous[0] = np.asarray(target)
         if jump > 5e-3:
             assert probe.spin_until(
-                lambda: any(d.data > jump / 2.0 for d in distances[mark:]), 10.0), \
+                lambda: any(d > jump / 2.0 for _, d in distances[mark:]), 10.0), \
                 f'the tip node never took the target {target}'
-            mark = next(i for i in range(mark, len(distances)) if distances[i].data > jump / 2)
+            mark = next(i for i in range(mark, len(distances)) if distances[i][1] > jump / 2)
         if first:  # the first target gives the controllers their first references
             assert probe.spin_until(lambda: all(stack.records[s].reference
                                                 for s in stack.segments), 10.0)
@@ -194,12 +199,13 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
         # Steady state: the estimated tip's distance to the target, averaged over a second, has
         # stopped moving.
         def steady() -> bool:
-            values = [d.data for d in distances[mark:]]
+            values = [d for _, d in distances[mark:]]
             return len(values) > 30 and abs(
                 np.mean(values[-10:]) - np.mean(values[-20:-10])) < 2e-4
 
         assert probe.spin_until(steady, 20.0), \
-            f'estimated tip never settled on {target}: {[d.data for d in distances[-3:]]}'
+            f'estimated tip never settled on {target}: {distances[-3:]}'
+        return distances[-1][0]
 
     # Each target from the straight stack: the fit nearest it shares the bend between the
     # segments (equal curvatures), each well outside the 0.49 1/m band in which a bend about an
@@ -210,10 +216,10 @@ def test_the_tip_node_drives_the_true_tip_to_reachable_targets(tip_stack):
                        ((-0.6, 0.6), (-0.6, 0.6))]:
         go(home)
         target = tip_position(curvatures, [0.1, 0.1])
-        go(target)
-        error = float(np.linalg.norm(true_tip(stack) - target))
+        settled = go(target)
+        error = float(np.linalg.norm(true_tip(stack, settled) - target))
         figures.append(f'target {np.round(target * 1e3, 1)} mm: true tip {error * 1e3:.2f} mm '
-                       f'away, estimated {distances[-1].data * 1e3:.2f} mm')
+                       f'away, estimated {distances[-1][1] * 1e3:.2f} mm')
         assert error <= 5e-3, f'{figures[-1]}; {segment_states(stack)}'
     print('\n'.join(figures))
 

@@ -38,6 +38,8 @@ def run_profile(graph, stacks, controller):
             assert response.success, response.message
     started = {stack.robot: stack.start_reference() for stack in stacks}
     graph.probe.spin_for(DURATION + 0.5)  # the run itself: its length is the profile's
+    for stack in stacks:
+        stack.wait_recorded(started[stack.robot] + DURATION)
     judged = {}
     for stack in stacks:
         stack.stop_reference()

@@ -16,6 +16,7 @@ its kill, taken by the probe after the restart, is not one the new driver applie
 
 from __future__ import annotations
 
+import bisect
 from itertools import pairwise
 import math
 import re
@@ -102,14 +103,15 @@ class Tracking:
         return next(p for p in reversed(self.graph.processes)
                     if p.name.startswith(wanted) and p.alive())
 
-    def error(self) -> float:
+    def error(self, end: int) -> float:
         """
-        Mean distance (1/m) of the last TRACKING_WINDOW estimates from the reference.
+        Mean distance (1/m) of the TRACKING_WINDOW estimates up to index ``end`` from the
+        reference.
 
         Infinite unless they are one unbroken stretch (TRACKING_GAP): after the estimator's
         restart, estimates from before its kill must not count.
         """
-        recent = self.record.curvature[-TRACKING_WINDOW:]
+        recent = self.record.curvature[max(end + 1 - TRACKING_WINDOW, 0):end + 1]
         stamps = [_seconds(c.header.stamp) for c in recent]
         if len(recent) < TRACKING_WINDOW or any(
                 b - a > TRACKING_GAP for a, b in pairwise(stamps)):
@@ -117,17 +119,45 @@ class Tracking:
         return sum(math.hypot(c.vector.x - REFERENCE[0], c.vector.y - REFERENCE[1])
                    for c in recent) / len(recent)
 
-    def tracking(self) -> bool:
-        return self.error() < TRACKING_TOLERANCE and bool(self.applied) and \
-            not _vented(self.applied[-1][1])
+    def wait_tracking(self, since: float, timeout: float) -> float:
+        """
+        Spin until the records show the segment tracking from ``since`` (wall s) on; return
+        the time from ``since`` to that (s).
 
-    def wait_tracking(self, timeout: float) -> float:
-        """Spin until the segment tracks; return how long it took (s)."""
-        start = time.monotonic()
-        assert self.probe.spin_until(self.tracking, timeout), (
-            f'not tracking {REFERENCE} within {timeout} s: error {self.error():.3f} 1/m, '
-            f'applied {self.applied[-1:]} (the newest {self.age():.2f} s old at the probe)')
-        return time.monotonic() - start
+        Tracking is reached at the estimator's stamp of the first estimate from ``since`` on
+        that ends a tracking window while the driver applied pressure (its newest pressure
+        stamped by then is not vented). By the senders' stamps, never by when the probe got to
+        the messages: the probe takes each stream late by its own amount on a loaded machine.
+        """
+        curvature, applied = self.record.curvature, self.applied
+        cursor = [bisect.bisect_left(curvature, since, key=lambda c: _seconds(c.header.stamp))]
+        found: list[float] = []
+
+        def tracking() -> bool:
+            while not found and cursor[0] < len(curvature):
+                index = cursor[0]
+                stamp = _seconds(curvature[index].header.stamp)
+                if stamp >= since and self.error(index) < TRACKING_TOLERANCE:
+                    if not applied or applied[-1][0] < stamp:
+                        return False  # the driver's pressures of that time are not in yet
+                    last = bisect.bisect_right(applied, stamp, key=lambda a: a[0]) - 1
+                    if last >= 0 and applied[last][0] >= since and \
+                            not _vented(applied[last][1]):
+                        found.append(stamp)
+                cursor[0] += 1
+            return bool(found)
+
+        assert self.probe.spin_until(tracking, timeout), (
+            f'not tracking {REFERENCE} within {timeout} s of the probe: error '
+            f'{self.error(len(curvature) - 1):.3f} 1/m, applied {applied[-1:]} (the newest '
+            f'{self.age():.2f} s old at the probe)')
+        return found[0] - since
+
+    def wait_applied(self, until: float, timeout: float = 30.0) -> None:
+        """Spin until the probe holds the driver's pressures stamped up to ``until`` (wall s)."""
+        assert self.probe.spin_until(lambda: bool(self.applied) and
+                                     self.applied[-1][0] >= until, timeout), \
+            f'no pressure/applied stamped after {until:.2f} (newest {self.age():.2f} s old)'
 
     def age(self) -> float:
         """How old the newest pressure the probe has taken is (s): how far behind it is."""
@@ -225,13 +255,12 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
     run, twin = start_stack(graph, tmp_path, backend)
     probe = graph.probe
     where = 'the sim' if backend == 'sim' else 'the serial twin'
-    run.enable(timeout=60.0)
-    run.wait_tracking(20.0)
+    run.wait_tracking(run.enable(timeout=60.0), 20.0)
 
     def resumed(role: str, since: float, last_safe: float, how: str,
                 interrupted: bool = True) -> None:
-        took = run.wait_tracking(RESUME_BOUND + 10.0)
-        probe.spin_for(1.0)  # a second of tracking after resumption, for its peak
+        took = run.wait_tracking(since, RESUME_BOUND + 10.0)
+        run.wait_applied(since + took + 1.0)  # a second of tracking after resumption: its peak
         peak = run.peak_since(since)
         reliability.row('process', f'{role} restarted after SIGKILL ({where}): peak pressure '
                         'above the last safe command', how, (peak - last_safe) / PSI, 'psi',
@@ -267,11 +296,16 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
                     'the controller found the curvature stale and vented (bound: '
                     'command_timeout + one period + 0.1 s scheduling allowance)', vented, 's',
                     COMMAND_TIMEOUT + PERIOD + SCHEDULING)
-    count = len(run.record.curvature)
     graph.restart(estimator)
-    assert probe.spin_until(lambda: len(run.record.curvature) > count, 30.0), \
+
+    def fresh() -> float | None:
+        """The restarted estimator's stamp of its first curvature."""
+        return next((_seconds(c.header.stamp) for c in run.record.curvature
+                     if _seconds(c.header.stamp) > killed), None)
+
+    assert probe.spin_until(lambda: fresh() is not None, 30.0), \
         'the restarted estimator publishes no curvature'
-    resumed('the estimator', time.time(), last_safe,
+    resumed('the estimator', fresh(), last_safe,
             'rest geometry measured again, the controller resumed by itself')
 
     # --- the learner and the reference: nothing commands through them while tracking (on
@@ -293,7 +327,9 @@ def test_each_node_killed_and_restarted_during_ff_fb_tracking(graph, tmp_path, r
                            f'killed; the controller said: {_stale(run.process("ff_fb"))}')
         # And tracking with the node still dead, within the bound a resumption has: at one
         # instant the error is the phase of the integral's hunt (TRACKING_TOLERANCE), not a fault.
-        run.wait_tracking(RESUME_BOUND)
+        took = run.wait_tracking(end, RESUME_BOUND + 10.0)
+        assert took <= RESUME_BOUND, \
+            f'tracking not reached within {RESUME_BOUND} s of the {role} kill: {took:.2f} s'
         peak = max(max(v) for v in held)
         reliability.row('process', f'SIGKILL the {role} during ff_fb tracking ({where})',
                         'tracking went on: the controller keeps its model and last reference',

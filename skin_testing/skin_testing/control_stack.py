@@ -199,6 +199,35 @@ class ControlStack:
     def stop_reference(self) -> Any:
         return self.call(self.stop_client, Trigger.Request())
 
+    # --- the probe's records, by the senders' stamps ----------------------------------------
+    def recorded_until(self, until: float) -> bool:
+        """Say whether every segment's estimate and truth reach the senders' time ``until``."""
+        return all(stream and _stamp(stream[-1]) >= until
+                   for record in self.records.values()
+                   for stream in (record.curvature, record.truth))
+
+    def wait_recorded(self, until: float, timeout: float = 30.0) -> None:
+        """
+        Spin until the records reach the senders' wall time ``until``.
+
+        A probe behind a loaded machine takes the 100 Hz streams seconds after they were sent
+        (their queues are RECORD_DEPTH deep so that it loses none): a run is judged once its
+        records hold all of it, not when the wall clock says it ended.
+        """
+        if not self.probe.spin_until(lambda: self.recorded_until(until), timeout):
+            newest = {s: [_stamp(stream[-1]) - until if stream else None
+                          for stream in (r.curvature, r.truth)]
+                      for s, r in self.records.items()}
+            raise AssertionError(f'{self.robot}: the records did not reach {until:.2f} within '
+                                 f'{timeout} s; newest estimate, truth minus it (s): {newest}')
+
+    def truth_at(self, segment: str, when: float, timeout: float = 30.0) -> Any:
+        """Return the first true curvature of ``segment`` stamped at ``when`` or later."""
+        truth = self.records[segment].truth
+        assert self.probe.spin_until(lambda: bool(truth) and _stamp(truth[-1]) >= when,
+                                     timeout), f'{segment}: no truth stamped after {when:.2f}'
+        return next(m for m in truth if _stamp(m) >= when)
+
 
 def judge(record: Record, start: float, end: float, truth: bool = False) -> metrics.ControlMetrics:
     """Metrics of one segment between wall times ``start`` and ``end`` (stamps are wall time)."""
