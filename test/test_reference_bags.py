@@ -19,7 +19,7 @@ from skin_bag.replay import (
     STIFFNESS_TOLERANCE,
 )
 from skin_bag.report import make_report, read_phases
-from skin_ros.names import SegmentNames
+from skin_ros.names import SegmentNames, SESSION_SIDECAR
 from skin_testing.workspace import REPO
 
 BAGS = sorted(p for p in (REPO / 'bags').iterdir() if (p / 'metadata.yaml').is_file())
@@ -75,7 +75,7 @@ def _close(measured, recorded, where):
 
 def test_report_reproduces_the_metrics_recorded_with_the_bag(session):
     directory = session.bag.path
-    sidecar = yaml.safe_load((directory / 'session.yaml').read_text())
+    sidecar = yaml.safe_load((directory / SESSION_SIDECAR).read_text())
     figures = make_report(session, read_phases(directory)).figures()
     recorded = sidecar['metrics']
     assert len(figures['tracking']) == len(recorded['tracking'])
@@ -122,16 +122,16 @@ def test_report_without_a_sidecar_infers_the_tracking_spans(tmp_path):
 
     bag = tmp_path / 'dragon'
     shutil.copytree(REPO / 'bags' / 'dragon', bag)
-    (bag / 'session.yaml').unlink()
+    (bag / SESSION_SIDECAR).unlink()
     assert read_phases(bag) is None
     session = Session.load(bag)
     (tracking,) = make_report(session, None).tracking
     # The span the controller published in: the recorded tracking phase, to within a period.
-    recorded = yaml.safe_load((REPO / 'bags' / 'dragon' / 'session.yaml').read_text())
+    recorded = yaml.safe_load((REPO / 'bags' / 'dragon' / SESSION_SIDECAR).read_text())
     (phase,) = [p for p in recorded['phases'] if p['kind'] == 'tracking']
     assert tracking.controller == DRAGON_CONTROLLER
     assert abs(tracking.start - phase['start']) < 0.2 and abs(tracking.end - phase['end']) < 0.2
-    (bag / 'session.yaml').write_text('phases:\n- {kind: tracking, segment: seg0}\n')
+    (bag / SESSION_SIDECAR).write_text('phases:\n- {kind: tracking, segment: seg0}\n')
     with pytest.raises(SessionError, match=r'session.yaml: phases must be a list of'):
         read_phases(bag)
 

@@ -51,6 +51,7 @@ from skin_ros.names import (
     RobotNames,
     SegmentNames,
     SENSORS_LENGTH,
+    SESSION_SIDECAR,
     status_name,
 )
 from skin_testing.control_stack import write_stack
@@ -199,7 +200,7 @@ def record_session(name: str, output: Path, seed: int, work: Path) -> dict[str, 
         'phases': [asdict(p) for p in phases],
         'metrics': {'tracking': tracking, 'learned': learned},
     }
-    (bag / 'session.yaml').write_text(yaml.safe_dump(sidecar, sort_keys=False))
+    (bag / SESSION_SIDECAR).write_text(yaml.safe_dump(sidecar, sort_keys=False))
     return sidecar
 
 

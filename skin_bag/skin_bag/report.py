@@ -29,8 +29,9 @@ from skin_model import metrics
 from skin_model.scheduling import NS_PER_S
 from skin_model.stiffness import ci95_half_width
 from skin_model.units import PSI
+from skin_ros import names
 
-SIDECAR = 'session.yaml'
+SIDECAR = names.SESSION_SIDECAR
 #: Controller outputs further apart than this (s) belong to different enabled spans.
 SPAN_GAP = 0.5
 

@@ -58,6 +58,10 @@ REFERENCE_SUBJECT = 'reference'
 TIP_SUBJECT = 'tip'
 STACK_SUBJECT = 'stack'
 
+# --- files a session leaves beside its bag's own (docs/design.md §3) --------------------------
+#: The session's phases and outcome; the bag report takes its tracking spans from it.
+SESSION_SIDECAR = 'session.yaml'
+
 # --- global names ------------------------------------------------------------------------------
 CLOCK = '/clock'
 DIAGNOSTICS = '/diagnostics'

@@ -15,10 +15,11 @@ from skin_bringup.processes import executable_path
 from skin_bringup.session.session_display import Display
 from skin_bringup.session_config import SessionConfig
 from skin_bringup.summary import SessionSummary, TrackingFigures
+from skin_ros import names
 
 #: Longest a report may take, s (a few seconds for the demo's bag).
 REPORT_TIMEOUT = 300.0
-SIDECAR = 'session.yaml'
+SIDECAR = names.SESSION_SIDECAR
 
 
 @dataclass(frozen=True)
