@@ -20,7 +20,7 @@ setup: $(VENV)/.stamp install/.stamp chromium
 chromium:
 	@test -x /usr/bin/chromium || { command -v apt-get > /dev/null && [ "$$(id -u)" = 0 ] && \
 	    timeout 900 apt-get update -qq && DEBIAN_FRONTEND=noninteractive timeout 900 \
-	    apt-get install -y -qq chromium; } || \
+	    apt-get install -y -qq --no-install-recommends chromium; } || \
 	    echo 'chromium not installed (needs root and apt): the browser test will skip'
 
 $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py
