@@ -20,6 +20,7 @@ SEG = ROBOT.segment('seg0')
 COMMANDER = """
 import sys
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Float64MultiArray
 from skin_ros.names import SegmentNames
 rclpy.init()
@@ -30,7 +31,7 @@ node.create_timer(0.1, lambda: pub.publish(Float64MultiArray(data=values)))
 print('commanding', flush=True)
 try:
     rclpy.spin(node)
-except KeyboardInterrupt:
+except (KeyboardInterrupt, ExternalShutdownException):
     pass  # the graph's close: a test that failed before the kill leaves it running
 """
 

@@ -94,6 +94,7 @@ def test_declared_package_dependencies_exist(package):
 SOCKET_SCRIPT = """
 import sys, time
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import String
 rclpy.init()
 node = rclpy.create_node('loopback_talker')
@@ -102,8 +103,8 @@ node.create_timer(0.05, lambda: pub.publish(String(data='hello')))
 print('up', flush=True)
 try:
     rclpy.spin(node)
-except KeyboardInterrupt:
-    pass
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass  # SIGINT lands in Python or in rclpy's handler, which shuts the context down
 finally:
     node.destroy_node()
     rclpy.try_shutdown()
