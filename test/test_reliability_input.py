@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -39,7 +40,7 @@ from skin_interfaces.msg import SegmentGeometry, SegmentModel
 from skin_interfaces.srv import ClaimActuation, LearnGeometry
 from skin_model import defaults
 from skin_model.config import load_experiment
-from skin_ros.arrays import array_message
+from skin_ros.arrays import array_message, nanoseconds_of
 from skin_ros.diagnostics import DiagnosticsPublisher
 from skin_ros.messages import curvature_message
 from skin_ros.names import (
@@ -190,14 +191,19 @@ class Watch:
     def report(self, node) -> str:
         """Publish the node's diagnostics now and return its statuses' text as received."""
         publisher = next(v for v in vars(node).values() if isinstance(v, DiagnosticsPublisher))
-        mark = len(self.diagnostics)
+        # By stamp, not by arrival: an array the node's own timer published just before this
+        # call can arrive after it, and it says nothing of the refusal just counted.
+        since = nanoseconds_of(node.get_clock().now().to_msg())
         publisher.publish()
         prefix = f'{node.get_name()}: '
-        assert self.ros.spin_until(lambda: any(
-            s.name.startswith(prefix) for a in self.diagnostics[mark:] for s in a.status), 5.0)
+
+        def ours():
+            return [s for a in self.diagnostics if nanoseconds_of(a.header.stamp) >= since
+                    for s in a.status if s.name.startswith(prefix)]
+
+        assert self.ros.spin_until(ours, 5.0)
         return ' | '.join(f'{s.message} {[(kv.key, kv.value) for kv in s.values]}'
-                          for a in self.diagnostics[mark:] for s in a.status
-                          if s.name.startswith(prefix))
+                          for s in ours())
 
 
 def fuzz_topic(ros, watch, node, topic, qos, make_bad, source, cases=CASES, *,
@@ -753,7 +759,8 @@ def test_a_forged_owner_stops_the_controller_and_its_text_cannot_forge_log_lines
     mark = len(watch.logs)
     driver.give_to('/x' + 'y' * 100_000 + '\n[FATAL] [controller]: forged line')
     assert ros.spin_until(lambda: not controller.enabled, 3.0)
-    commands = len(driver.commands)
+    # By the controller's stamps: a command it sent before it let go may arrive after this.
+    disabled = time.time()
     # The line the controller logs as it disables itself reaches the watch through /rosout, which
     # a loaded machine delivers late: wait for it, then judge what was logged.
     assert ros.spin_until(lambda: watch.log_lines(controller, mark), 5.0), \
@@ -766,4 +773,5 @@ def test_a_forged_owner_stops_the_controller_and_its_text_cannot_forge_log_lines
                     'the controller stops commanding at once; its log line escaped and bounded',
                     float(longest), 'characters', 400.0,
                     ok=longest <= 400 and not any('\n' in line for line in lines)
-                    and len(driver.commands) == commands and controller.failure is None)
+                    and not any(t > disabled for t in driver.sent)
+                    and controller.failure is None)

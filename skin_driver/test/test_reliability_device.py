@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger
 from skin_driver.driver import Driver
 from skin_driver.safety import TRACKING_TIME
 from skin_model import defaults
+from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import Level, level_of, status_values
 from skin_ros.names import DIAGNOSTICS, RobotNames, status_name
 from skin_sim.faults import DeviceSilent, RegulatorLeak, RegulatorStuck, SensorStuck
@@ -80,13 +81,20 @@ class Rig:
         return [s for s, at in zip(samples, stamps, strict=True) if at > since][1:]
 
     def status(self, subject):
+        """Publish the driver's diagnostics now; return the subject's status from that array."""
+        # By stamp, not by arrival: an array the driver's timer published just before can
+        # arrive after this call and tell of the state before it.
+        since = nanoseconds_of(self.driver.get_clock().now().to_msg())
         self.driver.diagnostics.publish()
         name = status_name('driver', ROBOT.label(subject))
-        mark = len(self.diagnostics)
-        self.ros.spin_until(lambda: any(s.name == name for a in self.diagnostics[mark:]
-                                        for s in a.status), 3.0)
-        return next((s for a in reversed(self.diagnostics) for s in a.status
-                     if s.name == name), None)
+
+        def ours():
+            return [s for a in self.diagnostics if nanoseconds_of(a.header.stamp) >= since
+                    for s in a.status if s.name == name]
+
+        self.ros.spin_until(ours, 3.0)
+        found = ours()
+        return found[-1] if found else None
 
     def reset(self):
         client = self.ros.helper.create_client(Trigger, ROBOT.reset)

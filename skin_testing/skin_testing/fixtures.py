@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 import gc
 import os
 import threading
@@ -121,18 +121,23 @@ class StandInDriver:
         self.holder = ''
         self.claims: list[tuple[str, bool]] = []
         self.commands: list[tuple[float, list[float]]] = []  # (monotonic s, Pa)
+        #: When the commander published each command (DDS source timestamp, wall s): a command
+        #: sent before some event may arrive after it on a loaded machine.
+        self.sent: list[float] = []
         self.command = [0.0] * 4  # the latest, Pa
         self._owner_pub = node.create_publisher(String, segment.owner, OWNER_QOS)
         if claims:  # False: a driver that does not arbitrate (its claim service is absent)
             node.create_service(ClaimActuation, segment.claim, self._on_claim)
+        # rclpy's annotation leaves out the (message, info) callback it also takes.
         node.create_subscription(Float64MultiArray, segment.pressure_command,
-                                 self._on_command, 100)
+                                 self._on_command, 100)  # type: ignore[arg-type]
         self.heartbeat = Heartbeat(self._owner_pub)  # the driver's sign of life
         self.give_to('')
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, msg: Float64MultiArray, info: Mapping[str, int]) -> None:
         self.command = list(msg.data)
         self.commands.append((time.monotonic(), list(msg.data)))
+        self.sent.append(info['source_timestamp'] * 1e-9)
 
     def give_to(self, holder: str) -> None:
         """Grant the actuators to ``holder`` ('' takes them back): vent, publish the owner."""
