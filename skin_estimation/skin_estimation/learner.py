@@ -112,7 +112,9 @@ class Learner(SkinNode):
             # which a mutually exclusive group would block.
             callback_group=ReentrantCallbackGroup(),
         )
-        self._check_timer = self.create_timer(1.0 / values.check_rate, self._on_check)
+        # Runs only while a goal runs: an idle learner has nothing to check.
+        self._check_timer = self.create_timer(1.0 / values.check_rate, self._on_check,
+                                              autostart=False)
         self._diagnostics = DiagnosticsPublisher(self, self._statuses)
 
         #: The streams as last heard, on the ROS clock: goals need them fresh.
@@ -329,6 +331,7 @@ class Learner(SkinNode):
             )
             goal = _Goal(goal_handle, sequence, Future())
             self._goal = goal
+            self._check_timer.reset()
             self.get_logger().info(
                 f'learn_stiffness: {len(steps)} steps, settle timeout {timeout:g} s')
             now = self._now()
@@ -363,6 +366,7 @@ class Learner(SkinNode):
             # shutdown() has vented and released already.
             if not self._closing:
                 self.actuation.release()
+                self._check_timer.cancel()
             self._goal = None
             self._busy = False
 

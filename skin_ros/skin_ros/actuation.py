@@ -87,7 +87,9 @@ class ActuationClient:
             event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness),
         )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        node.create_timer(feed_period / 2.0, self._feed, clock=self._steady)
+        # Runs only while holding: an idle node is not woken 20 times a second for nothing.
+        self._feed_timer = node.create_timer(feed_period / 2.0, self._feed, clock=self._steady,
+                                             autostart=False)
         #: The owner the driver last published ('' = nobody).
         self.owner = ''
         self._holding = False
@@ -132,7 +134,7 @@ class ActuationClient:
                 self.owner,
             )
         if response.success:
-            self._holding = True
+            self._hold(True)
             self._confirmed = self.owner == self.me
             self._command = None
         self.owner = response.owner
@@ -143,7 +145,7 @@ class ActuationClient:
         if not self._holding:
             return
         self._publish(VENTED)
-        self._holding = False
+        self._hold(False)
         self._confirmed = False
         self._command = None
         self._send_release()
@@ -158,7 +160,7 @@ class ActuationClient:
         if not self._holding:
             return True
         self._publish(VENTED)
-        self._holding = False
+        self._hold(False)
         self._confirmed = False
         self._command = None
         future = self._send_release()
@@ -207,6 +209,13 @@ class ActuationClient:
         self._sent_at = time.monotonic()
         self.commands_sent += 1
 
+    def _hold(self, holding: bool) -> None:
+        self._holding = holding
+        if holding:
+            self._feed_timer.reset()
+        else:
+            self._feed_timer.cancel()
+
     def _feed(self) -> None:
         """Keep the driver's watchdog fed with the last command while holding the segment."""
         if self._holding and self._command is not None:
@@ -238,7 +247,7 @@ class ActuationClient:
                        f'(no sign of life on {OWNER} for {OWNER_LEASE:g} s)')
 
     def _lose(self, reason: str) -> None:
-        self._holding = False
+        self._hold(False)
         self._confirmed = False
         self._command = None
         if self._on_lost is not None:
