@@ -30,18 +30,23 @@ $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py
 	@touch $(VENV)/COLCON_IGNORE
 	@touch $@
 
-# flock: engineers sharing a checkout never run two colcon builds into install/ at once.
+# flock: engineers sharing a checkout never run two colcon builds into install/ at once. Then
+# byte-compiled: setuptools skips it under PYTHONDONTWRITEBYTECODE, and every node process the
+# tests start would compile the stack's modules again at import.
 install/.stamp: $(VENV)/.stamp $(PACKAGE_FILES) Makefile
 	$(ENV) flock .build.lock colcon --log-base log build --base-paths $(PACKAGES) \
 	    --event-handlers console_direct- console_cohesion- status- summary+ \
 	    --cmake-args -DBUILD_TESTING=OFF -Wno-dev
+	$(VENV)/bin/python -m compileall -q install > /dev/null
 	@touch $@
 
+# Straight from the venv, not through tools/env.sh: they need no install space, and they may run
+# while colcon writes it (make test).
 lint: $(VENV)/.stamp
-	$(ENV) ruff check .
+	$(VENV)/bin/ruff check .
 
 typecheck: $(VENV)/.stamp
-	$(ENV) mypy
+	$(VENV)/bin/mypy
 
 # The browser test runs alone, after the rest: Chromium renders the viewer's WebGL in software,
 # whose start-up needs tens of CPU seconds; beside the graph tests of the other worker it took
@@ -50,7 +55,11 @@ unit: setup
 	$(ENV) pytest -m 'not soak and not browser' $(PYTEST_ARGS)
 	$(ENV) pytest -n 0 -m browser $(PYTEST_ARGS)
 
-test: setup lint typecheck unit
+# Set-up, lint and type check two at a time: pip's unpacking beside apt's, mypy beside colcon's
+# build (about 30 s of a fresh machine's set-up); then the tests, which use both cores alone.
+test:
+	$(MAKE) -j2 --output-sync=target setup lint typecheck
+	$(MAKE) unit
 
 bench: setup
 	$(ENV) python bench/run.py
