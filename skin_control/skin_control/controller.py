@@ -229,6 +229,9 @@ class Controller(SkinNode):
             return f'curvature is stale ({self._curvature_age():.2f} s old)'
         if self.reference is None:
             return f'no {CURVATURE_REFERENCE} yet'
+        if not self.actuation.driver_serves():
+            # A controller enabled the moment it starts has not discovered the driver yet.
+            return f'no driver serves {self.actuation.claim_service} yet: is the driver running?'
         return ''
 
     def _curvature_age(self) -> float:

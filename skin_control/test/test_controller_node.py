@@ -14,6 +14,7 @@ from std_srvs.srv import SetBool
 
 from skin_control.controller import Controller
 from skin_interfaces.msg import SegmentModel
+from skin_interfaces.srv import ClaimActuation
 from skin_model import defaults
 from skin_model.control import feedforward_pressures
 from skin_model.segment_model import Geometry, Model, Stiffness, StiffnessSource
@@ -44,10 +45,10 @@ MAX = defaults.MAX_PRESSURE
 class Segment:
     """Estimator and learner stand-ins: curvature, references and the latched model."""
 
-    def __init__(self, ros):
+    def __init__(self, ros, claims=True):
         node = ros.helper
         self.ros = ros
-        self.driver = StandInDriver(ros)
+        self.driver = StandInDriver(ros, claims=claims)
         self.curvature_pub = node.create_publisher(Vector3Stamped, SEG.curvature, 10)
         self.reference_pub = node.create_publisher(Vector3Stamped, SEG.curvature_reference,
                                                    10)
@@ -101,8 +102,8 @@ def model(stiffness, source=StiffnessSource.CONFIGURED, radius=R, length=L):
                                Stiffness(stiffness, source=source)), Time(), SEG.frame)
 
 
-def start(ros, **params):
-    segment = Segment(ros)
+def start(ros, claims=True, **params):
+    segment = Segment(ros, claims)
     controller = ros.make(Controller, params, namespace=SEG.namespace)
     return segment, controller
 
@@ -136,6 +137,31 @@ def test_enable_is_refused_with_a_reason_until_everything_is_there(ros):
     response = segment.enable()
     assert response.success, response.message
     assert segment.driver.claims == [(SEG.node(CONTROLLER), True)] * 2
+
+
+def test_enable_waits_until_the_driver_is_discovered(ros):
+    """
+    Regression: a controller enabled the moment it started answered "no driver serves ...: is the
+    driver running?" while the driver ran, and said it was ready: finding the driver's claim
+    service takes discovery a moment. Not found yet is a readiness condition, asked again.
+    """
+    segment, controller = start(ros, claims=False, mode='ff')
+    ready(ros, segment, controller)
+    response = segment.enable()
+    assert not response.success
+    assert response.message == (f'not enabled: no driver serves {SEG.claim} yet: '
+                                'is the driver running?')
+    mark = len(segment.diagnostics)
+    assert ros.spin_until(lambda: len(segment.diagnostics) > mark and segment.status(), 3.0)
+    values = status_values(segment.status())
+    assert values['ready'] == 'false'
+    assert values['not_ready'] == f'no driver serves {SEG.claim} yet: is the driver running?'
+    assert segment.driver.commands == []
+    # The driver's claim service appears: the next enable is granted.
+    ros.helper.create_service(ClaimActuation, SEG.claim, segment.driver._on_claim)
+    assert ros.spin_until(controller.actuation.driver_serves, 5.0)
+    response = segment.enable()
+    assert response.success, response.message
 
 
 def test_feedforward_commands_the_model_and_outputs_are_published(ros):

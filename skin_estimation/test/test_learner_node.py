@@ -234,13 +234,16 @@ def test_a_goal_is_refused_when_the_driver_refuses_the_claim(ros):
 
 
 def test_a_goal_is_refused_without_a_driver_to_grant_the_actuators(ros):
+    # Also the learner that has not found the driver's claim service yet (a goal sent the moment
+    # it started): it says so on /diagnostics, refuses without claiming, and is asked again.
     node = ros.make(Learner, FAST)
     segment = StaticSegment(ros, claims=False)
+    reason = f'no driver serves {SEG.claim} yet: is the driver running?'
+    values = segment.wait_status(lambda v: v['not_ready'] == reason)
+    assert values['ready'] == 'false'
     assert not segment.send_goal().accepted
-    assert node._last_rejection == (
-        f'the driver did not grant the actuators: no driver serves {SEG.claim}: '
-        'is the driver running?')
-    assert segment.commands == []
+    assert node._last_rejection == reason
+    assert segment.claims == [] and segment.commands == []
 
 
 def test_a_short_sequence_learns_and_publishes_the_model(ros):

@@ -109,6 +109,10 @@ class ActuationClient:
         """What this node commands now (None when it does not hold the segment)."""
         return self._command
 
+    def driver_serves(self) -> bool:
+        """Say whether this node has found the driver's claim service (discovery takes time)."""
+        return bool(self._claim_client.service_is_ready())
+
     def held_by_other(self) -> bool:
         return self.owner not in ('', self.me)
 
@@ -117,7 +121,7 @@ class ActuationClient:
         """Ask the driver for the actuators; await this from a coroutine callback."""
         if self._holding:
             return ClaimResult(True, 'already held', self.me)
-        if not self._claim_client.service_is_ready():
+        if not self.driver_serves():
             return ClaimResult(
                 False, f'no driver serves {self.claim_service}: is the driver running?',
                 self.owner,
