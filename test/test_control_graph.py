@@ -2,12 +2,12 @@
 Graph tests of curvature control on the sim backend: the 2019 §V-B and §V-C findings as orderings.
 
 One graph serves the module. First a Dragon Skin 10 Slow and a Smooth-Sil 935 segment, each with
-its driver, estimator, learner, four controllers (generalized ff, learned ff, fb, ff_fb) and a
-reference node: both learn their stiffness, then each controller in turn tracks the same
-staircase on both at once. Then the two-segment stack of 2019 §V-C learns base first, then top,
-and both its ff_fb controllers track together. Figures are skin_model.metrics on the estimated
-curvature, as the paper measured with its sensors; the steady-state bound is on the simulator's
-ground truth. Every figure is printed (pytest -s).
+its driver, estimator, learner and a reference node: both learn their stiffness, then each of
+four controllers (generalized ff, learned ff, fb, ff_fb) in turn is started, tracks the same
+staircase on both at once, and is stopped. Then the two-segment stack of 2019 §V-C learns base
+first, then top, and both its ff_fb controllers, started then, track together. Figures are
+skin_model.metrics on the estimated curvature, as the paper measured with its sensors; the
+steady-state bound is on the simulator's ground truth. Every figure is printed (pytest -s).
 """
 
 from __future__ import annotations
@@ -33,7 +33,12 @@ STACK_SCALE = 0.75
 
 
 def run_profile(graph, stacks, controller):
-    """Enable ``controller`` on every segment, run the staircase once, judge every segment."""
+    """Start and enable ``controller`` on every segment, run the staircase once, judge each."""
+    for stack in stacks:
+        if controller not in stack.controllers:
+            # Started for its run only: three idle controllers per segment beside it would
+            # take every curvature sample for nothing, on the two cores the plants run on.
+            stack.start_controller(controller, CONTROLLERS[controller])
     for stack in stacks:
         for segment in stack.segments:
             response = stack.enable(controller, segment)
@@ -51,6 +56,7 @@ def run_profile(graph, stacks, controller):
             record = stack.records[segment]
             judged[(stack.robot, segment)] = (judge(record, start, start + DURATION),
                                               judge(record, start, start + DURATION, truth=True))
+        stack.stop_controller(controller)
     return judged
 
 
@@ -62,7 +68,8 @@ def runs(tmp_path_factory):
         stacks = []
         for robot, material in PRESETS.items():
             config = write_stack(directory, robot, [{'name': 'seg0', 'material': material}])
-            stacks.append(ControlStack(graph, config, robot, ['seg0'], reference=STAIRCASE))
+            stacks.append(ControlStack(graph, config, robot, ['seg0'], reference=STAIRCASE,
+                                       controllers={}))
         # Both learn at once: each has its own plant.
         futures = {stack.robot: stack.begin_learning('seg0') for stack in stacks}
         assert graph.probe.spin_until(lambda: all(f.done() for f in futures.values()), 90.0)
@@ -81,8 +88,7 @@ def runs(tmp_path_factory):
             {'name': 'seg0', 'material': 'smooth_sil_935'},
             {'name': 'seg1', 'material': 'dragon_skin_10_slow'}])
         stack = ControlStack(graph, config, 'stack', ['seg0', 'seg1'],
-                             reference={**STAIRCASE, 'scales': [STACK_SCALE]},
-                             controllers={'ff_fb': CONTROLLERS['ff_fb']})
+                             reference={**STAIRCASE, 'scales': [STACK_SCALE]}, controllers={})
         for segment in ('seg0', 'seg1'):  # base first, then top
             result = stack.learn(segment)
             assert result.success, result.message

@@ -32,7 +32,7 @@ from skin_ros.arrays import nanoseconds_of
 from skin_ros.diagnostics import READY_KEY, status_values
 from skin_ros.names import CONTROLLER_ENABLE, DIAGNOSTICS, RobotNames, SegmentNames, status_name
 from skin_testing.estimation_stack import latched_qos
-from skin_testing.graph import Graph
+from skin_testing.graph import Graph, NodeProcess
 
 #: Controllers per segment: (node name, parameters). ``ff_generalized`` is 2019 §V-B's
 #: generalized model (60 kN mm^2), ``ff`` the learned one.
@@ -93,21 +93,22 @@ class ControlStack:
                                   params={'config': str(config), 'backend': 'sim', 'seed': seed,
                                           **(driver or {})},
                                   namespace=RobotNames(robot).namespace)
-        self.controllers = list(controllers)
+        self.config = config
         for segment in segments:
             ns = SegmentNames(robot, segment).namespace
             graph.start('skin_estimation', 'estimator', name=f'{robot}_{segment}_estimator',
                         params={'config': str(config)}, namespace=ns)
             graph.start('skin_estimation', 'learner', name=f'{robot}_{segment}_learner',
                         params={'config': str(config)}, namespace=ns)
-            for name, params in controllers.items():
-                graph.start('skin_control', 'controller', '--ros-args', '-r', f'__node:={name}',
-                            name=f'{robot}_{segment}_{name}',
-                            params={'config': str(config), **params}, namespace=ns)
+        #: The controllers running now, by name: each one's process per segment.
+        self.controllers: dict[str, list[NodeProcess]] = {}
+        for name, params in controllers.items():
+            self.start_controller(name, params)
         if reference is not None:  # None: another node (the tip node) gives the references
             graph.start('skin_control', 'reference', name=f'{robot}_reference',
                         params={'config': str(config), **reference})
-        self.processes = graph.processes[first:]
+        self.processes = [p for p in graph.processes[first:]
+                          if not any(p in started for started in self.controllers.values())]
         self.diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
         self.records = {s: Record([], [], [], []) for s in segments}
         self.models: dict[str, list[Any]] = {}
@@ -129,11 +130,24 @@ class ControlStack:
         self.start_client = probe.node.create_client(Trigger, RobotNames(robot).reference_start)
         self.stop_client = probe.node.create_client(Trigger, RobotNames(robot).reference_stop)
 
+    def start_controller(self, name: str, params: dict[str, Any]) -> None:
+        """Start a controller node called ``name`` with ``params`` on every segment."""
+        self.controllers[name] = [
+            self.graph.start('skin_control', 'controller', '--ros-args', '-r', f'__node:={name}',
+                             name=f'{self.robot}_{segment}_{name}',
+                             params={'config': str(self.config), **params},
+                             namespace=SegmentNames(self.robot, segment).namespace)
+            for segment in self.segments]
+
+    def stop_controller(self, name: str) -> None:
+        """Stop controller ``name`` on every segment (SIGINT; each must exit 0)."""
+        _stop_all(self.controllers.pop(name))
+
     def stop(self) -> None:
         """Stop every process of this stack (SIGINT; each must exit 0)."""
-        for process in reversed(self.processes):
-            code = process.stop()
-            assert code == 0, f'{process.name} exited with {code}: {process.stderr()}'
+        for name in list(self.controllers):
+            self.stop_controller(name)
+        _stop_all(self.processes)
 
     # --- learning -------------------------------------------------------------------------
     def status(self, node: str, segment: str) -> Any:
@@ -227,6 +241,12 @@ class ControlStack:
         assert self.probe.spin_until(lambda: bool(truth) and _stamp(truth[-1]) >= when,
                                      timeout), f'{segment}: no truth stamped after {when:.2f}'
         return next(m for m in truth if _stamp(m) >= when)
+
+
+def _stop_all(processes: list[NodeProcess]) -> None:
+    for process in reversed(processes):
+        code = process.stop()
+        assert code == 0, f'{process.name} exited with {code}: {process.stderr()}'
 
 
 def judge(record: Record, start: float, end: float, truth: bool = False) -> metrics.ControlMetrics:
