@@ -23,9 +23,12 @@ chromium:
 	    apt-get install -y -qq --no-install-recommends chromium; } || \
 	    echo 'chromium not installed (needs root and apt): the browser test will skip'
 
+# pip byte-compiles on one core; compileall -j 0 on all of them (50 s instead of 64 s here).
 $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py
 	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check --no-compile \
+	    -r requirements.txt
+	$(VENV)/bin/python -m compileall -q -j 0 $(VENV)/lib > /dev/null
 	$(VENV)/bin/python tools/fix_cmake_paths.py
 	@touch $(VENV)/COLCON_IGNORE
 	@touch $@
@@ -37,7 +40,7 @@ install/.stamp: $(VENV)/.stamp $(PACKAGE_FILES) Makefile
 	$(ENV) flock .build.lock colcon --log-base log build --base-paths $(PACKAGES) \
 	    --event-handlers console_direct- console_cohesion- status- summary+ \
 	    --cmake-args -DBUILD_TESTING=OFF -Wno-dev
-	$(VENV)/bin/python -m compileall -q install > /dev/null
+	$(VENV)/bin/python -m compileall -q -j 0 install > /dev/null
 	@touch $@
 
 # Straight from the venv, not through tools/env.sh: they need no install space, and they may run
