@@ -53,6 +53,7 @@ from skin_ros.diagnostics import (
     Status,
     subject_name,
 )
+from skin_ros.gate import Gate, take_queued
 from skin_ros.messages import curvature_values, geometry_of, model_message
 from skin_ros.names import (
     CURVATURE,
@@ -89,11 +90,17 @@ class Learner(SkinNode):
         self.actuation = ActuationClient(self, self.segment, on_lost=self._on_lost)
         self.model_pub = self.create_publisher(SegmentModel, topic(MODEL), LATCHED_QOS)
         self.curvature_topic = self.resolve_topic_name(topic(CURVATURE))
-        self.create_subscription(Vector3Stamped, topic(CURVATURE), self._on_curvature,
-                                 STREAM_QOS)
+        # The two 100 Hz streams wake the node only while a goal needs them (the gate is open
+        # from the grant to the goal's end); idle, their newest samples are taken when the
+        # readiness is asked for, and an idle learner costs next to nothing.
+        self._streams = Gate()
+        self._curvature_subscription = self.create_subscription(
+            Vector3Stamped, topic(CURVATURE), self._on_curvature, STREAM_QOS,
+            callback_group=self._streams)
         # rclpy's annotation omits the (message, info) callback it supports.
-        self.create_subscription(Float64MultiArray, topic(PRESSURE_MEASURED),
-                                 self._on_pressure, STREAM_QOS)  # type: ignore[arg-type]
+        self._pressure_subscription = self.create_subscription(
+            Float64MultiArray, topic(PRESSURE_MEASURED), self._on_pressure,  # type: ignore[arg-type]
+            STREAM_QOS, callback_group=self._streams)
         #: Samples are timed by the stream they came in, not by when they are handled: a
         #: learner that falls behind judges settling on the same times, and so does a replay.
         self.sample_time = SampleTime(self)
@@ -172,6 +179,15 @@ class Learner(SkinNode):
         self.readings.note_pressures(now, values)
         if self._goal is not None:
             self._handle(self._goal.sequence.pressures(now, values))
+
+    def _take_streams(self) -> None:
+        """Hand the samples queued while the gate was closed to their callbacks now."""
+        if self._streams.is_open:
+            return  # the executor takes them as they come
+        for msg, _ in take_queued(self._curvature_subscription):
+            self._on_curvature(msg)
+        for msg, info in take_queued(self._pressure_subscription):
+            self._on_pressure(msg, info)
 
     def _on_check(self) -> None:
         if self._goal is not None:
@@ -296,6 +312,7 @@ class Learner(SkinNode):
             settle_timeout(goal.settle_timeout, self.params.values.settle_timeout)
         except GoalError as error:
             return self._reject(str(error))
+        self._take_streams()
         blocked = self._blocked()
         if blocked:
             return self._reject(blocked)
@@ -309,6 +326,7 @@ class Learner(SkinNode):
             return self._reject(f'the driver did not grant the actuators: '
                                 f'{printable(claim.message)}')
         self._last_rejection = ''
+        self._streams.is_open = True  # until the goal ends (_execute)
         return GoalResponse.ACCEPT
 
     def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
@@ -371,6 +389,7 @@ class Learner(SkinNode):
             if not self._closing:
                 self.actuation.release()
                 self._check_timer.cancel()
+            self._streams.is_open = False
             self._goal = None
             self._busy = False
 
@@ -378,6 +397,7 @@ class Learner(SkinNode):
     def _statuses(self) -> list[Status]:
         label = self.segment.label
         status = Status(subject_name(self, label), label)
+        self._take_streams()
         blocked = self._blocked()
         if not blocked and self.actuation.held_by_other():
             blocked = f'the actuators are held by {self.actuation.owner} ({OWNER})'

@@ -406,6 +406,21 @@ def test_readiness_on_diagnostics(ros):
     assert values['ready'] == 'false'
 
 
+def test_the_streams_wake_the_learner_only_while_a_goal_runs(ros):
+    # Idle, curvature and pressures are taken when the readiness is asked for (skin_ros.gate):
+    # ready all the same; from the grant to the goal's end every sample wakes the node.
+    node = ros.make(Learner, FAST)
+    segment = StaticSegment(ros)
+    values = segment.wait_status(lambda v: parse_bool(v['ready']))
+    assert values['not_ready'] == '' and not node._streams.is_open
+    handle = segment.send_goal(actuators=[1], pressures=[20.0 * PSI])
+    assert handle.accepted and node._streams.is_open
+    assert segment.result(handle).status == GoalStatus.STATUS_SUCCEEDED
+    assert ros.spin_until(lambda: not node._streams.is_open, 3.0)
+    values = segment.wait_status(lambda v: v['stiffness_source'] == 'learned')
+    assert values['ready'] == 'true'
+
+
 def test_timeouts_run_on_the_ros_clock(ros):
     # use_sim_time: /clock runs at half the wall rate. A step whose curvature the estimator
     # withholds times out after settle_timeout s of sim time, i.e. 2 s of wall time.

@@ -11,6 +11,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from skin_ros.gate import take_queued
 from skin_ros.names import CLOCK
 
 #: Deep and reliable, unlike rclpy's own /clock subscription (best effort, depth 1).
@@ -67,13 +68,9 @@ class SampleTime:
         subscription = self._subscription
         if subscription is None:
             return
-        while True:
-            # What the executor would hand _on_clock later, taken now: the same rclpy call.
-            with subscription.handle:
-                taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
-            if taken is None:
-                return
-            self._on_clock(taken[0], taken[1])
+        # What the executor would hand _on_clock later, taken now.
+        for msg, info in take_queued(subscription):
+            self._on_clock(msg, info)
 
     def of(self, info: Mapping[str, int]) -> Time | None:
         """
