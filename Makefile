@@ -11,7 +11,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit bench clean requirements chromium demo paper soak reliability
+.PHONY: setup test lint typecheck unit campaign bench clean requirements chromium demo paper soak reliability
 
 setup: $(VENV)/.stamp install/.stamp chromium
 
@@ -55,7 +55,7 @@ typecheck: $(VENV)/.stamp
 # whose start-up needs tens of CPU seconds; beside the graph tests of the other worker it took
 # over 150 s (and slowed their real-time plants), alone 17-65 s.
 unit: setup
-	$(ENV) pytest -m 'not soak and not browser' $(PYTEST_ARGS)
+	$(ENV) pytest -m 'not soak and not browser and not campaign' $(PYTEST_ARGS)
 	$(ENV) pytest -n 0 -m browser $(PYTEST_ARGS)
 
 # Set-up, lint and type check two at a time: pip's unpacking beside apt's, mypy beside colcon's
@@ -63,6 +63,13 @@ unit: setup
 test:
 	$(MAKE) -j2 --output-sync=target setup lint typecheck
 	$(MAKE) unit
+
+# The 2019 §V-B and §V-C findings as orderings, on the real-time plant (test/test_control_graph.py,
+# marker campaign): four controllers' staircases on two materials and the two-segment stack, about
+# 320 CPU s of the two cores, alone. CI runs it after make test; not part of make test, which it
+# would take past 12 minutes on this machine.
+campaign: setup
+	$(ENV) pytest -n 0 -m campaign $(PYTEST_ARGS)
 
 bench: setup
 	$(ENV) python bench/run.py

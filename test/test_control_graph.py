@@ -20,9 +20,10 @@ from skin_model.defaults import MAX_PRESSURE
 from skin_testing.control_stack import CONTROLLERS, ControlStack, judge, write_stack
 from skin_testing.graph import Graph
 
-# The module's graph runs about 250 s of real-time plant (learning, four controllers' staircases,
+# The module's graph runs about 220 s of real-time plant (learning, four controllers' staircases,
 # the stack's learning and run) in its fixture, which pytest-timeout counts to the first test.
-pytestmark = [pytest.mark.graph, pytest.mark.timeout(600)]
+# A campaign: make campaign runs it alone (CI after make test).
+pytestmark = [pytest.mark.graph, pytest.mark.campaign, pytest.mark.timeout(600)]
 
 PRESETS = {'dragon': 'dragon_skin_10_slow', 'smooth': 'smooth_sil_935'}
 #: The test's staircase (2019 Fig 5, shorter): each axis to +1 1/m, back through 0 to -1 1/m.
