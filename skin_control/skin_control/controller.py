@@ -229,10 +229,7 @@ class Controller(SkinNode):
             return f'curvature is stale ({self._curvature_age():.2f} s old)'
         if self.reference is None:
             return f'no {CURVATURE_REFERENCE} yet'
-        if not self.actuation.driver_serves():
-            # A controller enabled the moment it starts has not discovered the driver yet.
-            return f'no driver serves {self.actuation.claim_service} yet: is the driver running?'
-        return ''
+        return self.actuation.missing_driver()
 
     def _curvature_age(self) -> float:
         return age(self.get_clock().now(), self.curvature_at)

@@ -298,11 +298,7 @@ class Learner(SkinNode):
         if self.readings.curvature_age(now) > stale:
             return (f'no {CURVATURE} in the last {stale:g} s: the estimator is not publishing it '
                     f'(see {DIAGNOSTICS})')
-        if not self.actuation.driver_serves():
-            # A goal sent the moment the learner started: the claim service is not found yet.
-            return (f'no driver serves {self.actuation.claim_service} yet: is the driver '
-                    'running?')
-        return ''
+        return self.actuation.missing_driver()
 
     async def _on_goal(self, goal: LearnStiffness.Goal) -> GoalResponse:
         if self._busy:

@@ -113,6 +113,16 @@ class ActuationClient:
         """Say whether this node has found the driver's claim service (discovery takes time)."""
         return bool(self._claim_client.service_is_ready())
 
+    def missing_driver(self) -> str:
+        """
+        Why a claim cannot be sent yet ('' once the claim service is found), as a readiness.
+
+        A node asked to claim the moment it starts has not discovered the driver yet.
+        """
+        if self.driver_serves():
+            return ''
+        return f'no driver serves {self.claim_service} yet: is the driver running?'
+
     def held_by_other(self) -> bool:
         return self.owner not in ('', self.me)
 
