@@ -140,3 +140,15 @@ def test_ci95_half_width_gives_a_learned_models_interval_back():
     assert ci95_half_width(0.0, 1) == math.inf
     with pytest.raises(ValueError, match='count'):
         ci95_half_width(0.01, 0)
+
+
+def test_the_tabulated_t_quantiles_are_scipys_to_the_last_bit():
+    from scipy.special import stdtrit
+
+    from skin_model.stiffness import t975, T975_TABLE
+
+    for dof in range(1, len(T975_TABLE) + 5):  # the table, then scipy beyond it
+        assert t975(dof) == float(stdtrit(dof, 0.975)), dof
+    for bad in (0, -1, 2.0, True):
+        with pytest.raises(ValueError, match='dof must be an integer >= 1'):
+            t975(bad)
