@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import math
-from typing import Any
-
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from typing import Any, TYPE_CHECKING
 
 from skin_model.scheduling import NS_PER_S
+
+if TYPE_CHECKING:
+    from std_msgs.msg import Float64MultiArray
 
 #: The dimension label of each array topic (docs/design.md §3).
 SENSOR_LABEL = 'sensor'
@@ -21,6 +22,10 @@ def array_message(values: Sequence[float], label: str) -> Float64MultiArray:
 
     A value that is not finite goes out as NaN, the stack's one mark of "no valid reading".
     """
+    # Imported here: the readers below take any message with the fields (one rosbags or
+    # skin_bag.cdr decoded), and a bag reader should not pay for rclpy's message modules.
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
     msg = Float64MultiArray()
     msg.layout.dim.append(MultiArrayDimension(label=label, size=len(values), stride=len(values)))
     msg.data = [float(v) if math.isfinite(v) else math.nan for v in values]

@@ -8,19 +8,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import math
-from typing import Any
+from typing import Any, TYPE_CHECKING
 
-from geometry_msgs.msg import Vector3Stamped
-
-from skin_interfaces.msg import SegmentGeometry as SegmentGeometryMsg
-from skin_interfaces.msg import SegmentModel as SegmentModelMsg
 from skin_model.segment_model import Geometry, Model, Stiffness
+
+# The builders import their message class where they build it: a bag reader takes the readers
+# alone and should not pay for rclpy's message modules.
+if TYPE_CHECKING:
+    from geometry_msgs.msg import Vector3Stamped
+
+    from skin_interfaces.msg import SegmentGeometry as SegmentGeometryMsg
+    from skin_interfaces.msg import SegmentModel as SegmentModelMsg
 
 
 # --- curvature: geometry_msgs/Vector3Stamped, x = kappa_x, y = kappa_y, z = 0 ------------------
 def curvature_message(stamp: Any, frame_id: str,
                       curvature: Sequence[float]) -> Vector3Stamped:
     """Return (kappa_x, kappa_y) 1/m as a curvature message stamped ``stamp`` in ``frame_id``."""
+    from geometry_msgs.msg import Vector3Stamped
+
     kappa_x, kappa_y = curvature
     msg = Vector3Stamped()
     msg.header.stamp = stamp
@@ -69,6 +75,8 @@ def geometry_of(msg: Any) -> Geometry:
 
 def geometry_message(geometry: Geometry, stamp: Any, frame_id: str) -> SegmentGeometryMsg:
     """Return ``geometry`` as a SegmentGeometry stamped ``stamp`` in the segment's frame."""
+    from skin_interfaces.msg import SegmentGeometry as SegmentGeometryMsg
+
     msg = SegmentGeometryMsg()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
@@ -94,6 +102,8 @@ def model_of(msg: Any) -> Model:
 
 def model_message(model: Model, stamp: Any, frame_id: str) -> SegmentModelMsg:
     """Return ``model`` as a SegmentModel message stamped ``stamp`` in the segment's frame."""
+    from skin_interfaces.msg import SegmentModel as SegmentModelMsg
+
     msg = SegmentModelMsg()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
