@@ -1,8 +1,10 @@
 """
 Reading rosbag2 bags (MCAP or sqlite3 storage, or a bare .mcap/.db3 file) with clear errors.
 
-A bag directory is read through its metadata.yaml (rosbags parses it); its MCAP files through the
-``mcap`` library, which also gives each message's publish time, its sqlite3 files through rosbags.
+A bag directory is read through its metadata.yaml; its MCAP files through the ``mcap`` library,
+which also gives each message's publish time, its sqlite3 files through rosbags. rosbags is
+imported only where it is used (sqlite3, a typestore, QoS profiles asked for): an MCAP bag opens
+and reads without it, which is most of what ``replay`` costs to start.
 Whatever is wrong with a bag (missing, empty, truncated, corrupted, inconsistent with its
 metadata) raises ``BagError`` naming the file and the reason, before any message is handed out
 where it can be told, and while iterating where it cannot: never a partial result in silence.
@@ -11,30 +13,39 @@ where it can be told, and while iterating where it cannot: never a partial resul
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
 import io
 from pathlib import Path
 import struct
-from typing import Any
+from typing import Any, NamedTuple, TYPE_CHECKING
+import zlib
 
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.stream_reader import CRCValidationError
 from mcap.summary import Summary
-from rosbags.interfaces import Qos
-from rosbags.rosbag2 import Reader as RosbagsReader
-from rosbags.rosbag2.errors import ReaderError
-from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys.store import Typestore
-from ruamel.yaml import YAML
-from ruamel.yaml.error import YAMLError
+import yaml
 from zstandard import ZstdError
 
-from skin_bag.definitions import DefinitionError, TypeLibrary, typestore_from_definitions
+if TYPE_CHECKING:
+    from rosbags.interfaces import Qos
+    from rosbags.typesys.store import Typestore
 
-#: Exceptions the container libraries raise for damaged files.
-DAMAGE = (McapError, CRCValidationError, ReaderError, EOFError, ValueError, KeyError,
-          IndexError, OSError, AssertionError, struct.error, ZstdError)
+    from skin_bag.definitions import TypeLibrary
+
+#: Exceptions the mcap library raises for damaged files.
+DAMAGE = (McapError, CRCValidationError, EOFError, ValueError, KeyError, IndexError, OSError,
+          AssertionError, struct.error, ZstdError)
+#: libyaml's loader where PyYAML has it: metadata.yaml in a millisecond, not tens of them.
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+def _rosbags_damage() -> tuple[type[BaseException], ...]:
+    """DAMAGE and rosbags' own reader error (imported with rosbags, where rosbags reads)."""
+    from rosbags.rosbag2.errors import ReaderError
+
+    return (*DAMAGE, ReaderError)
 
 
 class BagError(Exception):
@@ -49,14 +60,22 @@ class TopicInfo:
     msgtype: str
     count: int
     serialization_format: str = 'cdr'
-    profiles: tuple[Qos, ...] = ()
+    #: The offered QoS profiles: rosbag2's YAML text (parsed when ``profiles`` is asked for), or
+    #: the profiles rosbags parsed.
+    offered_qos: str | tuple[Qos, ...] = ''
     type_hash: str = ''
     definition: str = ''  # ros2msg text with dependencies; '' when the bag has none
     definition_encoding: str = ''  # 'ros2msg', 'ros2idl' or ''
 
+    @property
+    def profiles(self) -> tuple[Qos, ...]:
+        """The publishers' QoS profiles as rosbags' Qos; () where the bag states none."""
+        if isinstance(self.offered_qos, tuple):
+            return self.offered_qos
+        return _parse_profiles(self.offered_qos)
 
-@dataclass(frozen=True)
-class BagMessage:
+
+class BagMessage(NamedTuple):
     """One recorded message: its topic, times (ns) and serialized data."""
 
     topic: str
@@ -102,12 +121,17 @@ class Bag:
                 from None
 
     def messages(self, topics: Iterable[str] | None = None, start: int | None = None,
-                 stop: int | None = None) -> Iterator[BagMessage]:
-        """Yield the messages of ``topics`` (all when None) with start <= log time < stop."""
+                 stop: int | None = None, ordered: bool = True) -> Iterator[BagMessage]:
+        """
+        Yield the messages of ``topics`` (all when None) with start <= log time < stop.
+
+        In log time order; ``ordered=False``: in the order the files hold them (for an MCAP file
+        its chunks' order, without the merge across chunks), for a reader that sorts its own.
+        """
         wanted = None if topics is None else {self.topic(t).name for t in topics}
         if self.storage == 'mcap':
             for path in self.files:
-                yield from _mcap_messages(path, wanted, start, stop)
+                yield from _mcap_messages(path, wanted, start, stop, ordered)
         else:
             yield from _rosbags_messages(self.path, wanted, start, stop)
 
@@ -117,6 +141,8 @@ class Bag:
 
         A type with neither raises BagError naming it.
         """
+        from skin_bag.definitions import DefinitionError, TypeLibrary, typestore_from_definitions
+
         definitions = {t.msgtype: t.definition for t in self.topics.values()
                        if t.definition and t.definition_encoding == 'ros2msg'}
         try:
@@ -169,12 +195,22 @@ def _open_mcap(path: Path) -> tuple[SeekingReader, io.BufferedReader, Summary]:
     return reader, stream, summary
 
 
-def _channel_profiles(metadata: dict[str, str]) -> tuple[Qos, ...]:
-    text = metadata.get('offered_qos_profiles', '')
+@lru_cache(maxsize=256)
+def _parse_profiles(text: str) -> tuple[Qos, ...]:
+    """rosbag2's offered_qos_profiles YAML as rosbags' Qos; () for none or unreadable ones."""
+    if not text:
+        return ()
+    from rosbags.rosbag2.errors import ReaderError
+    from rosbags.rosbag2.metadata import parse_qos
+
     try:
-        return tuple(parse_qos(text)) if text else ()
+        return tuple(parse_qos(text))
     except (ReaderError, KeyError, TypeError):
         return ()
+
+
+def _channel_profiles(metadata: dict[str, str]) -> tuple[Qos, ...]:
+    return _parse_profiles(metadata.get('offered_qos_profiles', ''))
 
 
 def _mcap_topics(path: Path, summary: Summary) -> dict[str, TopicInfo]:
@@ -190,7 +226,7 @@ def _mcap_topics(path: Path, summary: Summary) -> dict[str, TopicInfo]:
         count = counts.get(channel_id, 0) + (previous.count if previous else 0)
         topics[channel.topic] = TopicInfo(
             channel.topic, schema.name, count, channel.message_encoding,
-            _channel_profiles(dict(channel.metadata)),
+            dict(channel.metadata).get('offered_qos_profiles', ''),
             dict(channel.metadata).get('topic_type_hash', ''),
             schema.data.decode(errors='replace'), schema.encoding,
         )
@@ -198,11 +234,14 @@ def _mcap_topics(path: Path, summary: Summary) -> dict[str, TopicInfo]:
 
 
 def _mcap_messages(path: Path, wanted: set[str] | None, start: int | None,
-                   stop: int | None) -> Iterator[BagMessage]:
+                   stop: int | None, ordered: bool = True) -> Iterator[BagMessage]:
+    if not ordered:
+        yield from _mcap_chunk_messages(path, wanted, start, stop)
+        return
     reader, stream, _ = _open_mcap(path)
     try:
         for _, channel, message in reader.iter_messages(
-                topics=wanted, start_time=start, end_time=stop, log_time_order=True):
+                topics=wanted, start_time=start, end_time=stop, log_time_order=ordered):
             yield BagMessage(channel.topic, message.log_time, message.publish_time,
                              message.data, message.sequence)
     except DAMAGE as error:
@@ -211,8 +250,88 @@ def _mcap_messages(path: Path, wanted: set[str] | None, start: int | None,
         stream.close()
 
 
+#: MCAP record framing (opcode, length) and a Message record's fixed fields (channel id,
+#: sequence, log time, publish time): https://mcap.dev/spec.
+_RECORD = struct.Struct('<BQ')
+_MESSAGE_FIELDS = struct.Struct('<HIQQ')
+_MESSAGE_OPCODE = 0x05
+
+
+def _mcap_chunk_messages(path: Path, wanted: set[str] | None, start: int | None,
+                         stop: int | None) -> Iterator[BagMessage]:
+    """
+    Yield the wanted messages chunk by chunk in file order, each chunk's CRC checked.
+
+    The chunk index says which chunks hold a wanted channel and when; each of those is read
+    with mcap, decompressed, and its records walked with ``struct`` at their offsets: a message of
+    another channel costs one unpack, not a record object (mcap's reader parses every record of
+    a chunk into one before it looks at the channel).
+    """
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk
+
+    reader, stream, summary = _open_mcap(path)
+    channels = {cid: c.topic for cid, c in summary.channels.items()
+                if wanted is None or c.topic in wanted}
+    try:
+        indexes = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        for index in indexes:
+            if not channels.keys() & index.message_index_offsets.keys() and \
+                    index.message_index_offsets:
+                continue
+            if (start is not None and index.message_end_time < start) or \
+                    (stop is not None and index.message_start_time >= stop):
+                continue
+            stream.seek(index.chunk_start_offset + 1 + 8)
+            data = _chunk_data(Chunk.read(ReadDataStream(stream)))
+            offset, end = 0, len(data)
+            while offset < end:
+                opcode, length = _RECORD.unpack_from(data, offset)
+                body = offset + 9
+                offset = body + length
+                if opcode != _MESSAGE_OPCODE:
+                    continue
+                if offset > end:
+                    raise McapError(f'a message record runs {offset - end} bytes past its chunk')
+                channel, sequence, log_time, publish_time = _MESSAGE_FIELDS.unpack_from(data, body)
+                topic = channels.get(channel)
+                if topic is None or (start is not None and log_time < start) or \
+                        (stop is not None and log_time >= stop):
+                    continue
+                yield BagMessage(topic, log_time, publish_time, data[body + 22:offset], sequence)
+    except DAMAGE as error:
+        raise _damaged(path, error) from None
+    finally:
+        stream.close()
+
+
+def _chunk_data(chunk: Any) -> bytes:
+    """Return an MCAP chunk's records decompressed; McapError when its CRC says otherwise."""
+    if chunk.compression == 'zstd':
+        from zstandard import ZstdDecompressor
+
+        data = ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == 'lz4':
+        import lz4.frame  # type: ignore[import-untyped]
+
+        data = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == '':
+        data = bytes(chunk.data)
+    else:
+        raise McapError(f'a chunk compressed with {chunk.compression!r}, which mcap does not read')
+    if len(data) != chunk.uncompressed_size:
+        raise McapError(f'a chunk of {len(data)} bytes where its header says '
+                        f'{chunk.uncompressed_size}')
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise McapError('a chunk whose CRC does not match its records')
+    return data
+
+
 def _rosbags_messages(path: Path, wanted: set[str] | None, start: int | None,
                       stop: int | None) -> Iterator[BagMessage]:
+    from rosbags.rosbag2 import Reader as RosbagsReader
+
+    damage = _rosbags_damage()
     try:
         with RosbagsReader(path) as reader:
             connections = [c for c in reader.connections
@@ -221,18 +340,18 @@ def _rosbags_messages(path: Path, wanted: set[str] | None, start: int | None,
                 return
             for connection, timestamp, data in reader.messages(connections, start, stop):
                 yield BagMessage(connection.topic, timestamp, timestamp, bytes(data))
-    except DAMAGE as error:
+    except damage as error:
         raise _damaged(path, error) from None
 
 
 def _load_metadata(path: Path) -> dict[str, Any]:
     try:
-        data = YAML(typ='safe').load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_LOADER)
         info = data['rosbag2_bagfile_information']
         if not isinstance(info, dict):
             raise TypeError('rosbag2_bagfile_information is not a mapping')
         return info
-    except (OSError, YAMLError, KeyError, TypeError) as error:
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as error:
         raise BagError(f'{path}: not a rosbag2 metadata.yaml ({error})') from None
 
 
@@ -246,10 +365,51 @@ def _directory_bag(directory: Path) -> Bag:
         raise BagError(f'{directory}: not a rosbag2 bag (no metadata.yaml, no .mcap or .db3)')
     info = _load_metadata(metadata_path)
     if info.get('storage_identifier') == 'mcap':
-        # Each file checked first, so that a damaged one is named (rosbags names the bag only).
-        for name in info.get('relative_file_paths', []):
-            _, stream, _ = _open_mcap(directory / Path(str(name)).name)
-            stream.close()
+        return _mcap_directory_bag(directory, metadata_path, info)
+    return _rosbags_directory_bag(directory, metadata_path, info)
+
+
+def _mcap_directory_bag(directory: Path, metadata_path: Path, info: dict[str, Any]) -> Bag:
+    """Open a directory of MCAP files: topics from their summaries, times from metadata.yaml."""
+    try:
+        files = [directory / Path(str(p)).name for p in info['relative_file_paths']]
+        start = int(info['starting_time']['nanoseconds_since_epoch'])
+        duration = int(info['duration']['nanoseconds'])
+        stated_counts = {Path(str(f['path'])).name: f.get('message_count')
+                         for f in info.get('files', []) or []}
+        custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
+    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        raise BagError(f'{metadata_path}: not a rosbag2 metadata.yaml (missing or malformed '
+                       f'{error})') from None
+    if not files:
+        raise BagError(f'{metadata_path}: lists no storage files')
+    topics: dict[str, TopicInfo] = {}
+    compression = str(info.get('compression_format', '') or '')
+    count = 0
+    for path in files:
+        # Each file opened, so that a missing or damaged one is named.
+        _, stream, summary = _open_mcap(path)
+        stream.close()
+        held = summary.statistics.message_count if summary.statistics else 0
+        stated = stated_counts.get(path.name)
+        if stated is not None and stated != held:
+            raise BagError(f'{path}: holds {held} messages, metadata.yaml says {stated}')
+        count += held
+        for name, topic in _mcap_topics(path, summary).items():
+            previous = topics.get(name)
+            topics[name] = topic if previous is None else replace(
+                previous, count=previous.count + topic.count)
+        for chunk in summary.chunk_indexes:
+            compression = compression or chunk.compression
+    end = start + duration if count else 0
+    return Bag(directory, 'mcap', files, topics, start if count else 0, end, custom,
+               compression, metadata_path)
+
+
+def _rosbags_directory_bag(directory: Path, metadata_path: Path, info: dict[str, Any]) -> Bag:
+    from rosbags.rosbag2 import Reader as RosbagsReader
+
+    damage = _rosbags_damage()
     try:
         with RosbagsReader(directory) as reader:
             storage_id = str(info.get('storage_identifier', ''))
@@ -268,19 +428,8 @@ def _directory_bag(directory: Path) -> Bag:
             compression = info.get('compression_format', '') or ''
     except FileNotFoundError as error:
         raise BagError(f'{directory}: {error}') from None
-    except DAMAGE as error:
+    except damage as error:
         raise BagError(f'{directory}: cannot be read ({error})') from None
-    if storage_id == 'mcap':
-        for path in files:
-            _, stream, summary = _open_mcap(path)
-            stream.close()
-            held = summary.statistics.message_count if summary.statistics else 0
-            stated = next((f.get('message_count') for f in info.get('files', [])
-                           if Path(f.get('path', '')).name == path.name), None)
-            if stated is not None and stated != held:
-                raise BagError(f'{path}: holds {held} messages, metadata.yaml says {stated}')
-            for chunk in summary.chunk_indexes:
-                compression = compression or chunk.compression
     return Bag(directory, storage_id, files, topics, start, end, custom, compression,
                metadata_path)
 
@@ -305,13 +454,15 @@ def open_bag(path: Path | str) -> Bag:
     if path.suffix == '.mcap':
         return _mcap_file_bag(path)
     if path.suffix == '.db3':
+        from rosbags.rosbag2 import Reader as RosbagsReader
+
         try:
             with RosbagsReader(path) as reader:
                 topics = {c.topic: TopicInfo(c.topic, c.msgtype, c.msgcount)
                           for c in reader.connections}
                 start = reader.start_time if reader.message_count else 0
                 end = reader.end_time - 1 if reader.message_count else 0
-        except DAMAGE as error:
+        except _rosbags_damage() as error:
             raise BagError(f'{path}: cannot be read ({error})') from None
         return Bag(path, 'sqlite3', [path], topics, start, end)
     raise BagError(f'{path}: not a bag (a rosbag2 directory, .mcap or .db3 file)')
