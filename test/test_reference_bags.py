@@ -64,6 +64,14 @@ def test_replay_reproduces_the_recorded_curvature_and_commands(session):
         assert learner.stiffness_error <= STIFFNESS_TOLERANCE
 
 
+def test_replay_is_bit_for_bit_the_same_through_rosbags_decoding(session):
+    # The chunk walk and the compiled decoders against mcap's reader in log time order and
+    # rosbags' typestore on every message: each replayed curvature, command and learner result
+    # the same float64 bits.
+    reference = Session.load(session.bag.path, reference=True)
+    assert replay(session).fingerprint() == replay(reference).fingerprint()
+
+
 def _close(measured, recorded, where):
     assert set(recorded) <= set(measured), where
     for key, value in recorded.items():

@@ -96,6 +96,7 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
         errors, outputs.get(CONTROLLER_FEEDBACK, []), strict=False)}
     recorded_error = {e.stamp: e.values for e in errors}
     feedforward, feedback, error = Comparison(), Comparison(), Comparison()
+    commands: list[tuple[int, tuple[float, ...], tuple[float, ...]]] = []
     # The first sample of each stamp (the last written wins, so they are written from the end).
     by_stamp = {curvature[index][0].stamp: index for index in range(len(curvature) - 1, -1, -1)}
     # When the node ran each recorded period: (its clock, the publish time of its outputs, the
@@ -160,6 +161,7 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
                                          stiffness, spec.skin.actuators)
             taken = reference
             out = law.step(kappa_ref, kappa, dt)
+            commands.append((sample.stamp, tuple(out.feedforward), tuple(out.feedback)))
             periods += 1
             replayed.add(sample.stamp)
             recorded = recorded_fb.get(sample.stamp)
@@ -173,4 +175,5 @@ def replay_controller(session: Session, segment: SegmentStreams, node: str,
             error.add(max(abs(out.error[0] - recorded_e[0]), abs(out.error[1] - recorded_e[1])))
     missing = sum(1 for stamp in recorded_fb if stamp not in replayed)
     feedback.recorded_only = feedforward.recorded_only = error.recorded_only = missing
-    return ControllerReplay(node, mode, len(spans), periods, feedforward, feedback, error)
+    return ControllerReplay(node, mode, len(spans), periods, feedforward, feedback, error,
+                            commands)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+import struct
 from typing import Any
 
 from skin_bag.recording import Sample
@@ -59,6 +60,9 @@ class ControllerReplay:
     feedforward: Comparison
     feedback: Comparison
     error: Comparison
+    #: Each replayed period: the stamp of its curvature sample, feedforward and feedback (Pa).
+    commands: list[tuple[int, tuple[float, ...], tuple[float, ...]]] = field(
+        default_factory=list, repr=False)
 
 
 @dataclass
@@ -123,6 +127,40 @@ class ReplayResult:
                            f'replayed, {learner.recorded_stiffness * 1e3:.2f} recorded')
         return out
 
+    def fingerprint(self) -> str:
+        """
+        Return a SHA-256 of everything replayed, bit for bit.
+
+        Every curvature, every period's commands, each learner's steps and K_b, each
+        estimator's geometry. Two replays of one bag that give the same fingerprint computed
+        the same numbers (the float64 bytes, not a rounding of them); times and paths are not in
+        it.
+        """
+        import hashlib  # here: the replay command does not pay for OpenSSL unless asked
+
+        digest = hashlib.sha256()
+
+        def add(*values: float | int | str | None) -> None:
+            for value in values:
+                if isinstance(value, float):
+                    digest.update(struct.pack('<d', value))
+                else:
+                    digest.update(repr(value).encode())
+
+        for e in self.estimators:
+            add(e.segment, e.start_index, e.aligned, e.samples, e.skipped,
+                *(e.geometry or (None,)))
+            for sample, (kx, ky) in e.output:
+                add(sample.stamp, kx, ky)
+        for c in self.controllers:
+            add(c.node, c.mode, c.spans, c.periods)
+            for stamp, feedforward, feedback in c.commands:
+                add(stamp, *feedforward, *feedback)
+        for learner in self.learners:
+            add(learner.segment, learner.steps, learner.stiffness, learner.message,
+                learner.step_time.matched, learner.step_time.max_difference)
+        return digest.hexdigest()
+
     def figures(self) -> dict[str, Any]:
         """Return the comparison as plain data (``replay --json``)."""
         def comparison(c: Comparison) -> dict[str, Any]:
@@ -150,6 +188,7 @@ class ReplayResult:
                           'message': learner.message} for learner in self.learners],
             'notes': list(self.notes),
             'failures': self.failures(),
+            'fingerprint': self.fingerprint(),
         }
 
     def describe(self) -> str:
