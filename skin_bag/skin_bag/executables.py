@@ -60,10 +60,32 @@ def record_arguments(argv: Sequence[str]) -> dict[str, Any]:
     return values
 
 
+#: What ``play --help`` says after the options: when messages are lost, and what prevents it.
+PLAY_EPILOG = """\
+when every message matters:
+  A subscriber receives only what is published after DDS has matched it with
+  play's publisher, which takes a discovery round after both exist: a reader
+  started beside play (or just before it) loses the first messages, a
+  different number each run (volatile topics are not kept for late readers;
+  latched ones are, depth 1).
+  --wait-for-subscribers  play starts once every played topic has a
+                          subscriber: nothing is lost by readers that exist
+                          by then. Use it when you know the readers (tests,
+                          a replay into a node).
+  --delay S               play waits S seconds first, as ros2 bag play
+                          --delay: enough for readers on this machine in
+                          practice, but a guess, not a guarantee.
+  At the end play always waits for reliable subscribers to acknowledge what
+  they were sent (rosbag2's --wait-for-all-acked), so the last messages are
+  not lost when it exits.
+"""
+
+
 def play_arguments(argv: Sequence[str]) -> dict[str, Any]:
     """Parse ``play``'s ros2-bag-style arguments into parameter values."""
     parser = argparse.ArgumentParser(
-        prog='play', description='Play a rosbag2 bag with its recorded timing and QoS.')
+        prog='play', description='Play a rosbag2 bag with its recorded timing and QoS.',
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=PLAY_EPILOG)
     parser.add_argument('bag', nargs='?', help='bag directory or .mcap/.db3 file')
     parser.add_argument('-r', '--rate', type=float, help='speed factor (default 1)')
     parser.add_argument('-l', '--loop', action='store_true', default=None)
@@ -75,10 +97,13 @@ def play_arguments(argv: Sequence[str]) -> dict[str, Any]:
     parser.add_argument('--clock', nargs='?', type=float, const=-1.0, default=None,
                         metavar='HZ', help='publish /clock from the bag time (at HZ, '
                         'default 100)')
-    parser.add_argument('-d', '--delay', type=float, help='wait this long before playing')
+    parser.add_argument('-d', '--delay', type=float, metavar='S',
+                        help='wait S seconds before the first message, for readers started '
+                        'with play to discover it (a guess; see below)')
     parser.add_argument('--wait-for-subscribers', action='store_true', default=None,
                         dest='wait_for_subscribers',
-                        help='wait until every played topic has a subscriber')
+                        help='wait (up to 10 s) until every played topic has a subscriber, '
+                        'so none misses the first messages (see below)')
     args = parser.parse_args(argv)
     values = vars(args)
     clock = values.pop('clock')

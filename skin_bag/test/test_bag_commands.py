@@ -75,3 +75,12 @@ def test_info_prints_the_bag(tmp_path, capsys):
     info([str(small_bag(tmp_path / 'small'))])
     out = capsys.readouterr().out
     assert 'Messages:          11' in out and 'Topic: /chatter | Type: std_msgs/msg/String' in out
+
+
+def test_play_help_says_what_to_use_when_every_message_matters(capsys):
+    with pytest.raises(SystemExit):
+        play_arguments(['--help'])
+    out = capsys.readouterr().out
+    assert 'when every message matters' in out
+    assert '--wait-for-subscribers' in out and '--delay S' in out
+    assert '--wait-for-all-acked' in out
