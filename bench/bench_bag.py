@@ -5,7 +5,10 @@ skin_bag costs (issue 11, Performance): replay speed, recorder throughput, play 
    learning, then ff_fb tracking): the seconds of session sampled (its first raw sample to its
    last, not the bag's duration, which counts a recorder started early) per second of this
    process's CPU, best of 10 runs; target >= 1000x. Reading the bag (Session.load) is reported
-   apart.
+   apart. Then the ``replay bags/dragon`` command end to end (process start to exit, wall time),
+   interleaved with a Python process that only iterates the same file with ``mcap``'s reader
+   (issue 26): the median of 15 runs of each, their ratio (target <= 2x) and the command's speed
+   (target >= 100x real time).
 2. Recorder throughput: ``record`` as a process takes small messages (Float64MultiArray of 4
    values, 52 bytes of CDR) from a reliable publisher in this process; a run counts only with
    zero drops (every message sent is in the bag, no sequence gap, none lost). Target >= 5,000/s
@@ -25,6 +28,8 @@ import math
 from pathlib import Path
 import re
 import signal
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -71,6 +76,44 @@ def bench_replay() -> None:
     failures = best.failures()
     report('bag.replay.outside_tolerances', len(failures), 'comparisons', 0,
            detail='; '.join(failures) or 'every replayed stream within its tolerances')
+
+
+#: The baseline of the replay command: a Python process that iterates every message of the file
+#: with mcap's reader (decompressed, not decoded) and does nothing with them.
+MCAP_ITERATION = ('import sys\nfrom mcap.reader import make_reader\n'
+                  'with open(sys.argv[1], "rb") as stream:\n'
+                  '    count = sum(1 for _ in make_reader(stream).iter_messages())\n')
+PROCESS_RUNS = 15
+
+
+def bench_replay_process() -> None:
+    from ament_index_python.packages import get_package_prefix
+
+    from skin_bag.recording import Session
+    from skin_bag.replay import replay
+
+    command = [str(Path(get_package_prefix('skin_bag')) / 'lib' / 'skin_bag' / 'replay'),
+               str(BAG)]
+    baseline = [sys.executable, '-c', MCAP_ITERATION, str(next(BAG.glob('*.mcap')))]
+    times: dict[str, list[float]] = {'replay': [], 'mcap': []}
+    for _ in range(PROCESS_RUNS):  # interleaved: both meet the same machine
+        for name, argv in (('replay', command), ('mcap', baseline)):
+            started = time.perf_counter()
+            done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                  check=False)
+            times[name].append(time.perf_counter() - started)
+            if done.returncode != 0:
+                raise RuntimeError(f'{argv[0]} exited {done.returncode}: {done.stderr[-500:]!r}')
+    replayed, iterated = statistics.median(times['replay']), statistics.median(times['mcap'])
+    duration = replay(Session.load(BAG)).duration
+    report('bag.replay.process', replayed * 1e3, 'ms',
+           detail=f'`replay bags/dragon` start to exit, median of {PROCESS_RUNS} '
+                  f'(min {min(times["replay"]) * 1e3:.0f} ms)')
+    report('bag.replay.process_vs_mcap_iteration', replayed / iterated, 'x', 2.0, 'lower',
+           detail=f'a process iterating the file with mcap: {iterated * 1e3:.0f} ms median '
+                  f'(min {min(times["mcap"]) * 1e3:.0f} ms), same run, interleaved')
+    report('bag.replay.process_speed', duration / replayed, 'x real time', 100.0, 'higher',
+           detail=f'{duration:.1f} s of samples')
 
 
 def _small_message() -> tuple[object, bytes]:
@@ -203,6 +246,7 @@ def bench_play_and_recorder_cpu() -> None:
 
 def main() -> int:
     bench_replay()
+    bench_replay_process()
     bench_recorder()
     bench_play_and_recorder_cpu()
     return exit_status()

@@ -19,13 +19,15 @@ setup(
     ),
     license='Apache-2.0',
     tests_require=['pytest'],
+    # replay is a plain script: setuptools' entry-point wrapper imports importlib.metadata to find
+    # its function, 35-50 ms of a command CI runs on every reference bag (issue 26's benchmark).
+    scripts=['scripts/replay'],
     entry_points={
         'console_scripts': [
             'record = skin_bag.executables:record',
             'play = skin_bag.executables:play',
             'info = skin_bag.executables:info',
             'recover = skin_bag.executables:recover',
-            'replay = skin_bag.executables:replay',
             'report = skin_bag.executables:report',
         ],
     },

@@ -168,19 +168,21 @@ def recover(argv: Sequence[str] | None = None) -> None:
         _fail(str(error), EXIT_FAILED)
 
 
-def _load_session(path: str, show_progress: bool) -> Any:
+def _load_session(path: str, show_progress: bool,
+                  streams: Sequence[str] | None = None) -> Any:
     """Read a bag's session, with a progress bar on a terminal for bags of many messages."""
     from skin_bag.reader import open_bag
     from skin_bag.recording import Session
 
     bag = open_bag(path)
     if not show_progress or bag.count < PROGRESS_MIN_MESSAGES or not sys.stderr.isatty():
-        return Session.from_bag(bag)
+        return Session.from_bag(bag, streams=streams)
     from rich.progress import Progress
 
     with Progress(transient=True) as bar:
         task = bar.add_task(f'reading {bag.path.name}', total=bag.count)
-        session = Session.from_bag(bag, lambda index: bar.update(task, completed=index))
+        session = Session.from_bag(bag, lambda index: bar.update(task, completed=index),
+                                   streams=streams)
     return session
 
 
@@ -201,13 +203,24 @@ def replay(argv: Sequence[str] | None = None) -> None:
     parser.add_argument('--json', type=str, default=None, metavar='FILE',
                         help='also write the comparison as JSON to FILE')
     args = parser.parse_args(argv)
-    from skin_bag.reader import BagError
-    from skin_bag.replay import replay as run_replay
+    import gc
 
+    # Every object the imports, the session and the replay build lives until they are done: the
+    # cyclic collector would only scan them again and again (about 30 ms of a 250 ms command).
+    collecting = gc.isenabled()
+    gc.disable()
     try:
-        result = run_replay(_load_session(args.bag, True))
-    except BagError as error:
-        _fail(str(error), EXIT_FAILED)
+        from skin_bag.reader import BagError
+        from skin_bag.replay import replay as run_replay
+        from skin_bag.replay import REPLAY_STREAMS
+
+        try:
+            result = run_replay(_load_session(args.bag, True, REPLAY_STREAMS))
+        except BagError as error:
+            _fail(str(error), EXIT_FAILED)
+    finally:
+        if collecting:
+            gc.enable()
     print(result.describe())
     if args.json:
         import json

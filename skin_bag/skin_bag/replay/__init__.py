@@ -49,7 +49,7 @@ from skin_bag.replay.results import (
     STEP_TIME_TOLERANCE,
     STIFFNESS_TOLERANCE,
 )
-from skin_bag.replay.run import replay
+from skin_bag.replay.run import replay, REPLAY_STREAMS
 
 __all__ = [
     'ALIGNMENT_SAMPLES',
@@ -61,6 +61,7 @@ __all__ = [
     'LearnerReplay',
     'REFERENCE_LOOKBACK',
     'replay',
+    'REPLAY_STREAMS',
     'replay_controller',
     'replay_estimator',
     'replay_learner',

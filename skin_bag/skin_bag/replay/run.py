@@ -12,6 +12,11 @@ from skin_bag.replay.learner_replay import replay_learner
 from skin_bag.replay.results import ReplayResult
 from skin_model.scheduling import NS_PER_S
 
+#: The segment streams a replay reads (skin_bag.recording.STREAMS less the ground truth and the
+#: applied pressures, which only the report uses).
+REPLAY_STREAMS = ('raw', 'pressure', 'reference', 'curvature', 'lengths', 'command', 'model',
+                  'geometry', 'owner', 'controllers')
+
 
 def replay(session: Session, progress: Callable[[str], None] | None = None) -> ReplayResult:
     """Replay every segment's estimator, controllers and learner of ``session``."""
