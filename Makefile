@@ -15,13 +15,15 @@ PYTEST_ARGS ?=
 
 setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium
 
-# Chromium for skin_viz's browser test, from Debian's packages where this machine can install them
-# (root and apt). Set-up never fails for it: without /usr/bin/chromium that test skips, saying why.
+# Chromium for skin_viz's browser test, and tesseract to read the viewer's latency badge off its
+# screenshot, from Debian's packages where this machine can install them (root and apt). Set-up
+# never fails for them: without /usr/bin/chromium or /usr/bin/tesseract that test skips, saying why.
 chromium:
-	@test -x /usr/bin/chromium || { command -v apt-get > /dev/null && [ "$$(id -u)" = 0 ] && \
+	@{ test -x /usr/bin/chromium && test -x /usr/bin/tesseract; } || \
+	    { command -v apt-get > /dev/null && [ "$$(id -u)" = 0 ] && \
 	    timeout 900 apt-get update -qq && DEBIAN_FRONTEND=noninteractive timeout 900 \
-	    apt-get install -y -qq --no-install-recommends chromium; } || \
-	    echo 'chromium not installed (needs root and apt): the browser test will skip'
+	    apt-get install -y -qq --no-install-recommends chromium tesseract-ocr; } || \
+	    echo 'chromium or tesseract not installed (needs root and apt): the browser test will skip'
 
 # pip byte-compiles on one core; compileall -j 0 on all of them (50 s instead of 64 s here).
 $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py

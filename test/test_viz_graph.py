@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
+import re
 import tempfile
 import time
 
@@ -41,6 +43,9 @@ CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic'
 VIEWPORT = {'width': 640, 'height': 400}
 #: Where the browser test also writes its screenshot when asked (the README's docs/viz.png).
 SCREENSHOT_ENV = 'SKIN_VIZ_SCREENSHOT'
+TESSERACT = Path('/usr/bin/tesseract')
+#: s the viewer may take to ingest the history a late page receives before its badge is live.
+CATCH_UP = 90.0
 
 
 def _key(stamp) -> tuple[int, int]:
@@ -167,7 +172,43 @@ def test_markers_and_tip_poses_follow_the_forward_kinematics_of_the_estimates(gr
 def _chromium_skip_reason() -> str | None:
     if not CHROMIUM.exists():
         return f"{CHROMIUM} is absent (make setup installs Debian's chromium as root with apt)"
+    if not TESSERACT.exists():
+        return f"{TESSERACT} is absent (make setup installs Debian's tesseract-ocr with apt)"
     return None
+
+
+#: The viewer's top bar, px of the VIEWPORT page: the badge sits in it, left of the middle.
+TOP_BAR = (0, 0, 420, 36)
+#: "<n> ms latency" below a second, "<n.n> s latency" above (the viewer's own format): a number
+#: with a decimal point is seconds, one without milliseconds, whatever the OCR makes of the unit.
+_BADGE = re.compile(r'(\d+(?:\.\d+)?)\D{0,12}?atency')
+
+
+def latency_badge(png: bytes) -> float | None:
+    """
+    Return the latency (s) the viewer's top bar shows, None when it shows none.
+
+    The bar is read by tesseract (OCR) from the screenshot, enlarged 4 times and made black on
+    white at three thresholds (the grey badge reads at one or another): the viewer is a canvas,
+    its text is in no DOM. A badge seen whose number no threshold reads counts as infinitely late.
+    """
+    from io import BytesIO
+
+    from PIL import Image, ImageOps
+    import pytesseract
+
+    bar = Image.open(BytesIO(png)).convert('L').crop(TOP_BAR)
+    bar = ImageOps.autocontrast(bar.resize((bar.width * 4, bar.height * 4), Image.LANCZOS))
+    seen = False
+    for threshold in (170, 190, 150):
+        black = bar.point(lambda v, t=threshold: 0 if v < t else 255)
+        text = pytesseract.image_to_string(black, config='--psm 11').replace('\n', ' ')
+        seen = seen or 'atency' in text
+        match = _BADGE.search(text)
+        if match is not None:
+            number = match.group(1)
+            return float(number) if '.' in number else float(number) * 1e-3
+    return math.inf if seen else None
 
 
 def _colour_pixels(png: bytes, rgb: tuple[int, int, int], tolerance: int = 24) -> int:
@@ -188,6 +229,15 @@ def _distinct_from_background(png: bytes) -> float:
     colours, counts = np.unique(image.reshape(-1, 3), axis=0, return_counts=True)
     background = colours[np.argmax(counts)]
     return float(np.mean(np.any(np.abs(image - background) > 16, axis=2)))
+
+
+@pytest.mark.skipif(not TESSERACT.exists(), reason=f'{TESSERACT} is absent (make setup)')
+@pytest.mark.parametrize(('picture', 'latency'), [('viz_latency_19.9s.png', 19.9),
+                                                   ('viz_no_latency.png', None)])
+def test_the_latency_badge_reads_off_a_screenshot(picture, latency):
+    # The viewer at VIEWPORT size: the top left of the README's picture before issue 26 (taken
+    # at 960 x 600 while the viewer ingested a late page's history), and one once caught up.
+    assert latency_badge((Path(__file__).parent / 'data' / picture).read_bytes()) == latency
 
 
 @pytest.mark.graph
@@ -251,6 +301,13 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
                 if _colour_pixels(png, blue) > 400:
                     break
             screenshot.write_bytes(png)
+            # The live view keeps up: once the viewer has ingested the history the server gives
+            # a page opened late, its latency badge is gone or under a second.
+            badges = [latency_badge(png)]
+            catch_up = time.monotonic() + CATCH_UP
+            while (badges[-1] or 0.0) >= 1.0 and time.monotonic() < catch_up:
+                probe.spin_for(3.0)
+                badges.append(latency_badge(page.screenshot(timeout=60_000)))
             if os.environ.get(SCREENSHOT_ENV):
                 # For the README: let the series fill in before the picture is taken.
                 probe.spin_for(10.0)
@@ -261,6 +318,9 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     blocked = [u for u in requested if not loopback(u)]
     drawn = _colour_pixels(png, blue)
     assert drawn > 400, f'no estimated stack on the screen ({drawn} px); see {screenshot}'
+    assert (badges[-1] or 0.0) < 1.0, (
+        f'the viewer still shows {badges[-1]:.1f} s latency {CATCH_UP:.0f} s after drawing; read '
+        f'in turn: {badges}')
     assert _distinct_from_background(png) > 0.05, f'a nearly blank page; see {screenshot}'
     # Nothing but the page's web font link reached for the internet, and it was refused.
     assert all('fonts.googleapis.com' in u or 'fonts.gstatic.com' in u for u in blocked), blocked

@@ -4,8 +4,15 @@ The Rerun view of a stack: what is logged where, the layout, and the local web v
 Entities, under the robot's name: ``<robot>/stack/{estimated,true}/<segment>`` (the backbone as a
 line strip of the segment's radius), ``<robot>/stack/tips/{estimated,true}`` and
 ``<robot>/stack/target`` (points), ``<robot>/curvature/<segment>/{x,y}/{estimated,reference,true}``
-and ``<robot>/pressure/<segment>/p1..p4`` (scalars, 1/m and Pa) on the timeline ``time`` (s). The
-live node and the bag converter log through this one class.
+and ``<robot>/pressure/<segment>/p1..p4`` (scalars, 1/m and Pa), on the time the data carry: the
+timestamp timeline ``time`` (UTC) for wall-clock data, the duration timeline ``sim_time`` (s of
+the plant's clock) for a graph on ``use_sim_time``, whose seconds are no date. The live node and
+the bag converter log through this one class.
+
+The viewer's "latency" badge is its own end-to-end figure: from each row's log call in the SDK
+(its RowId's wall-clock time) to the viewer ingesting it, whichever timeline the row is on. A page
+opened after the node started receives the server's history first, and the badge shows the age of
+that backlog until the viewer has caught up.
 
 The web viewer is the ``rerun`` executable the rerun-sdk wheel ships, started with
 ``--serve-web --bind 127.0.0.1``: the SDK's in-process servers listen on every interface, this one
@@ -32,6 +39,7 @@ from skin_viz.markers import ESTIMATED_COLOUR, TARGET_COLOUR, TRUE_COLOUR
 from skin_viz.scene import ESTIMATED, KINDS, Scene, TRUE
 
 TIMELINE = 'time'
+SIM_TIMELINE = 'sim_time'
 #: Series colours: estimated, reference, true (as in the 3D view; the reference in green).
 _RGB = {ESTIMATED: ESTIMATED_COLOUR, 'reference': TARGET_COLOUR, TRUE: TRUE_COLOUR}
 _PRESSURE_COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189)]
@@ -75,8 +83,10 @@ def blueprint(robot: str, segments: list[str], height: float) -> rrb.Blueprint:
 class RerunView:
     """Logs a scene to a Rerun recording: the 3D stack at a time, and the series as they come."""
 
-    def __init__(self, recording: rr.RecordingStream, scene: Scene) -> None:
+    def __init__(self, recording: rr.RecordingStream, scene: Scene,
+                 sim_time: bool = False) -> None:
         self.recording = recording
+        self.sim_time = sim_time
         self.robot = robot = scene.robot
         self.segments = segments = [s.name for s in scene.segments]
         self._drawn: dict[str, set[str]] = {kind: set() for kind in KINDS}
@@ -97,8 +107,16 @@ class RerunView:
                               static=True)
 
     def at(self, seconds: float) -> None:
-        """Set the time of what is logged next (s on the feeder's clock)."""
-        self.recording.set_time(TIMELINE, timestamp=seconds)
+        """
+        Set the time of what is logged next: ``seconds`` on the feeder's clock.
+
+        Since the epoch on ``time`` for wall-clock data; since the plant's start on ``sim_time``
+        (a duration, not a date) when the feeder runs on sim time.
+        """
+        if self.sim_time:
+            self.recording.set_time(SIM_TIMELINE, duration=seconds)
+        else:
+            self.recording.set_time(TIMELINE, timestamp=seconds)
 
     def curvature(self, segment: str, series: str, x: float, y: float) -> None:
         base = f'{self.robot}/curvature/{segment}'

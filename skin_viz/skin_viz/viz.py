@@ -100,7 +100,9 @@ class Viz(SkinNode):
         self.web = web
         recording = rr.RecordingStream(f'skin_viz {self.experiment.robot}')
         recording.connect_grpc(web.grpc_url)
-        self.view = RerunView(recording, self.scene)
+        # On sim time the node's clock is the plant's: its seconds go on a duration timeline.
+        sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.view = RerunView(recording, self.scene, sim_time)
 
     def _watch_web(self) -> None:
         """Start the web viewer again, on the same ports, when its process has ended."""
