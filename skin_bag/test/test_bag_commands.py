@@ -84,3 +84,28 @@ def test_play_help_says_what_to_use_when_every_message_matters(capsys):
     assert 'when every message matters' in out
     assert '--wait-for-subscribers' in out and '--delay S' in out
     assert '--wait-for-all-acked' in out
+
+
+def test_the_installed_replay_script_exits_as_the_command_does(tmp_path):
+    # The script leaves by os._exit: its status and messages must still be the command's.
+    import subprocess
+
+    from ament_index_python.packages import get_package_prefix
+
+    from skin_bag.executables import EXIT_FAILED
+
+    script = Path(get_package_prefix('skin_bag')) / 'lib' / 'skin_bag' / 'replay'
+    missing = subprocess.run([str(script), str(tmp_path / 'nope')], capture_output=True,
+                             text=True, timeout=60, check=False)
+    assert missing.returncode == EXIT_FAILED
+    assert 'no such bag' in missing.stderr and missing.stdout == ''
+    usage = subprocess.run([str(script)], capture_output=True, text=True, timeout=60,
+                           check=False)
+    assert usage.returncode == 2 and 'usage: replay' in usage.stderr
+    from skin_testing.workspace import REPO
+
+    # Everything printed reaches the pipe before the process leaves.
+    result = subprocess.run([str(script), str(REPO / 'bags' / 'dragon')], capture_output=True,
+                            text=True, timeout=60, check=False)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.rstrip().endswith('within the stated tolerances'), result.stdout
