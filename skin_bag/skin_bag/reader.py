@@ -241,7 +241,7 @@ def _mcap_messages(path: Path, wanted: set[str] | None, start: int | None,
     reader, stream, _ = _open_mcap(path)
     try:
         for _, channel, message in reader.iter_messages(
-                topics=wanted, start_time=start, end_time=stop, log_time_order=ordered):
+                topics=wanted, start_time=start, end_time=stop, log_time_order=True):
             yield BagMessage(channel.topic, message.log_time, message.publish_time,
                              message.data, message.sequence)
     except DAMAGE as error:
@@ -270,7 +270,7 @@ def _mcap_chunk_messages(path: Path, wanted: set[str] | None, start: int | None,
     from mcap.data_stream import ReadDataStream
     from mcap.records import Chunk
 
-    reader, stream, summary = _open_mcap(path)
+    _, stream, summary = _open_mcap(path)
     channels = {cid: c.topic for cid, c in summary.channels.items()
                 if wanted is None or c.topic in wanted}
     try:
@@ -387,20 +387,17 @@ def _mcap_directory_bag(directory: Path, metadata_path: Path, info: dict[str, An
     compression = str(info.get('compression_format', '') or '')
     count = 0
     for path in files:
-        # Each file opened, so that a missing or damaged one is named.
-        _, stream, summary = _open_mcap(path)
-        stream.close()
-        held = summary.statistics.message_count if summary.statistics else 0
+        # Each file opened as a bare .mcap, so that a missing or damaged one is named.
+        part = _mcap_file_bag(path)
         stated = stated_counts.get(path.name)
-        if stated is not None and stated != held:
-            raise BagError(f'{path}: holds {held} messages, metadata.yaml says {stated}')
-        count += held
-        for name, topic in _mcap_topics(path, summary).items():
+        if stated is not None and stated != part.count:
+            raise BagError(f'{path}: holds {part.count} messages, metadata.yaml says {stated}')
+        count += part.count
+        for name, topic in part.topics.items():
             previous = topics.get(name)
             topics[name] = topic if previous is None else replace(
                 previous, count=previous.count + topic.count)
-        for chunk in summary.chunk_indexes:
-            compression = compression or chunk.compression
+        compression = compression or part.compression
     end = start + duration if count else 0
     return Bag(directory, 'mcap', files, topics, start if count else 0, end, custom,
                compression, metadata_path)
