@@ -5,17 +5,16 @@ from __future__ import annotations
 from collections.abc import Callable
 import time
 
-from skin_bag.recording import Session, SessionError
+from skin_bag.recording import Session, SessionError, STREAMS
 from skin_bag.replay.controller_replay import replay_controller
 from skin_bag.replay.estimator_replay import replay_estimator
 from skin_bag.replay.learner_replay import replay_learner
 from skin_bag.replay.results import ReplayResult
 from skin_model.scheduling import NS_PER_S
 
-#: The segment streams a replay reads (skin_bag.recording.STREAMS less the ground truth and the
-#: applied pressures, which only the report uses).
-REPLAY_STREAMS = ('raw', 'pressure', 'reference', 'curvature', 'lengths', 'command', 'model',
-                  'geometry', 'owner', 'controllers')
+#: The segment streams a replay reads: all but the ground truth and the applied pressures, which
+#: only the report uses.
+REPLAY_STREAMS = tuple(s for s in STREAMS if s not in ('truth', 'applied'))
 
 
 def replay(session: Session, progress: Callable[[str], None] | None = None) -> ReplayResult:
