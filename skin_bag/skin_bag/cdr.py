@@ -10,8 +10,11 @@ import re
 import struct
 from typing import Any
 
-#: What separates two definitions in a ros2msg schema (rosbag2, MCAP's ros2msg encoding).
-SEPARATOR = re.compile(r'^={80}\s*$', re.MULTILINE)
+#: What separates two definitions in a ros2msg schema (rosbag2, MCAP's ros2msg encoding); here,
+#: not in skin_bag.definitions, which writes schemas with it: that module imports rosbags.
+SEPARATOR = '=' * 80 + '\n'
+#: The separator line as a reader meets it (trailing spaces or a CR left by another writer).
+_SEPARATOR_LINE = re.compile('^' + SEPARATOR.strip() + r'\s*$', re.MULTILINE)
 #: Little-endian plain CDR (XCDR1), the encapsulation rosbag2 and rmw_fastrtps write.
 CDR_LE = b'\x00\x01'
 #: ros2msg primitive types: their struct code and size (= CDR alignment).
@@ -50,7 +53,7 @@ def parse_schema(msgtype: str, text: str) -> dict[str, list[Field]]:
     the package of the definition it is in (ros2msg's rule), Header is std_msgs/Header.
     """
     definitions: dict[str, list[Field]] = {}
-    for index, block in enumerate(SEPARATOR.split(text)):
+    for index, block in enumerate(_SEPARATOR_LINE.split(text)):
         lines = block.strip('\n').splitlines()
         name = short_type(msgtype)
         if index > 0:
@@ -236,7 +239,6 @@ class _Compiler:
             return ['p += -p & 3', 'n, = _u32(b, p)',
                     f'{target} = b[p + 4:p + 3 + n].decode()', 'p += 4 + n']
         return self.message(kind, target)
-
 
     # --- projections: the wanted fields decoded, the others walked past -------------------
     def project(self, msgtype: str, wanted: dict[str, Any], targets: dict[str, str],

@@ -12,8 +12,7 @@ from typing import Any
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from rosbags.typesys.store import Typestore
 
-#: What separates two definitions in a ros2msg schema (rosbag2, MCAP's ros2msg encoding).
-SEPARATOR = '=' * 80 + '\n'
+from skin_bag.cdr import SEPARATOR
 
 
 class DefinitionError(LookupError):
