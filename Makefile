@@ -11,19 +11,38 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit campaign bench clean requirements chromium demo paper soak reliability validate
+.PHONY: setup test lint typecheck unit campaign bench clean requirements chromium debian firmware flash demo paper soak reliability validate
 
-setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium
+setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium firmware
 
-# Chromium for skin_viz's browser test, and tesseract to read the viewer's latency badge off its
-# screenshot, from Debian's packages where this machine can install them (root and apt). Set-up
-# never fails for them: without /usr/bin/chromium or /usr/bin/tesseract that test skips, saying why.
-chromium:
-	@{ test -x /usr/bin/chromium && test -x /usr/bin/tesseract; } || \
+# Debian's packages, in one apt call (two at once would fight over dpkg's lock): Chromium for
+# skin_viz's browser test and tesseract to read the viewer's latency badge off its screenshot;
+# gcc-avr, avr-libc, simavr and its headers, libelf and avrdude for skin_firmware. Where this
+# machine cannot install them (root and apt), set-up does not fail: the tests that need them
+# skip, saying why.
+DEBIAN_PACKAGES := chromium tesseract-ocr gcc-avr avr-libc binutils-avr simavr libsimavr-dev \
+	libelf-dev avrdude
+debian:
+	@{ test -x /usr/bin/chromium && test -x /usr/bin/tesseract && test -x /usr/bin/avr-gcc && \
+	    test -f /usr/include/simavr/sim_avr.h && test -x /usr/bin/avrdude; } || \
 	    { command -v apt-get > /dev/null && [ "$$(id -u)" = 0 ] && \
 	    timeout 900 apt-get update -qq && DEBIAN_FRONTEND=noninteractive timeout 900 \
-	    apt-get install -y -qq --no-install-recommends chromium tesseract-ocr; } || \
-	    echo 'chromium or tesseract not installed (needs root and apt): the browser test will skip'
+	    apt-get install -y -qq --no-install-recommends $(DEBIAN_PACKAGES); } || \
+	    echo 'Debian packages not installed (needs root and apt): browser and firmware tests will skip'
+
+chromium: debian
+
+# skin_firmware (issue 24): the bridge ELF and HEX files for the Uno and the Mega with their
+# flash and RAM use, the simavr harness, and the host tests of framing and CRC (gcc).
+firmware: debian
+	@if test -x /usr/bin/avr-gcc && test -f /usr/include/simavr/sim_avr.h; then \
+	    $(MAKE) --no-print-directory -C skin_firmware firmware harness test; \
+	else echo 'skin_firmware not built (no gcc-avr or simavr): its tests will skip'; fi
+
+# Flash the bridge onto an Uno: make flash PORT=/dev/ttyACM0 (skin_firmware/README.md).
+PORT ?= /dev/ttyACM0
+flash: debian
+	$(MAKE) --no-print-directory -C skin_firmware flash PORT=$(PORT)
 
 # pip byte-compiles on one core; compileall -j 0 on all of them (50 s instead of 64 s here).
 $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py

@@ -15,4 +15,6 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 # numba's machine code for the rod plant (PyElastica and skin_sim.rod_kernels), which make setup
 # warms: without it every process that builds a rod compiles for about 20 s.
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-${_skin_root}/build/numba}"
+# The bridge firmware's ELFs and the simavr harness (make firmware), for skin_sim.avr_bridge.
+export SKIN_FIRMWARE_BUILD="${SKIN_FIRMWARE_BUILD:-${_skin_root}/skin_firmware/build}"
 unset _skin_root

@@ -38,6 +38,7 @@ from skin_driver.protocol import (
 )
 from skin_driver.serial_backend import SerialBackend
 from skin_testing.devices import PtyDevice
+from skin_testing.firmware import DeviceProcess, FIRMWARE_BUILD, firmware_missing, MODULES
 
 # --------------------------------------------------------------------------------------------
 # Harness
@@ -45,65 +46,6 @@ from skin_testing.devices import PtyDevice
 REPO = Path(__file__).resolve().parents[2]
 #: The twin runs from the sources under test, not from install/ (which may predate them).
 SOURCES = [REPO / 'skin_driver', REPO / 'skin_model', REPO / 'skin_ros', REPO / 'skin_sim']
-
-
-class TwinProcess:
-    """``python -m skin_driver.device`` in a subprocess; its stdout's first line is the pty."""
-
-    def __init__(self, log_dir: Path, link: Path, *args: str) -> None:
-        env = dict(os.environ)
-        env['PYTHONPATH'] = os.pathsep.join([*map(str, SOURCES), env.get('PYTHONPATH', '')])
-        index = len(list(log_dir.glob('twin-*.stderr')))
-        self.stderr_path = log_dir / f'twin-{index}.stderr'
-        self._stderr = self.stderr_path.open('wb')
-        self.link = link
-        self.popen = subprocess.Popen(
-            [sys.executable, '-m', 'skin_driver.device', '--link', str(link), *args],
-            stdout=subprocess.PIPE,
-            stderr=self._stderr,
-            stdin=subprocess.DEVNULL,
-            env=env,
-        )
-        self.path = self._first_line(timeout=30.0)
-
-    def _first_line(self, timeout: float) -> str:
-        assert self.popen.stdout is not None
-        fd = self.popen.stdout.fileno()
-        deadline = time.monotonic() + timeout
-        line = b''
-        while not line.endswith(b'\n'):
-            remaining = deadline - time.monotonic()
-            ready, _, _ = select.select([fd], [], [], max(remaining, 0.0))
-            if not ready:
-                self.kill()
-                raise AssertionError(f'twin printed no path in {timeout} s: {self.stderr()}')
-            chunk = os.read(fd, 1)
-            if not chunk:
-                raise AssertionError(f'twin exited {self.popen.wait()}: {self.stderr()}')
-            line += chunk
-        return line.decode().strip()
-
-    def stderr(self) -> str:
-        self._stderr.flush()
-        return self.stderr_path.read_text()
-
-    def stop(self, signum: int = signal.SIGTERM, timeout: float = 10.0) -> int:
-        """Signal the twin and return its exit code."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(signum)
-        return self.popen.wait(timeout)
-
-    def kill(self) -> None:
-        """Kill the twin without letting it clean up, as a pulled cable or a crash would."""
-        if self.popen.poll() is None:
-            self.popen.kill()
-        self.popen.wait(10.0)
-
-    def close(self) -> None:
-        self.kill()
-        if self.popen.stdout is not None:
-            self.popen.stdout.close()
-        self._stderr.close()
 
 
 @contextmanager
@@ -179,19 +121,37 @@ class FakePlant:
         self.setpoints = [[0.0] * 4 for _ in range(self.segment_count)]
 
 
-@pytest.fixture
-def twins(tmp_path: Path) -> Iterator[Callable[..., TwinProcess]]:
-    """Start twins on ``tmp_path / 'bridge'`` (the stable link a host opens); kill leftovers."""
-    started: list[TwinProcess] = []
+@pytest.fixture(params=['twin', 'firmware'])
+def twins(request, tmp_path: Path) -> Iterator[Callable[..., DeviceProcess]]:
+    """
+    Start devices on ``tmp_path / 'bridge'`` (the stable link a host opens); kill leftovers.
 
-    def start(*args: str) -> TwinProcess:
-        twin = TwinProcess(tmp_path, tmp_path / 'bridge', *args)
-        started.append(twin)
-        return twin
+    Every test through a device process runs twice: against the Python twin and against the
+    bridge firmware in simavr on the same plant (skin_firmware, issue 24).
+    """
+    kind = request.param
+    if kind == 'firmware' and (reason := firmware_missing()):
+        pytest.skip(reason)
+    started: list[DeviceProcess] = []
+
+    def start(*args: str) -> DeviceProcess:
+        device = DeviceProcess(kind, tmp_path, tmp_path / 'bridge', *args)
+        started.append(device)
+        return device
 
     yield start
-    for twin in started:
-        twin.close()
+    for device in started:
+        device.close()
+
+
+def watchdog_silence(device: DeviceProcess) -> float:
+    """How long the host had been silent when the device's watchdog vented, s (its log)."""
+    if device.kind == 'twin':
+        line = device.wait_for_log('host silent', timeout=5.0)
+        return float(line.split('host silent for ')[1].split(' s')[0])
+    # The firmware cannot log: its bus does, timing the vent from the last set point it wrote.
+    line = device.wait_for_log('vented', timeout=5.0)
+    return float(line.split('vented ')[1].split(' s')[0])
 
 
 @pytest.fixture
@@ -275,8 +235,7 @@ def test_twin_watchdog_vents_when_the_host_falls_silent(twins, backends):
     assert backend.counters()['device_watchdog_vents'] == 1
     assert reading.conditions == {Condition.WATCHDOG_VENTED}
     assert backend.cycle([P1], 0.01).conditions == frozenset()  # reported once
-    (line,) = [x for x in twin.stderr().splitlines() if 'host silent' in x]
-    silent = float(line.split('host silent for ')[1].split(' s')[0])
+    silent = watchdog_silence(twin)
     assert 0.3 <= silent < 0.5
     # Commanded again, the actuator fills again.
     run_until(backend, [P1], lambda p: p[0] > 85e3, timeout=5.0)
@@ -339,9 +298,14 @@ def test_twin_stops_cleanly_on_a_signal(twins, backends, signum):
         backend.cycle([P1], 0.01)
 
 
-def test_twin_refuses_bad_arguments(tmp_path):
+@pytest.mark.parametrize('kind', ['twin', 'firmware'])
+def test_twin_refuses_bad_arguments(tmp_path, kind):
+    if kind == 'firmware' and (reason := firmware_missing()):
+        pytest.skip(reason)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(map(str, SOURCES)))
-    command = [sys.executable, '-m', 'skin_driver.device']
+    command = [sys.executable, '-m', MODULES[kind]]
+    if kind == 'firmware':
+        command += ['--firmware-dir', str(FIRMWARE_BUILD)]
     missing = subprocess.run(
         [*command, '--config', str(tmp_path / 'nope.yaml')], env=env, capture_output=True
     )

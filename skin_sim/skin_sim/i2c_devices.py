@@ -151,10 +151,25 @@ class PlantLike(Protocol):
 
 
 class I2cDevice(Protocol):
-    """A slave on the bus: one write transfer or one read transfer at a time."""
+    """
+    A slave on the bus: one write transfer or one read transfer at a time.
+
+    A read transfer is ``begin_read`` (the address phase) and then one ``read_byte`` per byte
+    the master clocks out, for a master that does not say in advance how many it wants (the
+    bridge firmware on simavr's bus); ``read(length)`` is the two for a block read.
+    """
 
     def write(self, data: bytes) -> None:
         """Take the bytes of one write transfer (raise OSError to NACK)."""
+
+    def begin_read(self) -> None:
+        """Start a read transfer (raise OSError to NACK the address)."""
+
+    def read_byte(self) -> int:
+        """Return the next byte of the read transfer under way."""
+
+    def peek(self, count: int) -> bytes:
+        """Return the next ``count`` bytes ``read_byte`` would give, without taking them."""
 
     def read(self, length: int) -> bytes:
         """Return the bytes of one read transfer (raise OSError to NACK)."""
@@ -189,15 +204,23 @@ class RegulatorFirmware:
         if len(data) > 1:
             self._apply()
 
-    def read(self, length: int) -> bytes:
+    def begin_read(self) -> None:
         self._refresh_pressure()
         if self.registers[ONLY_SEND_PRESSURE]:
             self.index = PRESSURE_HIGH
-        out = bytearray()
-        for _ in range(length):
-            out.append(self.registers[self.index] if self.index < REGISTER_COUNT else _UNANSWERED)
-            self.index += 1
-        return bytes(out)
+
+    def read_byte(self) -> int:
+        value = self.registers[self.index] if self.index < REGISTER_COUNT else _UNANSWERED
+        self.index += 1
+        return value
+
+    def peek(self, count: int) -> bytes:
+        end = self.index + count
+        return bytes(self.registers[self.index : end]).ljust(count, bytes([_UNANSWERED]))
+
+    def read(self, length: int) -> bytes:
+        self.begin_read()
+        return bytes(self.read_byte() for _ in range(length))
 
     def _refresh_pressure(self) -> None:
         high, low = pressure_bytes(self.regulator.sensor_adc())
@@ -244,18 +267,30 @@ class SensorBoard:
     def __init__(self, sampler: SegmentSampler, sensor: int) -> None:
         self.sampler = sampler
         self.sensor = sensor
+        self._pending = b''
 
     def write(self, data: bytes) -> None:
         # The board has no registers; it acknowledges and ignores what it is sent.
         del data
 
-    def read(self, length: int) -> bytes:
+    def begin_read(self) -> None:
         count = float(self.sampler.counts()[self.sensor])
         if math.isnan(count):
             raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
-        value = int(min(max(round(count), 0), _COUNT_MAX))
-        data = value.to_bytes(2, 'big') + bytes([_UNANSWERED] * max(length - 2, 0))
-        return data[:length]
+        self._pending = int(min(max(round(count), 0), _COUNT_MAX)).to_bytes(2, 'big')
+
+    def read_byte(self) -> int:
+        if not self._pending:
+            return _UNANSWERED
+        value, self._pending = self._pending[0], self._pending[1:]
+        return value
+
+    def peek(self, count: int) -> bytes:
+        return self._pending[:count].ljust(count, bytes([_UNANSWERED]))
+
+    def read(self, length: int) -> bytes:
+        self.begin_read()
+        return bytes(self.read_byte() for _ in range(length))
 
 
 def _byte(name: str, value: int) -> int:
@@ -318,8 +353,13 @@ class SimulatedI2cBus:
             raise ValueError(f'two devices at i2c address {address:#04x}')
         self.devices[address] = device
 
-    def _device(self, address: int) -> I2cDevice:
-        """Start a transfer: advance the plant, then find who acknowledges ``address``."""
+    def device(self, address: int) -> I2cDevice:
+        """
+        Start a transfer: advance the plant, then find who acknowledges ``address``.
+
+        Raises OSError as a NACK would: ENXIO when nobody is at the address, EREMOTEIO while
+        the plant is not responsive, EBADF once the bus is closed.
+        """
         if self._closed:
             raise OSError(errno.EBADF, 'i2c bus is closed')
         if self._clock is not None:
@@ -337,13 +377,13 @@ class SimulatedI2cBus:
 
     def _write(self, address: int, register: int, data: Iterable[int]) -> None:
         payload = bytes([_byte('register', register), *(_byte('data', v) for v in data)])
-        self._device(address).write(payload)
+        self.device(address).write(payload)
 
     def _read(self, address: int, register: int, length: int) -> bytes:
         command = bytes([_byte('register', register)])
         if not 1 <= length <= _BLOCK_MAX:
             raise ValueError(f'block length must be 1..{_BLOCK_MAX}, got {length}')
-        device = self._device(address)
+        device = self.device(address)
         # One combined transfer: the command byte, a repeated start, then the read.
         device.write(command)
         return device.read(length)
