@@ -17,7 +17,7 @@ COMMON := common/crc16.c common/cobs.c common/frame.c
 BRIDGE := $(COMMON) bridge/protocol.c bridge/clock.c bridge/uart.c bridge/twi.c \
 	bridge/config.c bridge/devices.c bridge/bridge.c
 BRIDGE_HEADERS := $(wildcard common/*.h bridge/*.h)
-SENSOR := sensor_board/sensor_board.c sensor_board/measure.c sensor_board/twi_slave.c
+SENSOR := common/crc16.c sensor_board/sensor_board.c sensor_board/measure.c sensor_board/twi_slave.c
 SENSOR_HEADERS := $(wildcard sensor_board/*.h)
 
 .PHONY: all firmware test harness size flash clean help

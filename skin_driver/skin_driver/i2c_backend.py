@@ -16,7 +16,8 @@ regulator firmware (docs/design.md §5, 2019 ref [30]):
 23 only send pressure   left as found: pressure reads name index 19 and work either way
 == ==================== ==================================================================
 
-A sensor board answers a 2-byte read with its count in instruction cycles, high byte first.
+A sensor board answers a 2-byte read from index 0 with its count in instruction cycles, high byte
+first (its other registers, a status, a sequence number and a check, are the bridge firmware's).
 
 Resolution: the regulator's ASDX 030PG sensor spans 0-30 psi over 10-90 % of the 10-bit ADC's
 range, and the set point register keeps only the high 8 of those 10 bits, so one set point unit

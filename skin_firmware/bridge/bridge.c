@@ -4,6 +4,7 @@
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 #include <avr/wdt.h>
 #include <stdint.h>
 
@@ -243,6 +244,24 @@ static void host_watchdog(void)
 	}
 }
 
+/*
+ * Sleep (idle mode: timers and the UART run) until an interrupt: a received byte, or Timer0's
+ * millisecond tick, which brings the host watchdog round again. Interrupts are off between the
+ * check and the sleep, so a byte cannot arrive unseen; SLEEP runs before the I flag takes.
+ */
+static void idle(void)
+{
+	set_sleep_mode(SLEEP_MODE_IDLE);
+	cli();
+	if (!uart_pending()) {
+		sleep_enable();
+		sei();
+		sleep_cpu();
+		sleep_disable();
+	}
+	sei();
+}
+
 int main(void)
 {
 	(void)config_load(&config);
@@ -271,5 +290,6 @@ int main(void)
 			wdt_reset();
 		}
 		host_watchdog();
+		idle();
 	}
 }

@@ -7,6 +7,8 @@
 
 #include <math.h>
 
+#include "../common/crc16.h"
+
 #define ADC_FULL_SCALE 1023.0f
 #define SENSOR_SPAN 206842.71f /* 30 psi, Pa */
 
@@ -85,11 +87,17 @@ twi_status_t regulator_pressure(uint8_t address, uint16_t *adc)
 
 twi_status_t sensor_count(uint8_t address, uint16_t *count)
 {
-	/* The board's register 0 is its count, high byte first (sensor_board/README). */
+	/* The board's registers from 0: count (high byte first), status, sequence, and a
+	 * CRC-16/CCITT-FALSE of those four, high byte first (README, "The sensor board"). */
 	const uint8_t index = 0;
-	uint8_t bytes[2];
-	twi_status_t status = twi_transfer(address, &index, 1, bytes, 2);
-	if (status == TWI_OK)
+	uint8_t bytes[6];
+	twi_status_t status = twi_transfer(address, &index, 1, bytes, sizeof bytes);
+	if (status != TWI_OK)
+		return status;
+	uint16_t check = (uint16_t)(((uint16_t)bytes[4] << 8) | bytes[5]);
+	if (crc16(bytes, 4) != check || (bytes[2] & SENSOR_STATUS_RESERVED))
+		*count = SENSOR_GARBAGE;
+	else
 		*count = (uint16_t)(((uint16_t)bytes[0] << 8) | bytes[1]);
-	return status;
+	return TWI_OK;
 }

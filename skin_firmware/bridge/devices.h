@@ -34,6 +34,11 @@ twi_status_t regulator_vent(uint8_t address);
 /* The 10-bit code of the pressure sensor, or ADC_GARBAGE when bits 5..0 of its low byte are
  * not zero. */
 twi_status_t regulator_pressure(uint8_t address, uint16_t *adc);
+/* What sensor_count gives for an answer whose check or reserved status bits are wrong. */
+#define SENSOR_GARBAGE 0xFFFFu
+#define SENSOR_STATUS_RESERVED 0xFCu
+
+/* The board's count, or SENSOR_GARBAGE when its answer does not check. */
 twi_status_t sensor_count(uint8_t address, uint16_t *count);
 
 #endif

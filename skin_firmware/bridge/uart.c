@@ -55,6 +55,8 @@ void uart_init(uint32_t baud)
 	UBRR0L = (uint8_t)ubrr;
 }
 
+uint8_t uart_pending(void) { return rx_head != rx_tail; }
+
 int16_t uart_read(void)
 {
 	if (rx_head == rx_tail)

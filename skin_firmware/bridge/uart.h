@@ -5,6 +5,8 @@
 #include <stdint.h>
 
 void uart_init(uint32_t baud);
+/* Whether a received byte is waiting (call with interrupts off to sleep on it safely). */
+uint8_t uart_pending(void);
 /* The next received byte, or -1 when none is waiting. */
 int16_t uart_read(void);
 /* Queue a byte; waits while the transmit ring is full (its interrupt drains it). */

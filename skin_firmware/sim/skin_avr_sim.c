@@ -77,7 +77,7 @@ typedef struct {
 	uint8_t ahead[READ_AHEAD];
 	uint8_t read_count;
 	uint8_t sda_low;
-	uint8_t hang_done;
+	uint8_t pending;      /* control bits the main loop has still to act on */
 	uint32_t hang_pc;     /* byte address of a `rjmp .` (avr-libc's __stop_program) */
 	uint64_t next_tick;
 	/* Bytes from the chip to the host, and from the host to the chip. */
@@ -130,7 +130,7 @@ static int full_io(int fd, void *buffer, size_t size, int writing)
 	while (done < size) {
 		ssize_t n = writing ? write(fd, bytes + done, size - done)
 				    : read(fd, bytes + done, size - done);
-		if (n < 0 && errno == EINTR)
+		if (n < 0 && errno == EINTR && !stopping)
 			continue;
 		if (n <= 0)
 			return -1;
@@ -153,6 +153,8 @@ static void set_sda(harness_t *h, uint8_t low)
 	h->sda_low = low;
 }
 
+/* Take the peer's control bits; a reset or a hang waits for the main loop (act_on_control),
+ * since the core must not be reset from inside one of its own bus callbacks. */
 static void apply_control(harness_t *h, uint8_t control)
 {
 	uint8_t low = (control & CONTROL_SDA_LOW) ? 1u : 0u;
@@ -160,22 +162,24 @@ static void apply_control(harness_t *h, uint8_t control)
 		fprintf(stderr, "skin_avr_sim: SDA %s\n", low ? "held low" : "released");
 		set_sda(h, low);
 	}
-	if (control & CONTROL_BROWN_OUT) {
+	h->pending |= (uint8_t)(control & (CONTROL_BROWN_OUT | CONTROL_HANG));
+}
+
+static void act_on_control(harness_t *h)
+{
+	if (h->pending & CONTROL_BROWN_OUT) {
 		fprintf(stderr, "skin_avr_sim: brown-out reset\n");
 		avr_reset(h->avr);
 		h->avr->data[MCUSR_ADDRESS] |= (uint8_t)(1u << BORF_BIT);
 		set_sda(h, h->sda_low);
+		h->reading = 0;
 	}
-	if ((control & CONTROL_HANG) && !h->hang_done) {
+	if ((h->pending & CONTROL_HANG) && h->hang_pc) {
 		/* The firmware stops in a loop, as after a wild jump: only its watchdog saves it. */
-		if (h->hang_pc) {
-			fprintf(stderr, "skin_avr_sim: firmware hung at 0x%x\n", h->hang_pc);
-			h->avr->pc = h->hang_pc;
-		}
-		h->hang_done = 1;
-	} else if (!(control & CONTROL_HANG)) {
-		h->hang_done = 0;
+		fprintf(stderr, "skin_avr_sim: firmware hung at 0x%x\n", h->hang_pc);
+		h->avr->pc = h->hang_pc;
 	}
+	h->pending = 0;
 }
 
 static void bus_send(harness_t *h, uint8_t kind, uint8_t address, uint8_t data, uint8_t flags)
@@ -199,7 +203,10 @@ static uint8_t bus_exchange(harness_t *h, uint8_t kind, uint8_t address, uint8_t
 		stopping = 1;
 		memset(answer, 0, sizeof answer);
 	}
-	memcpy(h->ahead, answer + 4, READ_AHEAD);
+	/* A TICK can fall inside a transfer (between two of its bytes): only a START's answer
+	 * holds the bytes of a read. */
+	if (kind == BUS_START)
+		memcpy(h->ahead, answer + 4, READ_AHEAD);
 	apply_control(h, answer[2]);
 	return answer[0];
 }
@@ -278,6 +285,14 @@ static void uart_xoff_hook(struct avr_irq_t *irq, uint32_t value, void *param)
 	(void)irq;
 	(void)value;
 	((harness_t *)param)->uart_xon = 0;
+}
+
+/* simavr's own sleep paces a sleeping core to the wall clock with usleep; the harness paces
+ * all of simulated time itself, so a SLEEP costs nothing here. */
+static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
+{
+	(void)avr;
+	(void)how_long;
 }
 
 static void open_pty(harness_t *h)
@@ -386,8 +401,12 @@ int main(int argc, char **argv)
 	}
 	if (!elf || h.bus < 0 || !(h.speed > 0.0))
 		usage();
-	signal(SIGINT, on_signal);
-	signal(SIGTERM, on_signal);
+	/* Without SA_RESTART: a signal must end a read of the bus that waits for a gone peer. */
+	struct sigaction stop_action;
+	memset(&stop_action, 0, sizeof stop_action);
+	stop_action.sa_handler = on_signal;
+	sigaction(SIGINT, &stop_action, NULL);
+	sigaction(SIGTERM, &stop_action, NULL);
 	signal(SIGPIPE, SIG_IGN);
 
 	/* simavr prints its progress on stdout, which carries only the pty path here. */
@@ -410,6 +429,7 @@ int main(int argc, char **argv)
 	}
 	avr_init(h.avr);
 	h.avr->log = LOG_ERROR;
+	h.avr->sleep = no_sleep;
 	avr_load_firmware(h.avr, &firmware);
 	if (eeprom)
 		load_eeprom(&h, eeprom);
@@ -454,6 +474,8 @@ int main(int argc, char **argv)
 			fprintf(stderr, "skin_avr_sim: firmware stopped (state %d)\n", state);
 			break;
 		}
+		if (h.pending)
+			act_on_control(&h);
 		uint64_t now = sim_ns(&h);
 		if (now < slice_end)
 			continue;

@@ -375,8 +375,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if process.poll() is None:
             process.terminate()
-        process.wait()
+        # Closed before the wait: a harness blocked on an answer from us reads EOF and stops.
         ours.close()
+        process.wait()
         eeprom.unlink(missing_ok=True)
     _log(
         f'stopped after {peer.events} bus events; highest set point {peer.highest_setpoint:.0f} '

@@ -41,10 +41,13 @@ leaves the valves as they were, as on the PIC. The firmware's unsigned ``set poi
 band`` wraps when the half band exceeds the set point; the plant's Pa arithmetic does not.
 Reads past the array return 0xFF (the PIC would send whatever RAM follows).
 
-Sensor board: each answers every read with its latest capacitive count in instruction cycles
-(IC), a 16-bit unsigned integer, high byte first; bytes past the second read 0xFF (the board
-has released SDA). Written bytes, including the command byte of a block read, are ignored.
-Counts are clipped to 0..65535; a board whose count is NaN (a plant fault) does not answer.
+Sensor board (skin_firmware/sensor_board, README "The sensor board"): six registers, read from
+the index a write's first byte sets; a read that no write preceded starts at 0, and bytes past
+the last register read 0xFF. 0-1: the latest capacitive count in instruction cycles (IC), high
+byte first, clipped to 0..0xFFFE; 2: status (bit 0 saturated, bit 1 a new count since the last
+read of register 1); 3: a measurement sequence number; 4-5: CRC-16/CCITT-FALSE of registers 0-3,
+high byte first, which tells a bridge a count from garbage. So a bare 2-byte read returns the
+count, as the i2c backend reads it. A board whose count is NaN (a plant fault) does not answer.
 A segment's six boards share one plant sample per instant of plant time: reads while the plant
 stands still return the same counts, as boards that have not finished a new measurement would.
 
@@ -57,6 +60,7 @@ stall of the host, at most MAX_CATCH_UP of it); without one, whoever owns the pl
 
 from __future__ import annotations
 
+import binascii
 from collections.abc import Callable, Iterable, Sequence
 import errno
 import math
@@ -105,7 +109,6 @@ _SENSOR_SPAN = 30.0 * PSI  # Pa
 SETPOINT_UNIT = 4.0 * _SENSOR_SPAN / (0.8 * _ADC_FULL_SCALE)
 
 _UNANSWERED = 0xFF
-_COUNT_MAX = 0xFFFF
 _BLOCK_MAX = 32  # smbus2's I2C_SMBUS_BLOCK_MAX
 
 
@@ -249,6 +252,8 @@ class SegmentSampler:
     def __init__(self, plant: PlantLike, segment: int) -> None:
         self.plant = plant
         self.segment = segment
+        #: Samples taken so far: a board's measurement sequence number.
+        self.samples = 0
         self._time = math.nan
         self._counts: NDArray[np.float64] | None = None
 
@@ -258,35 +263,57 @@ class SegmentSampler:
         if self._counts is None or now != self._time:
             self._counts = self.plant.sensor_counts(self.segment)
             self._time = now
+            self.samples += 1
         return self._counts
 
 
+#: The board's registers: count (2), status, sequence, check (2).
+BOARD_REGISTERS = 6
+COUNT_SATURATED = 0xFFFE
+BOARD_SATURATED = 0x01
+BOARD_FRESH = 0x02
+
+
 class SensorBoard:
-    """A capacitive sensor board: every read returns its count, 16 bits big-endian."""
+    """A capacitive sensor board: its six registers from an index, the count checked by a CRC."""
 
     def __init__(self, sampler: SegmentSampler, sensor: int) -> None:
         self.sampler = sampler
         self.sensor = sensor
-        self._pending = b''
+        self.index = 0
+        self._snapshot = b''
+        self._position = 0
+        self._read_sample = -1
 
     def write(self, data: bytes) -> None:
-        # The board has no registers; it acknowledges and ignores what it is sent.
-        del data
+        # Nothing is writable: the first byte sets the index, later bytes are ignored.
+        if data:
+            self.index = data[0]
 
     def begin_read(self) -> None:
         count = float(self.sampler.counts()[self.sensor])
         if math.isnan(count):
             raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
-        self._pending = int(min(max(round(count), 0), _COUNT_MAX)).to_bytes(2, 'big')
+        value = int(min(max(round(count), 0), COUNT_SATURATED))
+        status = BOARD_SATURATED if value == COUNT_SATURATED else 0
+        if self.sampler.samples != self._read_sample:
+            status |= BOARD_FRESH
+        registers = value.to_bytes(2, 'big') + bytes([status, self.sampler.samples & 0xFF])
+        self._snapshot = registers + binascii.crc_hqx(registers, 0xFFFF).to_bytes(2, 'big')
+        self._position = self.index
+        # The board's firmware starts the next bare read at the count again.
+        self.index = 0
 
     def read_byte(self) -> int:
-        if not self._pending:
-            return _UNANSWERED
-        value, self._pending = self._pending[0], self._pending[1:]
-        return value
+        position = self._position
+        self._position += 1
+        if position == 1:
+            self._read_sample = self.sampler.samples
+        return self._snapshot[position] if position < BOARD_REGISTERS else _UNANSWERED
 
     def peek(self, count: int) -> bytes:
-        return self._pending[:count].ljust(count, bytes([_UNANSWERED]))
+        start = self._position
+        return self._snapshot[start : start + count].ljust(count, bytes([_UNANSWERED]))
 
     def read(self, length: int) -> bytes:
         self.begin_read()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import binascii
 from dataclasses import dataclass, field, replace
 import errno
 
@@ -14,7 +15,7 @@ from skin_model.config import ExperimentConfig
 from skin_model.skin import I2cAddresses
 from skin_model.units import PSI
 from skin_sim.faults import DeviceSilent, SensorDead, SensorNaN, SensorStuck
-from skin_sim.i2c_devices import SimulatedI2cBus
+from skin_sim.i2c_devices import BOARD_FRESH, BOARD_SATURATED, SimulatedI2cBus
 from skin_sim.plant import MAX_CATCH_UP, Plant
 
 SENSORS = (0x10, 0x11, 0x12, 0x13, 0x14, 0x15)
@@ -186,17 +187,34 @@ def test_a_segment_s_boards_share_one_sample_per_instant(plant, bus):
 
 
 def test_sensor_boards_return_counts_big_endian(plant, bus):
-    plant.counts[:] = [22925.0, 0.0, 255.0, 256.0, 65535.0, 20400.0]
-    expected = [[0x59, 0x8D], [0, 0], [0, 0xFF], [1, 0], [0xFF, 0xFF], [0x4F, 0xB0]]
+    plant.counts[:] = [22925.0, 0.0, 255.0, 256.0, 65534.0, 20400.0]
+    expected = [[0x59, 0x8D], [0, 0], [0, 0xFF], [1, 0], [0xFF, 0xFE], [0x4F, 0xB0]]
     assert [bus.read_i2c_block_data(a, 0, 2) for a in SENSORS] == expected
-    assert bus.read_i2c_block_data(SENSORS[0], 0x42, 4) == [0x59, 0x8D, 0xFF, 0xFF]
     assert bus.read_byte_data(SENSORS[0], 0) == 0x59
+    # Past the six registers (skin_firmware/sensor_board): released SDA.
+    assert bus.read_i2c_block_data(SENSORS[0], 0x42, 4) == [0xFF] * 4
 
 
-def test_sensor_counts_are_clipped_to_sixteen_bits(plant, bus):
+def test_sensor_board_registers_check_the_count_as_the_firmware_board_does(plant, bus):
+    plant.counts[0] = 22925.0
+    first = bus.read_i2c_block_data(SENSORS[0], 0, 8)
+    count, status, sequence, check = first[:2], first[2], first[3], first[4:6]
+    assert count == [0x59, 0x8D] and first[6:] == [0xFF, 0xFF]
+    assert status == BOARD_FRESH  # a measurement not yet read
+    assert binascii.crc_hqx(bytes(first[:4]), 0xFFFF).to_bytes(2, 'big') == bytes(check)
+    # Read again before the plant moves: the same measurement, no longer fresh.
+    again = bus.read_i2c_block_data(SENSORS[0], 0, 6)
+    assert again[:2] == count and again[2] == 0 and again[3] == sequence
+    plant.step(0.001)
+    newer = bus.read_i2c_block_data(SENSORS[0], 2, 2)  # from the index written
+    assert newer == [BOARD_FRESH, (sequence + 1) & 0xFF]
+
+
+def test_sensor_counts_saturate_below_the_failure_sentinel(plant, bus):
     plant.counts[0] = 70000.0
     plant.counts[1] = -5.0
-    assert bus.read_i2c_block_data(SENSORS[0], 0, 2) == [0xFF, 0xFF]
+    # 0xFFFF is the bridge's "board did not answer" (docs/protocol.md §3): a count stops short.
+    assert bus.read_i2c_block_data(SENSORS[0], 0, 3) == [0xFF, 0xFE, BOARD_FRESH | BOARD_SATURATED]
     assert bus.read_i2c_block_data(SENSORS[1], 0, 2) == [0, 0]
 
 
