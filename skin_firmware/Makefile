@@ -14,7 +14,7 @@ HOST_FLAGS := -std=c11 -O2 $(WARNINGS)
 PORT ?= /dev/ttyACM0
 
 COMMON := common/crc16.c common/cobs.c common/frame.c
-BRIDGE := $(COMMON) bridge/protocol.c bridge/clock.c bridge/uart.c bridge/twi.c \
+BRIDGE := $(COMMON) bridge/protocol.c bridge/units.c bridge/clock.c bridge/uart.c bridge/twi.c \
 	bridge/config.c bridge/devices.c bridge/bridge.c
 BRIDGE_HEADERS := $(wildcard common/*.h bridge/*.h)
 SENSOR := common/crc16.c sensor_board/sensor_board.c sensor_board/measure.c sensor_board/twi_slave.c
@@ -53,8 +53,8 @@ size: $(BUILD)/bridge_uno.elf $(BUILD)/bridge_mega.elf $(BUILD)/sensor_board.elf
 test: $(BUILD)/test_common
 	$(BUILD)/test_common
 
-$(BUILD)/test_common: test/test_common.c $(COMMON) bridge/protocol.c $(BRIDGE_HEADERS) | $(BUILD)
-	$(HOST_CC) $(HOST_FLAGS) -o $@ test/test_common.c $(COMMON) bridge/protocol.c
+$(BUILD)/test_common: test/test_common.c $(COMMON) bridge/protocol.c bridge/units.c $(BRIDGE_HEADERS) | $(BUILD)
+	$(HOST_CC) $(HOST_FLAGS) -o $@ test/test_common.c $(COMMON) bridge/protocol.c bridge/units.c -lm
 
 harness: $(BUILD)/skin_avr_sim
 

@@ -15,6 +15,7 @@
 #include "protocol.h"
 #include "twi.h"
 #include "uart.h"
+#include "units.h"
 
 /* Why the chip last reset, read before anything clears it. */
 static uint8_t reset_cause __attribute__((section(".noinit")));

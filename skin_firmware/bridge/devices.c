@@ -1,53 +1,7 @@
-/*
- * Register transfers and units of the skin's devices. The ASDX 030PG maps 0-30 psi gauge onto
- * 10-90 % of a 10-bit ADC on its supply; a set point byte is the ADC code >> 2 and stands for
- * the centre of its four codes, as skin_driver's i2c backend has it.
- */
+/* Register transfers of the skin's devices (docs/design.md §6, README "The sensor board"). */
 #include "devices.h"
 
-#include <math.h>
-
 #include "../common/crc16.h"
-
-#define ADC_FULL_SCALE 1023.0f
-#define SENSOR_SPAN 206842.71f /* 30 psi, Pa */
-
-static float pa_to_adc(float pressure)
-{
-	return ADC_FULL_SCALE * (0.1f + 0.8f * pressure / SENSOR_SPAN);
-}
-
-static float code_pa(uint8_t code)
-{
-	return ((4.0f * code + 1.5f) / ADC_FULL_SCALE - 0.1f) * SENSOR_SPAN / 0.8f;
-}
-
-uint8_t setpoint_ceiling(uint32_t max_pressure)
-{
-	float code = floorf((pa_to_adc((float)max_pressure) - 1.5f) / 4.0f);
-	if (code < 0.0f)
-		return 0;
-	if (code > 255.0f)
-		return 255;
-	uint8_t ceiling = (uint8_t)code;
-	/* Guard the floor against rounding at an exact boundary. */
-	if (ceiling > 0 && code_pa(ceiling) > (float)max_pressure)
-		ceiling--;
-	return ceiling;
-}
-
-uint8_t setpoint_code(uint32_t pressure, uint8_t ceiling)
-{
-	float code = roundf((pa_to_adc((float)pressure) - 1.5f) / 4.0f);
-	if (code < 0.0f)
-		return 0;
-	return code >= (float)ceiling ? ceiling : (uint8_t)code;
-}
-
-int32_t adc_to_pa(uint16_t adc)
-{
-	return (int32_t)lroundf(((float)adc / ADC_FULL_SCALE - 0.1f) * SENSOR_SPAN / 0.8f);
-}
 
 twi_status_t regulator_setpoint(uint8_t address, uint8_t code)
 {
@@ -87,15 +41,15 @@ twi_status_t regulator_pressure(uint8_t address, uint16_t *adc)
 
 twi_status_t sensor_count(uint8_t address, uint16_t *count)
 {
-	/* The board's registers from 0: count (high byte first), status, sequence, and a
-	 * CRC-16/CCITT-FALSE of those four, high byte first (README, "The sensor board"). */
-	const uint8_t index = 0;
-	uint8_t bytes[6];
-	twi_status_t status = twi_transfer(address, &index, 1, bytes, sizeof bytes);
+	/* A bare read starts at the board's register 0: count (high byte first), status, and a
+	 * CRC-16/CCITT-FALSE of those three, high byte first (README, "The sensor board"). Five
+	 * bytes and no index write: 0.14 ms a board at 400 kHz instead of 0.2 ms. */
+	uint8_t bytes[5];
+	twi_status_t status = twi_transfer(address, 0, 0, bytes, sizeof bytes);
 	if (status != TWI_OK)
 		return status;
-	uint16_t check = (uint16_t)(((uint16_t)bytes[4] << 8) | bytes[5]);
-	if (crc16(bytes, 4) != check || (bytes[2] & SENSOR_STATUS_RESERVED))
+	uint16_t check = (uint16_t)(((uint16_t)bytes[3] << 8) | bytes[4]);
+	if (crc16(bytes, 3) != check || (bytes[2] & SENSOR_STATUS_RESERVED))
 		*count = SENSOR_GARBAGE;
 	else
 		*count = (uint16_t)(((uint16_t)bytes[0] << 8) | bytes[1]);

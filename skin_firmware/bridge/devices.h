@@ -16,13 +16,6 @@
 #define MODE_MANUAL 1u
 #define STATE_RELEASE 0u
 
-/* The highest set point byte whose pressure does not exceed max_pressure (Pa). */
-uint8_t setpoint_ceiling(uint32_t max_pressure);
-/* The set point byte nearest pressure (Pa), at most ceiling. */
-uint8_t setpoint_code(uint32_t pressure, uint8_t ceiling);
-/* Gauge pressure (Pa, rounded) of the regulator's 10-bit ADC code. */
-int32_t adc_to_pa(uint16_t adc);
-
 twi_status_t regulator_setpoint(uint8_t address, uint8_t code);
 /* Automatic bang-bang with half band: after a vent, and round robin against brown-outs. */
 twi_status_t regulator_automatic(uint8_t address, uint8_t half_band);

@@ -1,6 +1,6 @@
 /*
  * A write sets the register index (first byte; later bytes are ignored: nothing is writable),
- * a read returns registers from the index on, then 0xFF; registers 4 and 5 check 0..3, so a
+ * a read returns registers from the index on, then 0xFF; registers 3 and 4 check 0..2, so a
  * bridge tells a count from the garbage of a board whose clock or bus has gone wrong.
  * Without a write, a read starts at
  * REG_COUNT_HIGH, so a bare 2-byte read returns the count, high byte first, as skin_sim's model
@@ -62,11 +62,11 @@ ISR(TWI_vect)
 		first_byte = 0;
 		break;
 	case TW_ST_SLA_ACK: {
-		uint8_t bytes[REG_CHECK_HIGH];
-		for (uint8_t i = 0; i < REG_CHECK_HIGH; i++)
-			snapshot[i] = bytes[i] = registers[i];
+		for (uint8_t i = 0; i < REGISTER_COUNT; i++)
+			snapshot[i] = registers[i];
 		/* The check covers what this read serves, the fresh flag included. */
-		uint16_t check = crc16(bytes, REG_CHECK_HIGH);
+		uint8_t checked[REG_CHECK_HIGH] = {snapshot[0], snapshot[1], snapshot[2]};
+		uint16_t check = crc16(checked, REG_CHECK_HIGH);
 		snapshot[REG_CHECK_HIGH] = (uint8_t)(check >> 8);
 		snapshot[REG_CHECK_LOW] = (uint8_t)check;
 		TWDR = next();

@@ -8,9 +8,9 @@
 #define REG_COUNT_HIGH 0u
 #define REG_COUNT_LOW 1u
 #define REG_STATUS 2u
-#define REG_SEQUENCE 3u
-#define REG_CHECK_HIGH 4u /* CRC-16/CCITT-FALSE of registers 0..3, high byte first */
-#define REG_CHECK_LOW 5u
+#define REG_CHECK_HIGH 3u /* CRC-16/CCITT-FALSE of registers 0..2, high byte first */
+#define REG_CHECK_LOW 4u
+#define REG_SEQUENCE 5u
 #define REGISTER_COUNT 6u
 #define STATUS_SATURATED 0x01u
 #define STATUS_FRESH 0x02u /* a measurement since the last read of REG_COUNT_LOW */

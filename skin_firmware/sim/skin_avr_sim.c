@@ -95,6 +95,9 @@ typedef struct {
 	uint64_t busy_cycles;
 	uint64_t max_cycles;
 	uint64_t bus_events;
+	/* Bytes clocked on the bus (addresses and data): simavr 1.6 takes 9 us a byte whatever
+	 * TWBR says, 22.5 us at 400 kHz on the chip. */
+	uint64_t bus_bytes;
 } harness_t;
 
 static volatile sig_atomic_t stopping;
@@ -231,6 +234,8 @@ static void twi_hook(struct avr_irq_t *irq, uint32_t value, void *param)
 		end_read(h);
 		bus_send(h, BUS_STOP, h->address, 0, 0);
 	}
+	if (msg & (TWI_COND_START | TWI_COND_WRITE | TWI_COND_READ))
+		h->bus_bytes++;
 	if (msg & TWI_COND_START) {
 		end_read(h);
 		/* The address byte: 7-bit address and R/W. */
@@ -508,10 +513,11 @@ int main(int argc, char **argv)
 	}
 	fprintf(stderr,
 		"skin_avr_sim: stopped at %.3f s simulated; %llu requests, busy cycles mean %.0f "
-		"max %llu; %llu bus events; at most %.1f ms behind the wall clock\n",
+		"max %llu; %llu bus events, %llu bus bytes; at most %.1f ms behind the wall clock\n",
 		(double)sim_ns(&h) / 1e9, (unsigned long long)h.requests,
 		h.requests ? (double)h.busy_cycles / (double)h.requests : 0.0,
-		(unsigned long long)h.max_cycles, (unsigned long long)h.bus_events, (double)behind / 1e6);
+		(unsigned long long)h.max_cycles, (unsigned long long)h.bus_events,
+		(unsigned long long)h.bus_bytes, (double)behind / 1e6);
 	if (h.link) {
 		char target[256];
 		ssize_t n = readlink(h.link, target, sizeof target - 1);

@@ -1,10 +1,12 @@
 /* Host tests of framing, CRC and the protocol bodies: gcc -Wall -Wextra -Werror, no AVR. */
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "../bridge/protocol.h"
+#include "../bridge/units.h"
 #include "../common/cobs.h"
 #include "../common/crc16.h"
 #include "../common/frame.h"
@@ -290,8 +292,43 @@ static void test_error_text_is_bounded_and_printable(void)
 	CHECK(strcmp(message.text, "0x2a4294967295") == 0);
 }
 
+/* The formulas of skin_driver's i2c backend in double, against which the fixed point is held. */
+static const double span = 30.0 * 6894.757293168;
+
+static double pa_to_adc(double pressure) { return 1023.0 * (0.1 + 0.8 * pressure / span); }
+static double adc_pa(double adc) { return (adc / 1023.0 - 0.1) * span / 0.8; }
+
+static void test_units_agree_with_the_i2c_backend_everywhere(void)
+{
+	int wrong = 0;
+	for (uint32_t p = 0; p <= SENSOR_SPAN_PA; p++)
+		if (setpoint_code(p, 255) != (uint8_t)lround((pa_to_adc((double)p) - 1.5) / 4.0))
+			wrong++;
+	CHECK(wrong == 0);
+	wrong = 0;
+	for (uint16_t adc = 0; adc < 1024; adc++)
+		if (adc_to_pa(adc) != (int32_t)lround(adc_pa(adc)))
+			wrong++;
+	CHECK(wrong == 0);
+	/* skin_driver.i2c_backend.max_setpoint_code of these limits. */
+	CHECK(setpoint_ceiling(172369) == 195);
+	CHECK(setpoint_ceiling(100000) == 124);
+	CHECK(setpoint_ceiling(50000) == 74);
+	CHECK(setpoint_ceiling(20000) == 44);
+	CHECK(setpoint_ceiling(1) == 25);
+	CHECK(setpoint_ceiling(206842) == 229);
+	for (uint32_t limit = 1; limit <= SENSOR_SPAN_PA; limit += 97) {
+		uint8_t ceiling = setpoint_ceiling(limit);
+		/* The ceiling stands for at most the limit, the next byte for more. */
+		CHECK(adc_pa(4.0 * ceiling + 1.5) <= (double)limit);
+		CHECK(adc_pa(4.0 * (ceiling + 1) + 1.5) > (double)limit);
+		CHECK(setpoint_code(limit, ceiling) <= ceiling);
+	}
+}
+
 int main(void)
 {
+	test_units_agree_with_the_i2c_backend_everywhere();
 	test_crc_check_value();
 	test_cobs_edge_cases();
 	test_cobs_round_trips_random_frames();

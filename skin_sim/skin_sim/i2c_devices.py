@@ -45,9 +45,10 @@ Sensor board (skin_firmware/sensor_board, README "The sensor board"): six regist
 the index a write's first byte sets; a read that no write preceded starts at 0, and bytes past
 the last register read 0xFF. 0-1: the latest capacitive count in instruction cycles (IC), high
 byte first, clipped to 0..0xFFFE; 2: status (bit 0 saturated, bit 1 a new count since the last
-read of register 1); 3: a measurement sequence number; 4-5: CRC-16/CCITT-FALSE of registers 0-3,
-high byte first, which tells a bridge a count from garbage. So a bare 2-byte read returns the
-count, as the i2c backend reads it. A board whose count is NaN (a plant fault) does not answer.
+read of register 1); 3-4: CRC-16/CCITT-FALSE of registers 0-2, high byte first, which tells a
+bridge a count from garbage; 5: a measurement sequence number. So a bare 2-byte read returns
+the count, as the i2c backend reads it, and a bare 5-byte read the checked count, as the bridge
+firmware reads it. A board whose count is NaN (a plant fault) does not answer.
 A segment's six boards share one plant sample per instant of plant time: reads while the plant
 stands still return the same counts, as boards that have not finished a new measurement would.
 
@@ -267,7 +268,7 @@ class SegmentSampler:
         return self._counts
 
 
-#: The board's registers: count (2), status, sequence, check (2).
+#: The board's registers: count (2), status, check (2), sequence.
 BOARD_REGISTERS = 6
 COUNT_SATURATED = 0xFFFE
 BOARD_SATURATED = 0x01
@@ -298,8 +299,9 @@ class SensorBoard:
         status = BOARD_SATURATED if value == COUNT_SATURATED else 0
         if self.sampler.samples != self._read_sample:
             status |= BOARD_FRESH
-        registers = value.to_bytes(2, 'big') + bytes([status, self.sampler.samples & 0xFF])
-        self._snapshot = registers + binascii.crc_hqx(registers, 0xFFFF).to_bytes(2, 'big')
+        checked = value.to_bytes(2, 'big') + bytes([status])
+        check = binascii.crc_hqx(checked, 0xFFFF).to_bytes(2, 'big')
+        self._snapshot = checked + check + bytes([self.sampler.samples & 0xFF])
         self._position = self.index
         # The board's firmware starts the next bare read at the count again.
         self.index = 0

@@ -198,16 +198,18 @@ def test_sensor_boards_return_counts_big_endian(plant, bus):
 def test_sensor_board_registers_check_the_count_as_the_firmware_board_does(plant, bus):
     plant.counts[0] = 22925.0
     first = bus.read_i2c_block_data(SENSORS[0], 0, 8)
-    count, status, sequence, check = first[:2], first[2], first[3], first[4:6]
+    count, status, check, sequence = first[:2], first[2], first[3:5], first[5]
     assert count == [0x59, 0x8D] and first[6:] == [0xFF, 0xFF]
     assert status == BOARD_FRESH  # a measurement not yet read
-    assert binascii.crc_hqx(bytes(first[:4]), 0xFFFF).to_bytes(2, 'big') == bytes(check)
+    assert binascii.crc_hqx(bytes(first[:3]), 0xFFFF).to_bytes(2, 'big') == bytes(check)
     # Read again before the plant moves: the same measurement, no longer fresh.
     again = bus.read_i2c_block_data(SENSORS[0], 0, 6)
-    assert again[:2] == count and again[2] == 0 and again[3] == sequence
+    assert again[:2] == count and again[2] == 0 and again[5] == sequence
+    assert binascii.crc_hqx(bytes(again[:3]), 0xFFFF).to_bytes(2, 'big') == bytes(again[3:5])
     plant.step(0.001)
-    newer = bus.read_i2c_block_data(SENSORS[0], 2, 2)  # from the index written
-    assert newer == [BOARD_FRESH, (sequence + 1) & 0xFF]
+    newer = bus.read_i2c_block_data(SENSORS[0], 5, 1)  # from the index written
+    assert newer == [(sequence + 1) & 0xFF]
+    assert bus.read_i2c_block_data(SENSORS[0], 2, 1) == [BOARD_FRESH]
 
 
 def test_sensor_counts_saturate_below_the_failure_sentinel(plant, bus):

@@ -89,7 +89,8 @@ class DeviceProcess:
         self.popen.stdin.flush()
 
     def stderr(self) -> str:
-        self._stderr.flush()
+        if not self._stderr.closed:
+            self._stderr.flush()
         return self.stderr_path.read_text()
 
     def wait_for_log(self, text: str, timeout: float) -> str:
