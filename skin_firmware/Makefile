@@ -27,7 +27,7 @@ all: firmware harness test
 help:
 	@echo "make firmware   bridge_uno, bridge_mega and sensor_board: ELF, HEX, flash and RAM use"
 	@echo "make test       host tests of framing, CRC and protocol bodies (gcc)"
-	@echo "make harness    the simavr harness (sim/skin_avr_sim)"
+	@echo "make harness    the simavr harnesses (sim/skin_avr_sim, sim/skin_board_sim)"
 	@echo "make flash      flash bridge_uno.hex to an Uno on PORT=$(PORT) with avrdude"
 
 firmware: $(BUILD)/bridge_uno.hex $(BUILD)/bridge_mega.hex $(BUILD)/sensor_board.hex size
@@ -56,12 +56,16 @@ test: $(BUILD)/test_common
 $(BUILD)/test_common: test/test_common.c $(COMMON) bridge/protocol.c bridge/units.c $(BRIDGE_HEADERS) | $(BUILD)
 	$(HOST_CC) $(HOST_FLAGS) -o $@ test/test_common.c $(COMMON) bridge/protocol.c bridge/units.c -lm
 
-harness: $(BUILD)/skin_avr_sim
+harness: $(BUILD)/skin_avr_sim $(BUILD)/skin_board_sim
 
 # Debian's simavr.pc wants libelf.pc and gl.pc and fails: link by hand.
-$(BUILD)/skin_avr_sim: sim/skin_avr_sim.c | $(BUILD)
-	$(HOST_CC) -std=gnu11 -O2 $(WARNINGS) -I/usr/include/simavr -o $@ sim/skin_avr_sim.c \
+$(BUILD)/skin_avr_sim: sim/skin_avr_sim.c sim/load.c sim/load.h | $(BUILD)
+	$(HOST_CC) -std=gnu11 -O2 $(WARNINGS) -I/usr/include/simavr -o $@ sim/skin_avr_sim.c sim/load.c \
 		-lsimavr -lelf -lpthread -lutil
+
+$(BUILD)/skin_board_sim: sim/skin_board_sim.c sim/load.c sim/load.h | $(BUILD)
+	$(HOST_CC) -std=gnu11 -O2 $(WARNINGS) -I/usr/include/simavr -o $@ sim/skin_board_sim.c sim/load.c \
+		-lsimavr -lelf -lpthread -lutil -lm
 
 flash: $(BUILD)/bridge_uno.hex
 	avrdude -p atmega328p -c arduino -P $(PORT) -b 115200 -U flash:w:$<:i

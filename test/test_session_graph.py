@@ -1,7 +1,6 @@
 """
-The session command run as a user runs it, as a process: the demo, serial through the device twin
-and through the bridge firmware in simavr, a device that never answers, and Ctrl-C during learning
-and during tracking.
+The session command run as a user runs it, as a process: the demo, serial through the bridge
+firmware in simavr, a device that never answers, and Ctrl-C during learning and during tracking.
 
 Bags are read back with rosbags (a reader we did not write): readable, and the last pressures
 every segment was sent are zero.
@@ -134,55 +133,32 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
     assert summary['peak_applied_pressure'] <= 25 * PSI
 
 
-#: The sim backend's run of SHORT on DRAGON, which both serial runs are held against: one per
-#: worker (the file runs on one: --dist loadfile).
-_SIM_RUN: dict[str, dict] = {}
-
-
-def sim_run(graph, tmp_path: Path) -> tuple[dict, str]:
-    """The summary and stdout of SHORT on the sim backend with the live view beside it."""
-    if 'summary' not in _SIM_RUN:
-        extra = ['--backend', 'sim', '--view', '-p', 'viz.web_port=0', '-p', 'viz.grpc_port=0']
-        process, output = start_session(graph, tmp_path / 'sim', str(DRAGON),
+@pytest.mark.graph
+def test_serial_backend_through_the_firmware_runs_as_the_sim_does(graph, tmp_path):
+    # backend serial on the bridge firmware (skin_firmware in simavr, issue 24): learning and
+    # ff_fb tracking give what the sim backend gives on the same plant. (The twin, its Python
+    # stand-in, meets the driver end to end in test_driver_graph and the process tests.)
+    if reason := firmware_missing():
+        pytest.skip(reason)
+    link = tmp_path / 'skin_tty'
+    device = graph.start_python('firmware', '-m', 'skin_sim.avr_bridge', '--link', str(link),
+                                '--config', str(DRAGON), '--seed', '7',
+                                '--firmware-dir', str(FIRMWARE_BUILD))
+    device.wait_for_output('/dev/pts/')
+    results = {}
+    for backend in ('serial', 'sim'):
+        extra = ['--backend', backend] + (['--port', str(link)] if backend == 'serial' else [])
+        if backend == 'sim':  # and the live view beside it (session --view), on free ports
+            extra += ['--view', '-p', 'viz.web_port=0', '-p', 'viz.grpc_port=0']
+        process, output = start_session(graph, tmp_path / backend, str(DRAGON),
                                         *[a for o in SHORT for a in ('-p', o)], *extra,
-                                        name='session_sim')
+                                        name=f'session_{backend}')
         code = finish(graph, process)
         assert code == 0, process.stdout() + process.stderr()
-        _SIM_RUN.update(summary=summary_of(output), stdout=process.stdout())
-    return _SIM_RUN['summary'], _SIM_RUN['stdout']
-
-
-def start_serial_device(graph, kind: str, link: Path):
-    """The twin (skin_driver device) or the bridge firmware in simavr, on DRAGON's plant."""
-    common = ['--link', str(link), '--config', str(DRAGON), '--seed', '7']
-    if kind == 'twin':
-        device = graph.start('skin_driver', 'device', *common, name='device')
-    else:
-        if reason := firmware_missing():
-            pytest.skip(reason)
-        device = graph.start_python('firmware', '-m', 'skin_sim.avr_bridge', *common,
-                                    '--firmware-dir', str(FIRMWARE_BUILD))
-    device.wait_for_output('/dev/pts/')
-    return device
-
-
-@pytest.mark.graph
-@pytest.mark.parametrize('kind', ['twin', 'firmware'])
-def test_serial_backend_through_a_device_runs_as_the_sim_does(graph, tmp_path, kind):
-    # backend serial on the twin and on the bridge firmware (skin_firmware in simavr, issue
-    # 24): learning and ff_fb tracking give what the sim backend gives on the same plant.
-    link = tmp_path / 'skin_tty'
-    start_serial_device(graph, kind, link)
-    process, output = start_session(graph, tmp_path / 'serial', str(DRAGON),
-                                    *[a for o in SHORT for a in ('-p', o)],
-                                    '--backend', 'serial', '--port', str(link),
-                                    name='session_serial')
-    code = finish(graph, process)
-    assert code == 0, process.stdout() + process.stderr()
-    serial = summary_of(output)
-    sim, sim_stdout = sim_run(graph, tmp_path)
+        results[backend] = summary_of(output)
     assert re.search(r'^> live view: open in a browser http://127\.0\.0\.1:\d+/\?url=\S+$',
-                     sim_stdout, re.M), sim_stdout
+                     process.stdout(), re.M), process.stdout()
+    serial, sim = results['serial'], results['sim']
     assert serial['backend'] == 'serial' and serial['outcome'] == 'completed'
     (learned_serial,), (learned_sim,) = serial['segments'], sim['segments']
     # The same plant behind the wire: the same stiffness within the two runs' noise.
@@ -191,7 +167,7 @@ def test_serial_backend_through_a_device_runs_as_the_sim_does(graph, tmp_path, k
     assert learned_serial['radius'] == pytest.approx(learned_sim['radius'], rel=0.02)
     # ff_fb on the staircase: every step settles, and the steady error (on the estimate: a
     # serial device knows no truth) is within the control issue's 0.3 1/m, as on sim.
-    # Measured here: twin 0.036, firmware 0.047, sim 0.038 1/m; 4 of 4 steps settled each.
+    # Measured here: firmware 0.047, sim 0.038 1/m; 4 of 4 steps settled each.
     (tracked,), (tracked_sim,) = serial['tracking'], sim['tracking']
     assert tracked['controller'] == tracked_sim['controller'] == 'ff_fb', tracked
     assert tracked['settled'] == tracked['steps'] == tracked_sim['steps'] > 0, tracked

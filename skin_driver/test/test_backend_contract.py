@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 import math
+from pathlib import Path
 import time
 
 import pytest
@@ -21,11 +22,13 @@ from skin_model.units import PSI
 from skin_sim.faults import SensorNaN
 from skin_sim.i2c_devices import SimulatedI2cBus
 from skin_sim.plant import Plant
+from skin_testing.firmware import DeviceProcess, firmware_missing
 
 #: How far (below, above) a command a backend may apply it, Pa: its resolution. Serial rounds
 #: down to whole Pa; i2c takes the nearest set point unit, but the highest one at or below the
 #: limit; sim takes the command as it is.
-RESOLUTION = {'sim': (0.0, 0.0), 'serial': (1.0, 0.0), 'i2c': (SETPOINT_UNIT, SETPOINT_UNIT / 2)}
+RESOLUTION = {'sim': (0.0, 0.0), 'serial': (1.0, 0.0), 'firmware': (1.0, 0.0),
+              'i2c': (SETPOINT_UNIT, SETPOINT_UNIT / 2)}
 COMMAND: Pressures = (50e3, 0.0, 15.0 * PSI, defaults.MAX_PRESSURE)
 
 
@@ -33,15 +36,50 @@ COMMAND: Pressures = (50e3, 0.0, 15.0 * PSI, defaults.MAX_PRESSURE)
 class Rig:
     kind: str
     backend: Backend
-    plant: Plant
+    plant: Plant | None
+    #: The bridge firmware in simavr, whose plant lives in its own process.
+    device: DeviceProcess | None = None
+
+    def fail_board(self, sensor: int) -> None:
+        """Make sensor board ``sensor`` of segment 0 stop answering."""
+        if self.device is not None:
+            self.device.command(f'nack {BOARDS[sensor]:#04x}')
+            self.device.wait_for_log(f'fault: nack {BOARDS[sensor]:#04x}', 5.0)
+        else:
+            assert self.plant is not None
+            self.plant.inject(SensorNaN(0, sensor))
+
+    def restore_boards(self) -> None:
+        if self.device is not None:
+            for address in BOARDS:
+                self.device.command(f'ack {address:#04x}')
+            self.device.wait_for_log(f'fault: ack {BOARDS[-1]:#04x}', 5.0)
+        else:
+            assert self.plant is not None
+            self.plant.clear_faults()
 
 
-@pytest.fixture(params=['sim', 'serial', 'i2c'])
-def rig(request: pytest.FixtureRequest) -> Iterator[Rig]:
+#: The default skin's sensor board addresses, v1..v4, h1, h2 (skin_model.defaults).
+BOARDS = (0x10, 0x11, 0x12, 0x13, 0x14, 0x15)
+
+
+@pytest.fixture(params=['sim', 'serial', 'firmware', 'i2c'])
+def rig(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Rig]:
     experiment = ExperimentConfig()
     plant = Plant.from_experiment(experiment, seed=5)
     kind = request.param
-    if kind == 'sim':
+    if kind == 'firmware':
+        # The bridge firmware in simavr on the same experiment's plant (skin_sim.avr_bridge).
+        if reason := firmware_missing():
+            pytest.skip(reason)
+        device = DeviceProcess('firmware', tmp_path, tmp_path / 'bridge', '--seed', '5')
+        backend = SerialBackend(str(device.link), 1)
+        try:
+            yield Rig(kind, backend, None, device)
+        finally:
+            backend.close()
+            device.close()
+    elif kind == 'sim':
         yield Rig(kind, SimBackend(plant), plant)
     elif kind == 'serial':
         # The twin's firmware on the real plant, advanced by wall time, on a pty.
@@ -81,7 +119,7 @@ def test_limits_are_known_before_open_and_only_get_stricter(rig):
     assert defaults.MAX_PRESSURE <= after.max_pressure
     # A watchdog, where there is one, leaves room for the driver's 100 Hz cycle.
     assert after.watchdog_timeout is None or after.watchdog_timeout >= 0.01
-    assert after.watchdog_timeout == {'serial': 0.5}.get(rig.kind)
+    assert after.watchdog_timeout == {'serial': 0.5, 'firmware': 0.5}.get(rig.kind)
 
 
 def test_applied_is_the_command_at_the_device_resolution(rig):
@@ -112,11 +150,11 @@ def test_what_is_applied_is_what_the_regulators_settle_at(rig):
 def test_a_failed_sensor_board_is_a_sensor_fault_on_every_backend(rig):
     rig.backend.open()
     assert rig.backend.cycle([VENTED], 0.01).conditions == frozenset()
-    rig.plant.inject(SensorNaN(0, 3))
+    rig.fail_board(3)
     reading = rig.backend.cycle([VENTED], 0.01)
     assert isinstance(reading.conditions, frozenset)
     assert reading.conditions == {Condition.SENSOR_FAULT}
     counts = reading.segments[0].counts
     assert math.isnan(counts[3]) and all(math.isfinite(c) for i, c in enumerate(counts) if i != 3)
-    rig.plant.clear_faults()
+    rig.restore_boards()
     assert rig.backend.cycle([VENTED], 0.01).conditions == frozenset()

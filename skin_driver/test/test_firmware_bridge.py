@@ -302,3 +302,18 @@ def test_set_points_above_the_limit_never_reach_a_regulator(backend):
     never_above_the_limit(device)
     highest = re.search(r'highest set point (\d+) Pa', device.stderr())
     assert highest is not None and int(highest.group(1)) <= 172369
+
+
+def test_a_host_that_disappears_is_vented_by_the_bridge_alone(backend, reliability):
+    device, host = backend
+    cycle_until(host, P1, pressurised, 5.0)
+    # The host goes away mid-command (a pulled cable, a crashed laptop): no VENT_ALL is sent.
+    host.close()
+    line = device.wait_for_log('regulator 0x20 vented', 5.0)
+    silent = float(line.split('vented ')[1].split(' s')[0])
+    # Its own watchdog (host timeout 0.5 s, checked each millisecond) vents on simulated time.
+    assert 0.5 <= silent <= 0.5 + 0.01, line
+    never_above_the_limit(device)
+    reliability.row('firmware', 'the host disappears while actuating (simavr bridge)',
+                    'the bridge vents on its own watchdog (bound: host timeout + 10 ms)',
+                    silent, 's', 0.51)

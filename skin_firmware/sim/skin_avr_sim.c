@@ -35,8 +35,9 @@
 #include "avr_twi.h"
 #include "avr_uart.h"
 #include "sim_avr.h"
-#include "sim_elf.h"
 #include "sim_irq.h"
+
+#include "load.h"
 
 /*
  * Bus events to the peer: kind, 7-bit address, data, flags, then the simulated time in ns.
@@ -414,28 +415,10 @@ int main(int argc, char **argv)
 	sigaction(SIGTERM, &stop_action, NULL);
 	signal(SIGPIPE, SIG_IGN);
 
-	/* simavr prints its progress on stdout, which carries only the pty path here. */
-	fflush(stdout);
-	int real_stdout = dup(STDOUT_FILENO);
-	dup2(STDERR_FILENO, STDOUT_FILENO);
-	elf_firmware_t firmware;
-	memset(&firmware, 0, sizeof firmware);
-	if (elf_read_firmware(elf, &firmware) != 0) {
-		fprintf(stderr, "skin_avr_sim: cannot read %s\n", elf);
+	h.avr = load_firmware("skin_avr_sim", elf, mcu);
+	if (!h.avr)
 		return 2;
-	}
-	/* A plain ELF has no .mmcu section: the chip and clock come from here. */
-	snprintf(firmware.mmcu, sizeof firmware.mmcu, "%s", mcu);
-	firmware.frequency = 16000000;
-	h.avr = avr_make_mcu_by_name(firmware.mmcu);
-	if (!h.avr) {
-		fprintf(stderr, "skin_avr_sim: unknown MCU %s\n", mcu);
-		return 2;
-	}
-	avr_init(h.avr);
-	h.avr->log = LOG_ERROR;
 	h.avr->sleep = no_sleep;
-	avr_load_firmware(h.avr, &firmware);
 	if (eeprom)
 		load_eeprom(&h, eeprom);
 	int mega = strcmp(mcu, "atmega2560") == 0;
@@ -459,9 +442,6 @@ int main(int argc, char **argv)
 				twi_hook, &h);
 
 	open_pty(&h);
-	fflush(stdout);
-	dup2(real_stdout, STDOUT_FILENO);
-	close(real_stdout);
 	printf("%s\n", h.slave_path);
 	fflush(stdout);
 	fprintf(stderr, "skin_avr_sim: %s on %s, %s%s\n", elf, mcu, h.slave_path,

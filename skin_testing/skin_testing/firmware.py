@@ -28,7 +28,8 @@ MODULES = {'twin': 'skin_driver.device', 'firmware': 'skin_sim.avr_bridge'}
 
 def firmware_missing() -> str | None:
     """Why the firmware cannot run here (a skip reason), or None when it can."""
-    names = ('bridge_uno.elf', 'bridge_mega.elf', 'skin_avr_sim')
+    names = ('bridge_uno.elf', 'bridge_mega.elf', 'sensor_board.elf', 'skin_avr_sim',
+             'skin_board_sim')
     needed = [FIRMWARE_BUILD / name for name in names]
     absent = [path.name for path in needed if not path.is_file()]
     if absent:
@@ -37,6 +38,34 @@ def firmware_missing() -> str | None:
             "Debian's gcc-avr, avr-libc and libsimavr-dev, which `make setup` installs as root)"
         )
     return None
+
+
+#: The board's drive resistor, Ohm (skin_firmware/README.md, "The sensor board").
+BOARD_OHMS = 4.7e6
+
+
+def board_counts(capacitances: list[float], ohms: float = BOARD_OHMS) -> list[tuple[int, int]]:
+    """
+    Return the (count, status) the sensor board publishes for each capacitance (F) in turn.
+
+    Its firmware runs in simavr with an RC model on its pins (skin_firmware/sim/skin_board_sim.c).
+    """
+    elf = FIRMWARE_BUILD / 'sensor_board.elf'
+    symbols = subprocess.run(['avr-nm', str(elf)], capture_output=True, text=True, check=True)
+    (address,) = [f[0] for f in map(str.split, symbols.stdout.splitlines())
+                  if len(f) == 3 and f[2] == 'registers']
+    result = subprocess.run(
+        [str(FIRMWARE_BUILD / 'skin_board_sim'), '--elf', str(elf), '--registers', f'0x{address}',
+         '--ohms', repr(ohms), *map(repr, capacitances)],
+        capture_output=True, text=True, check=True, timeout=60)
+    lines = result.stdout.split('\n')[: len(capacitances)]
+    out = []
+    for line in lines:
+        _, count, status, measurements = line.split()
+        if int(measurements) < 2:
+            raise AssertionError(f'the board measured {measurements} times: {result.stderr}')
+        out.append((int(count), int(status)))
+    return out
 
 
 class DeviceProcess:
