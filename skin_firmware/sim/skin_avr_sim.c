@@ -54,7 +54,7 @@ enum { BUS_START = 'S', BUS_WRITE = 'W', BUS_END = 'E', BUS_STOP = 'P', BUS_TICK
 #define CONTROL_BROWN_OUT 0x02u
 #define CONTROL_HANG 0x04u
 #define TICK_NS 10000000ull /* a bus tick every 10 ms of simulated time */
-#define SLICE_NS 100000ull  /* pace and serve the pty every 100 us of simulated time */
+#define SLICE_NS 1000000ull /* pace and serve the pty every 1 ms of simulated time */
 #define OUT_SIZE 8192u
 #define IN_SIZE 1024u
 #define MCUSR_ADDRESS 0x54u /* data space, ATmega328P and ATmega2560 */
@@ -262,6 +262,18 @@ static void twi_hook(struct avr_irq_t *irq, uint32_t value, void *param)
 	}
 }
 
+/* What the chip sent, to the host as far as the pty takes it now. */
+static void flush_out(harness_t *h)
+{
+	while (h->out_len) {
+		ssize_t n = write(h->master, h->out, h->out_len);
+		if (n <= 0)
+			break;
+		memmove(h->out, h->out + n, h->out_len - (size_t)n);
+		h->out_len -= (size_t)n;
+	}
+}
+
 static void uart_out_hook(struct avr_irq_t *irq, uint32_t value, void *param)
 {
 	(void)irq;
@@ -269,6 +281,9 @@ static void uart_out_hook(struct avr_irq_t *irq, uint32_t value, void *param)
 	uint8_t byte = (uint8_t)value;
 	if (h->out_len < OUT_SIZE)
 		h->out[h->out_len++] = byte;
+	/* A whole frame goes to the host at once, not at the next slice. */
+	if (byte == 0)
+		flush_out(h);
 	if (byte == 0 && h->request_cycle) {
 		uint64_t cycles = h->avr->cycle - h->request_cycle;
 		h->busy_cycles += cycles;
@@ -330,13 +345,7 @@ static void open_pty(harness_t *h)
 /* Move bytes between the pty and the chip; returns 1 while the host is behind on reading. */
 static int serve_pty(harness_t *h)
 {
-	while (h->out_len) {
-		ssize_t n = write(h->master, h->out, h->out_len);
-		if (n <= 0)
-			break;
-		memmove(h->out, h->out + n, h->out_len - (size_t)n);
-		h->out_len -= (size_t)n;
-	}
+	flush_out(h);
 	if (h->in_pos == h->in_len) {
 		h->in_pos = h->in_len = 0;
 		ssize_t n = read(h->master, h->in, IN_SIZE);
@@ -475,18 +484,17 @@ int main(int argc, char **argv)
 			poll(&writable, 1, 10);
 			wall_start += 10000000ull;
 		}
-		/* Pace: wait (for host bytes or the wall clock) while simulated time is ahead. */
+		/* Pace: wait (for host bytes or the wall clock) while simulated time is ahead; a
+		 * byte from the host ends the wait at once. */
 		uint64_t due = wall_start + (uint64_t)((double)now / h.speed);
 		uint64_t wall = wall_ns();
 		if (due > wall) {
 			uint64_t wait = due - wall;
-			if (wait >= 1000000ull) {
-				struct pollfd readable = {.fd = h.master, .events = POLLIN};
-				poll(&readable, 1, (int)(wait / 1000000ull));
-			} else {
-				struct timespec pause = {0, (long)wait};
-				nanosleep(&pause, NULL);
-			}
+			struct timespec timeout = {(time_t)(wait / 1000000000ull), (long)(wait % 1000000000ull)};
+			struct pollfd readable = {.fd = h.master, .events = POLLIN};
+			/* Host bytes go into the UART as they arrive, not at the next slice. */
+			if (ppoll(&readable, 1, &timeout, NULL) > 0 && (readable.revents & POLLIN))
+				serve_pty(&h);
 		} else if (wall - due > behind) {
 			behind = wall - due;
 		}
