@@ -17,18 +17,20 @@ setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium firmware
 
 # Debian's packages, in one apt call (two at once would fight over dpkg's lock): Chromium for
 # skin_viz's browser test and tesseract to read the viewer's latency badge off its screenshot;
-# gcc-avr, avr-libc, simavr and its headers, libelf and avrdude for skin_firmware. Where this
+# gcc-avr, avr-libc, simavr and its headers, libelf and avrdude for skin_firmware; nftables for
+# the split-graph tests' loss (this machine's kernel has no netem qdisc). Where this
 # machine cannot install them (root and apt), set-up does not fail: the tests that need them
 # skip, saying why.
 DEBIAN_PACKAGES := chromium tesseract-ocr gcc-avr avr-libc binutils-avr simavr libsimavr-dev \
-	libelf-dev avrdude
+	libelf-dev avrdude nftables
 debian:
 	@{ test -x /usr/bin/chromium && test -x /usr/bin/tesseract && test -x /usr/bin/avr-gcc && \
-	    test -f /usr/include/simavr/sim_avr.h && test -x /usr/bin/avrdude; } || \
+	    test -f /usr/include/simavr/sim_avr.h && test -x /usr/bin/avrdude && \
+	    test -x /usr/sbin/nft; } || \
 	    { command -v apt-get > /dev/null && [ "$$(id -u)" = 0 ] && \
 	    timeout 900 apt-get update -qq && DEBIAN_FRONTEND=noninteractive timeout 900 \
 	    apt-get install -y -qq --no-install-recommends $(DEBIAN_PACKAGES); } || \
-	    echo 'Debian packages not installed (needs root and apt): browser and firmware tests will skip'
+	    echo 'Debian packages not installed (needs root and apt): browser, firmware and split-graph tests will skip'
 
 chromium: debian
 

@@ -1,0 +1,106 @@
+"""
+The graph split over a network (issue 25): two namespace hosts joined by a veth pair, DDS on the
+project's LAN profile, and the faults of a LAN between them (skin_testing.netns).
+
+The driver runs on the "robot" host, a probe on the "base" host; every namespace the test made is
+gone afterwards, also when it fails.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import os
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import pytest
+
+from skin_testing.graph import executable_path
+from skin_testing.netns import LAN_PROFILE, leftovers, split_hosts, SplitHosts, unavailable
+
+pytestmark = pytest.mark.skipif(bool(unavailable()), reason=unavailable() or '')
+
+TOPIC = '/skin/seg0/sensors/raw'
+RATE = 100.0  # Hz, the driver's default
+
+
+class Probe:
+    """The counting probe on the base host (skin_testing.netns_probe), read line by line."""
+
+    def __init__(self, hosts: SplitHosts, env: dict[str, str], log: Path) -> None:
+        self.popen = subprocess.Popen(
+            hosts.base.wrap([sys.executable, '-m', 'skin_testing.netns_probe', TOPIC]), env=env,
+            stdout=subprocess.PIPE, stderr=log.open('wb'), text=True)
+        self.samples: list[tuple[float, int]] = []
+
+    def read_until(self, done, timeout: float) -> bool:
+        """Take the probe's lines until ``done(samples)`` or ``timeout`` s."""
+        assert self.popen.stdout is not None
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            line = self.popen.stdout.readline()
+            if not line:
+                return False
+            stamp, count = line.split()
+            self.samples.append((float(stamp), int(count)))
+            if done(self.samples):
+                return True
+        return False
+
+    def rate(self, seconds: float) -> float:
+        """Messages per second over the next ``seconds``."""
+        start = len(self.samples)
+        self.read_until(lambda s: s[-1][0] - s[start][0] >= seconds if len(s) > start else False,
+                        seconds + 5.0)
+        (t0, n0), (t1, n1) = self.samples[start], self.samples[-1]
+        return (n1 - n0) / (t1 - t0)
+
+    def close(self) -> None:
+        self.popen.terminate()
+        self.popen.wait(10)
+
+
+@pytest.fixture
+def hosts(tmp_path) -> Iterator[SplitHosts]:
+    with split_hosts() as made:
+        yield made
+    assert not [name for name in leftovers() if name.startswith(made.robot.name.split('-')[0])]
+
+
+def test_the_lan_profile_carries_the_driver_across_loss_and_a_partition(hosts, tmp_path):
+    env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(LAN_PROFILE),
+               ROS_DOMAIN_ID=str(60 + os.getpid() % 40))
+    driver = subprocess.Popen(hosts.robot.wrap([str(executable_path('skin_driver', 'driver'))]),
+                              env=env, stdout=subprocess.DEVNULL,
+                              stderr=(tmp_path / 'driver.stderr').open('wb'))
+    probe = Probe(hosts, env, tmp_path / 'probe.stderr')
+    try:
+        # Discovery across the link, multicast on eth0 only: the stream arrives at its rate.
+        assert probe.read_until(lambda s: s[-1][1] > 50, 20.0), 'nothing crossed the link'
+        clean = probe.rate(2.0)
+        assert clean > 0.9 * RATE, clean
+        # 20 % loss on what the robot sends: sensors/raw is reliable, so repairs keep it coming.
+        hosts.loss(hosts.robot, 20)
+        lossy = probe.rate(2.0)
+        assert lossy > 0.8 * RATE, lossy
+        hosts.loss(hosts.robot, 0)
+        # A 3 s partition: nothing crosses; then the link returns and so does the stream, with
+        # no process restarted.
+        hosts.partition()
+        cut = time.time()
+        probe.read_until(lambda s: s[-1][0] > cut + 3.0, 10.0)
+        during = [n for t, n in probe.samples if cut + 0.5 <= t <= cut + 3.0]
+        assert during and during[-1] == during[0], f'messages crossed a cut link: {during}'
+        hosts.heal()
+        healed = time.time()
+        assert probe.read_until(lambda s: s[-1][1] > during[-1] + 50, 20.0), \
+            'the stream did not come back after the partition'
+        back = next(t for t, n in probe.samples if t >= healed and n > during[-1]) - healed
+        print(f'clean {clean:.1f} Hz, 20 % loss {lossy:.1f} Hz, back {back:.2f} s after the heal')
+        assert driver.poll() is None, 'the driver exited'
+    finally:
+        probe.close()
+        driver.terminate()
+        assert driver.wait(10) == 0, (tmp_path / 'driver.stderr').read_text()
