@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -31,7 +32,8 @@ class Probe:
 
     def __init__(self, hosts: SplitHosts, env: dict[str, str], log: Path) -> None:
         self.popen = subprocess.Popen(
-            hosts.base.wrap([sys.executable, '-m', 'skin_testing.netns_probe', TOPIC]), env=env,
+            hosts.base.wrap([sys.executable, '-m', 'skin_testing.netns_probe', 'count', TOPIC]),
+            env=env,
             stdout=subprocess.PIPE, stderr=log.open('wb'), text=True)
         self.samples: list[tuple[float, int]] = []
 
@@ -104,3 +106,92 @@ def test_the_lan_profile_carries_the_driver_across_loss_and_a_partition(hosts, t
         probe.close()
         driver.terminate()
         assert driver.wait(10) == 0, (tmp_path / 'driver.stderr').read_text()
+
+
+COMMAND = '/skin/seg0/pressure/command'
+APPLIED = '/skin/seg0/pressure/applied'
+TARGET = [0.0, 0.0, 0.0, 137895.0]  # Pa (20 psi) on a4
+COMMAND_TIMEOUT = 0.5  # s, the driver's default
+MAX_PRESSURE = 172369.0  # Pa, the packaged experiment's 25 psi
+
+
+class Lines:
+    """A process's stdout lines, gathered by a thread as they come (time, words)."""
+
+    def __init__(self, popen: subprocess.Popen) -> None:
+        self.popen = popen
+        self.lines: list[list[str]] = []
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            self.lines.append(line.split())
+
+    def wait(self, done, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if done(list(self.lines)):
+                return True
+            # Another process's output, read by the thread above: nothing to wait on but it.
+            time.sleep(0.02)
+        return done(list(self.lines))
+
+
+def applied_at(lines, since: float = 0.0):
+    """(time, values) of every pressure/applied the robot host received after ``since``."""
+    return [(float(w[1]), [float(v) for v in w[2:]]) for w in lines
+            if w[0] == APPLIED and float(w[1]) >= since]
+
+
+def test_a_partition_while_actuating_vents_within_the_command_timeout(hosts, tmp_path,
+                                                                      reliability):
+    env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(LAN_PROFILE),
+               ROS_DOMAIN_ID=str(60 + os.getpid() % 40))
+    python = [sys.executable, '-m', 'skin_testing.netns_probe']
+    started = []
+
+    def start(host, command, name):
+        popen = subprocess.Popen(host.wrap(command), env=env, stdout=subprocess.PIPE, text=True,
+                                 stderr=(tmp_path / f'{name}.stderr').open('wb'))
+        started.append(popen)
+        return popen
+
+    try:
+        driver = start(hosts.robot, [str(executable_path('skin_driver', 'driver'))], 'driver')
+        # The robot host sees which commands crossed and what the driver applied.
+        robot = Lines(start(hosts.robot, [*python, 'record', COMMAND, APPLIED], 'recorder'))
+        start(hosts.base, [*python, 'publish', COMMAND, '10', ','.join(map(str, TARGET))],
+              'commander')
+        assert robot.wait(lambda ls: any(v == TARGET for _, v in applied_at(ls)), 30.0), \
+            'the commands never reached the driver across the link'
+        hosts.partition()
+        cut = time.time()
+        robot.wait(lambda ls: False, 3.0)  # the partition's length is the stimulus
+        hosts.heal()
+        healed = time.time()
+        assert robot.wait(lambda ls: any(v == TARGET for _, v in applied_at(ls, healed)), 20.0), \
+            'commands did not resume after the link came back'
+        back = next(t for t, v in applied_at(robot.lines, healed) if v == TARGET) - healed
+        lines = list(robot.lines)
+        crossed = [float(w[1]) for w in lines if w[0] == COMMAND and float(w[1]) < healed]
+        last = max(crossed)
+        vented = next(t for t, v in applied_at(lines, last) if not any(v))
+        delay = vented - last
+        peak = max(max(v) for _, v in applied_at(lines))
+        print(f'cut at +{cut - last:.3f} s after the last command that crossed; vented '
+              f'{delay:.3f} s after it; back {back:.2f} s after the heal; peak {peak:.0f} Pa')
+        assert delay <= COMMAND_TIMEOUT + 0.1, delay
+        assert peak <= MAX_PRESSURE, peak
+        assert driver.poll() is None, 'the driver exited'
+        reliability.row('network', 'a 3 s partition while actuating (driver on the robot host, '
+                        'commands from the base host)', 'the driver vents on its command '
+                        'watchdog, from the last command that crossed (bound: command_timeout + '
+                        '0.1 s); commands resume after the heal, no restart', delay, 's',
+                        COMMAND_TIMEOUT + 0.1)
+    finally:
+        for popen in reversed(started):
+            popen.terminate()
+        for popen in started:
+            popen.wait(10)
