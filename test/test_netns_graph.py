@@ -169,15 +169,22 @@ def test_a_partition_while_actuating_vents_within_the_command_timeout(hosts, tmp
         hosts.partition()
         cut = time.time()
         robot.wait(lambda ls: False, 3.0)  # the partition's length is the stimulus
-        hosts.heal()
+        # Stamped before the link comes up: what arrives from then on crossed the healed link.
         healed = time.time()
+        hosts.heal()
         assert robot.wait(lambda ls: any(v == TARGET for _, v in applied_at(ls, healed)), 20.0), \
             'commands did not resume after the link came back'
         back = next(t for t, v in applied_at(robot.lines, healed) if v == TARGET) - healed
         lines = list(robot.lines)
+        # What the robot host saw, for a failure's post-mortem.
+        (tmp_path / 'robot_host.txt').write_text('\n'.join(' '.join(w) for w in lines))
         crossed = [float(w[1]) for w in lines if w[0] == COMMAND and float(w[1]) < healed]
         last = max(crossed)
-        vented = next(t for t, v in applied_at(lines, last) if not any(v))
+        # The vent: the first applied zeros after the driver took that last command (its
+        # first cycles after the command may still show what it had before).
+        after = applied_at(lines, last)
+        took = next(i for i, (_, v) in enumerate(after) if v == TARGET)
+        vented = next(t for t, v in after[took:] if not any(v))
         delay = vented - last
         peak = max(max(v) for _, v in applied_at(lines))
         print(f'cut at +{cut - last:.3f} s after the last command that crossed; vented '

@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS profile for a graph split over a LAN: every DDS socket on one named interface, eth0.
-  Edit the interface name to your machine's (ip link), on every host of the graph. Built-in
+  Fast DDS profile for a graph split over a LAN: DDS on one named interface, eth0, and on the
+  loopback, so the processes of one host still reach each other while the LAN link is down (a
+  driver on the robot's computer and what watches it there). Edit eth0 to your machine's
+  interface (ip link), on every host of the graph. Built-in
   transports (UDP on every interface, shared memory) are off, so nothing bypasses the network:
   shared memory would join processes of one machine behind the LAN's back. Discovery is Fast
   DDS's simple discovery, multicast on that interface (239.255.0.1), so no host needs to know
@@ -21,6 +23,8 @@
       <interfaces>
         <allowlist>
           <interface name="eth0" netmask_filter="AUTO"/>
+          <!-- The host's own processes keep talking when the LAN link goes down. -->
+          <interface name="lo" netmask_filter="AUTO"/>
         </allowlist>
       </interfaces>
     </transport_descriptor>

@@ -24,14 +24,17 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 import itertools
 import os
+from pathlib import Path
 import shutil
 import subprocess
+import uuid
 
 from skin_testing.workspace import REPO
 
 #: The project's LAN profile, whose allowlist names the interface eth0.
 LAN_PROFILE = REPO / 'skin_bringup' / 'config' / 'fastdds_lan.xml'
 INTERFACE = 'eth0'
+ETC_NETNS = Path('/etc/netns')
 PREFIX = 'skin'
 SUBNET = '10.231.0'
 _COUNTER = itertools.count()
@@ -74,10 +77,11 @@ def _run(*argv: str) -> None:
 
 
 def leftovers(prefix: str = PREFIX) -> list[str]:
-    """Namespaces whose names start with ``prefix`` that exist now."""
+    """Namespaces (and their /etc/netns folders) whose names start with ``prefix``, now."""
     listing = subprocess.run(['ip', 'netns', 'list'], capture_output=True, text=True, check=True)
     names = [line.split()[0] for line in listing.stdout.splitlines() if line.strip()]
-    return [name for name in names if name.startswith(prefix)]
+    folders = [p.name for p in ETC_NETNS.iterdir()] if ETC_NETNS.is_dir() else []
+    return [name for name in names + folders if name.startswith(prefix)]
 
 
 @dataclass(frozen=True)
@@ -139,6 +143,12 @@ class SplitHosts:
         robot, base = self.hosts
         for host in self.hosts:
             _run('ip', 'netns', 'add', host.name)
+            # A machine of its own: ``ip netns exec`` mounts /etc/netns/NAME/* over /etc, and
+            # Fast DDS takes a peer with this machine's id for a process of the same host,
+            # which it would reach on the loopback, not across the link.
+            etc = ETC_NETNS / host.name
+            etc.mkdir(parents=True, exist_ok=True)
+            (etc / 'machine-id').write_text(uuid.uuid4().hex + '\n')
         # Made in the robot namespace, one end moved to the base's: both are eth0 in theirs.
         robot.run('ip', 'link', 'add', INTERFACE, 'type', 'veth', 'peer', 'name', 'peer0')
         robot.run('ip', 'link', 'set', 'peer0', 'netns', base.name)
@@ -201,6 +211,7 @@ class SplitHosts:
         """Remove both namespaces (their veth ends, the pair and its qdiscs go with them)."""
         for host in self.hosts:
             subprocess.run(['ip', 'netns', 'delete', host.name], capture_output=True)
+            shutil.rmtree(ETC_NETNS / host.name, ignore_errors=True)
 
 
 @contextmanager
