@@ -11,7 +11,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit campaign bench clean requirements chromium debian firmware flash demo paper soak reliability validate
+.PHONY: setup test lint typecheck unit campaign network bench clean requirements chromium debian firmware flash demo paper soak reliability validate
 
 setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium firmware
 
@@ -87,7 +87,7 @@ typecheck: $(VENV)/.stamp
 # whose start-up needs tens of CPU seconds; beside the graph tests of the other worker it took
 # over 150 s (and slowed their real-time plants), alone 17-65 s.
 unit: setup
-	$(ENV) pytest -m 'not soak and not browser and not campaign' $(PYTEST_ARGS)
+	$(ENV) pytest -m 'not soak and not browser and not campaign and not network' $(PYTEST_ARGS)
 	$(ENV) pytest -n 0 -m browser $(PYTEST_ARGS)
 
 # Set-up, lint and type check two at a time: pip's unpacking beside apt's, mypy beside colcon's
@@ -102,6 +102,12 @@ test:
 # would take past 12 minutes on this machine.
 campaign: setup
 	$(ENV) pytest -n 0 -m campaign $(PYTEST_ARGS)
+
+# The graph split over two network namespaces on this machine (issue 25, test/test_netns_graph.py,
+# needs root): alone, after make test in CI, so its processes neither slow make test's real-time
+# plants (a rod graph beside it missed its pace once) nor add to its 12 minutes.
+network: setup
+	$(ENV) pytest -n 0 -m network $(PYTEST_ARGS)
 
 bench: setup
 	$(ENV) python bench/run.py

@@ -21,7 +21,8 @@ import pytest
 from skin_testing.graph import executable_path
 from skin_testing.netns import LAN_PROFILE, leftovers, split_hosts, SplitHosts, unavailable
 
-pytestmark = pytest.mark.skipif(bool(unavailable()), reason=unavailable() or '')
+pytestmark = [pytest.mark.network,
+              pytest.mark.skipif(bool(unavailable()), reason=unavailable() or '')]
 
 TOPIC = '/skin/seg0/sensors/raw'
 RATE = 100.0  # Hz, the driver's default
