@@ -311,9 +311,11 @@ def test_a_host_that_disappears_is_vented_by_the_bridge_alone(backend, reliabili
     host.close()
     line = device.wait_for_log('regulator 0x20 vented', 5.0)
     silent = float(line.split('vented ')[1].split(' s')[0])
-    # Its own watchdog (host timeout 0.5 s, checked each millisecond) vents on simulated time.
-    assert 0.5 <= silent <= 0.5 + 0.01, line
+    # Its own watchdog (host timeout 0.5 s) vents on simulated time. The firmware's clock ticks
+    # in whole milliseconds and the bus peer stamps in 0.5 ms steps: 0.4985 s can be on time.
+    assert 0.5 - 0.0015 <= silent <= 0.5 + 0.01, line
     never_above_the_limit(device)
     reliability.row('firmware', 'the host disappears while actuating (simavr bridge)',
-                    'the bridge vents on its own watchdog (bound: host timeout + 10 ms)',
+                    'the bridge vents on its own watchdog (bound: host timeout + 10 ms; not '
+                    "before it, less its 1 ms clock and the bus stamp's 0.5 ms)",
                     silent, 's', 0.51)
