@@ -236,7 +236,9 @@ def test_twin_watchdog_vents_when_the_host_falls_silent(twins, backends):
     assert reading.conditions == {Condition.WATCHDOG_VENTED}
     assert backend.cycle([P1], 0.01).conditions == frozenset()  # reported once
     silent = watchdog_silence(twin)
-    assert 0.3 <= silent < 0.5
+    # The firmware's clock ticks in whole ms and its bus peer stamps in 0.5 ms steps: a vent on
+    # time can read 1.5 ms short (as test_a_host_that_disappears_is_vented_by_the_bridge_alone).
+    assert 0.3 - 0.0015 <= silent < 0.5
     # Commanded again, the actuator fills again.
     run_until(backend, [P1], lambda p: p[0] > 85e3, timeout=5.0)
 
