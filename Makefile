@@ -71,6 +71,7 @@ install/.stamp: $(VENV)/.stamp $(PACKAGE_FILES) Makefile
 # from the sources, which pytest imports (numba keys its cache by the file). Without it each
 # process that builds a rod would compile for about 20 s.
 build/numba/.stamp: install/.stamp
+	@mkdir -p $(@D)
 	$(ENV) python -m skin_sim.rod
 	$(ENV) PYTHONPATH=skin_sim:skin_model:$$PYTHONPATH python -m skin_sim.rod
 	@touch $@
