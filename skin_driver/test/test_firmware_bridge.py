@@ -29,9 +29,6 @@ SEGMENT_COUNT_ERROR = ('22 01 ee 02 01 02 19 73 65 72 76 69 6e 67 20 31 20 73 65
                        '74 73 2c 20 67 6f 74 20 32 2f 86 00')
 P1 = (100000.0, 0.0, 0.0, 0.0)
 VENTED = (0.0, 0.0, 0.0, 0.0)
-#: The default skin's addresses (skin_model): boards v1..v4, h1, h2, then regulators a1..a4.
-BOARDS = (0x10, 0x11, 0x12, 0x13, 0x14, 0x15)
-REGULATORS = (0x20, 0x21, 0x22, 0x23)
 
 
 def wire(text: str) -> bytes:

@@ -38,14 +38,12 @@ from skin_driver.protocol import (
 )
 from skin_driver.serial_backend import SerialBackend
 from skin_testing.devices import PtyDevice
-from skin_testing.firmware import DeviceProcess, FIRMWARE_BUILD, firmware_missing, MODULES
+from skin_testing.firmware import DeviceProcess, FIRMWARE_BUILD, firmware_missing, MODULES, SOURCES
+from skin_testing.workspace import REPO
 
 # --------------------------------------------------------------------------------------------
 # Harness
 
-REPO = Path(__file__).resolve().parents[2]
-#: The twin runs from the sources under test, not from install/ (which may predate them).
-SOURCES = [REPO / 'skin_driver', REPO / 'skin_model', REPO / 'skin_ros', REPO / 'skin_sim']
 
 
 @contextmanager

@@ -46,6 +46,7 @@ from skin_model.config import ConfigError, ExperimentConfig, load_experiment
 from skin_sim.i2c_devices import (
     DESIRED_STATE,
     I2cDevice,
+    MANUAL,
     OPERATION_MODE,
     RegulatorFirmware,
     RELEASE,
@@ -121,14 +122,18 @@ def eeprom_image(
     return block + struct.pack('<H', binascii.crc_hqx(block, 0xFFFF))
 
 
-def stop_program_address(elf: Path) -> int:
-    """Return the byte address of avr-libc's ``__stop_program`` loop in ``elf`` (for ``hang``)."""
+def symbol_address(elf: Path, name: str) -> int:
+    """
+    Return the address of symbol ``name`` in ``elf``, as avr-nm gives it.
+
+    Code symbols are byte addresses of flash; data symbols carry avr-gcc's 0x800000 offset.
+    """
     listing = subprocess.run(['avr-nm', str(elf)], capture_output=True, text=True, check=True)
     for line in listing.stdout.splitlines():
         fields = line.split()
-        if len(fields) == 3 and fields[2] == '__stop_program':
+        if len(fields) == 3 and fields[2] == name:
             return int(fields[0], 16)
-    raise ValueError(f'{elf} has no __stop_program symbol')
+    raise ValueError(f'{elf} has no {name} symbol')
 
 
 class GarbageBoard:
@@ -245,7 +250,7 @@ class BusPeer:
             if pressure > 0:
                 self._commanded[self._address] = self._time
         registers = regulator.registers
-        if (registers[OPERATION_MODE] == 1 and registers[DESIRED_STATE] == RELEASE
+        if (registers[OPERATION_MODE] == MANUAL and registers[DESIRED_STATE] == RELEASE
                 and self._address in self._commanded):
             silent = self._time - self._commanded.pop(self._address)
             _log(f'regulator {self._address:#04x} vented {silent:.3f} s after its last set point')
@@ -352,7 +357,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = [
         str(harness), '--elf', str(elf), '--mcu', options.mcu, '--bus-fd', str(theirs.fileno()),
         '--eeprom', str(eeprom), '--speed', str(options.speed),
-        '--hang-pc', str(stop_program_address(elf)),
+        # avr-libc's `rjmp .` loop, where ``hang`` sends the core.
+        '--hang-pc', str(symbol_address(elf, '__stop_program')),
     ]
     if options.link is not None:
         command += ['--link', str(options.link)]

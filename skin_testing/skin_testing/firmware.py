@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 
+from skin_sim.avr_bridge import symbol_address
 from skin_testing.workspace import REPO
 
 #: Where ``make firmware`` builds the ELFs and the harness.
@@ -51,11 +52,9 @@ def board_counts(capacitances: list[float], ohms: float = BOARD_OHMS) -> list[tu
     Its firmware runs in simavr with an RC model on its pins (skin_firmware/sim/skin_board_sim.c).
     """
     elf = FIRMWARE_BUILD / 'sensor_board.elf'
-    symbols = subprocess.run(['avr-nm', str(elf)], capture_output=True, text=True, check=True)
-    (address,) = [f[0] for f in map(str.split, symbols.stdout.splitlines())
-                  if len(f) == 3 and f[2] == 'registers']
+    address = symbol_address(elf, 'registers')
     result = subprocess.run(
-        [str(FIRMWARE_BUILD / 'skin_board_sim'), '--elf', str(elf), '--registers', f'0x{address}',
+        [str(FIRMWARE_BUILD / 'skin_board_sim'), '--elf', str(elf), '--registers', hex(address),
          '--ohms', repr(ohms), *map(repr, capacitances)],
         capture_output=True, text=True, check=True, timeout=60)
     lines = result.stdout.split('\n')[: len(capacitances)]
