@@ -48,7 +48,7 @@ THROUGHPUT_TARGET = 5000.0
 #: costs for the traffic alone, whatever a recorder does on top.
 SUBSCRIBER_NODE = (
     'import sys\nimport rclpy\nfrom rclpy.qos import QoSProfile, ReliabilityPolicy\n'
-    'from skin_bag.definitions import message_class\n'
+    'from skin_ros.definitions import message_class\n'
     'from skin_bag.reader import open_bag\n'
     'rclpy.init()\nnode = rclpy.create_node("subscriber_baseline")\n'
     'qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)\n'

@@ -13,6 +13,8 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>skin_interfaces</exec_depend>
   <exec_depend>skin_model</exec_depend>
+  <!-- ros2msg schemas of installed types (definitions): rosbags from PyPI, a rosdep pip key. -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -93,26 +93,6 @@ def play_profile(recorded: Sequence[Qos]) -> QoSProfile:
     return profile
 
 
-def subscription_profile(offered: Sequence[QoSProfile], depth: int) -> QoSProfile:
-    """
-    Return the profile a recorder subscribes with, matching every offered profile (rosbag2's).
-
-    Reliable when every publisher is reliable (a best effort publisher serves no reliable
-    subscriber), transient local when every publisher is (latched topics keep their last value),
-    keep last ``depth`` deep so a slow moment does not lose a burst.
-    """
-    reliable = bool(offered) and all(
-        p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
-    latched = bool(offered) and all(
-        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
-
-
 def metadata_profiles(profiles: Sequence[Qos]) -> list[QosDict]:
     """Return ``offered_qos_profiles`` as metadata.yaml version 9 lists them."""
     return dump_qos_v9(list(profiles))

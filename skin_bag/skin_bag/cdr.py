@@ -10,9 +10,8 @@ import re
 import struct
 from typing import Any
 
-#: What separates two definitions in a ros2msg schema (rosbag2, MCAP's ros2msg encoding); here,
-#: not in skin_bag.definitions, which writes schemas with it: that module imports rosbags.
-SEPARATOR = '=' * 80 + '\n'
+from skin_ros.definitions import SEPARATOR
+
 #: The separator line as a reader meets it (trailing spaces or a CR left by another writer).
 _SEPARATOR_LINE = re.compile('^' + SEPARATOR.strip() + r'\s*$', re.MULTILINE)
 #: Little-endian plain CDR (XCDR1), the encapsulation rosbag2 and rmw_fastrtps write.

@@ -24,10 +24,10 @@ from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from skin_bag.bag_qos import play_profile
-from skin_bag.definitions import DefinitionError, message_class
 from skin_bag.reader import Bag, BagError, BagMessage, open_bag
 from skin_model.scheduling import NS_PER_S
 from skin_ros.declarations.player_parameters import PlayerParameters
+from skin_ros.definitions import DefinitionError, message_class
 from skin_ros.names import CLOCK
 from skin_ros.parameter_spec import compile_pattern
 from skin_ros.params import ParameterTable

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from rosbags.interfaces import Qos
     from rosbags.typesys.store import Typestore
 
-    from skin_bag.definitions import TypeLibrary
+    from skin_ros.definitions import TypeLibrary
 
 #: Exceptions the mcap library raises for damaged files.
 DAMAGE = (McapError, CRCValidationError, EOFError, ValueError, KeyError, IndexError, OSError,
@@ -141,7 +141,7 @@ class Bag:
 
         A type with neither raises BagError naming it.
         """
-        from skin_bag.definitions import DefinitionError, TypeLibrary, typestore_from_definitions
+        from skin_ros.definitions import DefinitionError, TypeLibrary, typestore_from_definitions
 
         definitions = {t.msgtype: t.definition for t in self.topics.values()
                        if t.definition and t.definition_encoding == 'ros2msg'}

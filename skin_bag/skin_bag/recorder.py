@@ -42,8 +42,7 @@ from rclpy.qos import qos_policy_name_from_kind, qos_profile_parameter_events, Q
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 
-from skin_bag.bag_qos import from_rclpy, subscription_profile
-from skin_bag.definitions import DefinitionError, message_class, TypeLibrary
+from skin_bag.bag_qos import from_rclpy
 from skin_bag.recording import (
     EXPERIMENT_KEY,
     EXPERIMENT_SOURCE_KEY,
@@ -54,11 +53,19 @@ from skin_bag.selection import known_topics, TopicSelection
 from skin_bag.storage import BagWriteError, BagWriter, DROPS_RECORD
 from skin_model.config import load_experiment
 from skin_ros.declarations.recorder_parameters import RecorderParameters
+from skin_ros.definitions import DefinitionError, message_class, TypeLibrary
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Status, subject_name
 from skin_ros.names import CLOCK, DIAGNOSTICS, robot_namespace
 from skin_ros.parameter_spec import compile_pattern
 from skin_ros.params import ParameterTable
-from skin_ros.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import (
+    CLOCK_QOS,
+    COMMAND_QOS,
+    DIAGNOSTICS_QOS,
+    LATCHED_QOS,
+    serving_profile,
+    STREAM_QOS,
+)
 from skin_ros.runner import run, SkinNode
 from skin_ros.signals import STOP
 
@@ -248,7 +255,7 @@ class Recorder(SkinNode):
         # said (above); several types on one topic are said where it subscribes.
         topic.subscription = self.create_subscription(
             msg_class, name, on_message,  # type: ignore[arg-type]
-            subscription_profile(offered, self.settings.values.depth), raw=True,
+            serving_profile(offered, self.settings.values.depth), raw=True,
             event_callbacks=SubscriptionEventCallbacks(
                 message_lost=on_lost, incompatible_qos=on_incompatible,
                 use_default_callbacks=False))

@@ -23,7 +23,7 @@ from rosbags.interfaces import Qos
 from ruamel.yaml import YAML
 
 from skin_bag.bag_qos import channel_profiles, metadata_profiles
-from skin_bag.definitions import TypeLibrary
+from skin_ros.definitions import TypeLibrary
 
 #: rosbag2's metadata.yaml version written here (Jazzy's).
 ROSBAG2_VERSION = 9

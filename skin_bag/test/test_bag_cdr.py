@@ -7,8 +7,8 @@ import pytest
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 
 from skin_bag.cdr import CdrError, compile_decoder, parse_schema
-from skin_bag.definitions import SEPARATOR, TypeLibrary
 from skin_bag.reader import open_bag
+from skin_ros.definitions import SEPARATOR, TypeLibrary
 from skin_testing.workspace import REPO
 
 

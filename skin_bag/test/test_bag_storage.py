@@ -21,18 +21,18 @@ from skin_bag.bag_qos import (
     LATCHED_PLAY_DEPTH,
     PLAY_DEPTH,
     play_profile,
-    subscription_profile,
     to_rclpy,
 )
-from skin_bag.definitions import DefinitionError, SEPARATOR, TypeLibrary
 from skin_bag.info import describe
 from skin_bag.reader import BagError, open_bag
 from skin_bag.recover import recover
 from skin_bag.selection import TopicSelection
 from skin_bag.storage import BagWriteError, BagWriter
 from skin_interfaces.msg import SegmentModel
+from skin_ros.definitions import DefinitionError, SEPARATOR, TypeLibrary
 from skin_ros.messages import curvature_message
 from skin_ros.names import CLOCK, SegmentNames
+from skin_ros.qos import serving_profile
 
 VECTOR = 'geometry_msgs/msg/Vector3Stamped'
 ARRAY = 'std_msgs/msg/Float64MultiArray'
@@ -266,10 +266,10 @@ def test_qos_round_trip_and_the_recorders_matching_profile():
         back = to_rclpy(from_rclpy(profile))
         assert (back.reliability, back.durability, back.depth) == \
             (profile.reliability, profile.durability, profile.depth)
-    mixed = subscription_profile([STREAM, LATCHED], 1000)
+    mixed = serving_profile([STREAM, LATCHED], 1000)
     assert mixed.reliability == ReliabilityPolicy.BEST_EFFORT
     assert mixed.durability == DurabilityPolicy.VOLATILE
-    latched = subscription_profile([LATCHED, LATCHED], 5)
+    latched = serving_profile([LATCHED, LATCHED], 5)
     assert latched.reliability == ReliabilityPolicy.RELIABLE
     assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL and latched.depth == 5
 

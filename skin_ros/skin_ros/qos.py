@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from rclpy.duration import Duration
 from rclpy.qos import (
     DurabilityPolicy,
@@ -67,3 +69,23 @@ DIAGNOSTICS_QOS = QoSProfile(
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
 )
+
+
+def serving_profile(offered: Sequence[QoSProfile], depth: int) -> QoSProfile:
+    """
+    Return a profile that every offered one serves (rosbag2's rule): a recorder's, a bridge's.
+
+    Reliable when every publisher is reliable (a best effort publisher serves no reliable
+    subscriber), transient local when every publisher is (latched topics keep their last value),
+    keep last ``depth`` deep so a slow moment does not lose a burst.
+    """
+    reliable = bool(offered) and all(
+        p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = bool(offered) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )

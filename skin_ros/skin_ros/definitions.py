@@ -1,5 +1,9 @@
 """Message definitions of the installed interface packages: ros2msg schemas, hashes, classes."""
 
+# Shared by the recorder (a bag's schemas) and the viz node's Foxglove server (a live channel's).
+# rosbags is imported where a type is parsed: a reader needing only SEPARATOR (the CDR decoders of
+# skin_bag.cdr) loads none of it.
+
 from __future__ import annotations
 
 from collections.abc import Iterable
@@ -7,12 +11,13 @@ import importlib
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, TYPE_CHECKING
 
-from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-from rosbags.typesys.store import Typestore
+if TYPE_CHECKING:
+    from rosbags.typesys.store import Typestore
 
-from skin_bag.cdr import SEPARATOR
+#: What separates two definitions in a ros2msg schema (rosbag2, MCAP's ros2msg encoding).
+SEPARATOR = '=' * 80 + '\n'
 
 
 class DefinitionError(LookupError):
@@ -57,6 +62,8 @@ class TypeLibrary:
     """
 
     def __init__(self, prefixes: Iterable[Path] | None = None) -> None:
+        from rosbags.typesys import get_typestore, Stores
+
         self.prefixes = list(prefixes) if prefixes is not None else _prefixes()
         self.typestore: Typestore = get_typestore(Stores.EMPTY)
         self._texts: dict[str, str] = {}
@@ -71,6 +78,8 @@ class TypeLibrary:
         return None
 
     def _load(self, msgtype: str) -> None:
+        from rosbags.typesys import get_types_from_msg
+
         pending = [msgtype]
         while pending:
             name = pending.pop()
@@ -146,6 +155,8 @@ def typestore_from_definitions(definitions: dict[str, str]) -> Typestore:
 
     ``definitions`` maps a type name to its schema text, as a bag's channels carry them.
     """
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+
     types: dict[str, Any] = {}
     for msgtype, text in definitions.items():
         types.update(get_types_from_msg(text, msgtype))
