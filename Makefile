@@ -11,9 +11,9 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -
 ENV := source tools/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test lint typecheck unit campaign network bench clean requirements chromium debian firmware flash demo paper soak reliability validate
+.PHONY: foxglove-client setup test lint typecheck unit campaign network bench clean requirements chromium debian firmware flash demo paper soak reliability validate
 
-setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium firmware
+setup: $(VENV)/.stamp install/.stamp build/numba/.stamp chromium firmware foxglove-client
 
 # Debian's packages, in one apt call (two at once would fight over dpkg's lock): Chromium for
 # skin_viz's browser test and tesseract to read the viewer's latency badge off its screenshot;
@@ -45,6 +45,17 @@ firmware: debian
 PORT ?= /dev/ttyACM0
 flash: debian
 	$(MAKE) --no-print-directory -C skin_firmware flash PORT=$(PORT)
+
+# Foxglove's own WebSocket client and ROS 2 decoder from npm, pinned by their lock file, for the
+# live-server test of skin_viz (test/test_viz_graph.py). Without node or npm the test skips.
+FOXGLOVE_CLIENT := skin_viz/test/foxglove_client
+foxglove-client: build/foxglove_client/.stamp
+build/foxglove_client/.stamp: $(FOXGLOVE_CLIENT)/package.json $(FOXGLOVE_CLIENT)/package-lock.json
+	@mkdir -p $(@D)
+	@if command -v npm > /dev/null; then \
+	    cp $^ $(@D)/ && (cd $(@D) && timeout 600 npm ci --no-audit --no-fund --loglevel=error) && \
+	    touch $@; \
+	else echo 'npm is absent: the Foxglove client test will skip'; fi
 
 # pip byte-compiles on one core; compileall -j 0 on all of them (50 s instead of 64 s here).
 $(VENV)/.stamp: requirements.txt tools/fix_cmake_paths.py

@@ -1,5 +1,10 @@
 """Viz cost: CPU at 10 and 30 Hz without a viewer against an idle rclpy node; .rrd speed.
 
+And the live Foxglove server's cost (issue 25): the viz node's CPU at 10 Hz with foxglove:=true
+and Foxglove's own client (npm) subscribed to what the shipped layout shows (the markers, each
+segment's curvature, reference, measured pressures and tip pose), beside the same node without
+the server, in the same run.
+
 Both runs see the same sim stack (driver and estimators of the two-segment stack, 100 Hz). The
 baseline subscribes to the same topics as viz and publishes a MarkerArray of the same size and the
 tip poses at the same rate, built once; viz computes them (issue 13: at most 1.5x). The
@@ -8,6 +13,7 @@ topics written with rosbags.
 """
 
 from pathlib import Path
+import re
 import sys
 import tempfile
 
@@ -15,6 +21,7 @@ from figures import exit_status, report
 from visualization_msgs.msg import MarkerArray
 
 from skin_ros.names import RobotNames
+from skin_testing import foxglove
 from skin_testing.graph import bench_graph, cpu_seconds
 
 HERE = Path(__file__).resolve().parent
@@ -26,6 +33,16 @@ WINDOW = 10.0
 BASELINE = HERE / 'viz_baseline.py'
 
 
+def layout_topics():
+    """The topics the shipped layout (skin_viz/foxglove/skin.json) shows, for two segments."""
+    topics = [SKIN.markers]
+    for s in ('seg0', 'seg1'):
+        names = SKIN.segment(s)
+        topics += [names.curvature, names.curvature_reference, names.pressure_measured,
+                   names.tip_pose]
+    return topics
+
+
 def run(rate, which):
     with bench_graph() as graph:
         graph.start('skin_driver', 'driver', name='driver',
@@ -33,21 +50,39 @@ def run(rate, which):
         for s in ('seg0', 'seg1'):
             graph.start('skin_estimation', 'estimator', name=f'{s}_estimator',
                         params={'config': str(STACK)}, namespace=SKIN.segment(s).namespace)
-        if which == 'viz':
+        if which in ('viz', 'foxglove'):
+            extra = {'foxglove': True, 'foxglove_port': 0} if which == 'foxglove' else {}
             process = graph.start('skin_viz', 'viz', name='viz',
-                                  params={'config': str(STACK), 'rate': rate})
+                                  params={'config': str(STACK), 'rate': rate, **extra})
         else:
             process = graph.start_python('baseline', str(BASELINE), str(rate))
         arrays = graph.probe.collect(MarkerArray, SKIN.markers, 10)
         if not graph.probe.spin_until(
                 lambda: any(len(a.markers) >= 12 for a in arrays), 40.0):
             raise RuntimeError(f'{which}: no full MarkerArray on {SKIN.markers}')
+        client = None
+        if which == 'foxglove':
+            said = []  # the node logs its server's address (on stderr) once it listens
+            if not graph.probe.spin_until(lambda: bool(said.extend(
+                    re.findall(r'Foxglove at (\S+)', process.stderr())) or said), 20.0):
+                raise RuntimeError(f'viz did not say where its Foxglove server is: '
+                                   f'{process.stderr()[-400:]}')
+            url = said[0]
+            # Counts no run reaches: subscribed for the whole window, then stopped.
+            client = foxglove.start_client(url, 3 * (WARMUP + WINDOW),
+                                           dict.fromkeys(layout_topics(), 10 ** 9))
         graph.probe.spin_for(WARMUP)
         arrays.clear()
         cpu0 = cpu_seconds(process.pid)
         graph.probe.spin_for(WINDOW)
         cpu1 = cpu_seconds(process.pid)
-        return {'cpu': 100.0 * (cpu1 - cpu0) / WINDOW, 'rate': len(arrays) / WINDOW}
+        out = {'cpu': 100.0 * (cpu1 - cpu0) / WINDOW, 'rate': len(arrays) / WINDOW}
+        if client is not None:
+            code, got, err = foxglove.report(client, stop=True)
+            if code != 3:
+                raise RuntimeError(f'the Foxglove client ended by itself ({code}): {got} {err}')
+            out['client'] = {t: r['received'] for t, r in got['topics'].items()}
+        return out
 
 
 def conversion_speed():
@@ -62,6 +97,16 @@ def conversion_speed():
 
 
 def main():
+    if foxglove.client_missing() is None:
+        alone, served = run(10.0, 'viz'), run(10.0, 'foxglove')
+        received = sum(served['client'].values())
+        report('viz.10Hz.foxglove.cpu', served['cpu'], '% of a core',
+               detail=f'{received} messages of {len(served["client"])} topics to the client '
+                      'during warm-up and window')
+        report('viz.10Hz.foxglove.cpu_extra', served['cpu'] - alone['cpu'], '% of a core',
+               detail=f'beside the same viz without the server ({alone["cpu"]:.1f} %)')
+    else:
+        print(f'viz.10Hz.foxglove: skipped ({foxglove.client_missing()})')
     for rate in (10.0, 30.0):
         viz = run(rate, 'viz')
         baseline = run(rate, 'baseline')

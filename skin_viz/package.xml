@@ -16,6 +16,8 @@
   <exec_depend>skin_model</exec_depend>
   <exec_depend>skin_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- The live Foxglove server (foxglove:=true), from PyPI, pinned in requirements.txt. -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

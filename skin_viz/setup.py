@@ -9,14 +9,16 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # The Foxglove layout of a two-segment robot (README: live in Foxglove).
+        ('share/' + package_name + '/foxglove', ['foxglove/skin.json']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='skin stack maintainers',
     maintainer_email='skin-stack@example.org',
     description=(
-        "The stack's shape live: MarkerArray and tip poses for RViz and Foxglove, a Rerun "
-        'browser view, and bag to .rrd conversion.'
+        "The stack's shape live: MarkerArray and tip poses for RViz and Foxglove, a live "
+        'Foxglove WebSocket server, a Rerun browser view, and bag to .rrd conversion.'
     ),
     license='Apache-2.0',
     tests_require=['pytest'],

@@ -22,6 +22,7 @@ from skin_model.kinematics import stack_transforms
 from skin_model.units import PSI
 from skin_ros.diagnostics import status_values
 from skin_ros.names import DIAGNOSTICS, RobotNames, STACK_SUBJECT, status_name
+from skin_testing import foxglove
 from skin_testing.estimation_stack import latched_qos
 from skin_testing.workspace import REPO
 
@@ -324,3 +325,70 @@ def test_browser_shows_the_stack_in_the_rerun_web_viewer(graph, tmp_path):
     assert _distinct_from_background(png) > 0.05, f'a nearly blank page; see {screenshot}'
     # Nothing but the page's web font link reached for the internet, and it was refused.
     assert all('fonts.googleapis.com' in u or 'fonts.gstatic.com' in u for u in blocked), blocked
+
+
+def _viz_value(diagnostics, key: str) -> str | None:
+    for array in reversed(diagnostics):
+        for status in array.status:
+            if status.name == status_name('viz', ROBOT.label(STACK_SUBJECT)):
+                return status_values(status).get(key)
+    return None
+
+
+@pytest.mark.graph
+@pytest.mark.skipif(foxglove.client_missing() is not None, reason=str(foxglove.client_missing()))
+def test_a_foxglove_client_decodes_the_live_markers_and_curvatures(graph):
+    # Foxglove's own client packages (npm), not ours: they decode what the server sends from the
+    # ros2msg schema it advertises, as Foxglove's panels do.
+    config = REPO / 'skin_bringup' / 'config' / 'default.yaml'
+    _, viz = start_stack(graph, config, ('seg0',), rate=10.0, foxglove=True, foxglove_port=0)
+    probe = graph.probe
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS, 50)
+    curvatures = probe.collect(Vector3Stamped, SEG.curvature, 1000)
+    assert probe.spin_until(lambda: bool(_viz_value(diagnostics, 'foxglove_url')), 30.0), (
+        f'viz did not report its Foxglove server:\n{viz.stderr()}')
+    url = _viz_value(diagnostics, 'foxglove_url')
+    assert url.startswith('ws://127.0.0.1:'), url
+    # Before any client the server takes no stream: it costs nothing per message.
+    geometry = probe.collect(SegmentGeometry, SEG.geometry, latched_qos())
+    assert probe.spin_until(lambda: bool(geometry), 30.0), 'no geometry measured'
+    before = len(diagnostics)
+    assert probe.spin_until(lambda: len(diagnostics) > before + 1, 10.0)
+    assert _viz_value(diagnostics, 'foxglove_subscribed') == ''
+    commander = graph.start_python('commander', '-c', COMMANDER, '0', str(20.0 * PSI), '0', '0')
+    commander.wait_for_output('commanding')
+    # Bent by actuator 2 before the client connects, so what it decodes is not all zeros.
+    assert probe.spin_until(lambda: bool(curvatures) and abs(curvatures[-1].vector.x) > 1.0,
+                            15.0), 'the segment did not bend'
+
+    client = foxglove.start_client(url, 60.0, {ROBOT.markers: 10, SEG.curvature: 100})
+    try:
+        assert probe.spin_until(lambda: client.poll() is not None, 90.0), 'client still running'
+    finally:
+        code, report, err = foxglove.report(client, stop=True)
+    assert code == 0, f'client exited {code}: {report}\n{err}'
+    # Every stream of the robot is offered, each with its ros2msg schema.
+    assert {ROBOT.markers, SEG.curvature, SEG.curvature_reference, SEG.pressure_measured,
+            SEG.tip_pose} <= set(report['advertised'])
+    markers = report['topics'][ROBOT.markers]
+    assert markers['schema'] == 'visualization_msgs/msg/MarkerArray'
+    assert markers['received'] >= 10
+    tubes = [m for m in markers['last']['markers'] if m['ns'] == 'estimated']
+    assert tubes and all(m['header']['frame_id'] == ROBOT.base_frame for m in tubes)
+    assert len(tubes[0]['points']) == 16
+    decoded = report['topics'][SEG.curvature]
+    assert decoded['schema'] == 'geometry_msgs/msg/Vector3Stamped'
+    assert decoded['received'] >= 100
+    # What the client decoded is what the estimator published, to the bit: the same stamp and
+    # curvature as the probe received (bent by actuator 2, so not zero).
+    last = decoded['last']
+    stamp = (last['header']['stamp']['sec'], last['header']['stamp']['nanosec'])
+    assert probe.spin_until(lambda: any(_key(m.header.stamp) == stamp for m in curvatures), 5.0)
+    same = next(m for m in curvatures if _key(m.header.stamp) == stamp)
+    assert (last['vector']['x'], last['vector']['y']) == (same.vector.x, same.vector.y)
+    assert abs(same.vector.x) > 1.0
+    # The client gone, the server lets go of the streams it took for it.
+    before = len(diagnostics)
+    assert probe.spin_until(
+        lambda: len(diagnostics) > before and _viz_value(diagnostics, 'foxglove_subscribed') == '',
+        10.0), f'still subscribed: {_viz_value(diagnostics, "foxglove_subscribed")}'

@@ -77,7 +77,8 @@ def test_declared_package_dependencies_exist(package):
                       'python3-matplotlib': 'matplotlib', 'python3-rich': 'rich',
                       'python3-mcap-pip': 'mcap', 'python3-rosbags-pip': 'rosbags',
                       'python3-pyelastica-pip': 'elastica',
-                      'python3-distributed-pip': 'distributed'}
+                      'python3-distributed-pip': 'distributed',
+                      'python3-foxglove-sdk-pip': 'foxglove'}
     for tag in ('depend', 'exec_depend', 'test_depend'):
         for element in manifest.findall(tag):
             name = element.text

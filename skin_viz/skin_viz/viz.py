@@ -33,6 +33,7 @@ from skin_viz.markers import MarkerBuilder, tip_pose
 from skin_viz.scene import ESTIMATED, Scene, TRUE
 
 if TYPE_CHECKING:
+    from skin_viz.foxglove_server import FoxgloveServer
     from skin_viz.rerun_view import RerunView, WebViewer
 
 
@@ -84,11 +85,27 @@ class Viz(SkinNode):
         self._web_exit = ''  # how the last web viewer ended, for /diagnostics
         if params.web:
             self._start_web(params.grpc_port, params.web_port)
+        self.foxglove: FoxgloveServer | None = None
+        if params.foxglove:
+            # Imported here: without foxglove:=true the node neither loads nor pays for the SDK.
+            from skin_viz.foxglove_server import FoxgloveServer
+
+            self.foxglove = FoxgloveServer(
+                self, [f'/{robot}', '/diagnostics'], params.foxglove_address,
+                params.foxglove_port, f'skin_viz {robot}')
         self.create_timer(1.0 / params.rate, self._tick)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
         self.get_logger().info(
             f'{robot}: {", ".join(names)} as {self.names.markers} (frame {self.frame}) at '
-            f'{params.rate:g} Hz' + (f'; web view at {self.web.url}' if self.web else ''))
+            f'{params.rate:g} Hz' + (f'; web view at {self.web.url}' if self.web else '')
+            + (f'; Foxglove at {self.foxglove_url}' if self.foxglove else ''))
+
+    @property
+    def foxglove_url(self) -> str:
+        if self.foxglove is None:
+            return ''
+        return f'ws://{self.settings.values.foxglove_address}:{self.foxglove.port}'
+
 
     def _start_web(self, grpc_port: int, web_port: int) -> None:
         # Imported here: without web:=true the node neither loads nor pays for the SDK.
@@ -222,6 +239,13 @@ class Viz(SkinNode):
         if self.web_restarts:
             status.report(Level.WARN, f'{self._web_exit}; started again ({self.web_restarts} '
                           'restarts)')
+        if self.foxglove is not None and self.foxglove.unknown:
+            status.report(Level.WARN, 'not offered to Foxglove (type not installed here): '
+                          + ', '.join(sorted(self.foxglove.unknown)))
+        fox = self.foxglove
+        status.set(foxglove_url=self.foxglove_url,
+                   foxglove_topics=len(fox.topics) if fox else 0,
+                   foxglove_subscribed=','.join(fox.subscribed) if fox else '')
         status.set(updates=self.updates, drawn=','.join(sorted(shown)),
                    web_url=self.web.url if self.web else '', web_restarts=self.web_restarts,
                    **{f'{s.name}_geometry': f'{s.geometry_source} r={s.radius:.4g} m '
@@ -229,6 +253,8 @@ class Viz(SkinNode):
         return [status]
 
     def shutdown(self) -> None:
+        if self.foxglove is not None:
+            self.foxglove.close()
         if self.view is not None:
             self.view.recording.flush()
             self.view.recording.disconnect()

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+import ipaddress
 
 from skin_ros.declarations.experiment_parameters import ExperimentParameters
-from skin_ros.parameter_spec import parameter
+from skin_ros.parameter_spec import parameter, ParameterError
 
 
 @dataclass(frozen=True)
@@ -25,3 +26,19 @@ class VizParameters(ExperimentParameters):
                               unit='port', low=0, high=65535, read_only=True)
     grpc_port: int = parameter(9876, 'gRPC port of the Rerun server on 127.0.0.1 (0 = any free)',
                                unit='port', low=0, high=65535, read_only=True)
+    foxglove: bool = parameter(
+        False, "serve the robot's live topics over the Foxglove WebSocket protocol (foxglove-sdk)",
+        read_only=True)
+    foxglove_address: str = parameter(
+        '127.0.0.1', 'IP address the Foxglove server listens on (0.0.0.0 = every interface: '
+        'anyone on the network sees the robot)', read_only=True)
+    foxglove_port: int = parameter(8765, 'TCP port of the Foxglove server (0 = any free)',
+                                   unit='port', low=0, high=65535, read_only=True)
+
+    def __post_init__(self) -> None:
+        try:
+            ipaddress.ip_address(self.foxglove_address)
+        except ValueError:
+            raise ParameterError(
+                f'foxglove_address: expected an IPv4 or IPv6 address such as 127.0.0.1, got '
+                f'{self.foxglove_address[:60]!r}') from None
