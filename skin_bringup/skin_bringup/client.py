@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+import math
 import threading
 import time
 from typing import Any
@@ -207,13 +208,35 @@ class SessionClient:
         return ActionClient(self.node, action_type, name)
 
     def send_goal(self, client: ActionClient, goal: Any, timeout: float, what: str,
-                  feedback: Callable[[Any], None]) -> ClientGoalHandle:
+                  feedback: Callable[[Any], None],
+                  refused: Callable[[float], str] | None = None) -> ClientGoalHandle:
+        """
+        Send ``goal``; SessionError when it is refused, with ``refused(sent)``'s reason.
+
+        ``sent`` is the time.monotonic() of the goal: the reason must be newer than it.
+        """
         self.spin_until(client.server_is_ready, timeout, f'{what}: action server')
+        sent = time.monotonic()
         handle: ClientGoalHandle = self.wait_future(
             client.send_goal_async(goal, feedback_callback=feedback), timeout, what)
         if not handle.accepted:
-            raise SessionError(f'{what}: goal refused')
+            reason = refused(sent) if refused is not None else ''
+            raise SessionError(f'{what}: goal refused' + (f': {reason}' if reason else ''))
         return handle
+
+    def said_since(self, name: str, key: str, since: float, timeout: float) -> str:
+        """
+        Return ``key`` of status ``name`` from a report newer than ``since``; '' after timeout.
+
+        For a reason a node gives on /diagnostics (1 Hz) and nowhere else.
+        """
+        watch = self.watch
+        try:
+            self.spin_until(lambda: watch.received.get(name, -math.inf) > since
+                            and bool(watch.values(name).get(key)), timeout, f'{name} {key}')
+        except SessionTimeoutError:
+            return ''
+        return watch.values(name).get(key, '')
 
     def now(self) -> float:
         """Return the ROS time, s (the stamps of the bag's samples)."""

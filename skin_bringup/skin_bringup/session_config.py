@@ -89,6 +89,9 @@ class SessionConfig:
     reference: NodeParameters | None  # None: no tracking
     record: bool
     view: bool
+    #: The driver runs on another machine (the robot's): the session starts everything but it,
+    #: and waits for it to report (docs/design.md §7, across machines).
+    remote_driver: bool
     startup_timeout: float  # s: every node up, the device answering, curvature flowing
     device_timeout: float  # s: the device must answer within this
     seed: int
@@ -216,7 +219,8 @@ def parse_session(experiment: ExperimentConfig, path: Path) -> SessionConfig:
         reference = None
     record = section.raw('record', 'true or false', True)
     view = section.raw('view', 'true or false', False)
-    for key, flag in (('record', record), ('view', view)):
+    remote_driver = section.raw('remote_driver', 'true or false', False)
+    for key, flag in (('record', record), ('view', view), ('remote_driver', remote_driver)):
         if not isinstance(flag, bool):
             raise section.error(key, f'expected true or false, got {flag!r}')
     output = section.string('output', DEFAULT_OUTPUT, expected='a directory path')
@@ -232,6 +236,7 @@ def parse_session(experiment: ExperimentConfig, path: Path) -> SessionConfig:
         reference=reference,
         record=record,
         view=view,
+        remote_driver=remote_driver,
         startup_timeout=section.number('startup_timeout', 's', 30.0, low=1.0, high=600.0),
         device_timeout=section.number('device_timeout', 's', 10.0, low=0.5, high=600.0),
         seed=section.integer('seed', 7, low=-1, high=2**31 - 1),

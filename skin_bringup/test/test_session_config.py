@@ -62,6 +62,21 @@ def test_plan_starts_the_sensing_path_first_and_names_every_node():
     assert [k for k, _ in plan(config, None)][0] == 'driver'
 
 
+def test_a_remote_driver_session_starts_everything_but_the_driver(tmp_path, capsys):
+    config = load_session(DEMO, ['remote_driver=true'])
+    assert 'driver' not in [kind for kind, _ in plan(config, Path('/tmp/bag'))]
+    # Its device is on the other machine: a serial port missing here is not checked.
+    main([str(DEMO), '--check', '--remote-driver', '--backend', 'serial', '--port',
+          str(tmp_path / 'no_such_port')])
+    out = capsys.readouterr().out
+    assert '8 nodes: recorder, seg0/estimator' in out and 'driver' not in out
+
+
+def test_remote_driver_must_be_true_or_false():
+    with pytest.raises(ConfigError, match=r'remote_driver.*expected true or false, got .yes.'):
+        load_session(DEMO, ['remote_driver="yes"'])
+
+
 def test_sim_truth_gives_the_gravity_loaded_and_the_material_stiffness():
     truth = sim_truth(load_session(DEMO))
     apparent, material = truth['seg0']
@@ -407,3 +422,58 @@ def test_a_controller_that_disabled_itself_while_tracking_stops_the_session(tmp_
     with pytest.raises(SessionError, match=r'^seg0/ff_fb stopped controlling: disabled: the '
                                            r'driver took back'):
         run._check()
+
+
+class _Refused:
+    accepted = False
+
+
+class _RefusingServer:
+    """An action client whose server is there and refuses every goal (rclpy's rejection)."""
+
+    def server_is_ready(self):
+        return True
+
+    def send_goal_async(self, goal, feedback_callback=None):
+        from rclpy.task import Future
+
+        future = Future()
+        future.set_result(_Refused())
+        return future
+
+
+@pytest.mark.parametrize(('said', 'reason'), [
+    ('the driver did not grant the actuators: the driver did not answer '
+     '/skin/seg0/actuation/claim within 2 s',
+     'seg0 learn_stiffness: goal refused: the driver did not grant the actuators: the driver did '
+     'not answer /skin/seg0/actuation/claim within 2 s'),
+    (None, 'seg0 learn_stiffness: goal refused'),  # the learner said nothing since: no reason
+])
+def test_a_refused_learning_goal_stops_the_session_with_the_learners_reason(
+        tmp_path, monkeypatch, said, reason):
+    # An action's rejection carries no reason; the learner gives it on /diagnostics only, and
+    # the session read none of it: "goal refused" was all a user saw when a lossy link kept the
+    # driver's claim service from answering (issue 25, 20 % loss and 50 ms).
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    from skin_bringup.client import SessionError
+    from skin_bringup.session import session_learning
+
+    run = _waiting_session(tmp_path, monkeypatch)
+    monkeypatch.setattr(run.group, 'died', lambda: [])
+    monkeypatch.setattr(session_learning, 'REASON_TIMEOUT', 0.2)
+    client = run.client
+    client.action = lambda action_type, name: _RefusingServer()
+    client.now = lambda: 0.0
+    name = status_name('learner', SEG.label)
+    values = [KeyValue(key='ready', value='true')]
+    if said is not None:
+        values.append(KeyValue(key='last_rejection', value=said))
+    client.watch.statuses[name] = DiagnosticStatus(name=name, values=values)
+    # Reported after the goal was sent (an older reason would be another goal's).
+    client.watch.received[name] = time.monotonic() + 60.0
+    with pytest.raises(SessionError) as raised:
+        run._learn_segment('seg0')
+    assert str(raised.value) == reason

@@ -62,6 +62,9 @@ def parse_arguments(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
     parser.add_argument('--view', action='store_true', help='also start the viz node and its '
                         'Rerun browser view')
+    parser.add_argument('--remote-driver', action='store_true',
+                        help="start no driver: use the one running on the robot's machine "
+                        '(same ROS_DOMAIN_ID, the LAN profile)')
     parser.add_argument('--check', action='store_true', help='check the file and print the '
                         'plan; start nothing')
     return parser.parse_args(argv)
@@ -81,6 +84,8 @@ def overrides(args: argparse.Namespace) -> list[str]:
         out.append('record=false')
     if args.view:
         out.append('view=true')
+    if args.remote_driver:
+        out.append('remote_driver=true')
     return out
 
 
@@ -117,7 +122,8 @@ def main(argv: Sequence[str] | None = None, started: float | None = None,
         checkers = node_checkers()
         for config in configs:
             check_nodes(config, checkers)
-            preflight(config)
+            if not config.remote_driver:  # the device is on the other machine
+                preflight(config)
     except ConfigError as error:
         console.print(f'[bold red]session: not started:[/] {error}', highlight=False)
         raise SystemExit(EXIT_CONFIGURATION) from None

@@ -23,6 +23,9 @@ from skin_model.units import PSI
 from skin_ros.diagnostics import NOT_READY_KEY, READY_KEY
 from skin_ros.names import LEARN_GEOMETRY, SegmentNames
 
+#: s to wait for the learner's reason for a refused goal: its next /diagnostics (1 Hz) and more.
+REASON_TIMEOUT = 2.5
+
 #: Longest wait for a service answer, s (the nodes answer in milliseconds when alive).
 CALL_TIMEOUT = 10.0
 
@@ -97,8 +100,10 @@ def learn_stiffness(ros: SessionClient, config: SessionConfig, display: Display,
     start = ros.now()
     began = time.monotonic()
     with progress:
-        handle = ros.send_goal(client, goal, CALL_TIMEOUT, f'{segment} learn_stiffness',
-                               feedback)
+        handle = ros.send_goal(
+            client, goal, CALL_TIMEOUT, f'{segment} learn_stiffness', feedback,
+            lambda sent: ros.said_since(f'learner: {robot}/{segment}', 'last_rejection', sent,
+                                        REASON_TIMEOUT))
         try:
             response = ros.wait_future(handle.get_result_async(), learning.timeout,
                                        f'{segment} learning')

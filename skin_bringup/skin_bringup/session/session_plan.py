@@ -44,8 +44,9 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
             parameters={**common, **config.parameters('recorder'), 'output': str(bag)})))
     driver = {**common, 'backend': config.backend, 'seed': config.seed,
               **({'publish_clock': True} if clock else {}), **config.parameters('driver')}
-    out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver',
-                                     namespace=names.namespace, parameters=driver)))
+    if not config.remote_driver:
+        out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver',
+                                         namespace=names.namespace, parameters=driver)))
     common.update(clock)
     for segment in experiment.segments:
         ns = names.segment(segment.name).namespace

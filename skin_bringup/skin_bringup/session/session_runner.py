@@ -56,6 +56,8 @@ EXIT_FAILED = 1
 EXIT_CONFIGURATION = 2
 #: Longest wait for a controller to accept enable (it needs a model, curvature and a reference).
 ENABLE_TIMEOUT = 20.0
+#: s of silence on /diagnostics (1 Hz) after which a remote driver is taken for unreachable.
+REMOTE_DRIVER_SILENCE = 3.0
 #: What starts first: the path from the device to the curvature, and the recorder watching it.
 FIRST_KINDS = ('recorder', 'driver', 'estimator')
 #: What starts for its own run only (session._track), not with the others.
@@ -138,6 +140,14 @@ class Session:
         if self.client is None:
             return
         watch = self.client.watch
+        if self.config.remote_driver:
+            # No process of ours to die: the driver across the network is gone when it stops
+            # reporting (a partition, its machine down); a session going on would command nobody.
+            heard = watch.received.get(self._driver_status)
+            if heard is not None and time.monotonic() - heard > REMOTE_DRIVER_SILENCE:
+                raise SessionError(
+                    f'the remote driver {self.names.node("driver")} is unreachable: nothing on '
+                    f'/diagnostics for {time.monotonic() - heard:.1f} s')
         for (segment, controller), since in self.enabled.items():
             # A controller that lost its claim (it stalled past command_timeout, the driver
             # restarted) disables itself and says why ('disabled: <reason>'); tracking on
@@ -235,9 +245,13 @@ class Session:
         self.kinds[launch.label] = kind
         self.group.start(launch)
 
+    @property
+    def _driver_status(self) -> str:
+        return f'driver: {self.robot}/device'
+
     def _wait_for_device(self) -> None:
         """Wait for the driver to report, then for its device to answer (device_timeout)."""
-        name = f'driver: {self.robot}/device'
+        name = self._driver_status
         ros = self.ros
         watch = ros.watch
         segments = watch.segments.values()
@@ -248,8 +262,18 @@ class Session:
             return (all(s.applied for s in segments)
                     or watch.values(name).get('connected') == 'true')
 
-        ros.spin_until(lambda: watch.status(name) is not None or answered(),
-                       self.config.startup_timeout, 'the driver reporting on /diagnostics')
+        try:
+            ros.spin_until(lambda: watch.status(name) is not None or answered(),
+                           self.config.startup_timeout, 'the driver reporting on /diagnostics')
+        except SessionTimeoutError:
+            if not self.config.remote_driver:
+                raise
+            domain = os.environ.get('ROS_DOMAIN_ID', '0')
+            raise SessionError(
+                f'the remote driver {self.names.node("driver")} is unreachable: nothing from it '
+                f"in {self.config.startup_timeout:g} s (is it running on the robot's machine "
+                f'with ROS_DOMAIN_ID={domain} and the LAN profile, multicast open between '
+                'them?)') from None
         try:
             ros.spin_until(answered, self.config.device_timeout, 'the device never answered')
         except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
@@ -260,6 +284,8 @@ class Session:
         self.display.note(f'device answering ({self._device_text()})')
 
     def _device_text(self) -> str:
+        if self.config.remote_driver:
+            return f'the remote driver {self.names.node("driver")}'
         if self.config.backend == 'serial':
             return f'serial port {driver_settings(self.config).port}'
         if self.config.backend == 'i2c':
@@ -471,7 +497,9 @@ class Session:
     def _stop_nodes(self, clean: bool) -> None:
         ros = self.client
         summary = self.summary
-        if ros is not None and not clean and self._alive('driver'):
+        driver_up = (self._alive('driver') if not self.config.remote_driver
+                     else ros is not None and self._driver_status in ros.watch.received)
+        if ros is not None and not clean and driver_up:
             answer = ros.call_quietly(ros.service(Trigger, self.names.estop),
                                       Trigger.Request(), 3.0)
             if answer is None or not answer.success:
