@@ -1,5 +1,5 @@
 """
-Two test hosts on this machine: network namespaces joined by a veth pair, with tc netem faults.
+Two test hosts on this machine: network namespaces joined by a veth pair, with netem's faults.
 
 A graph split "across machines" runs its robot-side processes in one namespace and its base-side
 processes in the other (``Host.wrap`` puts ``ip netns exec`` in front of a command). Each
@@ -8,11 +8,15 @@ an address of 10.231.0.0/24 that exists only there, and a multicast route, so DD
 the link through the project's LAN profile (skin_bringup/config/fastdds_lan.xml) and nothing else
 leaves the namespaces. Faults are a netem qdisc on the veth (delay with jitter, loss, reordering,
 duplication) on either side where the kernel has netem (``netem_missing`` says when not), random
-loss with nftables where it has not, and a partition (both ends down, then up).
+loss with nftables, and a partition (both ends down, then up). ``split_hosts(wire=True)`` runs the
+link through a third namespace instead, where ``skin_testing.wire`` carries every frame with
+netem's delay, jitter, loss, reordering and duplication in user space, per direction, and counts
+what it did (this machine's kernel has no netem).
 
-``split_hosts`` always removes what it made, also when the test fails: deleting a namespace
-deletes its veth end, which deletes the pair and their qdiscs. ``leftovers`` lists namespaces
-of this prefix that still exist, for the test to check after.
+``split_hosts`` always removes what it made, also when the test fails: the wire process is
+stopped, and deleting a namespace deletes its veth ends, which deletes the pairs and their
+qdiscs. ``leftovers`` lists namespaces of this prefix that still exist, for the test to check
+after.
 
 Needs root (``ip netns`` and ``tc``); ``unavailable()`` says why not, for a skip.
 """
@@ -21,14 +25,18 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 import itertools
+import json
 import os
 from pathlib import Path
 import shutil
 import subprocess
+import sys
+from typing import Any
 import uuid
 
+from skin_testing.wire import Faults
 from skin_testing.workspace import REPO
 
 #: The project's LAN profile, whose allowlist names the interface eth0.
@@ -103,44 +111,49 @@ class Host:
         return result.stdout
 
 
-@dataclass(frozen=True)
-class Netem:
-    """A netem qdisc's settings: ms, percent."""
-
-    delay: float = 0.0
-    jitter: float = 0.0
-    loss: float = 0.0
-    reorder: float = 0.0
-    duplicate: float = 0.0
-
-    def arguments(self) -> list[str]:
-        out = ['netem']
-        if self.delay or self.jitter:
-            out += ['delay', f'{self.delay}ms', f'{self.jitter}ms']
-        if self.loss:
-            out += ['loss', f'{self.loss}%']
-        if self.reorder:
-            # netem reorders only delayed packets: these go out at once, the rest wait.
-            out += ['reorder', f'{self.reorder}%']
-        if self.duplicate:
-            out += ['duplicate', f'{self.duplicate}%']
-        return out
+def netem_arguments(faults: Faults) -> list[str]:
+    """Return the netem qdisc of ``faults`` as ``tc qdisc ... root`` takes it."""
+    out = ['netem']
+    if faults.delay or faults.jitter:
+        out += ['delay', f'{faults.delay}ms', f'{faults.jitter}ms']
+    if faults.loss:
+        out += ['loss', f'{faults.loss}%']
+    if faults.reorder:
+        # netem reorders only delayed packets: these go out at once, the rest wait.
+        out += ['reorder', f'{faults.reorder}%']
+    if faults.duplicate:
+        out += ['duplicate', f'{faults.duplicate}%']
+    return out
 
 
 class SplitHosts:
-    """The robot host and the base host, joined by a veth pair (``split_hosts`` makes one)."""
+    """
+    The robot host and the base host, joined by a veth pair (``split_hosts`` makes one).
 
-    def __init__(self, prefix: str) -> None:
+    With ``wire``, by two: each host's eth0 to one end in the wire namespace, where
+    ``skin_testing.wire`` carries the frames across (``faults``, ``wire_partition``).
+    """
+
+    def __init__(self, prefix: str, wire: bool = False, seed: int = 0) -> None:
         self.robot = Host(f'{prefix}-robot', f'{SUBNET}.1')
         self.base = Host(f'{prefix}-base', f'{SUBNET}.2')
+        self.wire = Host(f'{prefix}-wire', '') if wire else None
+        self.seed = seed
+        self._wire: subprocess.Popen[str] | None = None
         self._loss: dict[str, bool] = {}
 
     @property
     def hosts(self) -> tuple[Host, Host]:
         return self.robot, self.base
 
+    @property
+    def namespaces(self) -> list[Host]:
+        return [*self.hosts, *([self.wire] if self.wire else [])]
+
     def create(self) -> None:
         robot, base = self.hosts
+        if self.wire is not None:
+            _run('ip', 'netns', 'add', self.wire.name)
         for host in self.hosts:
             _run('ip', 'netns', 'add', host.name)
             # A machine of its own: ``ip netns exec`` mounts /etc/netns/NAME/* over /etc, and
@@ -149,10 +162,13 @@ class SplitHosts:
             etc = ETC_NETNS / host.name
             etc.mkdir(parents=True, exist_ok=True)
             (etc / 'machine-id').write_text(uuid.uuid4().hex + '\n')
-        # Made in the robot namespace, one end moved to the base's: both are eth0 in theirs.
-        robot.run('ip', 'link', 'add', INTERFACE, 'type', 'veth', 'peer', 'name', 'peer0')
-        robot.run('ip', 'link', 'set', 'peer0', 'netns', base.name)
-        base.run('ip', 'link', 'set', 'peer0', 'name', INTERFACE)
+        if self.wire is None:
+            # Made in the robot namespace, one end moved to the base's: both eth0 in theirs.
+            robot.run('ip', 'link', 'add', INTERFACE, 'type', 'veth', 'peer', 'name', 'peer0')
+            robot.run('ip', 'link', 'set', 'peer0', 'netns', base.name)
+            base.run('ip', 'link', 'set', 'peer0', 'name', INTERFACE)
+        else:
+            self._create_wire()
         for host in self.hosts:
             host.run('ip', 'link', 'set', 'lo', 'up')
             host.run('ip', 'addr', 'add', f'{host.address}/24', 'dev', INTERFACE)
@@ -160,9 +176,58 @@ class SplitHosts:
             # DDS discovery multicasts to 239.255.0.1: without a default route it needs one.
             host.run('ip', 'route', 'add', '224.0.0.0/4', 'dev', INTERFACE)
 
-    def netem(self, host: Host, settings: Netem) -> None:
-        """Put ``settings`` on ``host``'s side of the link (what it sends), replacing any."""
-        host.run('tc', 'qdisc', 'replace', 'dev', INTERFACE, 'root', *settings.arguments())
+    def _create_wire(self) -> None:
+        wire = self.wire
+        assert wire is not None
+        for host, end in ((self.robot, 'robot'), (self.base, 'base')):
+            # Made in the host, the peer moved into the wire: eth0 there, named after it here.
+            host.run('ip', 'link', 'add', INTERFACE, 'type', 'veth', 'peer', 'name', end)
+            host.run('ip', 'link', 'set', end, 'netns', wire.name)
+            # Promiscuous: a frame for the far host's address is the wire's to carry too.
+            wire.run('ip', 'link', 'set', end, 'promisc', 'on', 'up')
+        self._wire = subprocess.Popen(
+            wire.wrap([sys.executable, '-m', 'skin_testing.wire', 'robot', 'base',
+                       str(self.seed)]),
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+            env={**os.environ, 'PYTHONPATH': os.pathsep.join(
+                [str(REPO / 'skin_testing'), os.environ.get('PYTHONPATH', '')])})
+        self._ask_wire(None)  # its first line: ready
+
+    def _ask_wire(self, line: str | None) -> dict[str, Any]:
+        process = self._wire
+        if process is None or process.stdin is None or process.stdout is None:
+            raise RuntimeError('these hosts have no wire (split_hosts(wire=True))')
+        if line is not None:
+            process.stdin.write(line + '\n')
+            process.stdin.flush()
+        answer = process.stdout.readline()
+        if not answer:
+            raise RuntimeError(f'the wire exited ({process.poll()})')
+        reply: dict[str, Any] = json.loads(answer)
+        if 'error' in reply:
+            raise ValueError(f'wire: {reply["error"]}')
+        return reply
+
+    def faults(self, towards: str, faults: Faults) -> dict[str, Any]:
+        """
+        Put ``faults`` on what the wire carries from ``towards``'s host ('robot', 'base', 'both').
+
+        Replaces that direction's faults (Faults() clears them); returns the wire's counts.
+        """
+        settings = ' '.join(f'{k}={v}' for k, v in asdict(faults).items())
+        return self._ask_wire(f'set {towards} {settings}')
+
+    def wire_partition(self, cut: bool) -> dict[str, Any]:
+        """Drop every frame on the wire (``cut``) or carry them again; return the counts."""
+        return self._ask_wire(f'partition {"on" if cut else "off"}')
+
+    def wire_stats(self) -> dict[str, Any]:
+        """Return what the wire did so far: per direction received, sent, lost, duplicated, ..."""
+        return self._ask_wire('stats')
+
+    def netem(self, host: Host, faults: Faults) -> None:
+        """Put ``faults`` on ``host``'s side of the link (what it sends), replacing any."""
+        host.run('tc', 'qdisc', 'replace', 'dev', INTERFACE, 'root', *netem_arguments(faults))
 
     def clear(self, host: Host) -> None:
         """Remove ``host``'s netem qdisc."""
@@ -172,7 +237,7 @@ class SplitHosts:
         """
         Drop ``percent`` % of what ``host`` sends on the link, at random, with nftables.
 
-        Without netem in the kernel (``netem_missing``) this is the loss of ``Netem.loss``; 0
+        Without netem in the kernel (``netem_missing``) this is the loss of ``Faults.loss``; 0
         removes it.
         """
         if not 0 <= percent <= 100:
@@ -208,17 +273,25 @@ class SplitHosts:
             host.run('ip', 'route', 'replace', '224.0.0.0/4', 'dev', INTERFACE)
 
     def delete(self) -> None:
-        """Remove both namespaces (their veth ends, the pair and its qdiscs go with them)."""
-        for host in self.hosts:
+        """Stop the wire, remove every namespace (veth ends, pairs and qdiscs go with them)."""
+        if self._wire is not None:
+            self._wire.kill()
+            self._wire.wait()
+            for stream in (self._wire.stdin, self._wire.stdout):
+                if stream is not None:
+                    stream.close()
+            self._wire = None
+        for host in self.namespaces:
             subprocess.run(['ip', 'netns', 'delete', host.name], capture_output=True)
             shutil.rmtree(ETC_NETNS / host.name, ignore_errors=True)
 
 
 @contextmanager
-def split_hosts(prefix: str | None = None) -> Iterator[SplitHosts]:
-    """Make the two hosts; always delete them on the way out."""
+def split_hosts(prefix: str | None = None, wire: bool = False,
+                seed: int = 0) -> Iterator[SplitHosts]:
+    """Make the two hosts (joined through a wire namespace with ``wire``); always delete them."""
     prefix = prefix or f'{PREFIX}{os.getpid()}x{next(_COUNTER)}'
-    hosts = SplitHosts(prefix)
+    hosts = SplitHosts(prefix, wire, seed)
     try:
         hosts.create()
         yield hosts
