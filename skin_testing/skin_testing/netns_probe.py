@@ -15,6 +15,11 @@ Modes, all on Float64MultiArray topics, until SIGTERM or SIGINT:
     line per change of the controller's /diagnostics (``status TIME LEVEL ENABLED MESSAGE``) and
     of the driver's liveliness on actuation/owner (``owner TIME ALIVE``), and takes ``enable``
     and ``disable`` on stdin (``enable TIME true|false MESSAGE``).
+``loop COMMAND_TOPIC ERROR_TOPIC``
+    the control loop's latency where this probe runs: per controller error (Vector3Stamped,
+    stamped with the driver's sample), a line ``loop LATENCY``, s from that sample to the
+    arrival here of the last command before the error (the controller publishes its command,
+    then the error of the same sample).
 
 Subscriptions are reliable with depth 10, the publisher the driver's command QoS.
 """
@@ -22,6 +27,7 @@ Subscriptions are reliable with depth 10, the publisher the driver's command QoS
 from __future__ import annotations
 
 from collections.abc import Callable
+import math
 import queue
 import signal
 import sys
@@ -47,7 +53,8 @@ PERIOD = 0.25  # s, of the count lines
 
 USAGE = ('usage: python -m skin_testing.netns_probe count TOPIC | record TOPIC... | '
          'publish TOPIC RATE V1,V2,... | '
-         'control ROBOT SEGMENT CONTROLLER RADIUS LENGTH STIFFNESS KAPPA_X')
+         'control ROBOT SEGMENT CONTROLLER RADIUS LENGTH STIFFNESS KAPPA_X | '
+         'loop COMMAND_TOPIC ERROR_TOPIC')
 REFERENCE_RATE = 50.0  # Hz, of the control mode's reference
 
 
@@ -129,7 +136,7 @@ def _recorder(topic: str) -> Callable[[Float64MultiArray], None]:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    arity = {'count': 2, 'publish': 4, 'control': 8}
+    arity = {'count': 2, 'publish': 4, 'control': 8, 'loop': 3}
     if len(args) < 2 or args[0] not in ('count', 'record', *arity) or (
             args[0] in arity and len(args) != arity[args[0]]):
         print(USAGE, file=sys.stderr)
@@ -147,6 +154,19 @@ def main(argv: list[str] | None = None) -> int:
         node.create_subscription(Float64MultiArray, args[1], count, 10)
     elif mode == 'control':
         Control(node, args[1:])
+        period = 3600.0
+    elif mode == 'loop':
+        last_command = [math.nan]
+
+        def on_command(message: Float64MultiArray) -> None:
+            last_command[0] = time.time()
+
+        def on_error(message: Vector3Stamped) -> None:
+            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+            print(f'loop {last_command[0] - stamp:.6f}', flush=True)
+
+        node.create_subscription(Float64MultiArray, args[1], on_command, 10)
+        node.create_subscription(Vector3Stamped, args[2], on_error, 10)
         period = 3600.0
     elif mode == 'record':
         for topic in args[1:]:
