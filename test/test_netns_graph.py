@@ -193,7 +193,8 @@ def test_a_partition_while_actuating_vents_within_the_command_timeout(hosts, tmp
         took = next(i for i, (_, v) in enumerate(after) if v == TARGET)
         vented = next(t for t, v in after[took:] if not any(v))
         delay = vented - last
-        peak = max(max(v) for _, v in applied_at(lines))
+        # Every set point that reached the driver and every pressure it applied.
+        peak = max(max(float(v) for v in w[2:]) for w in lines if w[0] in (COMMAND, APPLIED))
         print(f'cut at +{cut - last:.3f} s after the last command that crossed; vented '
               f'{delay:.3f} s after it; back {back:.2f} s after the heal; peak {peak:.0f} Pa')
         assert delay <= COMMAND_TIMEOUT + 0.1, delay
@@ -517,7 +518,8 @@ def test_a_partition_while_tracking_disables_the_controller_and_a_new_enable_res
         after = applied_at(lines, last)
         vented = next(t for t, v in after if not any(v))
         delay = vented - last
-        peak = max(max(v) for _, v in applied_at(lines))
+        # Every set point that reached the driver and every pressure it applied.
+        peak = max(max(float(v) for v in w[2:]) for w in lines if w[0] in (COMMAND, APPLIED))
         disabled = next(w for w in control.since('status', cut) if w[3] == 'false')
         lapse = next(float(w[1]) for w in control.since('owner', cut) if w[2] == '0') - last
         alive = [p.poll() for p in started]
