@@ -110,8 +110,9 @@ test:
 
 # The 2019 §V-B and §V-C findings as orderings, on the real-time plant (test/test_control_graph.py,
 # marker campaign): four controllers' staircases on two materials and the two-segment stack, about
-# 320 CPU s of the two cores, alone. CI runs it after make test; not part of make test, which it
-# would take past 12 minutes on this machine.
+# 320 CPU s of the two cores, alone; and whole sessions (make demo's, the firmware's beside the
+# sim's in test/test_session_graph.py). CI runs it after make test; not part of make test, which
+# it would take past 12 minutes on this machine.
 campaign: setup
 	$(ENV) pytest -n 0 -m campaign $(PYTEST_ARGS)
 

@@ -133,7 +133,10 @@ def test_make_demo_learns_tracks_records_and_reports(graph, tmp_path):
     assert summary['peak_applied_pressure'] <= 25 * PSI
 
 
+# A campaign too (make campaign, after make test in CI): two whole sessions, one on the firmware
+# in simavr, about 70 s of a worker, which make test's 12 minutes no longer had.
 @pytest.mark.graph
+@pytest.mark.campaign
 def test_serial_backend_through_the_firmware_runs_as_the_sim_does(graph, tmp_path):
     # backend serial on the bridge firmware (skin_firmware in simavr, issue 24): learning and
     # ff_fb tracking give what the sim backend gives on the same plant. (The twin, its Python
