@@ -233,9 +233,13 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
     player = graph.start('skin_bag', 'play', str(bag), '--topics', CLOCK,
                          DRAGON.sensors_raw, DRAGON.pressure_measured,
                          '--start-offset', f'{offset:.3f}', '--wait-for-subscribers',
-                         name='play')
+                         # Half speed: the estimator runs on the played /clock, so its results
+                         # are the same, and a loaded machine (make test) does not put it behind
+                         # its 10-deep queue, where it would drop raw samples and filter another
+                         # stream: once 0.012 1/m off at full speed in make test, 0.00056 alone.
+                         '--rate', '0.5', name='play')
     # 8 s of session: rest, then the first learning steps bend the segment to ~2 1/m.
-    assert graph.probe.spin_until(lambda: len(judged(live)) >= 800, 40.0), \
+    assert graph.probe.spin_until(lambda: len(judged(live)) >= 800, 60.0), \
         f'{len(live)} curvature samples\n{player.stderr()}'
     player.stop()
     live = judged(live)
@@ -248,6 +252,7 @@ def test_play_into_a_live_estimator_gives_the_recorded_curvature(graph):
     assert len(same) >= 0.9 * len(span)
     worst = max(max(abs(m.vector.x - recorded[s][0]), abs(m.vector.y - recorded[s][1]))
                 for m, s in same)
-    assert worst <= LIVE_CURVATURE_TOLERANCE
+    assert worst <= LIVE_CURVATURE_TOLERANCE, (
+        f'worst {worst:.5f} 1/m over {len(same)} samples of {len(span)} recorded in the span')
     bent = max(abs(v) for m in live for v in (m.vector.x, m.vector.y))
     assert bent > 1.0  # the comparison covers a bent segment, not only the rest
