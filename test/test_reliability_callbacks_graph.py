@@ -127,8 +127,9 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
             graph, 'tip', 'skin_control.tip', 'Tip._tick', 5, {'config': other})),
         ('viz (update timer)', Injected(
             graph, 'viz', 'skin_viz.viz', 'Viz._tick', 5, {'config': other})),
-        ('controller (timer)', Injected(
-            graph, 'controller_timer', 'skin_control.controller', 'Controller._tick', 5,
+        # Disabled, its control timer is stopped (issue 27): its diagnostics timer runs.
+        ('controller (diagnostics timer)', Injected(
+            graph, 'controller_timer', 'skin_control.controller', 'Controller._diagnose', 2,
             {'config': other}, rel2.namespace)),
         ('recorder (flush timer)', Injected(
             graph, 'recorder', 'skin_bag.recorder', 'Recorder._flush', 3,

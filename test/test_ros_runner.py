@@ -23,6 +23,23 @@ def test_a_signal_vents_and_exits_zero(graph, sig):
     assert 'vented' in process.stdout() and 'Traceback' not in process.stderr()
 
 
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_signal_wakes_an_idle_node_that_waits_for_work(graph, sig):
+    # The executor waits with no poll (issue 27: an idle node is not woken 10 times a second to
+    # look at its stop flag); the signal's wake-up pipe ends the wait (a 600 s backstop here).
+    process = start(graph, 'idle-asleep')
+    assert process.stop(sig, timeout=10.0) == 0
+    assert 'vented' in process.stdout() and 'Traceback' not in process.stderr()
+
+
+def test_fail_from_another_thread_wakes_the_runner(graph):
+    process = start(graph, 'fail-from-thread')
+    assert process.popen.wait(10) == 1
+    assert 'vented' in process.stdout()
+    assert 'stopping: the device thread ended' in process.stderr()
+    graph.processes.remove(process)
+
+
 def test_signals_during_a_slow_shutdown_do_not_cut_the_vent_short(graph):
     process = start(graph, 'slow-shutdown')
     process.send_signal(signal.SIGINT)

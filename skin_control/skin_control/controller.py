@@ -25,9 +25,10 @@ from skin_model.scheduling import PeriodSchedule
 from skin_model.segment_model import Model, Stiffness, StiffnessSource
 from skin_model.units import PSI
 from skin_ros.actuation import ActuationClient
-from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values
+from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, nanoseconds_of
 from skin_ros.declarations.controller_parameters import ControllerParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
+from skin_ros.gate import Gate, take_queued
 from skin_ros.messages import curvature_message, curvature_values, model_message, model_of
 from skin_ros.names import (
     CONTROLLER_ENABLE,
@@ -68,10 +69,17 @@ class Controller(SkinNode):
         self.actuation = ActuationClient(self, self.segment, on_lost=self._on_lost,
                                          callback_group=group)
         topic = self.segment.topic
-        self.create_subscription(Vector3Stamped, topic(CURVATURE), self._on_curvature,
-                                 STREAM_QOS)
-        self.create_subscription(Vector3Stamped, topic(CURVATURE_REFERENCE),
-                                 self._on_reference, COMMAND_QOS)
+        # Curvature (100 Hz) and references wake the node only while it is enabled (the gate is
+        # open from the grant to the disable); disabled, DDS keeps their newest samples and the
+        # node takes them when it is asked whether it could enable (diagnostics, enable), so a
+        # disabled controller costs next to nothing (issue 27) and says what it always said.
+        self._streams = Gate()
+        self._curvature_subscription = self.create_subscription(
+            Vector3Stamped, topic(CURVATURE), self._on_curvature, STREAM_QOS,
+            callback_group=self._streams)
+        self._reference_subscription = self.create_subscription(
+            Vector3Stamped, topic(CURVATURE_REFERENCE), self._on_reference, COMMAND_QOS,
+            callback_group=self._streams)
         self.create_subscription(SegmentModel, topic(MODEL), self._on_model, LATCHED_QOS)
         # The adapted model goes out on the same latched topic: readers take the newest stamp.
         self.model_pub = self.create_publisher(SegmentModel, topic(MODEL), LATCHED_QOS)
@@ -95,7 +103,8 @@ class Controller(SkinNode):
                                                    STREAM_PUBLISHER_QOS)
         self.enable_service = self.resolve_service_name(own(CONTROLLER_ENABLE))
         self.create_service(SetBool, own(CONTROLLER_ENABLE), self._enable, callback_group=group)
-        self._timer = self.create_timer(_timer_period(params.rate), self._tick)
+        # Runs only while enabled: disabled, it has no stale curvature to vent on.
+        self._timer = self.create_timer(_timer_period(params.rate), self._tick, autostart=False)
         self.diagnostics = DiagnosticsPublisher(self, self._diagnose)
 
         self.enabled = False
@@ -114,6 +123,7 @@ class Controller(SkinNode):
         self._clamped = 0
         self._adapted_reference: tuple[float, float] | None = None
         self._note = ''
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self.get_logger().info(
             f'{params.mode} control of {self.segment.label} at {params.rate:g} Hz; enable at '
             f'{self.enable_service}')
@@ -200,8 +210,9 @@ class Controller(SkinNode):
             f' r {model.geometry.radius * 1e3:.2f} mm, l {model.geometry.length * 1e3:.1f} mm')
 
     # --- inputs -------------------------------------------------------------------------------
-    def _on_curvature(self, msg: Vector3Stamped) -> None:
-        now = arrival(self)
+    def _on_curvature(self, msg: Vector3Stamped, received: Time | None = None) -> None:
+        """Take one curvature sample; ``received``: when it arrived, if not now (queued)."""
+        now = arrival(self) if received is None else received
         if now is None:
             return  # before the first /clock: not timed, so not taken (skin_ros.sample_time)
         try:
@@ -221,8 +232,32 @@ class Controller(SkinNode):
         except ValueError as error:
             self.refusals.refuse(CURVATURE_REFERENCE, f'{error}; the last good reference stays')
 
+    def _take_streams(self) -> None:
+        """Take the samples queued while the gate was closed, each timed by its arrival."""
+        if self._streams.is_open:
+            return  # the executor hands them over as they come
+        for msg, _ in take_queued(self._reference_subscription):
+            self._on_reference(msg)
+        sim = self._sim_time
+        for msg, info in take_queued(self._curvature_subscription):
+            # Off sim time the middleware's reception time (the ROS clock is the system's); on
+            # it, the raw sample's stamp the estimator gives each curvature (the plant's clock).
+            stamp = (nanoseconds_of(msg.header.stamp) if sim
+                     else int(info.get('received_timestamp') or 0))
+            self._on_curvature(msg, Time(nanoseconds=stamp, clock_type=self.get_clock()
+                                         .clock_type) if stamp else arrival(self))
+
+    def _open_streams(self, enabled: bool) -> None:
+        """Let the streams and the timer wake the node while enabled, and only then."""
+        self._streams.is_open = enabled
+        if enabled:
+            self._timer.reset()
+        else:
+            self._timer.cancel()
+
     # --- enable, disable ------------------------------------------------------------------------
     def _not_ready(self) -> str:
+        self._take_streams()
         if self.law.needs_model and self.law.model is None:
             return f'no model on {self.resolve_topic_name(self.segment.topic(MODEL))} yet'
         if self.curvature is None:
@@ -262,7 +297,9 @@ class Controller(SkinNode):
         self.law.reset()
         self.stale = False
         self.schedule.reset()
+        self._take_streams()  # what came while the driver answered
         self.enabled = True
+        self._open_streams(True)
         self._note = ''
         response.success = True
         response.message = f'enabled: {self.settings.values.mode} control of {self.segment.label}'
@@ -271,10 +308,12 @@ class Controller(SkinNode):
 
     def _disable(self) -> None:
         self.enabled = False
+        self._open_streams(False)
         self.actuation.release()
 
     def _on_lost(self, reason: str) -> None:
         self.enabled = False
+        self._open_streams(False)
         self._note = f'disabled: {reason}'
         self.get_logger().warning(self._note)
 
@@ -383,6 +422,7 @@ class Controller(SkinNode):
 
     def shutdown(self) -> None:
         self.enabled = False
+        self._streams.is_open = False
         self.actuation.shutdown()
 
 

@@ -364,3 +364,41 @@ def test_curvature_before_the_first_clock_is_not_taken_as_stale(ros):
     clock.publish(tick)
     assert ros.spin_until(lambda: controller.curvature is not None, 5.0)
     assert controller._curvature_age() < 1.0
+
+
+def test_a_disabled_controller_is_woken_by_no_stream_and_still_knows_its_readiness(ros):
+    """
+    Issue 27: disabled, the 100 Hz curvature and the references wake the node not once (their
+    gate is closed, the timer stopped); it still reports ready from the newest queued samples,
+    and stale when the estimator stops. Enabled, every sample is taken as it comes.
+    """
+    segment, controller = start(ros, mode='ff')
+    delivered = []
+    handle = controller._curvature_subscription.callback
+    controller._curvature_subscription.callback = lambda m: (delivered.append(m), handle(m))
+    segment.model()
+    segment.reference(1.0, 0.0)
+    mark = len(segment.diagnostics)
+    assert ros.spin_until(lambda: len(segment.diagnostics) > mark + 1, 5.0)
+    assert delivered == [] and controller._timer.is_canceled()
+    values = status_values(segment.status())
+    assert values['ready'] == 'true', values
+    assert controller.curvature == (0.0, 0.0) and controller.reference == (1.0, 0.0)
+    # Enabled: each sample as it comes, the timer running.
+    assert segment.enable().success
+    ros.spin_for(0.5)
+    assert len(delivered) >= 30 and not controller._timer.is_canceled()
+    assert segment.enable(False).success
+    ros.spin_for(0.1)
+    taken = len(delivered)
+    ros.spin_for(0.5)
+    assert len(delivered) == taken and controller._timer.is_canceled()
+    # The estimator stops: its last sample, queued, ages into a stale one on diagnostics.
+    segment.feeding = False
+    stale_after = controller.settings.values.stale_after
+    mark = len(segment.diagnostics)
+    assert ros.spin_until(lambda: len(segment.diagnostics) > mark and status_values(
+        segment.status()).get('not_ready', '').startswith('curvature is stale'),
+        stale_after + 3.0), status_values(segment.status())
+    response = segment.enable()
+    assert not response.success and 'curvature is stale' in response.message

@@ -6,9 +6,10 @@ must vent on the way out could no longer publish. Raising KeyboardInterrupt from
 is no better: it lands wherever the main thread is, inside rclpy's message conversion or inside a
 shutdown that is joining a device thread, and a second Ctrl-C would then cut the vent short. So
 SIGINT and SIGTERM only set a flag (``skin_ros.signals``), however often they arrive, from the
-moment the executable's entry point starts; the executor spins with a 0.1 s wait so the flag is
-seen promptly, and the node's ``shutdown`` (the vent hook) always runs while its context is
-still up.
+moment the executable's entry point starts, and the executor spins so that the flag is
+seen promptly (a signal's wake-up pipe, ``skin_ros.signals.on_signal``, and ``SkinNode.fail``
+trigger a guard condition that ends the wait at once; the wait itself is only a backstop), and
+the node's ``shutdown`` (the vent hook) always runs while its context is still up.
 
 Exit codes: 0 after SIGINT, SIGTERM or an external shutdown; 2 when the node refused its
 configuration or parameters (nothing was started, so nothing was actuated); 1 when it failed while
@@ -40,12 +41,16 @@ from rclpy.signals import SignalHandlerOptions
 from skin_model.config import ConfigError
 from skin_ros.diagnostics import Refusals
 from skin_ros.parameter_spec import ParameterError
-from skin_ros.signals import catch_stop_signals
+from skin_ros.signals import catch_stop_signals, on_signal
 
 #: Errors a node's constructor raises for a bad experiment file or parameter value.
 CONFIGURATION_ERRORS = (ConfigError, ParameterError, ParameterException, ValueError)
 EXIT_FAILED = 1
 EXIT_CONFIGURATION = 2
+#: s the executor waits for work when stop signals wake it (on_signal): a backstop only.
+IDLE_WAIT = 1.0
+#: s it waits where they cannot (no wake-up pipe): how soon a stop or a failure is seen.
+POLL_WAIT = 0.1
 _P = ParamSpec('_P')
 _T = TypeVar('_T')
 
@@ -67,6 +72,9 @@ class SkinNode(Node):
         super().__init__(node_name, **kwargs)  # type: ignore[arg-type]
         self._failure_lock = threading.Lock()
         self._failure: str | None = None
+        #: Triggered by ``fail`` and by a stop signal: the runner's executor wakes for it, so it
+        #: need not wake 10 times a second to look (an idle node then sleeps until work comes).
+        self.wake = self.create_guard_condition(lambda: None)
         self.refusals = Refusals(self)
 
     def create_publisher(
@@ -118,6 +126,10 @@ class SkinNode(Node):
         with self._failure_lock:
             if self._failure is None:
                 self._failure = reason
+        try:
+            self.wake.trigger()
+        except Exception:  # destroyed: the runner is already stopping it
+            pass
 
     def fail_on_exception(
         self, what: str, callback: Callable[_P, Awaitable[_T]]
@@ -174,10 +186,14 @@ def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -
             return
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        # A stop signal and a failure wake the executor (SkinNode.wake): the wait is a backstop.
+        wake = node.wake if isinstance(node, SkinNode) else node.create_guard_condition(
+            lambda: None)
+        timeout = IDLE_WAIT if on_signal(wake.trigger) else POLL_WAIT
         while not stop.is_set() and rclpy.ok():
             # The same timeout every call: rclpy keeps its ready-callback iterator only while
             # spin_once's arguments do not change.
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=timeout)
             failure = node.failure if isinstance(node, SkinNode) else None
             if failure is not None:
                 logger.fatal(f'stopping: {failure}')

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import sys
+import threading
 import time
 
+from skin_ros import runner
 from skin_ros.parameter_spec import ParameterError
 from skin_ros.runner import run, SkinNode
 
@@ -20,6 +22,9 @@ class Subject(SkinNode):
             self.create_timer(0.2, lambda: 1 / 0)
         if BEHAVIOUR == 'fail':
             self.create_timer(0.2, lambda: self.fail('the device thread cannot go on'))
+        if BEHAVIOUR == 'fail-from-thread':
+            # A device thread's failure, with no timer or message to wake the executor.
+            threading.Timer(0.3, lambda: self.fail('the device thread ended')).start()
         print('running', flush=True)
 
     def shutdown(self) -> None:
@@ -31,4 +36,7 @@ class Subject(SkinNode):
 
 
 if __name__ == '__main__':
+    if BEHAVIOUR in ('idle-asleep', 'fail-from-thread'):
+        # The executor's backstop far beyond the test's wait: only a wake-up can stop it in time.
+        runner.IDLE_WAIT = 600.0
     run(Subject, 'subject')
