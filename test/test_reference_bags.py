@@ -108,11 +108,17 @@ def test_report_command_writes_what_the_session_command_reads(tmp_path, capsys):
     data = json.loads((out / 'report.json').read_text())
     assert set(data) == {'tracking', 'learned', 'drops'}
     (tracking,) = data['tracking']
-    assert set(tracking) == {'segment', 'controller', 'start', 'end', 'estimated', 'truth'}
+    assert set(tracking) == {'segment', 'controller', 'start', 'end', 'estimated', 'truth',
+                             'latency'}
+    # Sample to command, per control period (10 Hz here): bags/dragon 1.9 / 4.2 / 6.4 ms.
+    latency = tracking['latency']
+    assert latency['count'] >= 150
+    assert 0.0 < latency['median'] <= latency['p99'] <= latency['maximum'] < 100.0
     assert {'error_per_second', 'rms_error', 'settling_time', 'settling_time_median',
             'overshoot', 'steady_error', 'steps', 'settled'} <= set(tracking['estimated'])
     assert tracking['truth'] is not None
     assert f'| seg0 | {DRAGON_CONTROLLER} |' in (out / 'report.md').read_text()
+    assert 'latency median / p99 / max (ms)' in (out / 'report.md').read_text()
     assert (out / 'seg0.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'report.md' in capsys.readouterr().out
 

@@ -6,8 +6,9 @@ tracks a sine on both segments with ff_fb at 100 Hz for SKIN_SOAK_MINUTES (defau
 learning its geometry. Each node's resident memory (VmRSS in /proc) may grow by at most 10 MB
 from the end of the warm-up (a third of the run, at most 5 minutes) to the end; the loop latency
 (a curvature sample's publication to that of the controller's error computed from it, paired by
-the sample's stamp, as the bag records both) may not grow; the controllers must still control at
-the end; and the bag, checked by each publisher's sequence numbers, may have lost no message.
+the sample's stamp, as the bag records both) may not grow, and its 99th percentile may not exceed
+the control period (10 ms); the controllers must still control at the end; and the bag, checked
+by each publisher's sequence numbers, may have lost no message.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import time
 import pytest
 import yaml
 
+from skin_model import metrics
 from skin_ros.arrays import nanoseconds_of
 from skin_ros.names import (
     CONTROLLER_ERROR,
@@ -45,6 +47,7 @@ MINUTES = float(os.environ.get('SKIN_SOAK_MINUTES', '30'))
 RATE = 100.0  # Hz: the driver's cycle and the controllers' rate
 MEMORY_GROWTH = 10.0  # MB
 LATENCY_GROWTH = 2.0  # ms: median of the last tenth of the run over the first after warm-up
+PERIOD = 1e3 / RATE  # ms: a command later than this after its sample is late
 SEGMENTS = ('seg0', 'seg1')
 ROBOT = RobotNames('skin')  # the demo's robot
 #: The session's controller's error: the end of the loop whose latency is measured.
@@ -239,11 +242,17 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
         tenth = max(1, len(after) // 10)
         first = statistics.median(v for _, v in after[:tenth])
         last = statistics.median(v for _, v in after[-tenth:])
-        p99 = sorted(v for _, v in after)[math.floor(0.99 * (len(after) - 1))]
+        p99 = metrics.percentile([v for _, v in after], 0.99)
+        worst = max(v for _, v in after)
+        late = sum(1 for _, v in after if v > PERIOD)
         print(f'{segment}: loop latency median {first:.2f} ms after warm-up, {last:.2f} ms at '
-              f'the end, p99 {p99:.2f} ms over {len(after)} periods')
+              f'the end, p99 {p99:.2f} ms, max {worst:.2f} ms over {len(after)} periods')
         row('soak', f'{segment}: loop latency (curvature sample to the controller '
             f'output, as recorded) over {MINUTES:g} min at {RATE:g} Hz',
             f'median {first:.2f} ms after warm-up, {last:.2f} ms in the last tenth, '
             f'p99 {p99:.2f} ms', last - first, 'ms', LATENCY_GROWTH)
+        # A command later than the control period is a fault you can see (issue 27).
+        row('soak', f'{segment}: p99 loop latency after the warm-up, bound the control period '
+            f'({PERIOD:g} ms)', f'p99 {p99:.2f} ms, max {worst:.2f} ms; {late} of {len(after)} '
+            'periods later than the period', p99, 'ms', PERIOD)
     assert not missed, missed

@@ -30,6 +30,7 @@ from skin_model.scheduling import NS_PER_S
 from skin_model.stiffness import ci95_half_width
 from skin_model.units import PSI
 from skin_ros import names
+from skin_ros.names import CONTROLLER_ERROR
 
 SIDECAR = names.SESSION_SIDECAR
 #: Controller outputs further apart than this (s) belong to different enabled spans.
@@ -77,6 +78,8 @@ class Tracking:
     end: float
     estimated: Figures
     truth: Figures | None
+    #: Sample-to-command latency (skin_model.metrics.loop_latency), ms; None without outputs.
+    latency: metrics.Latency | None = None
 
 
 @dataclass(frozen=True)
@@ -124,16 +127,20 @@ class Report:
         if self.tracking:
             lines += ['## Tracking (2019 Fig 5e, Table II)', '',
                       '| segment | controller | span (s) | error/s (1/m) | RMS (1/m) | settling '
-                      '(s) | overshoot | steady error (1/m) | steps settled | truth error/s |',
-                      '|---|---|---|---|---|---|---|---|---|---|']
+                      '(s) | overshoot | steady error (1/m) | steps settled | truth error/s | '
+                      'latency median / p99 / max (ms) |',
+                      '|---|---|---|---|---|---|---|---|---|---|---|']
             for t in self.tracking:
                 e = t.estimated
                 truth = f'{t.truth.error_per_second:.3f}' if t.truth else ''
+                late = t.latency
+                latency = (f'{late.median:.2f} / {late.p99:.2f} / {late.maximum:.2f}' if late
+                           else '')
                 lines.append(
                     f'| {t.segment} | {t.controller} | {t.start:.1f}-{t.end:.1f} | '
                     f'{e.error_per_second:.3f} | {e.rms_error:.3f} | {e.settling_time:.2f} | '
                     f'{e.overshoot:.2f} | {e.steady_error:.3f} | {e.settled}/{e.steps} | '
-                    f'{truth} |')
+                    f'{truth} | {latency} |')
             lines.append('')
         if self.drops_by_topic:
             lines += ['## Drops', '']
@@ -218,6 +225,22 @@ def learned_figures(segment: SegmentStreams) -> Learned | None:
                    'learned' if source == 1.0 else 'configured')
 
 
+def run_latency(segment: SegmentStreams, controller: str, start: int,
+                end: int) -> metrics.Latency | None:
+    """
+    Return the loop latency of ``controller``'s run on ``segment`` between two sample times.
+
+    Its error carries the stamp of the curvature sample it was computed from and is published
+    right after the command of that period: from the sample's publication to the error's.
+    """
+    # A phase names its controller by node (the sidecar's) or by its name in the namespace.
+    outputs = (segment.controllers.get(controller)
+               or segment.controllers.get(f'{segment.namespace}/{controller}', {}))
+    errors = outputs.get(CONTROLLER_ERROR, [])
+    samples = {s.stamp: s.publish_time for s in segment.curvature if start <= s.stamp <= end}
+    return metrics.loop_latency(samples, ((e.stamp, e.publish_time) for e in errors))
+
+
 def make_report(session: Session, phases: list[Phase] | None = None) -> Report:
     """Every figure of the session (phases: the sidecar's, else inferred)."""
     tracking = []
@@ -234,7 +257,8 @@ def make_report(session: Session, phases: list[Phase] | None = None) -> Report:
                 continue
             truth = tracking_metrics(segment.truth, segment.reference, start, end)
             tracking.append(Tracking(segment.name, phase.controller, phase.start, phase.end,
-                                     estimated, truth))
+                                     estimated, truth,
+                                     run_latency(segment, phase.controller, start, end)))
         item = learned_figures(segment)
         if item is not None:
             learned.append(item)

@@ -56,6 +56,10 @@ class TrackingFigures:
     settled: int = 0
     truth_error_per_second: float = math.nan  # 1/m, on the simulator's ground truth
     truth_steady_error: float = math.nan  # 1/m
+    #: Sample to command per control period (the report's skin_model.metrics.loop_latency), ms.
+    latency_median: float = math.nan
+    latency_p99: float = math.nan
+    latency_max: float = math.nan
 
 
 @dataclass
@@ -126,14 +130,16 @@ def segment_rows(summary: SessionSummary) -> list[list[str]]:
 SEGMENT_HEADER = ['segment', 'r (mm)', 'l (mm)', 'K_b +/- 95 % CI (kN mm^2)', 'samples', 'source',
                   'sim K_b with gravity (kN mm^2)', 'sim material K_b']
 TRACKING_HEADER = ['segment', 'controller', 'error/s (1/m)', 'settling (s)', 'steps settled',
-                   'truth error/s', 'truth steady error (1/m)']
+                   'truth error/s', 'truth steady error (1/m)', 'latency p99 / max (ms)']
 
 
 def tracking_rows(summary: SessionSummary) -> list[list[str]]:
     return [[t.segment, t.controller if t.controller == t.mode else f'{t.controller} ({t.mode})',
              figure(t.error_per_second), figure(t.settling_time, 2),
              f'{t.settled}/{t.steps}' if t.steps else '', figure(t.truth_error_per_second),
-             figure(t.truth_steady_error)] for t in summary.tracking]
+             figure(t.truth_steady_error),
+             '' if math.isnan(t.latency_p99) else f'{t.latency_p99:.1f} / {t.latency_max:.1f}']
+            for t in summary.tracking]
 
 
 def markdown(summary: SessionSummary) -> str:

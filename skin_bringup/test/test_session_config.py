@@ -276,7 +276,10 @@ def test_summary_round_trips_and_prints_labelled_units(tmp_path):
     (row,) = segment_rows(summary)
     assert row[:4] == ['seg0', '17.50', '100.0', '66.0 +/- 1.6'] and row[6] == '65.0 (+1.5 %)'
     (track,) = tracking_rows(summary)
-    assert track[:5] == ['seg0', 'ff_fb', '0.100', '0.50', '8/8']
+    assert track[:5] == ['seg0', 'ff_fb', '0.100', '0.50', '8/8'] and track[7] == ''
+    summary.tracking[0].latency_p99, summary.tracking[0].latency_max = 4.17, 6.44
+    assert tracking_rows(summary)[0][7] == '4.2 / 6.4'
+    assert 'latency p99 / max (ms)' in markdown(summary)
     assert 'kN mm^2' in markdown(summary)
 
 

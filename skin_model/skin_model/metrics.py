@@ -18,11 +18,14 @@ is the distance between the two in the (kappa_x, kappa_y) plane.
   lower bound of the true one. ``settled`` says how many steps did settle.
 - overshoot: how far the response went past that final value in the step's direction, as a
   fraction of the step size.
+- loop latency: per control period, from a curvature sample's publication to that of the
+  controller output computed from it (which carries the sample's stamp), ms; its median, 99th
+  percentile (nearest rank) and maximum. A late command is one later than the control period.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import math
 
@@ -239,3 +242,40 @@ def control_metrics(
         rms_error=rms_error(reference, measured),
         steps=tuple(step_responses(times, reference, measured)),
     )
+
+
+@dataclass(frozen=True)
+class Latency:
+    """Sample-to-command latency of a control run, ms."""
+
+    count: int  # control periods paired with their sample
+    median: float
+    p99: float  # nearest rank: the value 99 % of the periods do not exceed
+    maximum: float
+
+
+def percentile(values: Sequence[float], fraction: float) -> float:
+    """Return the nearest-rank ``fraction`` quantile of ``values`` (NaN when empty)."""
+    if not 0.0 <= fraction <= 1.0:
+        raise ValueError(f'fraction must lie in [0, 1], got {fraction}')
+    ordered = sorted(values)
+    if not ordered:
+        return math.nan
+    return float(ordered[math.floor(fraction * (len(ordered) - 1))])
+
+
+def loop_latency(samples: Mapping[int, int],
+                 outputs: Iterable[tuple[int, int]]) -> Latency | None:
+    """
+    Return the loop latency of a run, or None when no output pairs with a sample.
+
+    ``samples`` maps each curvature sample's stamp to its publication time; ``outputs`` are
+    (stamp, publication time) of the controller outputs, each carrying the stamp of the sample
+    it was computed from; all ns, on one clock (the publishers' source timestamps).
+    """
+    latencies = [(published - samples[stamp]) * 1e-6 for stamp, published in outputs
+                 if stamp in samples]
+    if not latencies:
+        return None
+    return Latency(len(latencies), float(np.median(latencies)), percentile(latencies, 0.99),
+                   max(latencies))

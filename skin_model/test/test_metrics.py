@@ -117,3 +117,25 @@ def test_hold_puts_a_series_on_other_times():
 def test_bad_series_are_refused_by_name(args, message):
     with pytest.raises(ValueError, match=message):
         control_metrics(*args)
+
+
+def test_loop_latency_pairs_each_output_with_its_sample_by_stamp():
+    ms = 1_000_000
+    samples = {stamp * 10 * ms: stamp * 10 * ms + 1 * ms for stamp in range(200)}
+    # Each output 2 ms after its sample, but the last one 15 ms (a late command); one output
+    # whose sample the bag lacks is not paired.
+    outputs = [(s, p + 2 * ms) for s, p in list(samples.items())[:-1]]
+    outputs += [(199 * 10 * ms, samples[199 * 10 * ms] + 15 * ms), (5 * ms, 6 * ms)]
+    latency = metrics.loop_latency(samples, outputs)
+    assert latency is not None and latency.count == 200
+    assert latency.median == pytest.approx(2.0) and latency.maximum == pytest.approx(15.0)
+    assert latency.p99 == pytest.approx(2.0)  # one late period of 200 is not the 99th percentile
+    assert metrics.loop_latency(samples, [(5 * ms, 6 * ms)]) is None
+
+
+def test_percentile_is_the_nearest_rank_and_refuses_a_fraction_outside_0_1():
+    assert metrics.percentile([3.0, 1.0, 2.0, 4.0], 0.5) == 2.0
+    assert metrics.percentile([3.0, 1.0, 2.0, 4.0], 1.0) == 4.0
+    assert math.isnan(metrics.percentile([], 0.99))
+    with pytest.raises(ValueError, match=r'fraction must lie in \[0, 1\], got 99'):
+        metrics.percentile([1.0], 99)

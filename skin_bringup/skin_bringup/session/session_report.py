@@ -85,6 +85,7 @@ def read_figures(path: Path, config: SessionConfig, summary: SessionSummary) -> 
     for item in figures.get('tracking', []):
         estimated = item['estimated']
         truth = item.get('truth') or {}
+        latency = item.get('latency') or {}
         summary.tracking.append(TrackingFigures(
             segment=item['segment'], controller=item['controller'],
             mode=modes.get(item['controller'], ''),
@@ -94,4 +95,7 @@ def read_figures(path: Path, config: SessionConfig, summary: SessionSummary) -> 
             steady_error=estimated['steady_error'], steps=estimated['steps'],
             settled=estimated['settled'],
             truth_error_per_second=truth.get('error_per_second', math.nan),
-            truth_steady_error=truth.get('steady_error', math.nan)))
+            truth_steady_error=truth.get('steady_error', math.nan),
+            latency_median=latency.get('median', math.nan),
+            latency_p99=latency.get('p99', math.nan),
+            latency_max=latency.get('maximum', math.nan)))
