@@ -31,6 +31,7 @@ setup(
     entry_points={
         'console_scripts': [
             'session = skin_bringup.executables:session',
+            'container = skin_bringup.executables:container',
             'calibrate = skin_bringup.executables:calibrate',
             'validate = skin_bringup.executables:validate',
         ],

@@ -16,6 +16,13 @@ def session() -> None:
     main(sys.argv[1:], started, stop)
 
 
+def container() -> None:
+    catch_stop_signals()
+    from skin_bringup.container import main
+
+    main()
+
+
 def calibrate() -> None:
     # Not a ROS node: no runner, only a quiet exit on Ctrl-C (128 + SIGINT, as a shell reports).
     try:

@@ -18,7 +18,7 @@ running (an exception out of a callback, or ``SkinNode.fail``), after the vent h
 
 from __future__ import annotations
 
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 import functools
 import threading
 import traceback
@@ -164,6 +164,18 @@ class SkinNode(Node):
 
 def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> None:
     """Run the node ``factory`` builds as a ROS 2 executable; exits the process on failure."""
+    run_nodes([factory], name, args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
+              args: list[str] | None = None) -> None:
+    """
+    Run the nodes ``factories`` build in one process, on one executor (a container's).
+
+    As ``run`` does for one: the first failure of any stops them all, loudly (exit 1), and every
+    node's vent hook runs on the way out, whatever stopped them; a node refusing its
+    configuration stops the others before anything runs (exit 2).
+    """
     stop = catch_stop_signals()
     if stop.is_set():
         return  # stopped while the executable was still importing: nothing was started
@@ -176,27 +188,32 @@ def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -
         logger.fatal(f'not started: {error}')
         raise SystemExit(EXIT_CONFIGURATION) from None
     code = 0
-    node: Node | None = None
+    nodes: list[Node] = []
     try:
         try:
-            node = factory()
+            for factory in factories:
+                nodes.append(factory())
         except CONFIGURATION_ERRORS as error:
             logger.fatal(f'not started: {error}')
             code = EXIT_CONFIGURATION
             return
         executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         # A stop signal and a failure wake the executor (SkinNode.wake): the wait is a backstop.
-        wake = node.wake if isinstance(node, SkinNode) else node.create_guard_condition(
+        first = nodes[0]
+        wake = first.wake if isinstance(first, SkinNode) else first.create_guard_condition(
             lambda: None)
         timeout = IDLE_WAIT if on_signal(wake.trigger) else POLL_WAIT
+        skin_nodes = [n for n in nodes if isinstance(n, SkinNode)]
         while not stop.is_set() and rclpy.ok():
             # The same timeout every call: rclpy keeps its ready-callback iterator only while
             # spin_once's arguments do not change.
             executor.spin_once(timeout_sec=timeout)
-            failure = node.failure if isinstance(node, SkinNode) else None
-            if failure is not None:
-                logger.fatal(f'stopping: {failure}')
+            failed = next((n for n in skin_nodes if n.failure is not None), None)
+            if failed is not None:
+                who = '' if len(nodes) == 1 else f'{failed.get_fully_qualified_name()}: '
+                logger.fatal(f'stopping: {who}{failed.failure}')
                 code = EXIT_FAILED
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -207,7 +224,8 @@ def run(factory: Callable[[], Node], name: str, args: list[str] | None = None) -
         )
         code = EXIT_FAILED
     finally:
-        if node is not None:
+        # Every node's vent hook, the last started first (a controller before its estimator).
+        for node in reversed(nodes):
             code = _close(node) or code
         rclpy.try_shutdown()
         if code:

@@ -1,14 +1,15 @@
 """
 Run a node's executable with one of its callbacks made to raise: the reliability tests' injector.
 
-    python -m skin_testing.inject MODULE CLASS.METHOD CALLS [ROS ARGUMENTS...]
+    python -m skin_testing.inject MODULE [CLASS_MODULE:]CLASS.METHOD CALLS [ROS ARGUMENTS...]
 
 imports ``MODULE`` (e.g. ``skin_control.controller``), replaces ``CLASS.METHOD`` by a wrapper
 that lets ``CALLS`` calls through and raises ``InjectedFaultError`` on the next one (once), prints
 ``injected <monotonic s>`` on stdout as it raises, and runs the module's ``main()`` with the
 remaining arguments, as the installed executable would: the same runner, the same node, nothing
 of the production code changed. CLOCK_MONOTONIC is one clock for every process of the machine,
-so the printed time can be compared with the test's own.
+so the printed time can be compared with the test's own. ``CLASS_MODULE:`` takes the class from
+another module than the one run (a node inside ``skin_bringup.container``).
 """
 
 from __future__ import annotations
@@ -61,8 +62,10 @@ def main() -> None:
     catch_stop_signals()  # first, as every executable's entry point does
     module_name, target, calls, *ros_args = sys.argv[1:]
     module = importlib.import_module(module_name)
+    owner_module, _, target = target.rpartition(':')
+    owner = importlib.import_module(owner_module) if owner_module else module
     class_name, method = target.split('.')
-    _inject(getattr(module, class_name), method, int(calls))
+    _inject(getattr(owner, class_name), method, int(calls))
     sys.argv = [module_name, *ros_args]
     module.main()
 
