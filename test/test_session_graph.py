@@ -253,3 +253,53 @@ def test_ctrl_c_vents_closes_the_bag_and_exits_0(graph, tmp_path, during, reliab
     reliability.row('shutdown', f'SIGINT (Ctrl-C) to a session while {during} (pressurised)',
                     'exit 0, no traceback, "session interrupted", the bag readable',
                     summary['final_applied_pressure'] / PSI, 'psi at the end', 0.0)
+
+
+# Campaigns (make campaign, after make test in CI): whole sessions, which make test's 12 minutes
+# have no room for; one per compose mode of issue 27, and a fault in each.
+@pytest.mark.graph
+@pytest.mark.campaign
+@pytest.mark.parametrize('mode', ['per_segment', 'all'])
+def test_a_composed_session_learns_tracks_and_records_as_separate_processes_do(graph, tmp_path,
+                                                                             mode):
+    process, output = start_session(graph, tmp_path, str(DRAGON),
+                                    *[a for o in [*SHORT, f'compose={mode}'] for a in ('-p', o)])
+    code = finish(graph, process)
+    out = process.stdout() + process.stderr()
+    assert code == 0, out
+    summary = summary_of(output)
+    assert summary['outcome'] == 'completed' and not summary['problems'], summary
+    rows = json.loads((Path(summary['logs']) / 'processes.json').read_text())
+    containers = [r for r in rows if r['kind'] == 'container']
+    assert len(containers) == 1 and all(r['exit_code'] == 0 for r in rows), rows
+    if mode == 'all':
+        assert [r['kind'] for r in rows] == ['recorder', 'container'], rows
+    (segment,) = summary['segments']
+    assert abs(segment['bending_stiffness'] / segment['truth'] - 1.0) <= 0.10, segment
+    (tracked,) = summary['tracking']
+    assert tracked['settled'] == tracked['steps'] > 0 and tracked['steady_error'] <= 0.3
+    assert tracked['latency_p99'] > 0.0, tracked
+    assert_vented(summary, read_bag(Path(summary['bag'])), ['seg0'])
+
+
+@pytest.mark.graph
+@pytest.mark.campaign
+@pytest.mark.parametrize('mode', ['per_segment', 'all'])
+def test_a_composed_session_whose_container_dies_stops_with_its_reason(graph, tmp_path, mode):
+    process, output = start_session(graph, tmp_path, str(DRAGON),
+                                    *[a for o in [*SHORT, f'compose={mode}'] for a in ('-p', o)])
+    process.wait_for_output('tracking', timeout=120.0)
+    os.kill(child_process(process.pid, 'container'), signal.SIGKILL)
+    code = finish(graph, process, timeout=60.0)
+    out = process.stdout()
+    assert code == 1, out + process.stderr()
+    summary = summary_of(output)
+    label = 'seg0/container' if mode == 'per_segment' else 'container'
+    assert summary['reason'].startswith(f'{label} killed by signal SIGKILL'), summary
+    # Separate processes or not, nothing is left pressurised: per segment the driver vents on
+    # its watchdog; with everything in one process the driver went with it, and the plant
+    # with it: the recorder's bag ends where the container died.
+    bag = read_bag(Path(summary['bag']))
+    if mode == 'per_segment':
+        assert_vented(summary, bag, ['seg0'])
+    assert 'Traceback' not in out + process.stderr()

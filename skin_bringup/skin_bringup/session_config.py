@@ -23,6 +23,8 @@ from skin_model.config import (
 
 BACKENDS = ('sim', 'serial', 'i2c')
 #: The node kinds whose parameters a session file may set, as sections of ``session``.
+#: The session's process layouts (SessionConfig.compose).
+COMPOSE = ('separate', 'per_segment', 'all')
 NODE_SECTIONS = ('driver', 'estimator', 'learner', 'recorder', 'viz')
 #: Parameters the session itself gives each kind of node: a file that sets them is refused.
 RESERVED = {
@@ -92,6 +94,9 @@ class SessionConfig:
     #: The driver runs on another machine (the robot's): the session starts everything but it,
     #: and waits for it to report (docs/design.md §7, across machines).
     remote_driver: bool
+    #: How the nodes share processes: 'separate' (one each), 'per_segment' (a segment's
+    #: estimator, learner and controllers in one container), 'all' (every node but the recorder).
+    compose: str
     startup_timeout: float  # s: every node up, the device answering, curvature flowing
     device_timeout: float  # s: the device must answer within this
     seed: int
@@ -223,6 +228,9 @@ def parse_session(experiment: ExperimentConfig, path: Path) -> SessionConfig:
     for key, flag in (('record', record), ('view', view), ('remote_driver', remote_driver)):
         if not isinstance(flag, bool):
             raise section.error(key, f'expected true or false, got {flag!r}')
+    compose = section.string('compose', 'separate', expected=f'one of {", ".join(COMPOSE)}')
+    if compose not in COMPOSE:
+        raise section.error('compose', f'expected one of {", ".join(COMPOSE)}, got {compose!r}')
     output = section.string('output', DEFAULT_OUTPUT, expected='a directory path')
     config = SessionConfig(
         experiment=experiment,
@@ -237,6 +245,7 @@ def parse_session(experiment: ExperimentConfig, path: Path) -> SessionConfig:
         record=record,
         view=view,
         remote_driver=remote_driver,
+        compose=compose,
         startup_timeout=section.number('startup_timeout', 's', 30.0, low=1.0, high=600.0),
         device_timeout=section.number('device_timeout', 's', 10.0, low=0.5, high=600.0),
         seed=section.integer('seed', 7, low=-1, high=2**31 - 1),
@@ -455,6 +464,9 @@ def load_campaign(path: str | Path, overrides: Sequence[str] = ()) -> Campaign:
     if len(set(names)) != len(names):
         raise section.error(RUNS_KEY, f'the runs need distinct session names, got {names}')
     seeds = _seeds(section, runs, files)
+    compose = section.string('compose', 'separate', expected=f'one of {", ".join(COMPOSE)}')
+    if compose not in COMPOSE:
+        raise section.error('compose', f'expected one of {", ".join(COMPOSE)}, got {compose!r}')
     output = section.string('output', DEFAULT_OUTPUT, expected='a directory path')
     campaign = Campaign(Path(path).resolve(), _name(section, 'name', _stem(Path(path))),
                         Path(output).expanduser(), tuple(runs), compare, seeds)

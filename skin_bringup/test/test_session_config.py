@@ -480,3 +480,37 @@ def test_a_refused_learning_goal_stops_the_session_with_the_learners_reason(
     with pytest.raises(SessionError) as raised:
         run._learn_segment('seg0')
     assert str(raised.value) == reason
+
+
+@pytest.mark.parametrize(('mode', 'expected'), [
+    ('separate', ['recorder', 'driver', 'estimator', 'estimator', 'learner', 'controller',
+                  'learner', 'controller', 'reference']),
+    ('per_segment', ['recorder', 'driver', 'container', 'container', 'reference']),
+    ('all', ['recorder', 'container']),
+])
+def test_compose_puts_the_nodes_into_containers_as_the_mode_says(tmp_path, mode, expected):
+    from skin_bringup.container import load as load_container
+    from skin_bringup.session.session_plan import compose
+
+    config = load_session(DEMO, [f'compose={mode}'])
+    launches = compose(config, plan(config, Path('/tmp/bag')), tmp_path)
+    assert [kind for kind, _ in launches] == expected
+    containers = [launch for kind, launch in launches if kind == 'container']
+    held = [entry for launch in containers for entry in load_container(Path(launch.arguments[0]))]
+    if mode == 'per_segment':
+        assert [c.label for c in containers] == ['seg0/container', 'seg1/container']
+        assert [(e.executable, e.namespace, e.name) for e in held[:3]] == [
+            ('estimator', SEG.namespace, ''), ('learner', SEG.namespace, ''),
+            ('controller', SEG.namespace, 'ff_fb')]
+    if mode == 'all':
+        assert [e.executable for e in held] == ['driver', 'estimator', 'estimator', 'learner',
+                                                 'controller', 'learner', 'controller',
+                                                 'reference']
+    # Each node keeps its own parameters.
+    assert all(e.parameters['config'] == str(DEMO) for e in held)
+
+
+def test_compose_must_be_one_of_the_modes():
+    with pytest.raises(ConfigError, match=r'compose: expected one of separate, per_segment, all, '
+                                          r"got 'some'"):
+        load_session(DEMO, ['compose=some'])

@@ -6,6 +6,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from skin_bringup.processes import NodeLaunch
 from skin_bringup.session_config import Checker, SessionConfig
 from skin_model.config import ConfigError
@@ -71,6 +73,51 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
         out.append(('viz', NodeLaunch('viz', 'skin_viz', 'viz', namespace=names.namespace,
                                       parameters={**common, 'web': True,
                                                   **config.parameters('viz')})))
+    return out
+
+
+def compose(config: SessionConfig, launches: list[tuple[str, NodeLaunch]],
+            directory: Path) -> list[tuple[str, NodeLaunch]]:
+    """
+    Return ``launches`` with their nodes put into containers as ``config.compose`` says.
+
+    Each container's file (skin_bringup.container) is written into ``directory``; its nodes get
+    the names, namespaces and parameters their own launches have. 'per_segment' holds each
+    segment's estimator, learner and controllers, started where its estimator would start (the
+    controllers with it, disabled until their run); 'all' every node but the recorder, which
+    keeps a process of its own so the bag closes whatever the others do.
+    """
+    if config.compose == 'separate':
+        return launches
+    segments = [s.name for s in config.experiment.segments]
+
+    def group(launch: NodeLaunch) -> str | None:
+        if config.compose == 'all':
+            return None if launch.executable == 'record' else 'container'
+        head = launch.label.split('/', 1)[0]
+        return f'{head}/container' if head in segments else None
+
+    groups: dict[str, list[NodeLaunch]] = {}
+    out: list[tuple[str, NodeLaunch]] = []
+    for kind, launch in launches:
+        label = group(launch)
+        if label is None:
+            out.append((kind, launch))
+            continue
+        if label not in groups:
+            groups[label] = []
+            out.append(('container', NodeLaunch(label, 'skin_bringup', 'container')))
+        groups[label].append(launch)
+    for index, (kind, launch) in enumerate(out):
+        if kind != 'container':
+            continue
+        path = directory / f'{launch.file_stem}.nodes.yaml'
+        path.write_text(yaml.safe_dump({'nodes': [
+            {'package': n.package, 'executable': n.executable, 'namespace': n.namespace,
+             **({'name': n.node_name} if n.node_name else {}),
+             'parameters': dict(n.parameters)} for n in groups[launch.label]]}))
+        out[index] = (kind, NodeLaunch(launch.label, 'skin_bringup', 'container',
+                                       arguments=(str(path),)))
     return out
 
 

@@ -35,6 +35,7 @@ from skin_bringup.processes import NodeLaunch, NodeProcess, ProcessGroup
 from skin_bringup.session.session_display import Display
 from skin_bringup.session.session_learning import CALL_TIMEOUT, learn_geometry, learn_stiffness
 from skin_bringup.session.session_plan import (
+    compose,
     driver_settings,
     plan,
     profile_duration,
@@ -66,8 +67,8 @@ RUN_KINDS = ('controller',)
 PROCESSES = 'processes.json'
 #: The stop order: the nodes that command actuators first, then what they read, then the
 #: driver (which vents on its way out), then the recorder, so the bag holds the venting.
-STOP_STAGES = (('controller', 'learner', 'reference', 'viz'), ('estimator',), ('driver',),
-               ('recorder',))
+STOP_STAGES = (('controller', 'learner', 'reference', 'viz', 'container'), ('estimator',),
+               ('driver',), ('recorder',))
 
 
 class Session:
@@ -168,7 +169,8 @@ class Session:
     # --- start-up -------------------------------------------------------------------------
     def _start(self) -> None:
         launches = []
-        for kind, launch in plan(self.config, self.bag):
+        planned = compose(self.config, plan(self.config, self.bag), self.group.log_dir)
+        for kind, launch in planned:
             if kind in RUN_KINDS:
                 self.controllers.setdefault(launch.node_name, []).append(launch)
             else:
@@ -180,8 +182,11 @@ class Session:
                              'backend; logs in', str(self.group.log_dir))
         # The sensing path first (recorder, driver, estimators): curvature flows sooner when
         # those start alone (why: docs/decisions.md#start-order).
+        # A container takes the place of its first node: 'all' of the driver, 'per_segment'
+        # of the segment's estimator.
+        first = 'driver' if self.config.compose == 'all' else 'estimator'
         for kind, launch in launches:
-            if kind in ('recorder', 'driver'):
+            if kind in ('recorder', 'driver') or (kind == 'container' and first == 'driver'):
                 self._launch(kind, launch)
         if self.bag is not None:
             # The estimators start once the recorder has subscribed to the stack's streams (its
@@ -190,7 +195,7 @@ class Session:
             # geometry), so that replay can follow them.
             self._wait_for_log('recorder', 'recording /', 'the recorder subscribing')
         for kind, launch in launches:
-            if kind == 'estimator':
+            if kind == 'estimator' or (kind == 'container' and first == 'estimator'):
                 self._launch(kind, launch)
         self._wait_for_device()
         ros = self.ros
@@ -202,7 +207,7 @@ class Session:
         self.display.note(f'curvature flowing {self.summary.first_curvature:.1f} s after the '
                           'start')
         for kind, launch in launches:
-            if kind not in FIRST_KINDS:
+            if kind not in FIRST_KINDS and launch.label not in self.kinds:
                 self._launch(kind, launch)
         expected = [f'learner: {self.robot}/{s}' for s in self.segments]
         if self.config.reference is not None:
@@ -497,7 +502,8 @@ class Session:
     def _stop_nodes(self, clean: bool) -> None:
         ros = self.client
         summary = self.summary
-        driver_up = (self._alive('driver') if not self.config.remote_driver
+        driver_up = (self._alive('driver') or self._alive('container')
+                     if not self.config.remote_driver
                      else ros is not None and self._driver_status in ros.watch.received)
         if ros is not None and not clean and driver_up:
             answer = ros.call_quietly(ros.service(Trigger, self.names.estop),
