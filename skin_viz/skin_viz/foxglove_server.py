@@ -75,8 +75,9 @@ class FoxgloveServer:
         self.context = Context()
         self.topics: dict[str, Bridged] = {}
         self._by_channel: dict[int, Bridged] = {}
-        #: Types seen in the graph that are not installed here: not offered, said on /diagnostics.
-        self.unknown: dict[str, str] = {}
+        #: Topics whose type is not installed here, by topic: (type, why). Not offered, said on
+        #: /diagnostics, and not looked up again each second while their type stays the same.
+        self.unknown: dict[str, tuple[str, str]] = {}
         self._requests: SimpleQueue[tuple[int, int]] = SimpleQueue()
         self._wake = node.create_guard_condition(self._serve_requests)
         # A port taken or an address not on this machine raises here: the node stops loudly.
@@ -96,6 +97,8 @@ class FoxgloveServer:
             if not self._offered(topic) or len(types) != 1:
                 continue
             msgtype = types[0]
+            if self.unknown.get(topic, ('',))[0] == msgtype:
+                continue
             known = self.topics.get(topic)
             if known is not None and known.msgtype == msgtype:
                 self._subscribe_pending(known)
@@ -105,8 +108,9 @@ class FoxgloveServer:
             try:
                 definition = self.library.definition(msgtype)
             except DefinitionError as error:
-                self.unknown[topic] = str(error)
+                self.unknown[topic] = (msgtype, str(error))
                 continue
+            self.unknown.pop(topic, None)
             channel = Channel(topic, schema=Schema(name=msgtype, encoding=SCHEMA_ENCODING,
                                                    data=definition.encode()),
                               message_encoding=MESSAGE_ENCODING, context=self.context)
