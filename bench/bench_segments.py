@@ -29,7 +29,7 @@ from skin_ros.arrays import nanoseconds_of
 from skin_ros.messages import curvature_message
 from skin_ros.names import CONTROLLER_ENABLE, CONTROLLER_ERROR, RobotNames
 from skin_ros.qos import LATCHED_QOS
-from skin_testing.control_stack import write_stack
+from skin_testing.control_stack import configured_model, write_stack
 from skin_testing.graph import bench_graph
 
 ROBOT = 'stack'
@@ -76,10 +76,7 @@ def run(count: int, composed: bool, directory: Path) -> dict[str, metrics.Latenc
         for segment in segments:
             seg = names.segment(segment)
             model = probe.node.create_publisher(SegmentModel, seg.model, LATCHED_QOS)
-            model.publish(SegmentModel(radius=spec.radius, length=spec.length,
-                                       rest_lengths=[spec.length] * 4,
-                                       bending_stiffness=spec.bending_stiffness,
-                                       stiffness_source=SegmentModel.CONFIGURED))
+            model.publish(configured_model(spec))
             reference = probe.node.create_publisher(Vector3Stamped, seg.curvature_reference, 10)
             probe.node.create_timer(0.1, lambda r=reference, f=seg.frame: r.publish(
                 curvature_message(probe.node.get_clock().now().to_msg(), f, (2.0, 0.0))))

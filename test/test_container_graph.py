@@ -17,6 +17,7 @@ from skin_ros.diagnostics import status_values
 from skin_ros.messages import curvature_message
 from skin_ros.names import CONTROLLER_ENABLE, DIAGNOSTICS, RobotNames, status_name
 from skin_ros.qos import LATCHED_QOS
+from skin_testing.control_stack import configured_model
 from skin_testing.workspace import REPO
 
 CONFIG = REPO / 'skin_bringup' / 'config' / 'default.yaml'
@@ -85,10 +86,7 @@ def test_a_node_failing_in_a_container_stops_it_loudly_after_every_vent_hook(gra
     probe = graph.probe
     spec = load_experiment(CONFIG).segments[0]
     model = probe.node.create_publisher(SegmentModel, SEG.model, LATCHED_QOS)
-    model.publish(SegmentModel(radius=spec.radius, length=spec.length,
-                               rest_lengths=[spec.length] * 4,
-                               bending_stiffness=spec.bending_stiffness,
-                               stiffness_source=SegmentModel.CONFIGURED))
+    model.publish(configured_model(spec))
     reference = probe.node.create_publisher(Vector3Stamped, SEG.curvature_reference, 10)
     probe.node.create_timer(0.1, lambda: reference.publish(
         curvature_message(probe.node.get_clock().now().to_msg(), SEG.frame, (2.0, 0.0))))

@@ -63,6 +63,13 @@ def write_stack(directory: Path, robot: str, segments: list[dict[str, Any]],
     return path
 
 
+def configured_model(spec: Any) -> SegmentModel:
+    """Return a segment's model before learning: its configured geometry and K_b."""
+    return SegmentModel(radius=spec.radius, length=spec.length, rest_lengths=[spec.length] * 4,
+                        bending_stiffness=spec.bending_stiffness,
+                        stiffness_source=SegmentModel.CONFIGURED)
+
+
 #: Queue depth of the probe's recordings of a run: 10 s of a 100 Hz stream.
 RECORD_DEPTH = 1000
 
