@@ -94,7 +94,7 @@ def test_a_node_failing_in_a_container_stops_it_loudly_after_every_vent_hook(gra
     assert probe.spin_until(enable.service_is_ready, 30.0)
 
     def enabled():
-        response = probe.call(enable, SetBool.Request(data=True))
+        response = probe.call(enable, SetBool.Request(data=True), idempotent=True)
         return response.success
 
     assert probe.spin_until(lambda: enabled() or probe.spin_for(0.3), 12.0), \

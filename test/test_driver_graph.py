@@ -151,7 +151,7 @@ def test_sim_backend_serves_sensors_actuators_truth_and_safety(graph):
 
     # Estop vents at once and latches while commands keep coming; reset needs a fresh command.
     estop = graph.probe.wait_for_service(Trigger, ROBOT.estop)
-    assert graph.probe.call(estop, Trigger.Request()).success
+    assert graph.probe.call(estop, Trigger.Request(), idempotent=True).success
     streams.command_for(held, 0.5)
     assert streams.applied[-1][1] == [0.0] * 4
     assert streams.measured[-1].data[3] < 2.0 * PSI, 'estop did not vent'

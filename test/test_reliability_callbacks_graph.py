@@ -175,7 +175,7 @@ def test_an_exception_in_any_callback_takes_its_node_down_loudly_and_vented(grap
     assert probe.spin_until(enable.service_is_ready, 30.0)
     deadline = time.monotonic() + 30.0
     while True:  # until the controller has the model, the curvature and the reference
-        response = probe.call(enable, SetBool.Request(data=True))
+        response = probe.call(enable, SetBool.Request(data=True), idempotent=True)
         if response.success or time.monotonic() > deadline:
             break
         probe.spin_for(0.2)

@@ -115,7 +115,8 @@ def test_every_executable_exits_0_and_vents_on_a_stop_signal(graph, tmp_path, re
     enable = probe.node.create_client(SetBool, segment.controller(CONTROLLER_ENABLE))
     assert probe.spin_until(lambda: enable.service_is_ready() and bool(models), 60.0)
     deadline = time.monotonic() + 30.0
-    while not (response := probe.call(enable, SetBool.Request(data=True))).success:
+    request = SetBool.Request(data=True)
+    while not (response := probe.call(enable, request, idempotent=True)).success:
         assert time.monotonic() < deadline, response.message  # until it has every input
         probe.spin_for(0.2)
     assert probe.spin_until(lambda: applied['sim'] and any(applied['sim'][-1][1]), 10.0)

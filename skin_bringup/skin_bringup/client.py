@@ -21,6 +21,7 @@ from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_interfaces.msg import SegmentGeometry, SegmentModel
+from skin_ros.calls import ResentCall
 from skin_ros.context import ContextNode
 from skin_ros.diagnostics import status_values
 from skin_ros.names import DIAGNOSTICS, RobotNames
@@ -88,6 +89,7 @@ class SessionClient:
             'session', namespace=RobotNames(robot).namespace,
             parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
         self.watch = Watch()
+        self._actions: dict[tuple[Any, str], ActionClient] = {}
         for name in segments:
             seen = SegmentWatch()
             self.watch.segments[name] = seen
@@ -187,25 +189,48 @@ class SessionClient:
         return future.result()
 
     def service(self, srv_type: Any, name: str) -> Client:
-        return self.node.create_client(srv_type, name)
+        """Return the session's one client of ``name`` (skin_ros.context.ContextNode.client)."""
+        return self.context_node.client(srv_type, name)
 
-    def call(self, client: Client, request: Any, timeout: float, what: str) -> Any:
-        """Call a service (waiting for it first); SessionError when it does not answer."""
+    def call(self, client: Client, request: Any, timeout: float, what: str,
+             idempotent: bool = False) -> Any:
+        """
+        Call a service (waiting for it first); SessionError when it does not answer.
+
+        An ``idempotent`` request is resent while unanswered (skin_ros.calls).
+        """
         self.spin_until(client.service_is_ready, timeout, f'{what}: service {client.srv_name}')
-        return self.wait_future(client.call_async(request), timeout, what)
+        if not idempotent:
+            return self.wait_future(client.call_async(request), timeout, what)
+        call = ResentCall(self.node, client, request)
+        try:
+            return self.wait_future(call.future, timeout, what)
+        finally:
+            call.close()
 
     def call_quietly(self, client: Client, request: Any, timeout: float) -> Any | None:
-        """Call during shutdown: no stop flag, no process checks, None when it fails."""
+        """
+        Call an idempotent service during shutdown (estop, disable); None when it fails.
+
+        No stop flag and no process checks: the session is stopping already.
+        """
         deadline = time.monotonic() + timeout
         if not self.context_node.spin_until(client.service_is_ready, timeout):
             return None
-        future = client.call_async(request)
-        if not self.context_node.spin_until(future.done, deadline - time.monotonic()):
-            return None
-        return future.result()
+        call = ResentCall(self.node, client, request)
+        try:
+            if not self.context_node.spin_until(call.done, deadline - time.monotonic()):
+                return None
+        finally:
+            call.close()
+        return call.result()
 
     def action(self, action_type: Any, name: str) -> ActionClient:
-        return ActionClient(self.node, action_type, name)
+        """Return the session's one client of action ``name``, made on its first use."""
+        key = (action_type, name)
+        if key not in self._actions:
+            self._actions[key] = ActionClient(self.node, action_type, name)
+        return self._actions[key]
 
     def send_goal(self, client: ActionClient, goal: Any, timeout: float, what: str,
                   feedback: Callable[[Any], None],

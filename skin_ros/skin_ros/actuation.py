@@ -30,6 +30,7 @@ from std_msgs.msg import Float64MultiArray, String
 from skin_interfaces.srv import ClaimActuation
 from skin_model.pressures import clamp_pressures, Pressures, VENTED
 from skin_ros.arrays import ACTUATOR_LABEL, array_message
+from skin_ros.calls import ResentCall
 from skin_ros.diagnostics import printable
 from skin_ros.names import CLAIM, OWNER, PRESSURE_COMMAND
 from skin_ros.qos import COMMAND_PUBLISHER_QOS, OWNER_LEASE, OWNER_QOS
@@ -41,6 +42,8 @@ from skin_ros.timing import bounded, yield_to_readers
 DEFAULT_FEED_PERIOD = 0.1
 #: Longest wait for the driver to answer a claim, s.
 DEFAULT_CLAIM_TIMEOUT = 2.0
+#: How many copies of an unanswered claim go out within its timeout (skin_ros.calls).
+CLAIM_COPIES = 4
 
 
 class ActuationError(RuntimeError):
@@ -136,10 +139,15 @@ class ActuationClient:
                 False, f'no driver serves {self.claim_service}: is the driver running?',
                 self.owner,
             )
-        future = self._claim_client.call_async(
-            ClaimActuation.Request(claimant=self.me, claim=True)
-        )
-        response = await bounded(self._node, future, timeout)
+        # A claim by the same claimant is granted again ('already held'): safe to resend, as a
+        # driver that has not yet matched this client's response reader drops the answer.
+        call = ResentCall(self._node, self._claim_client,
+                          ClaimActuation.Request(claimant=self.me, claim=True),
+                          resend_after=timeout / CLAIM_COPIES)
+        try:
+            response = await bounded(self._node, call.future, timeout)
+        finally:
+            call.close()
         if not isinstance(response, ClaimActuation.Response):
             # The grant may still come after we gave up: give it straight back.
             self._send_release()

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 import time
+from typing import Any
 
 import rclpy
+from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -36,6 +38,19 @@ class ContextNode:
             parameter_overrides=list(parameter_overrides or []))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._clients: dict[tuple[Any, str], Client] = {}
+
+    def client(self, srv_type: Any, name: str) -> Client:
+        """
+        Return this node's client of service ``name``, made on its first use and kept.
+
+        A client made for each call is a new response reader each time, which the server must
+        discover before it can answer (skin_ros.calls): one per service makes that once.
+        """
+        key = (srv_type, name)
+        if key not in self._clients:
+            self._clients[key] = self.node.create_client(srv_type, name)
+        return self._clients[key]
 
     def spin_once(self) -> None:
         """Run the callbacks ready now, or wait SPIN_TIMEOUT at most for one."""

@@ -145,8 +145,8 @@ class ControlStack:
                                            functools.partial(_arrived, record.applied),
                                            RECORD_DEPTH)
             self.models[segment] = probe.collect(SegmentModel, names.model, latched_qos())
-        self.start_client = probe.node.create_client(Trigger, RobotNames(robot).reference_start)
-        self.stop_client = probe.node.create_client(Trigger, RobotNames(robot).reference_stop)
+        self.start_client = probe.client(Trigger, RobotNames(robot).reference_start)
+        self.stop_client = probe.client(Trigger, RobotNames(robot).reference_stop)
 
     def start_controller(self, name: str, params: dict[str, Any]) -> None:
         """Start a controller node called ``name`` with ``params`` on every segment."""
@@ -206,11 +206,10 @@ class ControlStack:
         return result.result().result
 
     # --- runs -----------------------------------------------------------------------------
-    def call(self, client: Client, request: Any, timeout: float = 10.0) -> Any:
+    def call(self, client: Client, request: Any, timeout: float = 10.0,
+             idempotent: bool = False) -> Any:
         assert self.probe.spin_until(client.service_is_ready, 15.0), client.srv_name
-        future = client.call_async(request)
-        assert self.probe.spin_until(future.done, timeout), client.srv_name
-        return future.result()
+        return self.probe.call(client, request, timeout, idempotent=idempotent)
 
     def enable(self, controller: str, segment: str, on: bool = True,
                ready_within: float = 15.0) -> Any:
@@ -221,14 +220,24 @@ class ControlStack:
         other refusal (the segment is held, no model) is returned at once.
         """
         names = SegmentNames(self.robot, segment)
-        client = self.probe.node.create_client(SetBool,
-                                               names.controller(CONTROLLER_ENABLE, controller))
+        client = self.probe.client(SetBool, names.controller(CONTROLLER_ENABLE, controller))
         deadline = time.monotonic() + ready_within
         while True:
-            response = self.call(client, SetBool.Request(data=on))
+            try:
+                response = self.call(client, SetBool.Request(data=on), idempotent=True)
+            except AssertionError as error:
+                raise AssertionError(f'{error}\n{self._controller_state(controller, segment)}'
+                                     ) from None
             if response.success or 'yet' not in response.message or time.monotonic() > deadline:
                 return response
             self.probe.spin_for(0.1)  # the controller's next input, then ask again
+
+    def _controller_state(self, controller: str, segment: str) -> str:
+        """Whether the controller process runs, and its log: why a call went unanswered."""
+        process = self.controllers[controller][self.segments.index(segment)]
+        state = 'running' if process.alive() else f'exited {process.popen.returncode}'
+        return (f'{process.name} ({state}) stdout:\n{process.stdout()[-2000:]}\n'
+                f'stderr:\n{process.stderr()[-2000:]}')
 
     def start_reference(self) -> float:
         """Start the profile; return when, as the senders stamp (wall, or the plant's time)."""
@@ -243,7 +252,7 @@ class ControlStack:
         return max(stamps)
 
     def stop_reference(self) -> Any:
-        return self.call(self.stop_client, Trigger.Request())
+        return self.call(self.stop_client, Trigger.Request(), idempotent=True)
 
     # --- the probe's records, by the senders' stamps ----------------------------------------
     def recorded_until(self, until: float) -> bool:

@@ -24,6 +24,7 @@ from typing import Any
 import pytest
 
 from skin_bringup.processes import executable_path
+from skin_ros.calls import ResentCall
 from skin_ros.context import ContextNode
 from skin_ros.signals import PARENT_ENV
 from skin_testing.workspace import PROFILE
@@ -272,15 +273,30 @@ class Probe(ContextNode):
         return received[0]
 
     def wait_for_service(self, srv_type: Any, name: str, timeout: float = 15.0) -> Any:
-        client = self.node.create_client(srv_type, name)
+        client = self.client(srv_type, name)
         if not self.spin_until(client.service_is_ready, timeout):
             raise AssertionError(f'service {name} not available within {timeout} s')
         return client
 
-    def call(self, client: Any, request: Any, timeout: float = 15.0) -> Any:
-        future = client.call_async(request)
-        if not self.spin_until(future.done, timeout):
-            raise AssertionError(f'service call to {client.srv_name} timed out after {timeout} s')
+    def call(self, client: Any, request: Any, timeout: float = 15.0,
+             idempotent: bool = False) -> Any:
+        """
+        Call ``client``; AssertionError after ``timeout`` s without an answer.
+
+        An ``idempotent`` request (enable, disable, estop) is resent while unanswered, as the
+        stack's own callers do (skin_ros.calls): a response lost to discovery is then no failure.
+        """
+        call = ResentCall(self.node, client, request) if idempotent else None
+        future = call.future if call is not None else client.call_async(request)
+        try:
+            answered = self.spin_until(future.done, timeout)
+        finally:
+            if call is not None:
+                call.close()
+        if not answered:
+            copies = f' ({call.sent} copies sent)' if call is not None else ''
+            raise AssertionError(
+                f'service call to {client.srv_name} timed out after {timeout} s{copies}')
         return future.result()
 
 

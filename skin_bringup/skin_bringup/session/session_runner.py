@@ -46,6 +46,9 @@ from skin_bringup.session.session_plan import (
 from skin_bringup.session.session_report import Phase, report, write_sidecar
 from skin_bringup.session_config import SessionConfig
 from skin_bringup.summary import SegmentFigures, SessionSummary
+from skin_interfaces.action import LearnStiffness
+from skin_interfaces.srv import LearnGeometry
+from skin_ros.calls import ResentCall
 from skin_ros.names import CONTROLLER_ENABLE, CONTROLLER_OUTPUTS, RobotNames
 
 # Outcomes and exit codes: 0 when the experiment ran to its end, and 0 after Ctrl-C (SIGINT or
@@ -175,6 +178,7 @@ class Session:
                 self.controllers.setdefault(launch.node_name, []).append(launch)
             else:
                 launches.append((kind, launch))
+        self._make_clients()
         later = (f' (and {len(self.controllers)} controllers, each for its run)'
                  if self.controllers else '')
         self.display.address(f'starting {len(launches)} nodes{later} for {self.robot} '
@@ -219,6 +223,26 @@ class Session:
                           f'{time.monotonic() - self.started:.1f} s')
         if self.config.view:
             self._announce_view()
+
+    def _make_clients(self) -> None:
+        """
+        Make the client of every service and action the session will call, before the nodes.
+
+        A server answers only a client whose response reader it has discovered, and each side
+        learns the other's endpoints separately: made now, each client is known to its server
+        long before its first call (why: docs/decisions.md#lost-service-responses).
+        """
+        ros, names = self.ros, self.names
+        ros.service(Trigger, names.estop)
+        if self.config.reference is not None:
+            ros.service(Trigger, names.reference_start)
+            ros.service(Trigger, names.reference_stop)
+        for segment in self.segments:
+            segment_names = names.segment(segment)
+            ros.service(LearnGeometry, segment_names.learn_geometry)
+            ros.action(LearnStiffness, segment_names.learn_stiffness)
+            for controller in self.controllers:
+                ros.service(SetBool, segment_names.controller(CONTROLLER_ENABLE, controller))
 
     def _announce_view(self) -> None:
         """Print the web view's address, which the viz node logs once its server is up."""
@@ -422,7 +446,7 @@ class Session:
         client = ros.service(SetBool, self.names.segment(segment).controller(
             CONTROLLER_ENABLE, controller))
         answer: list[Any] = []
-        pending: list[Any] = []
+        pending: list[ResentCall] = []
 
         def enabled() -> bool:
             if pending and pending[0].done():
@@ -431,7 +455,8 @@ class Session:
                 if response.success:
                     return True
             if not pending and client.service_is_ready():
-                pending.append(client.call_async(SetBool.Request(data=True)))
+                # Refused (not ready yet) is asked again; unanswered is resent meanwhile.
+                pending.append(ResentCall(ros.node, client, SetBool.Request(data=True)))
             return False
 
         try:
@@ -439,13 +464,16 @@ class Session:
         except SessionTimeoutError:  # a death or a refusal meanwhile says so itself
             said = answer[0].message if answer else 'no answer'
             raise SessionError(f'{segment}/{controller} would not enable: {said}') from None
+        finally:
+            for call in pending:
+                call.close()
         self.enabled[(segment, controller)] = time.monotonic()
 
     def _disable(self, segment: str, controller: str) -> None:
         client = self.ros.service(SetBool, self.names.segment(segment).controller(
             CONTROLLER_ENABLE, controller))
         response = self.ros.call(client, SetBool.Request(data=False), CALL_TIMEOUT,
-                                 f'{segment}/{controller} disable')
+                                 f'{segment}/{controller} disable', idempotent=True)
         self.enabled.pop((segment, controller), None)
         if not response.success:
             raise SessionError(f'{segment}/{controller} would not disable: {response.message}')
@@ -461,7 +489,7 @@ class Session:
 
     def _stop_reference(self) -> None:
         client = self.ros.service(Trigger, self.names.reference_stop)
-        self.ros.call(client, Trigger.Request(), CALL_TIMEOUT, 'reference stop')
+        self.ros.call(client, Trigger.Request(), CALL_TIMEOUT, 'reference stop', idempotent=True)
         self.reference_running = False
 
     # --- shutdown -------------------------------------------------------------------------
