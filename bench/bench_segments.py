@@ -1,13 +1,14 @@
 """Segments per machine (issue 27): how many simulated segments keep p99 loop latency <= 10 ms.
 
 For 1, 2, ... segments (a stack of Dragon Skin segments on the sim backend at 100 Hz), every
-segment's estimator, learner and ff_fb controller (100 Hz) run either as separate processes or
-composed, one container per segment (skin_bringup container); the probe gives each controller its
-model and a constant reference and enables it, then times each control period from the
-curvature sample's publication to that of the error computed from it (DDS source timestamps,
-skin_model.metrics.loop_latency) over a window. A count passes when every segment's p99 is at
-most the 10 ms period; the figure is the largest count that passes, tried upwards until one
-fails. The session's compose modes are not built yet, so "all in one process" is not measured.
+segment's estimator, learner and ff_fb controller (100 Hz) run in each of the session's compose
+modes: separate processes, one container per segment (per_segment), or every node, the driver's
+too, in one container (all), as skin_bringup's session plans them; the probe gives each
+controller its model and a constant reference and enables it, then times each control period
+from the curvature sample's publication to that of the error computed from it (DDS source
+timestamps, skin_model.metrics.loop_latency) over a window. A count passes when every segment's
+p99 is at most the 10 ms period; the figure is the largest count that passes, tried upwards
+until one fails.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ import time
 from figures import exit_status, report
 from geometry_msgs.msg import Vector3Stamped
 from std_srvs.srv import SetBool
-import yaml
 
+from skin_bringup.container_file import Entry, write
 from skin_interfaces.msg import SegmentModel
 from skin_model import metrics
 from skin_model.config import load_experiment
@@ -30,7 +31,7 @@ from skin_ros.messages import curvature_message
 from skin_ros.names import CONTROLLER_ENABLE, CONTROLLER_ERROR, RobotNames
 from skin_ros.qos import LATCHED_QOS
 from skin_testing.control_stack import configured_model, write_stack
-from skin_testing.graph import bench_graph
+from skin_testing.graph import bench_graph, cpu_seconds, Graph
 
 ROBOT = 'stack'
 RATE = 100.0  # Hz, the driver's and the controllers'
@@ -38,10 +39,43 @@ PERIOD = 1e3 / RATE  # ms
 WINDOW = 10.0  # s measured, after SETTLE
 SETTLE = 3.0
 MOST = 6  # segments tried at most
-TARGET = 4  # composed per segment (issue 27)
+MODES = ('separate', 'per_segment', 'all')  # the session's compose modes
+#: issue 27: at least 4 composed per segment; separate processes no worse than before (2).
+TARGETS = {'per_segment': 4, 'separate': 2}
+#: (mode, count) -> each process's CPU over the window, % of a core.
+CPU: dict[tuple[str, int], dict[str, float]] = {}
 
 
-def run(count: int, composed: bool, directory: Path) -> dict[str, metrics.Latency | None]:
+def start(graph: Graph, mode: str, segments: list[str], config: Path, directory: Path) -> None:
+    """Start the driver and every segment's nodes, grouped into processes as ``mode`` says."""
+    names = RobotNames(ROBOT)
+    parameters = {'config': str(config)}
+    driver = Entry('skin_driver', 'driver', parameters={**parameters, 'backend': 'sim'})
+    groups: dict[str, list[Entry]] = {'driver': [driver]} if mode != 'all' else {}
+    for segment in segments:
+        ns = names.segment(segment).namespace
+        entries = [Entry('skin_estimation', 'estimator', namespace=ns, parameters=parameters),
+                   Entry('skin_estimation', 'learner', namespace=ns, parameters=parameters),
+                   Entry('skin_control', 'controller', 'ff_fb', ns,
+                         {**parameters, 'mode': 'ff_fb', 'rate': RATE})]
+        if mode == 'separate':
+            groups.update({f'{segment}_{e.executable}': [e] for e in entries})
+        else:
+            groups.setdefault('all' if mode == 'all' else segment, []).extend(entries)
+    if mode == 'all':
+        groups['all'].insert(0, driver)  # the session's 'all' starts with the driver
+    for label, entries in groups.items():
+        if mode == 'separate' or label == 'driver':
+            (entry,) = entries
+            args = ('--ros-args', '-r', f'__node:={entry.name}') if entry.name else ()
+            graph.start(entry.package, entry.executable, *args, name=label,
+                        params=dict(entry.parameters), namespace=entry.namespace)
+        else:
+            path = write(directory / f'{label}.container.yaml', entries)
+            graph.start('skin_bringup', 'container', str(path), name=f'{label}_container')
+
+
+def run(count: int, mode: str, directory: Path) -> dict[str, metrics.Latency | None]:
     """One graph of ``count`` segments; each segment's loop latency over the window."""
     segments = [f'seg{i}' for i in range(count)]
     directory.mkdir(parents=True, exist_ok=True)
@@ -49,25 +83,7 @@ def run(count: int, composed: bool, directory: Path) -> dict[str, metrics.Latenc
                                             for s in segments])
     names = RobotNames(ROBOT)
     with bench_graph() as graph:
-        graph.start('skin_driver', 'driver', name='driver',
-                    params={'config': str(config), 'backend': 'sim'})
-        for segment in segments:
-            ns = names.segment(segment).namespace
-            nodes = [('skin_estimation', 'estimator', '', {}),
-                     ('skin_estimation', 'learner', '', {}),
-                     ('skin_control', 'controller', 'ff_fb', {'mode': 'ff_fb', 'rate': RATE})]
-            if composed:
-                path = directory / f'{segment}.container.yaml'
-                path.write_text(yaml.safe_dump({'nodes': [
-                    {'package': p, 'executable': e, 'namespace': ns,
-                     **({'name': n} if n else {}), 'parameters': {'config': str(config), **x}}
-                    for p, e, n, x in nodes]}))
-                graph.start('skin_bringup', 'container', str(path), name=f'{segment}_container')
-            else:
-                for package, executable, node, extra in nodes:
-                    args = ('--ros-args', '-r', f'__node:={node}') if node else ()
-                    graph.start(package, executable, *args, name=f'{segment}_{executable}',
-                                params={'config': str(config), **extra}, namespace=ns)
+        start(graph, mode, segments, config, directory)
         probe = graph.probe
         spec = load_experiment(config).segments[0]
         samples: dict[str, dict[int, int]] = {s: {} for s in segments}
@@ -93,28 +109,34 @@ def run(count: int, composed: bool, directory: Path) -> dict[str, metrics.Latenc
             probe.node.create_subscription(Vector3Stamped, seg.controller(CONTROLLER_ERROR,
                                                                           'ff_fb'), on_error, 1000)
         for segment in segments:
-            client = probe.node.create_client(SetBool, names.segment(segment).controller(
+            client = probe.client(SetBool, names.segment(segment).controller(
                 CONTROLLER_ENABLE, 'ff_fb'))
             deadline = time.monotonic() + 90.0
             while True:
                 if probe.spin_until(client.service_is_ready, 5.0):
-                    if probe.call(client, SetBool.Request(data=True)).success:
+                    if probe.call(client, SetBool.Request(data=True), idempotent=True).success:
                         break
                 if time.monotonic() > deadline:
                     raise RuntimeError(f'{segment}: the controller never enabled')
                 probe.spin_for(0.5)
         probe.spin_for(SETTLE)
+        before = {p.name: cpu_seconds(p.pid) for p in graph.processes}
         keep[0] = True
+        began = time.monotonic()
         probe.spin_for(WINDOW)
         keep[0] = False
+        window = time.monotonic() - began
+        used = {p.name: 100.0 * ((cpu_seconds(p.pid) or 0.0) - (before[p.name] or 0.0)) / window
+                for p in graph.processes}
+    CPU[(mode, count)] = used
     return {s: metrics.loop_latency(samples[s], outputs[s]) for s in segments}
 
 
-def largest(composed: bool, directory: Path) -> tuple[int, list[str]]:
+def largest(mode: str, directory: Path) -> tuple[int, list[str]]:
     """The largest count whose every p99 is within the period; each count tried, said."""
     passed, said = 0, []
     for count in range(1, MOST + 1):
-        latencies = run(count, composed, directory / f'{"c" if composed else "s"}{count}')
+        latencies = run(count, mode, directory / f'{mode}{count}')
         worst = max((lat.p99 if lat else float('inf')) for lat in latencies.values())
         said.append(f'{count}: p99 {worst:.1f} ms')
         if worst > PERIOD:
@@ -126,11 +148,9 @@ def largest(composed: bool, directory: Path) -> tuple[int, list[str]]:
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
-        for composed, name in ((False, 'separate'), (True, 'per_segment')):
-            (directory / name).mkdir()
-            count, said = largest(composed, directory / name)
-            report(f'segments.{name}.at_100Hz', count, 'segments',
-                   TARGET if composed else None, 'higher',
+        for mode in MODES:
+            count, said = largest(mode, directory)
+            report(f'segments.{mode}.at_100Hz', count, 'segments', TARGETS.get(mode), 'higher',
                    detail=f'worst p99 per count: {"; ".join(said)}')
     return exit_status()
 

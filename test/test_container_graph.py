@@ -9,8 +9,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 import pytest
 from std_srvs.srv import SetBool
-import yaml
 
+from skin_bringup.container_file import Entry, write
 from skin_interfaces.msg import SegmentModel
 from skin_model.config import load_experiment
 from skin_ros.diagnostics import status_values
@@ -26,18 +26,13 @@ SEG = RobotNames('skin').segment('seg0')
 
 def container_file(tmp_path, controller_mode='ff_fb'):
     """A segment's estimator, learner and ff_fb controller, as the session would start them."""
-    nodes = [
-        {'package': 'skin_estimation', 'executable': 'estimator', 'namespace': SEG.namespace,
-         'parameters': {'config': str(CONFIG)}},
-        {'package': 'skin_estimation', 'executable': 'learner', 'namespace': SEG.namespace,
-         'parameters': {'config': str(CONFIG)}},
-        {'package': 'skin_control', 'executable': 'controller', 'name': 'ff_fb',
-         'namespace': SEG.namespace,
-         'parameters': {'config': str(CONFIG), 'mode': controller_mode, 'rate': 50.0}},
-    ]
-    path = tmp_path / 'segment.yaml'
-    path.write_text(yaml.safe_dump({'nodes': nodes}))
-    return path
+    config = {'config': str(CONFIG)}
+    return write(tmp_path / 'segment.yaml', [
+        Entry('skin_estimation', 'estimator', namespace=SEG.namespace, parameters=config),
+        Entry('skin_estimation', 'learner', namespace=SEG.namespace, parameters=config),
+        Entry('skin_control', 'controller', 'ff_fb', SEG.namespace,
+              {**config, 'mode': controller_mode, 'rate': 50.0}),
+    ])
 
 
 def statuses(probe):

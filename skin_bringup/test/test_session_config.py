@@ -489,7 +489,7 @@ def test_a_refused_learning_goal_stops_the_session_with_the_learners_reason(
     ('all', ['recorder', 'container']),
 ])
 def test_compose_puts_the_nodes_into_containers_as_the_mode_says(tmp_path, mode, expected):
-    from skin_bringup.container import load as load_container
+    from skin_bringup.container_file import load as load_container
     from skin_bringup.session.session_plan import compose
 
     config = load_session(DEMO, [f'compose={mode}'])

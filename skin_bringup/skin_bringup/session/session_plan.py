@@ -6,8 +6,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from skin_bringup import container_file
 from skin_bringup.processes import NodeLaunch
 from skin_bringup.session_config import Checker, SessionConfig
 from skin_model.config import ConfigError
@@ -111,11 +110,9 @@ def compose(config: SessionConfig, launches: list[tuple[str, NodeLaunch]],
     for index, (kind, launch) in enumerate(out):
         if kind != 'container':
             continue
-        path = directory / f'{launch.file_stem}.nodes.yaml'
-        path.write_text(yaml.safe_dump({'nodes': [
-            {'package': n.package, 'executable': n.executable, 'namespace': n.namespace,
-             **({'name': n.node_name} if n.node_name else {}),
-             'parameters': dict(n.parameters)} for n in groups[launch.label]]}))
+        path = container_file.write(directory / f'{launch.file_stem}.nodes.yaml', [
+            container_file.Entry(n.package, n.executable, n.node_name, n.namespace, n.parameters)
+            for n in groups[launch.label]])
         out[index] = (kind, NodeLaunch(launch.label, 'skin_bringup', 'container',
                                        arguments=(str(path),)))
     return out
