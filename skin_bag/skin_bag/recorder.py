@@ -249,12 +249,12 @@ class Recorder(SkinNode):
                 f'{name}: a publisher offers a QoS this recorder cannot match '
                 f'({qos_policy_name_from_kind(info.last_policy_kind)}); it is not recorded')
 
-        # rclpy's annotation omits the (message, info) callback it supports. Its default event
-        # handlers are not made: each is a waitable the executor walks in Python on every
-        # wake-up, and the recorder has dozens of subscriptions. An incompatible QoS is still
-        # said (above); several types on one topic are said where it subscribes.
+        # Not rclpy's default event handlers (SkinNode leaves them out: each is a waitable the
+        # executor walks in Python on every wake-up, and the recorder has dozens of
+        # subscriptions), but these two: an incompatible QoS is said at once (above), and lost
+        # messages are counted; several types on one topic are said where it subscribes.
         topic.subscription = self.create_subscription(
-            msg_class, name, on_message,  # type: ignore[arg-type]
+            msg_class, name, on_message,
             serving_profile(offered, self.settings.values.depth), raw=True,
             event_callbacks=SubscriptionEventCallbacks(
                 message_lost=on_lost, incompatible_qos=on_incompatible,

@@ -77,9 +77,8 @@ class Estimator(SkinNode):
                                                    STREAM_PUBLISHER_QOS)
         self.geometry_pub = self.create_publisher(SegmentGeometry, topic(GEOMETRY),
                                                   LATCHED_QOS)
-        # rclpy's annotation omits the (message, info) callback it supports.
         self.create_subscription(Float64MultiArray, topic(SENSORS_RAW),
-                                 self._on_raw, STREAM_QOS)  # type: ignore[arg-type]
+                                 self._on_raw, STREAM_QOS)
         # Only a rest measurement reads the measured pressures (an actuated segment fails it): a
         # subscription beside it would wake the node again right after each curvature, when
         # the controller waits for a core.

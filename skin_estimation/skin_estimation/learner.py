@@ -97,9 +97,8 @@ class Learner(SkinNode):
         self._curvature_subscription = self.create_subscription(
             Vector3Stamped, topic(CURVATURE), self._on_curvature, STREAM_QOS,
             callback_group=self._streams)
-        # rclpy's annotation omits the (message, info) callback it supports.
         self._pressure_subscription = self.create_subscription(
-            Float64MultiArray, topic(PRESSURE_MEASURED), self._on_pressure,  # type: ignore[arg-type]
+            Float64MultiArray, topic(PRESSURE_MEASURED), self._on_pressure,
             STREAM_QOS, callback_group=self._streams)
         #: Samples are timed by the stream they came in, not by when they are handled: a
         #: learner that falls behind judges settling on the same times, and so does a replay.

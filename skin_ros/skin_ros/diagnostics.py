@@ -215,6 +215,40 @@ class Refusals:
                    **{f'refused {source}': reason for _, source, reason in recent})
 
 
+class Unmatched:
+    """
+    Publishers that a node's subscriptions cannot match, said as refused inputs.
+
+    A publisher of the topic that a subscription has not matched on two checks in a row (one
+    check is discovery still matching it) has an incompatible QoS or message type: what rclpy's
+    default QoS-event handlers would log, which SkinNode leaves out for their cost (why:
+    docs/decisions.md#subscription-event-handlers). The graph's counts cost two calls into rcl
+    per subscription and check.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._before: dict[int, int] = {}  # id(subscription) -> publishers unmatched last time
+
+    def check(self, refusals: Refusals) -> None:
+        before, self._before = self._before, {}
+        for subscription in list(self._node.subscriptions):
+            topic = subscription.topic_name
+            try:
+                unmatched = self._node.count_publishers(topic) - subscription.get_publisher_count()
+            except Exception:  # destroyed since the list was taken
+                continue
+            if unmatched <= 0:
+                continue
+            self._before[id(subscription)] = unmatched
+            if before.get(id(subscription), 0) > 0:
+                qos = subscription.qos_profile
+                refusals.refuse(topic, (
+                    f'{unmatched} publisher(s) not matched: an incompatible QoS or message type '
+                    f'(this subscription takes {getattr(subscription.msg_type, "__name__", "?")}, '
+                    f'{qos.reliability.name.lower()}, {qos.durability.name.lower()})'))
+
+
 class DiagnosticsPublisher:
     """
     Publish ``collect()`` on /diagnostics every ``period`` s of wall time.
@@ -235,12 +269,15 @@ class DiagnosticsPublisher:
         self._timer = node.create_timer(
             period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
+        self._unmatched = Unmatched(node)
 
     def publish(self) -> None:
         array = DiagnosticArray()
         array.header.stamp = self._node.get_clock().now().to_msg()
-        statuses = list(self._collect())
         refusals = getattr(self._node, 'refusals', None)
+        if isinstance(refusals, Refusals):
+            self._unmatched.check(refusals)
+        statuses = list(self._collect())
         if statuses and isinstance(refusals, Refusals):
             refusals.report(statuses[0])
         array.status = [status.to_msg() for status in statuses]

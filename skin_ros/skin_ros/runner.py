@@ -27,7 +27,7 @@ from typing import Any, ParamSpec, TypeVar
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import CallbackGroup
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
@@ -37,6 +37,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 
 from skin_model.config import ConfigError
 from skin_ros.diagnostics import Refusals
@@ -99,6 +100,28 @@ class SkinNode(Node):
             msg_type, topic, qos_profile, callback_group=callback_group,
             event_callbacks=event_callbacks, qos_overriding_options=qos_overriding_options,
             publisher_class=publisher_class)
+
+    def create_subscription(
+        self, msg_type: Any, topic: str, callback: Callable[..., Any],
+        qos_profile: QoSProfile | int, *, callback_group: CallbackGroup | None = None,
+        event_callbacks: SubscriptionEventCallbacks | None = None,
+        qos_overriding_options: QoSOverridingOptions | None = None, raw: bool = False,
+    ) -> Subscription:
+        """
+        rclpy's, without its default QoS-event handlers unless ``event_callbacks`` are given.
+
+        They are two waitables per subscription that the executor walks in Python on every
+        wake-up, about a tenth of a composed segment's CPU at 100 Hz (why:
+        docs/decisions.md#subscription-event-handlers). What they would log, a publisher this
+        subscription cannot match (incompatible QoS or type), the node's diagnostics say instead
+        (skin_ros.diagnostics.Unmatched), as a refused input.
+        """
+        if event_callbacks is None:
+            event_callbacks = SubscriptionEventCallbacks(use_default_callbacks=False)
+        return super().create_subscription(
+            msg_type, topic, callback, qos_profile, callback_group=callback_group,
+            event_callbacks=event_callbacks, qos_overriding_options=qos_overriding_options,
+            raw=raw)
 
     def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
         """Set each parameter in turn (rclpy's), naming and reporting every refusal."""

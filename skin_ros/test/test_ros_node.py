@@ -6,9 +6,12 @@ import functools
 import time
 
 import pytest
-from rclpy.event_handler import EventHandler, PublisherEventCallbacks
-from std_msgs.msg import Float64MultiArray
+from rclpy.event_handler import EventHandler, PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray, String
 
+from skin_ros.context import ContextNode
+from skin_ros.diagnostics import Unmatched
 from skin_ros.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import SkinNode
 from skin_testing.fixtures import open_ros
@@ -20,18 +23,57 @@ def handlers(node: SkinNode) -> int:
     return sum(isinstance(w, EventHandler) for w in node.waitables)
 
 
-def test_publishers_carry_no_default_qos_event_handlers_but_subscriptions_keep_theirs(ros):
+def test_no_endpoint_carries_default_qos_event_handlers_unless_it_asks(ros):
     node = ros.make(functools.partial(SkinNode, 'subject'))
     assert handlers(node) == 0  # /parameter_events, rclpy's own publisher, too
     node.create_publisher(Float64MultiArray, 'out', STREAM_PUBLISHER_QOS)
-    assert handlers(node) == 0
-    # The reader side keeps rclpy's warnings of an incompatible QoS or type.
     node.create_subscription(Float64MultiArray, 'in', lambda _: None, STREAM_QOS)
-    assert handlers(node) == 2
-    # Handlers a publisher asks for are still made.
+    assert handlers(node) == 0
+    # Handlers an endpoint asks for are still made.
     node.create_publisher(Float64MultiArray, 'watched', STREAM_PUBLISHER_QOS,
                           event_callbacks=PublisherEventCallbacks(matched=lambda _: None))
-    assert handlers(node) == 5  # matched, and the defaults an explicit set keeps
+    assert handlers(node) == 3  # matched, and the defaults an explicit set keeps
+    node.create_subscription(Float64MultiArray, 'watched', lambda _: None, STREAM_QOS,
+                             event_callbacks=SubscriptionEventCallbacks(matched=lambda _: None))
+    assert handlers(node) == 6
+
+
+def unmatched_after_two_checks(ros, node):
+    """Run the diagnostics' check twice, discovery given its time; return what was refused."""
+    check = Unmatched(node)
+    check.check(node.refusals)
+    ros.spin_for(0.3)
+    check.check(node.refusals)
+    return node.refusals.last
+
+
+def test_a_publisher_the_subscription_cannot_match_is_a_refused_input(ros):
+    # What rclpy's default handlers would have logged: said on /diagnostics, naming the topic.
+    node = ros.make(functools.partial(SkinNode, 'subject'))
+    node.create_subscription(Float64MultiArray, 'in', lambda _: None, STREAM_QOS)  # reliable
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    ros.helper.create_publisher(Float64MultiArray, 'in', best_effort)
+    assert ros.spin_until(lambda: node.count_publishers('/in') == 1, 5.0)
+    said = unmatched_after_two_checks(ros, node)
+    assert said.startswith('/in refused: 1 publisher(s) not matched: an incompatible QoS or '
+                           'message type (this subscription takes Float64MultiArray, reliable')
+
+
+def test_a_publisher_of_another_type_is_a_refused_input_and_a_matched_one_is_not(ros):
+    node = ros.make(functools.partial(SkinNode, 'subject'))
+    subscription = node.create_subscription(Float64MultiArray, 'in', lambda _: None,
+                                            STREAM_QOS)
+    ros.helper.create_publisher(Float64MultiArray, 'in', STREAM_PUBLISHER_QOS)
+    assert ros.spin_until(lambda: subscription.get_publisher_count() == 1, 5.0)
+    assert unmatched_after_two_checks(ros, node) == ''
+    # Another participant: Fast DDS makes no second type of a topic in one.
+    other = ContextNode('other', domain_id=ros.context.get_domain_id())
+    try:
+        other.node.create_publisher(String, 'in', 10)
+        assert ros.spin_until(lambda: node.count_publishers('/in') == 2, 10.0)
+        assert '/in refused: 1 publisher(s) not matched' in unmatched_after_two_checks(ros, node)
+    finally:
+        other.close()
 
 
 def test_off_sim_time_a_sample_is_timed_when_it_arrived_not_when_it_was_handled(ros):
