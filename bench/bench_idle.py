@@ -1,7 +1,9 @@
 """Idle cost (issue 27): CPU of one segment's nodes at 100 Hz with nothing learning or enabled.
 
-The graph is one simulated segment (the packaged default experiment, wall time): driver,
-estimator, learner and an ff_fb controller that is never enabled. Once every node reports on
+The graph is one simulated segment (the packaged default experiment): driver, estimator,
+learner and an ff_fb controller that is never enabled, once on wall time and once on sim time as
+a session on the simulator runs it (the driver publishing /clock each cycle, every node on
+use_sim_time). Once every node reports on
 /diagnostics and the controller says it is ready, each node's CPU is read from /proc over the
 window. The learner and the disabled controller have a target each (2 % of a core, issue 27:
 8.1 % and 5.9 % when it was filed); the driver and the estimator, which do the work, print beside
@@ -28,17 +30,22 @@ WINDOW = 20.0
 TARGET = 2.0  # % of a core, the learner's and the disabled controller's
 
 
-def main() -> int:
+def measure(sim_time: bool) -> dict[str, float]:
+    """Each node's CPU over the window, % of a core."""
+    common: dict[str, object] = {'config': str(CONFIG)}
+    if sim_time:
+        common['use_sim_time'] = True
     with bench_graph() as graph:
         nodes = {
             'driver': graph.start('skin_driver', 'driver', name='driver',
-                                  params={'config': str(CONFIG), 'backend': 'sim'}),
+                                  params={**common, 'backend': 'sim',
+                                          **({'publish_clock': True} if sim_time else {})}),
             'estimator': graph.start('skin_estimation', 'estimator', name='estimator',
-                                     params={'config': str(CONFIG)}, namespace=SEG.namespace),
+                                     params=common, namespace=SEG.namespace),
             'learner': graph.start('skin_estimation', 'learner', name='learner',
-                                   params={'config': str(CONFIG)}, namespace=SEG.namespace),
+                                   params=common, namespace=SEG.namespace),
             'controller': graph.start('skin_control', 'controller', name='controller',
-                                      params={'config': str(CONFIG), 'mode': 'ff_fb'},
+                                      params={**common, 'mode': 'ff_fb'},
                                       namespace=SEG.namespace),
         }
         probe = graph.probe
@@ -62,14 +69,20 @@ def main() -> int:
         before = {name: cpu_seconds(p.pid) for name, p in nodes.items()}
         probe.spin_for(WINDOW)
         after = {name: cpu_seconds(p.pid) for name, p in nodes.items()}
-    cpu = {name: 100.0 * (after[name] - before[name]) / WINDOW for name in nodes}
-    for name in ('driver', 'estimator'):
-        report(f'idle.{name}.cpu', cpu[name], '% of a core',
-               detail='does the work: 100 Hz sensing and curvature')
-    report('idle.learner.cpu', cpu['learner'], '% of a core', TARGET,
-           detail='no goal: its 100 Hz streams gated, no timer')
-    report('idle.controller_disabled.cpu', cpu['controller'], '% of a core', TARGET,
-           detail='ff_fb never enabled: curvature and reference gated, no timer')
+    return {name: 100.0 * (after[name] - before[name]) / WINDOW for name in nodes}
+
+
+def main() -> int:
+    for sim_time, label in ((False, ''), (True, '.sim_time')):
+        cpu = measure(sim_time)
+        for name in ('driver', 'estimator'):
+            report(f'idle{label}.{name}.cpu', cpu[name], '% of a core',
+                   detail='does the work: 100 Hz sensing and curvature')
+        clock = '; /clock (100 Hz) gated too' if sim_time else ''
+        report(f'idle{label}.learner.cpu', cpu['learner'], '% of a core', TARGET,
+               detail=f'no goal: its 100 Hz streams gated, no timer{clock}')
+        report(f'idle{label}.controller_disabled.cpu', cpu['controller'], '% of a core', TARGET,
+               detail=f'ff_fb never enabled: curvature and reference gated, no timer{clock}')
     return exit_status()
 
 

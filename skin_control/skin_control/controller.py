@@ -28,7 +28,7 @@ from skin_ros.actuation import ActuationClient
 from skin_ros.arrays import ACTUATOR_LABEL, array_message, array_values, nanoseconds_of
 from skin_ros.declarations.controller_parameters import ControllerParameters
 from skin_ros.diagnostics import DiagnosticsPublisher, Level, Readiness, Status, subject_name
-from skin_ros.gate import Gate, take_queued
+from skin_ros.gate import take_queued
 from skin_ros.messages import curvature_message, curvature_values, model_message, model_of
 from skin_ros.names import (
     CONTROLLER_ENABLE,
@@ -58,6 +58,8 @@ def _timer_period(rate: float) -> float:
 
 
 class Controller(SkinNode):
+    GATE_CLOCK_WHILE_IDLE = True  # /clock, too, is taken only while enabled
+
     def __init__(self, **kwargs: object) -> None:
         super().__init__('controller', **kwargs)
         self.settings = ParameterTable(self, ControllerParameters, self._apply)
@@ -73,7 +75,7 @@ class Controller(SkinNode):
         # open from the grant to the disable); disabled, DDS keeps their newest samples and the
         # node takes them when it is asked whether it could enable (diagnostics, enable), so a
         # disabled controller costs next to nothing (issue 27) and says what it always said.
-        self._streams = Gate()
+        self._streams = self.idle_gate
         self._curvature_subscription = self.create_subscription(
             Vector3Stamped, topic(CURVATURE), self._on_curvature, STREAM_QOS,
             callback_group=self._streams)
@@ -234,6 +236,7 @@ class Controller(SkinNode):
 
     def _take_streams(self) -> None:
         """Take the samples queued while the gate was closed, each timed by its arrival."""
+        self.refresh_clock()  # first: the staleness of what is taken is read on this clock
         if self._streams.is_open:
             return  # the executor hands them over as they come
         for msg, _ in take_queued(self._reference_subscription):

@@ -53,7 +53,7 @@ from skin_ros.diagnostics import (
     Status,
     subject_name,
 )
-from skin_ros.gate import Gate, take_queued
+from skin_ros.gate import take_queued
 from skin_ros.messages import curvature_values, geometry_of, model_message
 from skin_ros.names import (
     CURVATURE,
@@ -81,6 +81,8 @@ class _Goal:
 
 
 class Learner(SkinNode):
+    GATE_CLOCK_WHILE_IDLE = True  # /clock, too, is taken only while a goal runs
+
     def __init__(self, **kwargs: object) -> None:
         super().__init__('learner', **kwargs)
         self.params = ParameterTable(self, LearnerParameters, on_change=self._on_parameters)
@@ -93,7 +95,7 @@ class Learner(SkinNode):
         # The two 100 Hz streams wake the node only while a goal needs them (the gate is open
         # from the grant to the goal's end); idle, their newest samples are taken when the
         # readiness is asked for, and an idle learner costs next to nothing.
-        self._streams = Gate()
+        self._streams = self.idle_gate
         self._curvature_subscription = self.create_subscription(
             Vector3Stamped, topic(CURVATURE), self._on_curvature, STREAM_QOS,
             callback_group=self._streams)
@@ -181,6 +183,7 @@ class Learner(SkinNode):
 
     def _take_streams(self) -> None:
         """Hand the samples queued while the gate was closed to their callbacks now."""
+        self.refresh_clock()
         if self._streams.is_open:
             return  # the executor takes them as they come
         for msg, _ in take_queued(self._curvature_subscription):

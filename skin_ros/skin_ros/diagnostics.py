@@ -273,6 +273,9 @@ class DiagnosticsPublisher:
 
     def publish(self) -> None:
         array = DiagnosticArray()
+        refresh = getattr(self._node, 'refresh_clock', None)
+        if refresh is not None:
+            refresh()  # an idle node's ROS clock, to the newest /clock (SkinNode.idle_gate)
         array.header.stamp = self._node.get_clock().now().to_msg()
         refusals = getattr(self._node, 'refusals', None)
         if isinstance(refusals, Refusals):

@@ -38,9 +38,13 @@ from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from rclpy.time_source import TimeSource
+from rosgraph_msgs.msg import Clock
 
 from skin_model.config import ConfigError
 from skin_ros.diagnostics import Refusals
+from skin_ros.gate import Gate, take_queued
+from skin_ros.names import CLOCK
 from skin_ros.parameter_spec import ParameterError
 from skin_ros.signals import catch_stop_signals, on_signal
 
@@ -68,6 +72,11 @@ class SkinNode(Node):
     at run time and refused, by rclpy's descriptor checks (type, read-only) or by the node's
     ParameterTable, is one of them, and its reason always names the parameter.
     """
+
+    #: Take /clock only while working (``idle_gate`` open): a node that waits for a goal or an
+    #: enable, on use_sim_time, would otherwise wake for every /clock the simulator publishes
+    #: (100 Hz), which costs an idle learner or a disabled controller 7-9 % of a core.
+    GATE_CLOCK_WHILE_IDLE = False
 
     def __init__(self, node_name: str, **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)  # type: ignore[arg-type]
@@ -118,10 +127,41 @@ class SkinNode(Node):
         """
         if event_callbacks is None:
             event_callbacks = SubscriptionEventCallbacks(use_default_callbacks=False)
-        return super().create_subscription(
+        clock = (self.GATE_CLOCK_WHILE_IDLE and callback_group is None and msg_type is Clock
+                 and topic == CLOCK)
+        if clock:
+            # rclpy's TimeSource (made in Node.__init__, before this node's own attributes) and
+            # SampleTime both subscribe here: while idle, DDS keeps their newest /clock.
+            callback_group = self.idle_gate
+        subscription = super().create_subscription(
             msg_type, topic, callback, qos_profile, callback_group=callback_group,
             event_callbacks=event_callbacks, qos_overriding_options=qos_overriding_options,
             raw=raw)
+        if clock and getattr(callback, '__func__', None) is TimeSource.clock_callback:
+            self.__dict__['_ros_clock'] = (subscription, callback)
+        return subscription
+
+    @property
+    def idle_gate(self) -> Gate:
+        """The callback group of what the node takes only while working; closed while idle."""
+        gate = self.__dict__.get('_idle_gate')
+        if gate is None:
+            gate = self.__dict__['_idle_gate'] = Gate()
+        return gate
+
+    def refresh_clock(self) -> None:
+        """
+        Bring the ROS clock up to the newest /clock while ``idle_gate`` is closed (a no-op else).
+
+        Called before anything reads the time while idle (readiness, /diagnostics): the clock
+        then says what it would have said had every /clock been taken.
+        """
+        ros_clock = self.__dict__.get('_ros_clock')
+        if ros_clock is None or self.idle_gate.is_open:
+            return
+        subscription, callback = ros_clock
+        for msg, _ in take_queued(subscription):
+            callback(msg)
 
     def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
         """Set each parameter in turn (rclpy's), naming and reporting every refusal."""

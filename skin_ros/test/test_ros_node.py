@@ -8,12 +8,15 @@ import time
 import pytest
 from rclpy.event_handler import EventHandler, PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from skin_ros.context import ContextNode
 from skin_ros.diagnostics import Unmatched
+from skin_ros.names import CLOCK
 from skin_ros.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
 from skin_ros.runner import SkinNode
+from skin_ros.sample_time import SampleTime
 from skin_testing.fixtures import open_ros
 
 ros = pytest.fixture(open_ros, name='ros')
@@ -98,3 +101,51 @@ def test_off_sim_time_a_sample_is_timed_when_it_arrived_not_when_it_was_handled(
     # Timed at handling it would be the moment handled; received, at least 0.1 s before it.
     assert sent <= arrival and (handled - arrival).nanoseconds >= 0.1e9, \
         'timed at handling, not at arrival'
+
+
+class IdleNode(SkinNode):
+    GATE_CLOCK_WHILE_IDLE = True
+
+
+def clock_at(seconds: float) -> Clock:
+    msg = Clock()
+    msg.clock.sec = int(seconds)
+    msg.clock.nanosec = int(round((seconds % 1.0) * 1e9))
+    return msg
+
+
+def test_an_idle_node_on_sim_time_takes_clock_only_when_it_reads_the_time(ros):
+    # The simulator publishes /clock every cycle (100 Hz): each would wake an idle learner or a
+    # disabled controller (7-9 % of a core measured before, bench_idle.py's sim_time rows).
+    node = ros.make(functools.partial(IdleNode, 'subject'), {'use_sim_time': True})
+    SampleTime(node)  # the other /clock subscription a node may make
+    clocks = [s for s in node.subscriptions if s.topic_name == CLOCK]
+    assert len(clocks) == 2
+    assert all(s.callback_group is node.idle_gate for s in clocks)
+    assert not node.idle_gate.is_open
+    witness: list[Clock] = []
+    ros.helper.create_subscription(Clock, CLOCK, witness.append, 10)
+    publisher = ros.helper.create_publisher(Clock, CLOCK, 10)
+    assert ros.spin_until(lambda: publisher.get_subscription_count() == 3, 5.0)
+    publisher.publish(clock_at(5.0))
+    assert ros.spin_until(lambda: len(witness) == 1, 5.0)
+    ros.spin_for(0.1)
+    assert node.get_clock().now().nanoseconds == 0  # nothing woke the node for it
+    # Read while idle (readiness, /diagnostics), the clock is brought up to the newest /clock.
+    assert ros.spin_until(lambda: (node.refresh_clock(),
+                                   node.get_clock().now().nanoseconds)[1] == 5_000_000_000, 5.0)
+    # Working, the node follows every /clock as rclpy's would.
+    node.idle_gate.is_open = True
+    node.wake.trigger()
+    publisher.publish(clock_at(6.5))
+    assert ros.spin_until(lambda: node.get_clock().now().nanoseconds == 6_500_000_000, 5.0)
+
+
+def test_a_node_that_does_not_ask_keeps_rclpys_clock(ros):
+    node = ros.make(functools.partial(SkinNode, 'subject'), {'use_sim_time': True})
+    clocks = [s for s in node.subscriptions if s.topic_name == CLOCK]
+    assert len(clocks) == 1 and clocks[0].callback_group is not node.idle_gate
+    publisher = ros.helper.create_publisher(Clock, CLOCK, 10)
+    assert ros.spin_until(lambda: publisher.get_subscription_count() == 1, 5.0)
+    publisher.publish(clock_at(2.0))
+    assert ros.spin_until(lambda: node.get_clock().now().nanoseconds == 2_000_000_000, 5.0)
