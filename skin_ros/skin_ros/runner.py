@@ -38,7 +38,6 @@ from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
-from rclpy.time_source import TimeSource
 from rosgraph_msgs.msg import Clock
 
 from skin_model.config import ConfigError
@@ -133,13 +132,10 @@ class SkinNode(Node):
             # rclpy's TimeSource (made in Node.__init__, before this node's own attributes) and
             # SampleTime both subscribe here: while idle, DDS keeps their newest /clock.
             callback_group = self.idle_gate
-        subscription = super().create_subscription(
+        return super().create_subscription(
             msg_type, topic, callback, qos_profile, callback_group=callback_group,
             event_callbacks=event_callbacks, qos_overriding_options=qos_overriding_options,
             raw=raw)
-        if clock and getattr(callback, '__func__', None) is TimeSource.clock_callback:
-            self.__dict__['_ros_clock'] = (subscription, callback)
-        return subscription
 
     @property
     def idle_gate(self) -> Gate:
@@ -156,12 +152,13 @@ class SkinNode(Node):
         Called before anything reads the time while idle (readiness, /diagnostics): the clock
         then says what it would have said had every /clock been taken.
         """
-        ros_clock = self.__dict__.get('_ros_clock')
-        if ros_clock is None or self.idle_gate.is_open:
+        # rclpy's TimeSource holds its subscription only while use_sim_time is set.
+        source = self._time_source
+        subscription = source._clock_sub
+        if subscription is None or self.idle_gate.is_open:
             return
-        subscription, callback = ros_clock
         for msg, _ in take_queued(subscription):
-            callback(msg)
+            source.clock_callback(msg)
 
     def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
         """Set each parameter in turn (rclpy's), naming and reporting every refusal."""

@@ -7,6 +7,7 @@ import time
 
 import pytest
 from rclpy.event_handler import EventHandler, PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
@@ -139,6 +140,13 @@ def test_an_idle_node_on_sim_time_takes_clock_only_when_it_reads_the_time(ros):
     node.wake.trigger()
     publisher.publish(clock_at(6.5))
     assert ros.spin_until(lambda: node.get_clock().now().nanoseconds == 6_500_000_000, 5.0)
+
+
+def test_an_idle_node_taken_off_sim_time_reads_the_system_clock(ros):
+    node = ros.make(functools.partial(IdleNode, 'subject'), {'use_sim_time': True})
+    assert node.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
+    node.refresh_clock()  # its /clock subscription is gone: nothing to take, no error
+    assert node.get_clock().now().nanoseconds > 0
 
 
 def test_a_node_that_does_not_ask_keeps_rclpys_clock(ros):
