@@ -239,6 +239,10 @@ class Controller(SkinNode):
         self.refresh_clock()  # first: the staleness of what is taken is read on this clock
         if self._streams.is_open:
             return  # the executor hands them over as they come
+        self._take_queued()
+
+    def _take_queued(self) -> None:
+        """Take the references and curvature samples queued now, oldest first."""
         for msg, _ in take_queued(self._reference_subscription):
             self._on_reference(msg)
         sim = self._sim_time
@@ -329,6 +333,12 @@ class Controller(SkinNode):
     def _tick(self) -> None:
         if not self.enabled:
             return
+        # A sample already queued runs its period on its own path first: the check below is for
+        # samples that are late, and one waiting behind this timer is not. Without this, a
+        # busy machine that delivered a cycle's /clock before its curvature ran the period on
+        # the sample before (its command 10-15 ms after that sample, the next sample skipped):
+        # 9 in 10 of the soak's late periods (docs/decisions.md#a-period-on-the-newest-sample).
+        self._take_queued()
         params = self.settings.values
         if self._curvature_age() > params.stale_after:
             if not self.stale:

@@ -201,6 +201,36 @@ def test_a_reference_step_is_commanded_on_the_next_sample_not_the_next_period(ro
     assert segment.driver.commands[-1][1] == pytest.approx(stepped)
 
 
+def test_a_period_the_check_runs_takes_the_sample_already_queued(ros):
+    """
+    Regression (the 3-minute soak): with a cycle's /clock taken before its curvature, the
+    periodic check ran a period on the sample before while the new one waited in the queue, so
+    its command came 10-15 ms after that sample and the new sample was skipped. The check now
+    takes what is queued first.
+    """
+    segment, controller = start(ros, mode='ff')
+    ready(ros, segment, controller)
+    assert segment.enable().success
+    assert ros.spin_until(lambda: len(segment.errors) > 3, 3.0)
+    # The controller off the executor: a sample it has not been handed waits in its queue,
+    # and only the check (called here as its timer would) can find it there.
+    ros.executor.remove_node(controller)
+    try:
+        segment.feeding = False
+        queued = vector(0.4, 0.0)
+        queued.header.stamp.sec = 4242
+        segment.curvature_pub.publish(queued)
+
+        def commanded_from_it() -> bool:
+            controller._tick()
+            return any(e.header.stamp.sec == 4242 for e in segment.errors)
+
+        assert ros.spin_until(commanded_from_it, 3.0)
+        assert controller.curvature[:2] == pytest.approx((0.4, 0.0))
+    finally:
+        ros.executor.add_node(controller)
+
+
 def test_a_restarted_learners_configured_model_does_not_replace_the_learned_stiffness(ros):
     """
     Regression: a learner restarted after learning republishes the configured K_b, and the
