@@ -51,6 +51,8 @@ from skin_ros.segment import segment_context
 #: Periods run on curvature samples; the timer only vents on stale curvature and covers samples
 #: slower than the rate, so above 20 Hz it need not wake the node (and delay a sample) as often.
 MAX_TIMER_RATE = 20.0  # Hz
+#: On sim time, a curvature stamp within this of the clock (ns) times its sample (one second).
+STAMP_TRUSTED = 1_000_000_000
 
 
 def _timer_period(rate: float) -> float:
@@ -212,9 +214,28 @@ class Controller(SkinNode):
             f' r {model.geometry.radius * 1e3:.2f} mm, l {model.geometry.length * 1e3:.1f} mm')
 
     # --- inputs -------------------------------------------------------------------------------
+    def _sample_time(self, msg: Vector3Stamped) -> Time | None:
+        """
+        Return when a sample the executor hands over now arrived; None before the first /clock.
+
+        On the plant's clock that is its stamp, the time of the cycle it was read in: the
+        executor may hand the sample over before that cycle's /clock, and timed by the clock
+        taken so far it read a period early, was not due and was skipped, and the check ran
+        the next period on the sample before (in the 30-minute soak, one sample in eight;
+        docs/decisions.md#a-period-on-the-newest-sample). A stamp far from the clock (none, or
+        another clock's) is not trusted: such a sample is timed by the clock.
+        """
+        now = arrival(self)
+        if now is None or not self._sim_time:
+            return now
+        stamp = nanoseconds_of(msg.header.stamp)
+        if abs(stamp - now.nanoseconds) > STAMP_TRUSTED:
+            return now
+        return Time(nanoseconds=stamp, clock_type=now.clock_type)
+
     def _on_curvature(self, msg: Vector3Stamped, received: Time | None = None) -> None:
         """Take one curvature sample; ``received``: when it arrived, if not now (queued)."""
-        now = arrival(self) if received is None else received
+        now = self._sample_time(msg) if received is None else received
         if now is None:
             return  # before the first /clock: not timed, so not taken (skin_ros.sample_time)
         try:
@@ -245,14 +266,12 @@ class Controller(SkinNode):
         """Take the references and curvature samples queued now, oldest first."""
         for msg, _ in take_queued(self._reference_subscription):
             self._on_reference(msg)
-        sim = self._sim_time
         for msg, info in take_queued(self._curvature_subscription):
-            # Off sim time the middleware's reception time (the ROS clock is the system's); on
-            # it, the raw sample's stamp the estimator gives each curvature (the plant's clock).
-            stamp = (nanoseconds_of(msg.header.stamp) if sim
-                     else int(info.get('received_timestamp') or 0))
+            # On sim time the sample's stamp (_sample_time); off it the middleware's reception
+            # time, on the system clock as the ROS clock is.
+            stamp = 0 if self._sim_time else int(info.get('received_timestamp') or 0)
             self._on_curvature(msg, Time(nanoseconds=stamp, clock_type=self.get_clock()
-                                         .clock_type) if stamp else arrival(self))
+                                         .clock_type) if stamp else None)
 
     def _open_streams(self, enabled: bool) -> None:
         """Let the streams and the timer wake the node while enabled, and only then."""

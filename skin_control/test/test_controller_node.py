@@ -396,6 +396,50 @@ def test_curvature_before_the_first_clock_is_not_taken_as_stale(ros):
     assert controller._curvature_age() < 1.0
 
 
+def test_on_sim_time_a_sample_before_its_clock_runs_its_period_at_its_stamp(ros):
+    """
+    Regression (the 30-minute soak): on sim time a sample the executor handed over before its
+    cycle's /clock was timed by the clock before, read a period early, was not due and was
+    skipped (one sample in eight), and the check then ran a period on the sample before. A
+    sample's time on the plant's clock is its stamp.
+    """
+    from rosgraph_msgs.msg import Clock
+
+    segment, controller = start(ros, mode='ff', use_sim_time=True, rate=100.0)
+    segment.feeding = False
+    clock = ros.helper.create_publisher(Clock, '/clock', 10)
+
+    def cycle(ms, with_clock=True):
+        if with_clock:
+            tick = Clock()
+            tick.clock.sec, tick.clock.nanosec = 10, ms * 1_000_000
+            clock.publish(tick)
+            assert ros.spin_until(
+                lambda: controller.get_clock().now().nanoseconds == 10**10 + ms * 10**6, 5.0)
+        sample = vector(0.2, 0.0)
+        sample.header.stamp.sec, sample.header.stamp.nanosec = 10, ms * 1_000_000
+        segment.curvature_pub.publish(sample)
+
+    def answered(ms):
+        return any(e.header.stamp.sec == 10 and e.header.stamp.nanosec == ms * 1_000_000
+                   for e in segment.errors)
+
+    cycle(0)
+    segment.model()
+    segment.reference(1.0, 0.0)
+    assert ros.spin_until(lambda: controller.curvature is not None
+                          and controller.law.model is not None
+                          and controller.reference is not None, 5.0)
+    assert segment.enable().success
+    cycle(10)
+    assert ros.spin_until(lambda: answered(10), 5.0)
+    # The next cycle's sample comes before its /clock: its own period, at its own time.
+    cycle(20, with_clock=False)
+    assert ros.spin_until(lambda: answered(20), 5.0)
+    assert [e.header.stamp.nanosec // 1_000_000 for e in segment.errors
+            if e.header.stamp.sec == 10].count(10) == 1
+
+
 def test_a_disabled_controller_is_woken_by_no_stream_and_still_knows_its_readiness(ros):
     """
     Issue 27: disabled, the 100 Hz curvature and the references wake the node not once (their
