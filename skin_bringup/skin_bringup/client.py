@@ -17,6 +17,7 @@ from rclpy.client import Client
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.subscription import Subscription
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray, String
 
@@ -25,7 +26,7 @@ from skin_ros.calls import ResentCall
 from skin_ros.context import ContextNode
 from skin_ros.diagnostics import status_values
 from skin_ros.names import DIAGNOSTICS, RobotNames
-from skin_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
+from skin_ros.qos import DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS
 
 
 class SessionError(Exception):
@@ -45,10 +46,8 @@ class SegmentWatch:
     """What the client has seen of one segment."""
 
     first_curvature: float | None = None  # time.monotonic() of the first curvature
-    curvature: tuple[float, float] | None = None
     geometry: Any = None  # the latest SegmentGeometry
     model: Any = None  # the latest SegmentModel
-    reference: tuple[float, float] | None = None
     applied: tuple[float, ...] = ()  # the latest pressure/applied, Pa
     peak_applied: float = 0.0  # Pa, the most the driver sent this segment
     owner: str | None = None  # who holds the actuators, as the driver says ('' = nobody)
@@ -90,14 +89,15 @@ class SessionClient:
             parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
         self.watch = Watch()
         self._actions: dict[tuple[Any, str], ActionClient] = {}
+        # Only until each segment's first estimate (curvature_seen): a 100 Hz stream the session
+        # does not read costs it a wake-up per sample, on the cores the control loops share.
+        self._curvature: list[Subscription] = []
         for name in segments:
             seen = SegmentWatch()
             self.watch.segments[name] = seen
             names = RobotNames(robot).segment(name)
-            self.node.create_subscription(Vector3Stamped, names.curvature,
-                                          self._on_curvature(seen), STREAM_QOS)
-            self.node.create_subscription(Vector3Stamped, names.curvature_reference,
-                                          self._on_reference(seen), COMMAND_QOS)
+            self._curvature.append(self.node.create_subscription(
+                Vector3Stamped, names.curvature, self._on_curvature(seen), STREAM_QOS))
             self.node.create_subscription(Float64MultiArray, names.pressure_applied,
                                           self._on_applied(seen), STREAM_QOS)
             self.node.create_subscription(SegmentGeometry, names.geometry,
@@ -120,16 +120,9 @@ class SessionClient:
     # --- callbacks --------------------------------------------------------------------------
     @staticmethod
     def _on_curvature(seen: SegmentWatch) -> Callable[[Vector3Stamped], None]:
-        def callback(msg: Vector3Stamped) -> None:
+        def callback(_msg: Vector3Stamped) -> None:
             if seen.first_curvature is None:
                 seen.first_curvature = time.monotonic()
-            seen.curvature = (msg.vector.x, msg.vector.y)
-        return callback
-
-    @staticmethod
-    def _on_reference(seen: SegmentWatch) -> Callable[[Vector3Stamped], None]:
-        def callback(msg: Vector3Stamped) -> None:
-            seen.reference = (msg.vector.x, msg.vector.y)
         return callback
 
     @staticmethod
@@ -162,6 +155,12 @@ class SessionClient:
         for status in msg.status:
             self.watch.statuses[status.name] = status
             self.watch.received[status.name] = now
+
+    def curvature_seen(self) -> None:
+        """Stop taking curvature: every segment's first estimate is in (first_curvature)."""
+        for subscription in self._curvature:
+            self.node.destroy_subscription(subscription)
+        self._curvature.clear()
 
     # --- waiting ----------------------------------------------------------------------------
     def spin_until(self, condition: Callable[[], bool], timeout: float, what: str,

@@ -207,6 +207,7 @@ class Session:
         ros.spin_until(lambda: all(s.first_curvature is not None for s in seen.values()),
                        self.config.startup_timeout, 'curvature from every estimator')
         earliest = min(s.first_curvature for s in seen.values() if s.first_curvature is not None)
+        ros.curvature_seen()
         self.summary.first_curvature = earliest - self.started
         self.display.note(f'curvature flowing {self.summary.first_curvature:.1f} s after the '
                           'start')
