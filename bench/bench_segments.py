@@ -42,12 +42,20 @@ MOST = 6  # segments tried at most
 MODES = ('separate', 'per_segment', 'all')  # the session's compose modes
 #: issue 27: at least 4 composed per segment; separate processes no worse than before (2).
 TARGETS = {'per_segment': 4, 'separate': 2}
-#: (mode, count) -> each process's CPU over the window, % of a core.
-CPU: dict[tuple[str, int], dict[str, float]] = {}
+#: (mode, realtime, count) -> each process's CPU over the window, % of a core.
+CPU: dict[tuple[str, int, int], dict[str, float]] = {}
+#: The SCHED_FIFO priority of the realtime runs (session.realtime).
+REALTIME = 10
 
 
-def start(graph: Graph, mode: str, segments: list[str], config: Path, directory: Path) -> None:
-    """Start the driver and every segment's nodes, grouped into processes as ``mode`` says."""
+def start(graph: Graph, mode: str, segments: list[str], config: Path, directory: Path,
+          realtime: int) -> None:
+    """
+    Start the driver and every segment's nodes, grouped into processes as ``mode`` says.
+
+    ``realtime``: the SCHED_FIFO priority of every process (all of them are the control path
+    here, as ``session.realtime`` makes them), 0 for the default scheduler.
+    """
     names = RobotNames(ROBOT)
     parameters = {'config': str(config)}
     driver = Entry('skin_driver', 'driver', parameters={**parameters, 'backend': 'sim'})
@@ -69,13 +77,16 @@ def start(graph: Graph, mode: str, segments: list[str], config: Path, directory:
             (entry,) = entries
             args = ('--ros-args', '-r', f'__node:={entry.name}') if entry.name else ()
             graph.start(entry.package, entry.executable, *args, name=label,
-                        params=dict(entry.parameters), namespace=entry.namespace)
+                        params=dict(entry.parameters), namespace=entry.namespace,
+                        realtime=realtime)
         else:
             path = write(directory / f'{label}.container.yaml', entries)
-            graph.start('skin_bringup', 'container', str(path), name=f'{label}_container')
+            graph.start('skin_bringup', 'container', str(path), name=f'{label}_container',
+                        realtime=realtime)
 
 
-def run(count: int, mode: str, directory: Path) -> dict[str, metrics.Latency | None]:
+def run(count: int, mode: str, directory: Path,
+        realtime: int) -> dict[str, metrics.Latency | None]:
     """One graph of ``count`` segments; each segment's loop latency over the window."""
     segments = [f'seg{i}' for i in range(count)]
     directory.mkdir(parents=True, exist_ok=True)
@@ -83,7 +94,7 @@ def run(count: int, mode: str, directory: Path) -> dict[str, metrics.Latency | N
                                             for s in segments])
     names = RobotNames(ROBOT)
     with bench_graph() as graph:
-        start(graph, mode, segments, config, directory)
+        start(graph, mode, segments, config, directory, realtime)
         probe = graph.probe
         spec = load_experiment(config).segments[0]
         samples: dict[str, dict[int, int]] = {s: {} for s in segments}
@@ -128,15 +139,15 @@ def run(count: int, mode: str, directory: Path) -> dict[str, metrics.Latency | N
         window = time.monotonic() - began
         used = {p.name: 100.0 * ((cpu_seconds(p.pid) or 0.0) - (before[p.name] or 0.0)) / window
                 for p in graph.processes}
-    CPU[(mode, count)] = used
+    CPU[(mode, realtime, count)] = used
     return {s: metrics.loop_latency(samples[s], outputs[s]) for s in segments}
 
 
-def largest(mode: str, directory: Path) -> tuple[int, list[str]]:
+def largest(mode: str, directory: Path, realtime: int) -> tuple[int, list[str]]:
     """The largest count whose every p99 is within the period; each count tried, said."""
     passed, said = 0, []
     for count in range(1, MOST + 1):
-        latencies = run(count, mode, directory / f'{mode}{count}')
+        latencies = run(count, mode, directory / f'{mode}{realtime}_{count}', realtime)
         worst = max((lat.p99 if lat else float('inf')) for lat in latencies.values())
         said.append(f'{count}: p99 {worst:.1f} ms')
         if worst > PERIOD:
@@ -148,10 +159,12 @@ def largest(mode: str, directory: Path) -> tuple[int, list[str]]:
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
-        for mode in MODES:
-            count, said = largest(mode, directory)
-            report(f'segments.{mode}.at_100Hz', count, 'segments', TARGETS.get(mode), 'higher',
-                   detail=f'worst p99 per count: {"; ".join(said)}')
+        for realtime in (0, REALTIME):
+            for mode in MODES:
+                count, said = largest(mode, directory, realtime)
+                name = f'segments.{mode}{".realtime" if realtime else ""}.at_100Hz'
+                report(name, count, 'segments', TARGETS.get(mode), 'higher',
+                       detail=f'worst p99 per count: {"; ".join(said)}')
     return exit_status()
 
 

@@ -3,12 +3,13 @@ Reliability, soak (``make soak``, not ``make test``): a long two-segment session
 
 The demo's stack on the simulator, every node its own process as the session command starts them,
 tracks a sine on both segments with ff_fb at 100 Hz for SKIN_SOAK_MINUTES (default 30) after
-learning its geometry. Each node's resident memory (VmRSS in /proc) may grow by at most 10 MB
-from the end of the warm-up (a third of the run, at most 5 minutes) to the end; the loop latency
-(a curvature sample's publication to that of the controller's error computed from it, paired by
-the sample's stamp, as the bag records both) may not grow, and its 99th percentile may not exceed
-the control period (10 ms); the controllers must still control at the end; and the bag, checked
-by each publisher's sequence numbers, may have lost no message.
+learning its geometry, its control path (driver, estimators, controllers) at SCHED_FIFO priority 10
+as ``session.realtime`` sets it on the robot's computer. Each node's resident memory (VmRSS in
+/proc) may grow by at most 10 MB from the end of the warm-up (a third of the run, at most 5
+minutes) to the end; the loop latency (a curvature sample's publication to that of the controller's
+error computed from it, paired by the sample's stamp, as the bag records both) may not grow, and
+its 99th percentile may not exceed the control period (10 ms); the controllers must still control
+at the end; and the bag, checked by each publisher's sequence numbers, may have lost no message.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ MEMORY_GROWTH = 10.0  # MB
 LATENCY_GROWTH = 2.0  # ms: median of the last tenth of the run over the first after warm-up
 PERIOD = 1e3 / RATE  # ms: a command later than this after its sample is late
 SEGMENTS = ('seg0', 'seg1')
+#: session.realtime: the SCHED_FIFO priority of the driver, estimators and controllers.
+REALTIME = 10
 ROBOT = RobotNames('skin')  # the demo's robot
 #: The session's controller's error: the end of the loop whose latency is measured.
 ERROR = controller_name('ff_fb', CONTROLLER_ERROR)
@@ -69,6 +72,9 @@ def experiment(tmp_path: Path) -> Path:
         'reference': {'profile': 'sine', 'amplitude_x': 0.75, 'amplitude_y': 0.5,
                       'period': 20.0, 'duration': MINUTES * 60.0, 'scales': [1.0]},
         'record': True,
+        # As on the robot's computer: the control path ahead of the recorder and the session
+        # (docs/decisions.md#real-time-control-path).
+        'realtime': REALTIME,
     })
     path = tmp_path / 'soak.yaml'
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -253,6 +259,7 @@ def test_a_long_two_segment_session_keeps_its_memory_latency_and_messages(graph,
             f'p99 {p99:.2f} ms', last - first, 'ms', LATENCY_GROWTH)
         # A command later than the control period is a fault you can see (issue 27).
         row('soak', f'{segment}: p99 loop latency after the warm-up, bound the control period '
-            f'({PERIOD:g} ms)', f'p99 {p99:.2f} ms, max {worst:.2f} ms; {late} of {len(after)} '
+            f'({PERIOD:g} ms; control path at SCHED_FIFO {REALTIME})',
+            f'p99 {p99:.2f} ms, max {worst:.2f} ms; {late} of {len(after)} '
             'periods later than the period', p99, 'ms', PERIOD)
     assert not missed, missed

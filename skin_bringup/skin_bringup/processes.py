@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import time
@@ -53,6 +54,10 @@ class NodeLaunch:
     node_name: str = ''  # '' = the executable's own
     parameters: Mapping[str, Any] = field(default_factory=dict)
     arguments: tuple[str, ...] = ()
+    #: SCHED_FIFO priority (1-99) the process runs at; 0: the default scheduler. The control
+    #: path's processes get it so that the recorder, the session and the rest of the machine
+    #: wait for them, never the other way round (why: docs/decisions.md#real-time-control-path).
+    realtime: int = 0
 
     @property
     def file_stem(self) -> str:
@@ -73,6 +78,21 @@ class NodeLaunch:
         return command
 
 
+def realtime_refusal(priority: int) -> str | None:
+    """Say why this user cannot run a process at SCHED_FIFO ``priority``; None when it can."""
+    if shutil.which('chrt') is None:
+        return 'chrt(1) is not installed (util-linux)'
+    # Asked of the kernel itself: root in a container may lack CAP_SYS_NICE, and a user may
+    # have an rtprio limit; only trying says.
+    tried = subprocess.run(['chrt', '--fifo', str(priority), 'true'], capture_output=True,
+                           text=True, check=False)
+    if tried.returncode == 0:
+        return None
+    said = tried.stderr.strip().splitlines()
+    return (f'{said[-1] if said else f"chrt exited with {tried.returncode}"} (as root, or '
+            'with an rtprio limit for this user in /etc/security/limits.conf)')
+
+
 class NodeProcess:
     """A started executable; its stdout and stderr go to one log file."""
 
@@ -82,6 +102,10 @@ class NodeProcess:
         parameters = (write_parameters(log_dir / f'{launch.file_stem}.params.yaml',
                                        launch.parameters) if launch.parameters else None)
         self.command = launch.command(parameters)
+        if launch.realtime:
+            # chrt(1) execs the node in place: the pid is the node's, and every thread it makes
+            # (DDS's among them) inherits the policy from the first.
+            self.command = ['chrt', '--fifo', str(launch.realtime), *self.command]
         self._log: IO[bytes] = self.log_path.open('wb')
         #: time.monotonic() of the start, and of the exit once ``wait`` saw it (None before).
         self.started_at = time.monotonic()

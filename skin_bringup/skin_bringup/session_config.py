@@ -97,6 +97,9 @@ class SessionConfig:
     #: How the nodes share processes: 'separate' (one each), 'per_segment' (a segment's
     #: estimator, learner and controllers in one container), 'all' (every node but the recorder).
     compose: str
+    #: The SCHED_FIFO priority of the control path (driver, estimators, controllers, and a
+    #: container holding any of them); 0: the default scheduler for every process.
+    realtime: int
     startup_timeout: float  # s: every node up, the device answering, curvature flowing
     device_timeout: float  # s: the device must answer within this
     seed: int
@@ -246,6 +249,8 @@ def parse_session(experiment: ExperimentConfig, path: Path) -> SessionConfig:
         view=view,
         remote_driver=remote_driver,
         compose=compose,
+        realtime=section.integer('realtime', 0, low=0, high=99,
+                                 unit='(0: off, else a SCHED_FIFO priority)'),
         startup_timeout=section.number('startup_timeout', 's', 30.0, low=1.0, high=600.0),
         device_timeout=section.number('device_timeout', 's', 10.0, low=0.5, high=600.0),
         seed=section.integer('seed', 7, low=-1, high=2**31 - 1),

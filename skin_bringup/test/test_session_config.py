@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -514,3 +515,47 @@ def test_compose_must_be_one_of_the_modes():
     with pytest.raises(ConfigError, match=r'compose: expected one of separate, per_segment, all, '
                                           r"got 'some'"):
         load_session(DEMO, ['compose=some'])
+
+
+@pytest.mark.parametrize('mode', ['separate', 'per_segment', 'all'])
+def test_realtime_is_given_to_the_control_path_and_the_containers_holding_it(tmp_path, mode):
+    from skin_bringup.session.session_plan import compose
+
+    assert load_session(DEMO).realtime == 0
+    config = load_session(DEMO, [f'compose={mode}', 'realtime=12'])
+    launches = compose(config, plan(config, Path('/tmp/bag')), tmp_path)
+    given = {launch.label: launch.realtime for _, launch in launches}
+    control = {'driver', 'seg0/estimator', 'seg1/estimator', 'seg0/ff_fb', 'seg1/ff_fb',
+               'seg0/container', 'seg1/container', 'container'}
+    # The recorder never: the bag waits for the loop, not the other way round.
+    assert given == {label: 12 if label in control else 0 for label in given}
+    assert given['recorder'] == 0
+
+
+@pytest.mark.parametrize('value', ['-1', '100', '2.5', 'high'])
+def test_realtime_must_be_off_or_a_fifo_priority(value):
+    with pytest.raises(ConfigError, match=r'session.realtime: expected an integer in \[0, 99\] '
+                                          r'\(0: off, else a SCHED_FIFO priority\)'):
+        load_session(DEMO, [f'realtime={value}'])
+
+
+def test_realtime_this_user_may_not_set_is_refused_before_anything_starts(tmp_path,
+                                                                         monkeypatch):
+    from skin_bringup.processes import realtime_refusal
+    from skin_bringup.session.session_plan import check_realtime
+
+    # A chrt that is refused as the kernel refuses an unprivileged user.
+    chrt = tmp_path / 'chrt'
+    chrt.write_text("#!/bin/sh\necho \"chrt: failed to set pid 0's policy: Operation not "
+                    "permitted\" >&2\nexit 1\n")
+    chrt.chmod(0o755)
+    monkeypatch.setenv('PATH', f'{tmp_path}:{os.environ["PATH"]}')
+    config = load_session(DEMO, ['realtime=10'])
+    with pytest.raises(ConfigError, match=r"session.realtime: SCHED_FIFO priority 10 is not "
+                                          r"permitted here: chrt: failed to set pid 0's policy: "
+                                          r'Operation not permitted \(as root, or with an rtprio '
+                                          r'limit .*\); set 0 to run without it'):
+        check_realtime(config)
+    check_realtime(load_session(DEMO))  # off: nothing is asked of the kernel
+    monkeypatch.setenv('PATH', str(tmp_path / 'nowhere'))
+    assert realtime_refusal(10) == 'chrt(1) is not installed (util-linux)'

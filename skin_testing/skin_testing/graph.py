@@ -151,17 +151,18 @@ class Graph:
 
     def start(self, package: str, executable: str, *args: str,
               params: dict[str, Any] | None = None, name: str | None = None,
-              namespace: str | None = None) -> NodeProcess:
+              namespace: str | None = None, realtime: int = 0) -> NodeProcess:
         """
         Start an installed executable with ``--ros-args -p k:=v`` for each parameter.
 
         ``namespace`` pushes the node into it (``-r __ns:=...``): nodes of several robots in one
-        graph then have names of their own, as ROS requires.
+        graph then have names of their own, as ROS requires. ``realtime``: its SCHED_FIFO
+        priority, as the session gives the control path (skin_bringup.processes.NodeLaunch).
         """
         path = executable_path(package, executable)
         if not os.access(path, os.X_OK):
             raise AssertionError(f'{path} is not an installed executable: run make setup')
-        command = [str(path), *args]
+        command = [*(('chrt', '--fifo', str(realtime)) if realtime else ()), str(path), *args]
         if params or namespace:
             command.append('--ros-args')
             for key, value in (params or {}).items():

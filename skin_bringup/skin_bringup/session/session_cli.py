@@ -14,7 +14,7 @@ import time
 from rich.console import Console
 
 from skin_bringup.session.session_display import Display, print_summary
-from skin_bringup.session.session_plan import node_checkers, plan, preflight
+from skin_bringup.session.session_plan import check_realtime, node_checkers, plan, preflight
 from skin_bringup.session.session_runner import EXIT_CONFIGURATION, Session
 from skin_bringup.session_config import (
     Campaign,
@@ -122,6 +122,7 @@ def main(argv: Sequence[str] | None = None, started: float | None = None,
         checkers = node_checkers()
         for config in configs:
             check_nodes(config, checkers)
+            check_realtime(config)
             if not config.remote_driver:  # the device is on the other machine
                 preflight(config)
     except ConfigError as error:

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from skin_bringup import container_file
-from skin_bringup.processes import NodeLaunch
+from skin_bringup.processes import NodeLaunch, realtime_refusal
 from skin_bringup.session_config import Checker, SessionConfig
 from skin_model.config import ConfigError
 from skin_ros.declarations.controller_parameters import ControllerParameters
@@ -45,15 +45,18 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
             parameters={**common, **config.parameters('recorder'), 'output': str(bag)})))
     driver = {**common, 'backend': config.backend, 'seed': config.seed,
               **({'publish_clock': True} if clock else {}), **config.parameters('driver')}
+    # The control path: sample -> estimate -> command -> actuator.
+    realtime = config.realtime
     if not config.remote_driver:
         out.append(('driver', NodeLaunch('driver', 'skin_driver', 'driver',
-                                         namespace=names.namespace, parameters=driver)))
+                                         namespace=names.namespace, parameters=driver,
+                                         realtime=realtime)))
     common.update(clock)
     for segment in experiment.segments:
         ns = names.segment(segment.name).namespace
         out.append(('estimator', NodeLaunch(
             f'{segment.name}/estimator', 'skin_estimation', 'estimator', namespace=ns,
-            parameters={**common, **config.parameters('estimator')})))
+            parameters={**common, **config.parameters('estimator')}, realtime=realtime)))
     for segment in experiment.segments:
         ns = names.segment(segment.name).namespace
         out.append(('learner', NodeLaunch(
@@ -63,7 +66,8 @@ def plan(config: SessionConfig, bag: Path | None) -> list[tuple[str, NodeLaunch]
             out.append(('controller', NodeLaunch(
                 f'{segment.name}/{run.name}', 'skin_control', 'controller', namespace=ns,
                 node_name=run.name,
-                parameters={**common, **run.parameters.values, 'mode': run.mode})))
+                parameters={**common, **run.parameters.values, 'mode': run.mode},
+                realtime=realtime)))
     if config.reference is not None:
         out.append(('reference', NodeLaunch(
             'reference', 'skin_control', 'reference', namespace=names.namespace,
@@ -113,8 +117,10 @@ def compose(config: SessionConfig, launches: list[tuple[str, NodeLaunch]],
         path = container_file.write(directory / f'{launch.file_stem}.nodes.yaml', [
             container_file.Entry(n.package, n.executable, n.node_name, n.namespace, n.parameters)
             for n in groups[launch.label]])
+        # One executor runs them all: the container is as urgent as its most urgent node.
         out[index] = (kind, NodeLaunch(launch.label, 'skin_bringup', 'container',
-                                       arguments=(str(path),)))
+                                       arguments=(str(path),),
+                                       realtime=max(n.realtime for n in groups[launch.label])))
     return out
 
 
@@ -182,6 +188,16 @@ def preflight(config: SessionConfig) -> None:
             raise ConfigError(source, 'session.driver.i2c_bus',
                               f'no I2C bus {bus!r} (set it with --i2c-bus or '
                               'session.driver.i2c_bus)')
+
+
+def check_realtime(config: SessionConfig) -> None:
+    """Refuse ``realtime`` this user may not set, before anything starts (ConfigError)."""
+    if config.realtime:
+        refusal = realtime_refusal(config.realtime)
+        if refusal is not None:
+            raise ConfigError(config.experiment.source, 'session.realtime',
+                              f'SCHED_FIFO priority {config.realtime} is not permitted here: '
+                              f'{refusal}; set 0 to run without it')
 
 
 def sim_truth(config: SessionConfig) -> dict[str, tuple[float, float]]:
