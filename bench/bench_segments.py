@@ -8,7 +8,8 @@ controller its model and a constant reference and enables it, then times each co
 from the curvature sample's publication to that of the error computed from it (DDS source
 timestamps, skin_model.metrics.loop_latency) over a window. A count passes when every segment's
 p99 is at most the 10 ms period; the figure is the largest count that passes, tried upwards
-until one fails.
+until one fails. Every mode runs twice: on the default scheduler, and with every process at
+SCHED_FIFO priority 10 as ``session.realtime`` runs the control path (``*.realtime.*``).
 """
 
 from __future__ import annotations
