@@ -78,6 +78,16 @@ class NodeLaunch:
         return command
 
 
+def realtime_prefix(priority: int) -> list[str]:
+    """
+    Return what runs a command at SCHED_FIFO ``priority`` (nothing for 0).
+
+    chrt(1) execs the command in place: the pid is the node's, and every thread it makes (DDS's
+    among them) inherits the policy from the first.
+    """
+    return ['chrt', '--fifo', str(priority)] if priority else []
+
+
 def realtime_refusal(priority: int) -> str | None:
     """Say why this user cannot run a process at SCHED_FIFO ``priority``; None when it can."""
     if shutil.which('chrt') is None:
@@ -101,11 +111,7 @@ class NodeProcess:
         self.log_path = log_dir / f'{launch.file_stem}.log'
         parameters = (write_parameters(log_dir / f'{launch.file_stem}.params.yaml',
                                        launch.parameters) if launch.parameters else None)
-        self.command = launch.command(parameters)
-        if launch.realtime:
-            # chrt(1) execs the node in place: the pid is the node's, and every thread it makes
-            # (DDS's among them) inherits the policy from the first.
-            self.command = ['chrt', '--fifo', str(launch.realtime), *self.command]
+        self.command = [*realtime_prefix(launch.realtime), *launch.command(parameters)]
         self._log: IO[bytes] = self.log_path.open('wb')
         #: time.monotonic() of the start, and of the exit once ``wait`` saw it (None before).
         self.started_at = time.monotonic()

@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from skin_bringup.processes import executable_path
+from skin_bringup.processes import executable_path, realtime_prefix
 from skin_ros.calls import ResentCall
 from skin_ros.context import ContextNode
 from skin_ros.signals import PARENT_ENV
@@ -162,7 +162,7 @@ class Graph:
         path = executable_path(package, executable)
         if not os.access(path, os.X_OK):
             raise AssertionError(f'{path} is not an installed executable: run make setup')
-        command = [*(('chrt', '--fifo', str(realtime)) if realtime else ()), str(path), *args]
+        command = [*realtime_prefix(realtime), str(path), *args]
         if params or namespace:
             command.append('--ros-args')
             for key, value in (params or {}).items():
